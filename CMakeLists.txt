@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.22)
+project(marrt VERSION 0.1.0 LANGUAGES C CXX)
+
+# marrt: markerless augmented reality in real time, as a gRPC streaming service.
+# Layout and dependency rule: see README.md ("Architecture").
+
+option(MARRT_BUILD_TESTS "Build the unit, service and end-to-end tests" ON)
+option(MARRT_BUILD_BENCHMARKS "Build marrt-bench and the Google Benchmark kernels" ON)
+option(MARRT_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+option(MARRT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(MarrtHelpers)
+
+find_package(Threads REQUIRED)
+find_package(absl CONFIG REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs video videoio calib3d features2d)
+find_package(glog REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+pkg_check_modules(GLES REQUIRED IMPORTED_TARGET glesv2)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+
+if(MARRT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(MARRT_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+
+add_subdirectory(proto)
+add_subdirectory(server)
+add_subdirectory(client)
+if(MARRT_BUILD_TESTS OR MARRT_BUILD_BENCHMARKS)
+  add_subdirectory(tests)
+endif()

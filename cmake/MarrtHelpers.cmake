@@ -1,0 +1,50 @@
+# One way to declare a library, an executable and a test, used by every CMakeLists.txt here.
+#
+#   marrt_add_library(name SRCS a.cc b.cc DEPS dep1 dep2)
+#   marrt_add_executable(name SRCS main.cc DEPS lib)
+#   marrt_add_test(name SRCS a_test.cc DEPS lib [LABELS unit|service|e2e] [TIMEOUT s])
+#
+# Includes are rooted at the repository ("server/core/util/rigid3.h").
+
+function(marrt_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                                           -Wno-deprecated-enum-enum-conversion)
+  if(MARRT_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+function(marrt_add_library name)
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SRCS})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS})
+  marrt_set_warnings(${name})
+endfunction()
+
+function(marrt_add_executable name)
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SRCS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  marrt_set_warnings(${name})
+endfunction()
+
+function(marrt_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SRCS;DEPS;LABELS" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS unit)
+  endif()
+  add_executable(${name} ${ARG_SRCS})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+      MARRT_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MARRT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  marrt_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
+      PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
+endfunction()

@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package that building, testing and running marrt need.
+# Idempotent: packages already present are skipped; uses sudo when not root.
+# Used by deploy/demo.sh, deploy/test.sh, .ci/run and deploy/Dockerfile — the one list.
+#
+#   deploy/install-deps.sh            build + test + demo dependencies
+#   deploy/install-deps.sh --runtime  only what the server needs at run time (container image)
+set -euo pipefail
+
+build_pkgs=(
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  # wire contract and service
+  libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
+  # vision and estimation
+  libopencv-dev libeigen3-dev libceres-dev libopengv-dev
+  # headless rendering (Mesa surfaceless EGL + OpenGL ES)
+  libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libgbm1
+  # ingest
+  libgstreamer1.0-dev libgstreamer-plugins-base1.0-dev libgstrtspserver-1.0-dev
+  gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-tools
+  libturbojpeg0-dev libpng-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev python3
+)
+
+runtime_pkgs=(
+  ca-certificates
+  libgrpc++1.51 libprotobuf32 libgrpc29
+  libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-video406
+  libopencv-calib3d406 libopencv-features2d406 libopencv-videoio406
+  libceres3 libegl1 libgles2 libegl-mesa0 libgl1-mesa-dri libgbm1
+  libgstreamer1.0-0 libgstreamer-plugins-base1.0-0 libgstrtspserver-1.0-0
+  gstreamer1.0-plugins-base gstreamer1.0-plugins-good libturbojpeg0 libpng16-16
+)
+
+pkgs=("${build_pkgs[@]}")
+if [[ "${1:-}" == "--runtime" ]]; then pkgs=("${runtime_pkgs[@]}"); fi
+
+missing=()
+for p in "${pkgs[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install-deps: all ${#pkgs[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [[ "$(id -u)" -ne 0 ]]; then SUDO="sudo"; fi
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "install-deps: done"

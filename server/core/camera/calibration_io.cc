@@ -1,0 +1,69 @@
+#include "server/core/camera/calibration_io.h"
+
+#include <opencv2/core/persistence.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "server/core/util/status_macros.h"
+
+namespace marrt {
+
+absl::StatusOr<CameraIntrinsics> ReadCalibrationYaml(const std::string& path, int fallback_width,
+                                                     int fallback_height) {
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ)) {
+      return absl::NotFoundError(absl::StrCat("cannot open calibration file '", path, "'"));
+    }
+  } catch (const cv::Exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat("calibration file '", path, "' is not valid OpenCV YAML/XML: ", e.what()));
+  }
+  CameraIntrinsics cam;
+  try {
+    cv::Mat k, d;
+    fs["camera_matrix"] >> k;
+    if (k.empty()) return absl::InvalidArgumentError(absl::StrCat(path, ": missing `camera_matrix`"));
+    if (k.rows != 3 || k.cols != 3) return absl::InvalidArgumentError(absl::StrCat(path, ": `camera_matrix` must be 3x3"));
+    k.convertTo(k, CV_64F);
+    cam.fx = k.at<double>(0, 0);
+    cam.fy = k.at<double>(1, 1);
+    cam.cx = k.at<double>(0, 2);
+    cam.cy = k.at<double>(1, 2);
+    fs["distortion_coefficients"] >> d;
+    if (!d.empty()) {
+      d.convertTo(d, CV_64F);
+      d = d.reshape(1, 1);
+      cam.distortion.assign(d.begin<double>(), d.end<double>());
+    }
+    int w = 0, h = 0;
+    if (!fs["image_width"].empty()) fs["image_width"] >> w;
+    if (!fs["image_height"].empty()) fs["image_height"] >> h;
+    cam.width = w > 0 ? w : fallback_width;
+    cam.height = h > 0 ? h : fallback_height;
+  } catch (const cv::Exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", e.what()));
+  }
+  if (cam.width <= 0 || cam.height <= 0) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": no `image_width`/`image_height` and none given"));
+  }
+  absl::Status st = cam.Check();
+  if (!st.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ": ", st.message()));
+  return cam;
+}
+
+absl::Status WriteCalibrationYaml(const std::string& path, const CameraIntrinsics& intrinsics, double rms) {
+  MARRT_RETURN_IF_ERROR(intrinsics.Check());
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::WRITE)) return absl::UnavailableError(absl::StrCat("cannot write '", path, "'"));
+    fs << "image_width" << intrinsics.width;
+    fs << "image_height" << intrinsics.height;
+    fs << "camera_matrix" << cv::Mat(intrinsics.CvK());
+    fs << "distortion_coefficients" << intrinsics.CvDistortion();
+    if (rms >= 0.0) fs << "rms" << rms;
+  } catch (const cv::Exception& e) {
+    return absl::UnavailableError(absl::StrCat("writing '", path, "': ", e.what()));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace marrt
