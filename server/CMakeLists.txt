@@ -10,4 +10,10 @@ marrt_add_library(marrt_core_camera
   SRCS core/camera/camera_intrinsics.cc core/camera/calibration_io.cc
   DEPS marrt_core_util opencv_core)
 
-include(core/CMakeLists.txt OPTIONAL)
+
+
+# Headless EGL + OpenGL ES context (Mesa surfaceless on CPUs, EGL device on NVIDIA): used by the
+# Inserter (thesis 4.5.3) and by the synthetic scene renderer in tests/synth.
+marrt_add_library(marrt_core_egl
+  SRCS core/register/egl_context.cc
+  DEPS marrt_core_util PkgConfig::EGL PkgConfig::GLES)

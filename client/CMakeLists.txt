@@ -1,0 +1,1 @@
+# Thin client: capture, send, show, save.

@@ -1,0 +1,6 @@
+# Tests mirror the source tree; tools used by tests and the demo (marrt-synth, marrt-eval) live here too.
+foreach(dir synth eval)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
