@@ -19,6 +19,14 @@ absl::StatusOr<CameraIntrinsics> ReadCalibrationYaml(const std::string& path, in
   }
   CameraIntrinsics cam;
   try {
+    // A key that holds a scalar or a list would otherwise fail inside OpenCV with a message
+    // that does not name it.
+    for (const char* key : {"camera_matrix", "distortion_coefficients"}) {
+      const cv::FileNode node = fs[key];
+      if (!node.isNone() && !node.isMap()) {
+        return absl::InvalidArgumentError(absl::StrCat(path, ": `", key, "` is not an !!opencv-matrix"));
+      }
+    }
     cv::Mat k, d;
     fs["camera_matrix"] >> k;
     if (k.empty()) return absl::InvalidArgumentError(absl::StrCat(path, ": missing `camera_matrix`"));

@@ -3,30 +3,32 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "server/core/util/field_error.h"
 
 namespace marrt {
 
 absl::Status CameraIntrinsics::Check() const {
   if (width <= 0 || height <= 0) {
-    return absl::InvalidArgumentError(absl::StrCat("camera.width/height must be positive, got ", width, "x", height));
+    return InvalidField(width <= 0 ? "camera.width" : "camera.height",
+                        absl::StrCat("must be positive, got ", width, "x", height));
   }
   const struct {
     const char* name;
     double value;
   } params[] = {{"fx", fx}, {"fy", fy}, {"cx", cx}, {"cy", cy}};
   for (const auto& p : params) {
-    if (!std::isfinite(p.value)) return absl::InvalidArgumentError(absl::StrCat("camera.", p.name, " is not finite"));
+    if (!std::isfinite(p.value)) return InvalidField(absl::StrCat("camera.", p.name), "is not finite");
   }
-  if (fx <= 0.0) return absl::InvalidArgumentError(absl::StrCat("camera.fx must be positive, got ", fx));
-  if (fy <= 0.0) return absl::InvalidArgumentError(absl::StrCat("camera.fy must be positive, got ", fy));
-  if (cx < 0.0 || cx > width) return absl::InvalidArgumentError(absl::StrCat("camera.cx=", cx, " lies outside the image width ", width));
-  if (cy < 0.0 || cy > height) return absl::InvalidArgumentError(absl::StrCat("camera.cy=", cy, " lies outside the image height ", height));
+  if (fx <= 0.0) return InvalidField("camera.fx", absl::StrCat("must be positive, got ", fx));
+  if (fy <= 0.0) return InvalidField("camera.fy", absl::StrCat("must be positive, got ", fy));
+  if (cx < 0.0 || cx > width) return InvalidField("camera.cx", absl::StrCat(cx, " lies outside the image width ", width));
+  if (cy < 0.0 || cy > height) return InvalidField("camera.cy", absl::StrCat(cy, " lies outside the image height ", height));
   const size_t n = distortion.size();
   if (n != 0 && n != 4 && n != 5 && n != 8) {
-    return absl::InvalidArgumentError(absl::StrCat("camera.distortion must have 0, 4, 5 or 8 coefficients, got ", n));
+    return InvalidField("camera.distortion", absl::StrCat("must have 0, 4, 5 or 8 coefficients, got ", n));
   }
   for (size_t i = 0; i < n; ++i) {
-    if (!std::isfinite(distortion[i])) return absl::InvalidArgumentError(absl::StrCat("camera.distortion[", i, "] is not finite"));
+    if (!std::isfinite(distortion[i])) return InvalidField(absl::StrCat("camera.distortion[", i, "]"), "is not finite");
   }
   return absl::OkStatus();
 }

@@ -1,5 +1,6 @@
 #include "server/core/util/trajectory_io.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -16,6 +17,13 @@ bool SkipLine(const std::string& line) {
     if (!std::isspace(static_cast<unsigned char>(c))) return false;
   }
   return true;
+}
+
+// True when nothing but whitespace is left: a line with extra columns is another format (a KITTI
+// line read as TUM would otherwise become a wrong pose without a word).
+bool AtEnd(std::istringstream& ss) {
+  ss >> std::ws;
+  return ss.eof();
 }
 
 }  // namespace
@@ -36,6 +44,10 @@ absl::StatusOr<Trajectory> ReadTumTrajectory(const std::string& path) {
         return absl::InvalidArgumentError(
             absl::StrCat(path, ":", line_no, ": expected 8 numbers `t tx ty tz qx qy qz qw`"));
       }
+    }
+    if (!AtEnd(ss)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ":", line_no, ": more than 8 values; expected `t tx ty tz qx qy qz qw`"));
     }
     const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     if (!std::isfinite(q.norm()) || q.norm() < 1e-9) {
@@ -81,6 +93,17 @@ absl::StatusOr<Trajectory> ReadKittiTrajectory(const std::string& path, double f
           return absl::InvalidArgumentError(absl::StrCat(path, ":", line_no, ": expected 12 numbers (row-major 3x4)"));
         }
       }
+    }
+    if (!AtEnd(ss)) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ":", line_no, ": more than 12 values; expected a row-major 3x4"));
+    }
+    // KITTI prints 7 significant digits, so a true rotation is orthonormal to ~1e-6; anything far
+    // off (a projection matrix, a garbled file) would otherwise be silently turned
+    // into some other rotation by the quaternion conversion.
+    const Eigen::Matrix3d r = m.leftCols<3>();
+    if (!m.allFinite() || (r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-3 || r.determinant() < 0.0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ":", line_no, ": the left 3x3 is not a rotation (orthonormal, det +1)"));
     }
     out.push_back({static_cast<double>(out.size()) / fps, Rigid3d::FromMatrix3x4(m)});
   }

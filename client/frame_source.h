@@ -1,0 +1,54 @@
+// Where the client's frames come from: a folder of images (sorted by name), a video file, or a
+// synthetic scene rendered on the fly (`synthetic:SCENARIO`, the embedded default). The client
+// stays thin: it captures and sends; every vision step runs on the server.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "absl/status/statusor.h"
+#include "server/core/camera/camera_intrinsics.h"
+#include "server/core/util/trajectory_io.h"
+
+namespace marrt::client {
+
+struct SourceFrame {
+  int index = 0;
+  // Capture time if the source has one; otherwise the client uses index / fps.
+  std::optional<double> timestamp_s;
+  cv::Mat image;  // BGR8 or GRAY8
+};
+
+struct SourceOptions {
+  // For synthetic sources.
+  int frames = 120;
+  int width = 640;
+  int height = 480;
+  uint64_t seed = 1;
+  double noise_sigma = 0.0;
+  double fps = 30.0;
+  // Stop after this many frames (0: all).
+  int max_frames = 0;
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // The next frame, nullopt at the end, or an error (a file that does not decode).
+  virtual absl::StatusOr<std::optional<SourceFrame>> Next() = 0;
+  // Frames expected in all (0 when unknown).
+  virtual int size_hint() const = 0;
+  virtual std::string description() const = 0;
+  // Sources that know their camera (synthetic) say so.
+  virtual std::optional<CameraIntrinsics> intrinsics() const { return std::nullopt; }
+  // Sources with ground truth (synthetic) give it, world_from_cam with timestamps index / fps.
+  virtual std::optional<Trajectory> ground_truth() const { return std::nullopt; }
+};
+
+// `spec`: a directory, a video file, or `synthetic:orbit|handheld|forward|rotation`.
+absl::StatusOr<std::unique_ptr<FrameSource>> OpenFrameSource(const std::string& spec, const SourceOptions& options);
+
+}  // namespace marrt::client

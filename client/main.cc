@@ -1,0 +1,195 @@
+// marrt-client: the thin client. Captures frames (image folder, video file, or the built-in
+// synthetic scene), streams them to marrt-server over Track, prints progress, and saves what
+// comes back (see client/run_recorder.h for the files).
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/parse.h"
+#include "absl/flags/usage.h"
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "client/frame_source.h"
+#include "client/run_recorder.h"
+#include "client/track_client.h"
+#include "server/core/camera/calibration_io.h"
+#include "server/core/util/dashed_flags.h"
+#include "server/core/util/timing.h"
+
+ABSL_FLAG(std::string, server, "127.0.0.1:50051", "marrt-server address HOST:PORT");
+ABSL_FLAG(std::string, source, "synthetic:orbit",
+          "a folder of images (sorted by name), a video file, or synthetic:orbit|handheld|forward|rotation");
+ABSL_FLAG(std::string, calibration, "", "OpenCV YAML with camera_matrix and distortion_coefficients");
+ABSL_FLAG(std::string, intrinsics, "", "fx,fy,cx,cy (no distortion), instead of --calibration");
+ABSL_FLAG(double, fps, 30.0, "pacing, and timestamps index/fps for sources without times");
+ABSL_FLAG(bool, max_rate, false, "send each frame as soon as the previous one is answered");
+ABSL_FLAG(std::string, out, "", "folder for poses.tum, frames.jsonl, summary.json (empty: save nothing)");
+ABSL_FLAG(std::string, encoding, "jpeg", "how frames travel: jpeg, png, gray (raw GRAY8) or bgr (raw BGR8)");
+ABSL_FLAG(int, jpeg_quality, 95, "JPEG quality 1..100");
+ABSL_FLAG(int, frames, 120, "frames of a synthetic source");
+ABSL_FLAG(std::string, size, "640x480", "image size of a synthetic source, WxH");
+ABSL_FLAG(uint64_t, seed, 1, "seed of a synthetic source");
+ABSL_FLAG(double, noise, 0.0, "pixel noise sigma of a synthetic source (grey levels)");
+ABSL_FLAG(int, max_frames, 0, "stop after this many frames (0: all)");
+ABSL_FLAG(std::string, session, "", "session id to create (empty: the server picks one)");
+ABSL_FLAG(std::string, camera_id, "cam0", "this camera's id in the session");
+ABSL_FLAG(bool, features, false, "ask for the tracked 2-D features in every response");
+ABSL_FLAG(bool, quiet, false, "no progress line");
+ABSL_FLAG(double, connect_timeout, 10.0, "seconds to wait for the server");
+
+namespace {
+
+using marrt::CameraIntrinsics;
+
+absl::StatusOr<CameraIntrinsics> ResolveCamera(const marrt::client::FrameSource& source, int width, int height) {
+  const std::string calibration = absl::GetFlag(FLAGS_calibration);
+  const std::string intrinsics = absl::GetFlag(FLAGS_intrinsics);
+  if (!calibration.empty()) return marrt::ReadCalibrationYaml(calibration, width, height);
+  if (!intrinsics.empty()) {
+    std::vector<std::string> parts = absl::StrSplit(intrinsics, ',');
+    double v[4];
+    if (parts.size() != 4) return absl::InvalidArgumentError("--intrinsics must be fx,fy,cx,cy");
+    for (int i = 0; i < 4; ++i) {
+      if (!absl::SimpleAtod(parts[i], &v[i])) return absl::InvalidArgumentError("--intrinsics must be four numbers fx,fy,cx,cy");
+    }
+    CameraIntrinsics cam;
+    cam.width = width;
+    cam.height = height;
+    cam.fx = v[0];
+    cam.fy = v[1];
+    cam.cx = v[2];
+    cam.cy = v[3];
+    if (absl::Status st = cam.Check(); !st.ok()) return absl::InvalidArgumentError(absl::StrCat("--intrinsics: ", st.message()));
+    return cam;
+  }
+  if (auto known = source.intrinsics()) return *known;
+  return absl::InvalidArgumentError("this source needs --calibration FILE or --intrinsics fx,fy,cx,cy");
+}
+
+int Fail(const absl::Status& status) {
+  std::fprintf(stderr, "\nmarrt-client: %s\n", std::string(status.message()).c_str());
+  return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage(
+      "marrt-client: stream a camera to marrt-server and save the poses.\n"
+      "  marrt-client --server 127.0.0.1:50051 --source synthetic:orbit --out out/run\n"
+      "  marrt-client --source DIR|VIDEO --calibration cam.yaml --out out/run");
+  marrt::DashedFlags flags(argc, argv);
+  absl::ParseCommandLine(flags.argc(), flags.argv());
+
+  marrt::client::SourceOptions source_options;
+  source_options.frames = absl::GetFlag(FLAGS_frames);
+  if (!absl::StrContains(absl::GetFlag(FLAGS_size), 'x') ||
+      std::sscanf(absl::GetFlag(FLAGS_size).c_str(), "%dx%d", &source_options.width, &source_options.height) != 2) {
+    return Fail(absl::InvalidArgumentError("--size must be WxH, e.g. 640x480"));
+  }
+  source_options.seed = absl::GetFlag(FLAGS_seed);
+  source_options.noise_sigma = absl::GetFlag(FLAGS_noise);
+  source_options.fps = absl::GetFlag(FLAGS_fps);
+  source_options.max_frames = absl::GetFlag(FLAGS_max_frames);
+
+  auto source = marrt::client::OpenFrameSource(absl::GetFlag(FLAGS_source), source_options);
+  if (!source.ok()) return Fail(source.status());
+
+  // The camera needs the image size: a source that knows its camera says it; otherwise the first
+  // frame is read for it and replayed. (Synthetic sources render on the sending thread only: their
+  // EGL context stays on one thread.)
+  std::optional<marrt::client::SourceFrame> first;
+  cv::Size size;
+  if (auto known = (*source)->intrinsics()) {
+    size = cv::Size(known->width, known->height);
+  } else {
+    auto peeked = (*source)->Next();
+    if (!peeked.ok()) return Fail(peeked.status());
+    if (!peeked->has_value()) return Fail(absl::InvalidArgumentError("--source yields no frames"));
+    first = std::move(**peeked);
+    size = first->image.size();
+  }
+  auto camera = ResolveCamera(**source, size.width, size.height);
+  if (!camera.ok()) return Fail(camera.status());
+  if (camera->width != size.width || camera->height != size.height) {
+    return Fail(absl::InvalidArgumentError(absl::StrFormat("the calibration is for %dx%d but the source gives %dx%d",
+                                                           camera->width, camera->height, size.width, size.height)));
+  }
+
+  marrt::client::TrackClientOptions options;
+  options.fps = absl::GetFlag(FLAGS_fps);
+  options.max_rate = absl::GetFlag(FLAGS_max_rate);
+  auto encoding = marrt::client::ParseFrameEncoding(absl::GetFlag(FLAGS_encoding));
+  if (!encoding.ok()) return Fail(encoding.status());
+  options.encoder.encoding = *encoding;
+  options.encoder.jpeg_quality = absl::GetFlag(FLAGS_jpeg_quality);
+  options.session_id = absl::GetFlag(FLAGS_session);
+  options.camera_id = absl::GetFlag(FLAGS_camera_id);
+  options.send_features = absl::GetFlag(FLAGS_features);
+  options.connect_timeout_s = absl::GetFlag(FLAGS_connect_timeout);
+  if (absl::Status st = options.Check(); !st.ok()) return Fail(st);
+
+  auto recorder = marrt::client::RunRecorder::Create(absl::GetFlag(FLAGS_out));
+  if (!recorder.ok()) return Fail(recorder.status());
+  if (auto gt = (*source)->ground_truth()) {
+    if (absl::Status st = (*recorder)->WriteGroundTruth(*gt); !st.ok()) return Fail(st);
+  }
+
+  auto channel = marrt::client::ConnectToServer(absl::GetFlag(FLAGS_server), options.connect_timeout_s);
+  if (!channel.ok()) return Fail(channel.status());
+
+  // Replays the frame read for the size, then the rest.
+  class Replay final : public marrt::client::FrameSource {
+   public:
+    Replay(std::optional<marrt::client::SourceFrame> first, marrt::client::FrameSource* rest)
+        : first_(std::move(first)), rest_(rest) {}
+    absl::StatusOr<std::optional<marrt::client::SourceFrame>> Next() override {
+      if (first_) return std::exchange(first_, std::nullopt);
+      return rest_->Next();
+    }
+    int size_hint() const override { return rest_->size_hint(); }
+    std::string description() const override { return rest_->description(); }
+
+   private:
+    std::optional<marrt::client::SourceFrame> first_;
+    marrt::client::FrameSource* rest_;
+  } replay(std::move(first), source->get());
+
+  const bool quiet = absl::GetFlag(FLAGS_quiet);
+  const int total = (*source)->size_hint();
+  std::fprintf(stderr, "marrt-client: %s -> %s (%dx%d, fx %.1f)\n", (*source)->description().c_str(),
+               absl::GetFlag(FLAGS_server).c_str(), camera->width, camera->height, camera->fx);
+  marrt::Stopwatch progress_clock;
+  double last_print = -1.0;
+  absl::Status record_status;
+  marrt::client::TrackClient client(*channel, options);
+  auto summary = client.Run(&replay, *camera, [&](const marrt::v1::TrackResponse& r) {
+    if (absl::Status st = (*recorder)->Record(r); !st.ok() && record_status.ok()) record_status = st;
+    if (r.has_error() && !r.error().message().empty()) {
+      std::fprintf(stderr, "\nframe %llu: %s\n", static_cast<unsigned long long>(r.frame_index()),
+                   r.error().message().c_str());
+    }
+    const double now = progress_clock.ElapsedSeconds();
+    if (!quiet && (now - last_print > 0.5 || static_cast<int>(r.frame_index()) + 1 == total)) {
+      last_print = now;
+      const auto& c = (*recorder)->last().counts();
+      std::fprintf(stderr, "\r[%4d/%d] %-13s features %4u inliers %4u map %5u  %5.1f fps   ",
+                   (*recorder)->frame_responses(), total,
+                   marrt::v1::TrackingState_Name((*recorder)->last().state()).substr(15).c_str(), c.features(),
+                   c.inliers(), c.map_points(), (*recorder)->frame_responses() / std::max(now, 1e-6));
+    }
+  });
+  if (!quiet) std::fprintf(stderr, "\n");
+  if (!summary.ok()) return Fail(summary.status());
+  if (!record_status.ok()) return Fail(record_status);
+  if (absl::Status st = (*recorder)->Finish(summary->wall_s, summary->frames_sent); !st.ok()) return Fail(st);
+  std::printf("session %s\n%s", summary->session_id.c_str(),
+              (*recorder)->SummaryText(summary->wall_s, summary->frames_sent).c_str());
+  if (!absl::GetFlag(FLAGS_out).empty()) std::printf("wrote %s/{poses.tum,frames.jsonl,summary.json}\n", absl::GetFlag(FLAGS_out).c_str());
+  return 0;
+}

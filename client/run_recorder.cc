@@ -1,0 +1,131 @@
+#include "client/run_recorder.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+
+#include <google/protobuf/util/json_util.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace marrt::client {
+namespace {
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+  return v[i];
+}
+
+std::string StateName(v1::TrackingState s) {
+  std::string name = v1::TrackingState_Name(s);
+  const std::string prefix = "TRACKING_STATE_";
+  return name.rfind(prefix, 0) == 0 ? name.substr(prefix.size()) : name;
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<RunRecorder>> RunRecorder::Create(const std::string& out_dir) {
+  std::unique_ptr<RunRecorder> r(new RunRecorder(out_dir));
+  if (out_dir.empty()) return r;
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) return absl::UnavailableError(absl::StrCat("--out ", out_dir, ": ", ec.message()));
+  r->poses_.open(out_dir + "/poses.tum");
+  r->frames_.open(out_dir + "/frames.jsonl");
+  if (!r->poses_ || !r->frames_) return absl::UnavailableError(absl::StrCat("--out ", out_dir, ": cannot write files"));
+  r->poses_ << "# timestamp tx ty tz qx qy qz qw (world_from_cam)\n";
+  return r;
+}
+
+absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
+  const bool is_frame = response.state() != v1::TRACKING_STATE_UNSPECIFIED;
+  if (!is_frame) return absl::OkStatus();
+  ++frame_responses_;
+  ++state_counts_[StateName(response.state())];
+  last_ = response;
+  double total = 0.0;
+  for (const v1::StageTiming& t : response.timings()) {
+    if (!stage_ms_.count(t.stage())) stage_order_.push_back(t.stage());
+    stage_ms_[t.stage()].push_back(t.micros() / 1000.0);
+    total += t.micros() / 1000.0;
+  }
+  if (response.timings_size() > 0) total_ms_.push_back(total);
+  if (response.has_pose()) {
+    ++with_pose_;
+    if (!first_pose_time_) first_pose_time_ = response.timestamp_s();
+    if (poses_.is_open()) {
+      const auto& q = response.world_from_cam().rotation();
+      const auto& t = response.world_from_cam().translation();
+      StampedPose pose{response.timestamp_s(),
+                       Rigid3d(Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()), Eigen::Vector3d(t.x(), t.y(), t.z()))};
+      poses_ << FormatTumLine(pose) << '\n';
+    }
+  }
+  if (frames_.is_open()) {
+    v1::TrackResponse copy = response;
+    copy.clear_composite();
+    copy.clear_depth();
+    std::string json;
+    google::protobuf::util::JsonPrintOptions options;
+    options.preserve_proto_field_names = true;
+    options.always_print_primitive_fields = true;
+    if (!google::protobuf::util::MessageToJsonString(copy, &json, options).ok()) {
+      return absl::InternalError("cannot format a response as JSON");
+    }
+    frames_ << json << '\n';
+  }
+  return absl::OkStatus();
+}
+
+absl::Status RunRecorder::WriteGroundTruth(const Trajectory& ground_truth) {
+  if (out_dir_.empty()) return absl::OkStatus();
+  return WriteTumTrajectory(out_dir_ + "/groundtruth.tum", ground_truth);
+}
+
+std::string RunRecorder::SummaryText(double wall_s, int frames_sent) const {
+  std::string s = absl::StrFormat("frames sent %d, answered %d, with a pose %d (%.1f%%), %.1f frames/s\n", frames_sent,
+                                  frame_responses_, with_pose_,
+                                  frame_responses_ ? 100.0 * with_pose_ / frame_responses_ : 0.0,
+                                  wall_s > 0 ? frame_responses_ / wall_s : 0.0);
+  absl::StrAppend(&s, "states:");
+  for (const auto& [state, n] : state_counts_) absl::StrAppend(&s, " ", state, "=", n);
+  absl::StrAppend(&s, "\n");
+  absl::StrAppend(&s, absl::StrFormat("%-12s %8s %8s %8s %7s\n", "stage", "median", "p90", "max", "frames"));
+  auto row = [&](const std::string& name, const std::vector<double>& v) {
+    absl::StrAppend(&s, absl::StrFormat("%-12s %6.2fms %6.2fms %6.2fms %7d\n", name, Percentile(v, 0.5),
+                                        Percentile(v, 0.9), Percentile(v, 1.0), static_cast<int>(v.size())));
+  };
+  for (const std::string& stage : stage_order_) row(stage, stage_ms_.at(stage));
+  row("total", total_ms_);
+  return s;
+}
+
+absl::Status RunRecorder::Finish(double wall_s, int frames_sent) {
+  if (out_dir_.empty()) return absl::OkStatus();
+  poses_.close();
+  frames_.close();
+  std::ofstream out(out_dir_ + "/summary.json");
+  out << "{\"frames_sent\": " << frames_sent << ", \"frame_responses\": " << frame_responses_
+      << ", \"with_pose\": " << with_pose_ << ", \"wall_s\": " << wall_s
+      << ", \"fps\": " << (wall_s > 0 ? frame_responses_ / wall_s : 0.0);
+  if (first_pose_time_) out << ", \"first_pose_timestamp_s\": " << *first_pose_time_;
+  out << ", \"states\": {";
+  bool first = true;
+  for (const auto& [state, n] : state_counts_) {
+    out << (first ? "" : ", ") << '"' << state << "\": " << n;
+    first = false;
+  }
+  out << "}, \"stage_median_ms\": {";
+  first = true;
+  for (const std::string& stage : stage_order_) {
+    out << (first ? "" : ", ") << '"' << stage << "\": " << Percentile(stage_ms_.at(stage), 0.5);
+    first = false;
+  }
+  out << "}, \"total_median_ms\": " << Percentile(total_ms_, 0.5) << "}\n";
+  return out ? absl::OkStatus() : absl::DataLossError("cannot write summary.json");
+}
+
+}  // namespace marrt::client

@@ -1,0 +1,53 @@
+// Records a run's responses for the user: `poses.tum` (world_from_cam of every frame with a
+// pose), `frames.jsonl` (every frame response, all fields except images), `groundtruth.tum` when
+// the source has ground truth, and `summary.json`; plus the running counts behind the progress
+// line and the end-of-run summary (states, frames per second, per-stage timing medians).
+#pragma once
+
+#include <fstream>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "marrt/v1/marrt.pb.h"
+#include "server/core/util/trajectory_io.h"
+
+namespace marrt::client {
+
+class RunRecorder {
+ public:
+  // `out_dir` empty: nothing is written, only counted.
+  static absl::StatusOr<std::unique_ptr<RunRecorder>> Create(const std::string& out_dir);
+
+  absl::Status Record(const v1::TrackResponse& response);
+  absl::Status WriteGroundTruth(const Trajectory& ground_truth);
+  // Writes summary.json and closes the files.
+  absl::Status Finish(double wall_s, int frames_sent);
+
+  int frame_responses() const { return frame_responses_; }
+  int with_pose() const { return with_pose_; }
+  const std::map<std::string, int>& state_counts() const { return state_counts_; }
+  const v1::TrackResponse& last() const { return last_; }
+
+  // Human-readable summary: states, fps, and a per-stage timing table (median, p90, max in ms).
+  std::string SummaryText(double wall_s, int frames_sent) const;
+
+ private:
+  explicit RunRecorder(std::string out_dir) : out_dir_(std::move(out_dir)) {}
+
+  std::string out_dir_;
+  std::ofstream poses_;
+  std::ofstream frames_;
+  int frame_responses_ = 0;
+  int with_pose_ = 0;
+  std::optional<double> first_pose_time_;
+  std::map<std::string, int> state_counts_;
+  std::vector<std::string> stage_order_;
+  std::map<std::string, std::vector<double>> stage_ms_;
+  std::vector<double> total_ms_;
+  v1::TrackResponse last_;
+};
+
+}  // namespace marrt::client

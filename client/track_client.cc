@@ -1,0 +1,135 @@
+#include "client/track_client.h"
+
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "server/core/util/timing.h"
+
+namespace marrt::client {
+
+absl::Status TrackClientOptions::Check() const {
+  if (!(fps > 0.0 && fps <= 1000.0)) return absl::InvalidArgumentError("--fps must lie in (0, 1000]");
+  if (encoder.jpeg_quality < 1 || encoder.jpeg_quality > 100) {
+    return absl::InvalidArgumentError("--jpeg-quality must lie in [1, 100]");
+  }
+  if (!(connect_timeout_s > 0.0)) return absl::InvalidArgumentError("connect timeout must be positive");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& address, double timeout_s) {
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);
+  std::shared_ptr<grpc::Channel> channel =
+      grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  const auto deadline = std::chrono::system_clock::now() + std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
+  if (!channel->WaitForConnected(deadline)) {
+    return absl::UnavailableError(absl::StrCat("cannot connect to marrt-server at ", address, " within ", timeout_s, " s"));
+  }
+  return channel;
+}
+
+TrackClient::TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOptions options)
+    : channel_(std::move(channel)), options_(std::move(options)) {}
+
+namespace {
+
+v1::TrackRequest OpenRequest(const TrackClientOptions& options, const CameraIntrinsics& camera) {
+  v1::TrackRequest request;
+  v1::SessionOpen* open = request.mutable_open();
+  open->set_session_id(options.session_id);
+  open->set_camera_id(options.camera_id);
+  v1::CameraModel* model = open->mutable_camera();
+  model->set_width(camera.width);
+  model->set_height(camera.height);
+  model->set_fx(camera.fx);
+  model->set_fy(camera.fy);
+  model->set_cx(camera.cx);
+  model->set_cy(camera.cy);
+  for (double d : camera.distortion) model->add_distortion(d);
+  open->mutable_outputs()->set_features(options.send_features);
+  return request;
+}
+
+bool IsFrameResponse(const v1::TrackResponse& r) { return !r.has_started() && !r.has_control() && r.state() != 0; }
+
+}  // namespace
+
+absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const CameraIntrinsics& camera,
+                                               const std::function<void(const v1::TrackResponse&)>& on_response) {
+  if (absl::Status st = options_.Check(); !st.ok()) return st;
+  if (absl::Status st = camera.Check(); !st.ok()) return st;
+  auto stub = v1::Marrt::NewStub(channel_);
+  grpc::ClientContext context;
+  std::unique_ptr<grpc::ClientReaderWriter<v1::TrackRequest, v1::TrackResponse>> stream = stub->Track(&context);
+
+  StreamSummary summary;
+  const Stopwatch wall;
+  std::mutex mu;
+  std::condition_variable answered_cv;
+  int answered = 0;        // frame responses received (guarded by mu)
+  bool reader_done = false;  // guarded by mu
+  absl::Status source_status;  // written by the writer thread only, read after join
+
+  std::thread writer([&] {
+    if (!stream->Write(OpenRequest(options_, camera))) return;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int sent = 0;; ++sent) {
+      absl::StatusOr<std::optional<SourceFrame>> next = source->Next();
+      if (!next.ok()) {
+        source_status = next.status();
+        break;
+      }
+      if (!next->has_value()) break;
+      SourceFrame& frame = **next;
+      if (options_.max_rate) {
+        std::unique_lock<std::mutex> lock(mu);
+        answered_cv.wait(lock, [&] { return answered >= sent || reader_done; });
+        if (reader_done) break;
+      } else {
+        std::this_thread::sleep_until(t0 + std::chrono::duration<double>(sent / options_.fps));
+      }
+      v1::TrackRequest request;
+      v1::Frame* out = request.mutable_frame();
+      out->set_timestamp_s(frame.timestamp_s.value_or(frame.index / options_.fps));
+      out->set_client_sequence(static_cast<uint64_t>(frame.index));
+      if (absl::Status st = EncodeFrame(frame.image, options_.encoder, out); !st.ok()) {
+        source_status = st;
+        break;
+      }
+      if (!stream->Write(request)) break;  // the server ended the stream; Finish() says why
+      summary.frames_sent = sent + 1;
+    }
+    stream->WritesDone();
+  });
+
+  v1::TrackResponse response;
+  while (stream->Read(&response)) {
+    if (response.has_started()) summary.session_id = response.started().session_id();
+    if (IsFrameResponse(response)) {
+      std::lock_guard<std::mutex> lock(mu);
+      ++answered;
+      ++summary.frame_responses;
+    }
+    answered_cv.notify_all();
+    on_response(response);
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    reader_done = true;
+  }
+  answered_cv.notify_all();
+  writer.join();
+  const grpc::Status status = stream->Finish();
+  summary.wall_s = wall.ElapsedSeconds();
+  if (!source_status.ok()) return source_status;
+  if (!status.ok()) {
+    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
+                        absl::StrCat("server: ", status.error_message()));
+  }
+  return summary;
+}
+
+}  // namespace marrt::client

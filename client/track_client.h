@@ -1,0 +1,56 @@
+// Drives one Track stream: opens the session, sends the source's frames (paced at --fps, or as
+// fast as the server answers with --max-rate), and hands every response to a callback as it
+// arrives. Writing runs on its own thread; responses are read on the caller's.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "absl/status/statusor.h"
+#include "client/frame_encoder.h"
+#include "client/frame_source.h"
+#include "marrt/v1/marrt.grpc.pb.h"
+#include "server/core/camera/camera_intrinsics.h"
+
+namespace marrt::client {
+
+struct TrackClientOptions {
+  double fps = 30.0;
+  // Send the next frame as soon as the previous one is answered, instead of pacing at fps.
+  bool max_rate = false;
+  FrameEncoderOptions encoder;
+  std::string session_id;
+  std::string camera_id = "cam0";
+  bool send_features = false;
+  double connect_timeout_s = 10.0;
+  absl::Status Check() const;
+};
+
+struct StreamSummary {
+  int frames_sent = 0;
+  int frame_responses = 0;
+  double wall_s = 0.0;
+  std::string session_id;
+};
+
+class TrackClient {
+ public:
+  TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOptions options);
+
+  // Blocks until the stream ends. An error status is the stream's final gRPC status (e.g. the
+  // server refused the open message) or a source error.
+  absl::StatusOr<StreamSummary> Run(FrameSource* source, const CameraIntrinsics& camera,
+                                    const std::function<void(const v1::TrackResponse&)>& on_response);
+
+ private:
+  std::shared_ptr<grpc::Channel> channel_;
+  TrackClientOptions options_;
+};
+
+// A channel to HOST:PORT, waiting up to `timeout_s` for it to connect.
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& address, double timeout_s);
+
+}  // namespace marrt::client

@@ -1,0 +1,29 @@
+#include "server/core/pipeline/pipeline_options.h"
+#include "server/core/util/field_error.h"
+
+#include "server/core/util/status_macros.h"
+
+namespace marrt {
+
+absl::Status PipelineOptions::Check() const {
+  MARRT_RETURN_IF_ERROR(features.Check());
+  MARRT_RETURN_IF_ERROR(matcher.Check());
+  MARRT_RETURN_IF_ERROR(initializer.Check());
+  MARRT_RETURN_IF_ERROR(pnp.Check());
+  if (!(min_init_parallax_px >= 0.0 && min_init_parallax_px < 1000.0)) {
+    return InvalidField("tracker.min_init_parallax_px", "must lie in [0, 1000)");
+  }
+  if (!(min_init_track_ratio > 0.0 && min_init_track_ratio < 1.0)) {
+    return InvalidField("min_init_track_ratio", "must lie in (0, 1)");
+  }
+  if (!(min_triangulation_parallax_deg > 0.0)) return InvalidField("min_triangulation_parallax_deg", "must be positive");
+  if (!(max_triangulation_reprojection_px > 0.0)) {
+    return InvalidField("max_triangulation_reprojection_px", "must be positive");
+  }
+  if (!(keyframe_tracked_ratio > 0.0 && keyframe_tracked_ratio <= 1.0)) {
+    return InvalidField("keyframe_tracked_ratio", "must lie in (0, 1]");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace marrt

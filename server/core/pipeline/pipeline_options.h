@@ -1,0 +1,38 @@
+// Options of one session's pipeline: one struct per stage, gathered here, with defaults and a
+// Check() that names the bad field. The session's open message maps onto these one to one
+// (server/service/proto_conversion.cc).
+#pragma once
+
+#include <cstdint>
+
+#include "absl/status/status.h"
+#include "server/core/track/feature_extractor.h"
+#include "server/core/track/feature_matcher.h"
+#include "server/core/understand/pnp_estimator.h"
+#include "server/core/understand/two_view_initializer.h"
+
+namespace marrt {
+
+struct PipelineOptions {
+  FeatureExtractorOptions features;
+  FeatureMatcherOptions matcher;
+  TwoViewInitializerOptions initializer;
+  PnpOptions pnp;
+
+  // Median feature displacement from the reference frame before initialisation is tried (DiEst).
+  double min_init_parallax_px = 12.0;
+  // If the reference frame keeps fewer than this fraction of its features, a new reference is taken.
+  double min_init_track_ratio = 0.5;
+  // A new map point is triangulated once its two views see it under at least this angle.
+  double min_triangulation_parallax_deg = 2.0;
+  double max_triangulation_reprojection_px = 2.0;
+  // A keyframe (new features) is made when fewer tracks than this fraction of max_features remain
+  // with a map point.
+  double keyframe_tracked_ratio = 0.6;
+  // Seed of every random choice (the thesis' Randomizer).
+  uint64_t seed = 1;
+
+  absl::Status Check() const;
+};
+
+}  // namespace marrt

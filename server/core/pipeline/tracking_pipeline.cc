@@ -1,0 +1,315 @@
+#include "server/core/pipeline/tracking_pipeline.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "server/core/understand/triangulation.h"
+#include "server/core/util/status_macros.h"
+
+namespace marrt {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// Angle between the viewing rays of two observations, degrees: a cheap bound on the parallax a
+// triangulation would get, used to skip hopeless candidates.
+double RayAngleDeg(const Rigid3d& cam1_from_world, const Eigen::Vector2d& xy1, const Rigid3d& cam2_from_world,
+                   const Eigen::Vector2d& xy2) {
+  const Eigen::Vector3d r1 = cam1_from_world.rotation.conjugate() * xy1.homogeneous();
+  const Eigen::Vector3d r2 = cam2_from_world.rotation.conjugate() * xy2.homogeneous();
+  const double c = std::clamp(r1.normalized().dot(r2.normalized()), -1.0, 1.0);
+  return std::acos(c) * 180.0 / M_PI;
+}
+
+}  // namespace
+
+const char* TrackingStateName(TrackingState state) {
+  switch (state) {
+    case TrackingState::kInitializing: return "INITIALIZING";
+    case TrackingState::kTracking: return "TRACKING";
+    case TrackingState::kLost: return "LOST";
+    case TrackingState::kNewMap: return "NEW_MAP";
+  }
+  return "UNKNOWN";
+}
+
+absl::StatusOr<std::unique_ptr<TrackingPipeline>> TrackingPipeline::Create(const CameraIntrinsics& intrinsics,
+                                                                           const PipelineOptions& options) {
+  MARRT_RETURN_IF_ERROR(intrinsics.Check());
+  MARRT_RETURN_IF_ERROR(options.Check());
+  return std::unique_ptr<TrackingPipeline>(new TrackingPipeline(intrinsics, options));
+}
+
+TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const PipelineOptions& options)
+    : options_(options),
+      rectifier_(intrinsics),
+      focal_px_(0.5 * (intrinsics.fx + intrinsics.fy)),
+      extractor_(options.features),
+      matcher_(options.matcher),
+      initializer_([&] {
+        TwoViewInitializerOptions o = options.initializer;
+        o.seed = options.seed;
+        return o;
+      }()),
+      pnp_(options.pnp) {}
+
+void TrackingPipeline::Reset() {
+  initialized_ = false;
+  have_reference_ = false;
+  after_loss_ = false;
+  ref_from_world_ = Rigid3d();
+  cam_from_world_ = Rigid3d();
+  last_median_depth_ = 0.0;
+  prev_pyramid_ = ImagePyramid();
+  tracks_.clear();
+  points_world_.clear();
+  keyframes_ = 0;
+}
+
+FrameReport TrackingPipeline::Process(const cv::Mat& gray, double /*timestamp_s*/) {
+  FrameReport report;
+  ImagePyramid pyramid;
+  {
+    ScopedStageTimer t(&report.timings, "pyramid");
+    pyramid = matcher_.BuildPyramid(gray);
+  }
+  if (!prev_pyramid_.empty()) TrackFeatures(pyramid, &report);
+  prev_pyramid_ = std::move(pyramid);
+
+  if (!initialized_) {
+    if (!have_reference_) {
+      StartReference(gray, &report);
+    } else {
+      TryInitialize(gray, &report);
+    }
+  } else {
+    TrackPose(gray, &report);
+  }
+  FillCounts(&report);
+  return report;
+}
+
+void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* report) {
+  ScopedStageTimer t(&report->timings, "feam");
+  std::vector<cv::Point2f> prev(tracks_.size()), cur;
+  for (size_t i = 0; i < tracks_.size(); ++i) prev[i] = tracks_[i].pixel;
+  std::vector<unsigned char> ok;
+  matcher_.Track(prev_pyramid_, pyramid, prev, &cur, &ok);
+  size_t kept = 0;
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    if (!ok[i]) {
+      if (tracks_[i].point_id != 0) points_world_.erase(tracks_[i].point_id);
+      continue;
+    }
+    tracks_[kept] = tracks_[i];
+    tracks_[kept].pixel = cur[i];
+    ++kept;
+  }
+  tracks_.resize(kept);
+  report->tracked = static_cast<int>(kept);
+}
+
+void TrackingPipeline::StartReference(const cv::Mat& gray, FrameReport* report) {
+  for (const Track& tr : tracks_) {
+    if (tr.point_id != 0) points_world_.erase(tr.point_id);
+  }
+  tracks_.clear();
+  AddFeatures(gray, /*posed=*/false, report);
+  for (Track& tr : tracks_) tr.ref_pixel = tr.pixel;
+  reference_features_ = static_cast<int>(tracks_.size());
+  have_reference_ = reference_features_ >= options_.initializer.min_correspondences;
+  report->state = after_loss_ ? TrackingState::kLost : TrackingState::kInitializing;
+  report->note = have_reference_ ? "reference frame taken; waiting for parallax"
+                                 : absl::StrCat("only ", reference_features_, " features on the reference frame");
+}
+
+void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
+  report->state = after_loss_ ? TrackingState::kLost : TrackingState::kInitializing;
+  if (static_cast<int>(tracks_.size()) < options_.initializer.min_correspondences ||
+      tracks_.size() < options_.min_init_track_ratio * reference_features_) {
+    StartReference(gray, report);
+    report->note = "reference frame lost its features; took a new one";
+    return;
+  }
+  std::vector<double> displacement;
+  displacement.reserve(tracks_.size());
+  for (const Track& tr : tracks_) displacement.push_back(cv::norm(tr.pixel - tr.ref_pixel));
+  const double median_px = Median(displacement);
+  if (median_px < options_.min_init_parallax_px) {
+    report->note = absl::StrCat("waiting for parallax: median displacement ", median_px, " px");
+    return;
+  }
+
+  TwoViewResult two_view;
+  std::vector<cv::Point2f> ref_px(tracks_.size()), cur_px(tracks_.size());
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    ref_px[i] = tracks_[i].ref_pixel;
+    cur_px[i] = tracks_[i].pixel;
+  }
+  std::vector<Eigen::Vector2d> ref_xy, cur_xy;
+  {
+    ScopedStageTimer t(&report->timings, "init");
+    rectifier_.ToNormalized(ref_px, &ref_xy);
+    rectifier_.ToNormalized(cur_px, &cur_xy);
+    two_view = initializer_.Initialize(ref_xy, cur_xy, focal_px_);
+  }
+  if (!two_view.success) {
+    report->note = absl::StrCat("initialisation refused: ", two_view.reason);
+    return;
+  }
+
+  // Scale: 1 for the first map; after a loss, carried over from the scene depth so the chained
+  // trajectory keeps roughly the same units.
+  double scale = 1.0;
+  if (after_loss_ && last_median_depth_ > 0.0) {
+    std::vector<double> depths;
+    for (const auto& x : two_view.points_ref) depths.push_back(x.z());
+    const double d = Median(depths);
+    if (d > 0.0) scale = last_median_depth_ / d;
+  }
+  const Rigid3d world_from_ref = ref_from_world_.Inverse();
+  Rigid3d cur_from_ref = two_view.cur_from_ref;
+  cur_from_ref.translation *= scale;
+
+  std::vector<uint64_t> new_ids(tracks_.size(), 0);
+  for (size_t k = 0; k < two_view.point_indices.size(); ++k) {
+    const uint64_t id = next_point_id_++;
+    points_world_[id] = world_from_ref * (scale * two_view.points_ref[k]);
+    new_ids[two_view.point_indices[k]] = id;
+  }
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    Track& tr = tracks_[i];
+    tr.point_id = new_ids[i];
+    // Unmatched tracks keep their reference observation as their birth: the longest baseline.
+    tr.birth_xy = ref_xy[i];
+    tr.birth_cam_from_world = ref_from_world_;
+    tr.birth_posed = true;
+  }
+  cam_from_world_ = cur_from_ref * ref_from_world_;
+  initialized_ = true;
+  keyframes_ += 2;
+  report->state = after_loss_ ? TrackingState::kNewMap : TrackingState::kTracking;
+  report->note = absl::StrCat("initialised: ", two_view.inliers, " inliers, median parallax ",
+                              two_view.median_parallax_deg, " deg");
+  after_loss_ = false;
+  report->has_pose = true;
+  report->world_from_cam = cam_from_world_.Inverse();
+  report->inliers = two_view.inliers;
+  report->keyframe = true;
+  AddFeatures(gray, /*posed=*/true, report);
+}
+
+void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
+  std::vector<size_t> with_point;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<cv::Point2f> pixels;
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    if (tracks_[i].point_id == 0) continue;
+    with_point.push_back(i);
+    points.push_back(points_world_.at(tracks_[i].point_id));
+    pixels.push_back(tracks_[i].pixel);
+  }
+  PnpResult pnp;
+  {
+    ScopedStageTimer t(&report->timings, "pnp");
+    std::vector<Eigen::Vector2d> xy;
+    rectifier_.ToNormalized(pixels, &xy);
+    pnp = pnp_.Estimate(points, xy, focal_px_);
+  }
+  if (!pnp.success) {
+    // Lost: remember the scene depth, then re-initialise from the last known pose.
+    std::vector<double> depths;
+    for (const auto& x : points) depths.push_back((cam_from_world_ * x).z());
+    last_median_depth_ = Median(depths);
+    ref_from_world_ = cam_from_world_;
+    initialized_ = false;
+    after_loss_ = true;
+    StartReference(gray, report);
+    report->state = TrackingState::kLost;
+    report->note = absl::StrCat("tracking lost: ", pnp.reason);
+    return;
+  }
+  cam_from_world_ = pnp.cam_from_world;
+  report->state = TrackingState::kTracking;
+  report->has_pose = true;
+  report->world_from_cam = cam_from_world_.Inverse();
+  report->inliers = static_cast<int>(pnp.inliers.size());
+
+  // Tracks whose point disagrees with the pose are mismatches: drop them.
+  std::vector<unsigned char> inlier(with_point.size(), 0);
+  for (int k : pnp.inliers) inlier[k] = 1;
+  std::vector<unsigned char> drop(tracks_.size(), 0);
+  for (size_t k = 0; k < with_point.size(); ++k) {
+    if (!inlier[k]) drop[with_point[k]] = 1;
+  }
+  size_t kept = 0;
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    if (drop[i]) {
+      points_world_.erase(tracks_[i].point_id);
+      continue;
+    }
+    tracks_[kept++] = tracks_[i];
+  }
+  tracks_.resize(kept);
+
+  TriangulateNewPoints(report);
+
+  int with_points = 0;
+  for (const Track& tr : tracks_) with_points += tr.point_id != 0;
+  if (with_points < options_.keyframe_tracked_ratio * options_.features.max_features) {
+    AddFeatures(gray, /*posed=*/true, report);
+    report->keyframe = true;
+    ++keyframes_;
+  }
+}
+
+void TrackingPipeline::TriangulateNewPoints(FrameReport* report) {
+  ScopedStageTimer t(&report->timings, "triangulate");
+  TriangulationChecks checks;
+  checks.min_parallax_deg = options_.min_triangulation_parallax_deg;
+  checks.max_reprojection_norm = options_.max_triangulation_reprojection_px / focal_px_;
+  for (Track& tr : tracks_) {
+    if (tr.point_id != 0 || !tr.birth_posed) continue;
+    const Eigen::Vector2d xy = rectifier_.ToNormalized(tr.pixel);
+    if (RayAngleDeg(tr.birth_cam_from_world, tr.birth_xy, cam_from_world_, xy) < options_.min_triangulation_parallax_deg) {
+      continue;
+    }
+    const auto x = TriangulateChecked(tr.birth_cam_from_world, cam_from_world_, tr.birth_xy, xy, checks);
+    if (!x) continue;
+    tr.point_id = next_point_id_++;
+    points_world_[tr.point_id] = *x;
+  }
+}
+
+void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport* report) {
+  ScopedStageTimer t(&report->timings, "feex");
+  std::vector<cv::Point2f> existing(tracks_.size());
+  for (size_t i = 0; i < tracks_.size(); ++i) existing[i] = tracks_[i].pixel;
+  const std::vector<cv::Point2f> fresh = extractor_.Detect(gray, existing);
+  std::vector<Eigen::Vector2d> xy;
+  rectifier_.ToNormalized(fresh, &xy);
+  for (size_t i = 0; i < fresh.size(); ++i) {
+    Track tr;
+    tr.pixel = fresh[i];
+    tr.ref_pixel = fresh[i];
+    tr.birth_xy = xy[i];
+    tr.birth_cam_from_world = cam_from_world_;
+    tr.birth_posed = posed;
+    tracks_.push_back(tr);
+  }
+}
+
+void TrackingPipeline::FillCounts(FrameReport* report) const {
+  report->features = static_cast<int>(tracks_.size());
+  report->map_points = static_cast<int>(points_world_.size());
+  report->keyframes = keyframes_;
+  report->tracks.resize(tracks_.size());
+  for (size_t i = 0; i < tracks_.size(); ++i) report->tracks[i] = {tracks_[i].pixel, tracks_[i].point_id};
+}
+
+}  // namespace marrt

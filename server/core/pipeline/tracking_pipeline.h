@@ -1,0 +1,124 @@
+// One session's monocular tracking pipeline (thesis chapter 4: Pre-processor → Tracker → Scene
+// Understander), frame in, pose out. It composes the stages, each behind its own interface and
+// timed per frame:
+//   pyramid (ICon/IGraC: image pyramid with gradients) → feam (KLT, forward-backward checked)
+//   → init (two-view E + triangulation, while initialising) or pnp (robust PnP + LM refinement)
+//   → triangulate (new map points from tracks with enough parallax) → feex (new corners at keyframes).
+// Every pose is in the world frame of the first initialised reference camera (OCoST), with the
+// first baseline of length 1 unless a metric reference says otherwise.
+//
+// Not thread-safe: a session runs its pipeline on one worker thread.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "absl/status/statusor.h"
+#include "server/core/camera/camera_intrinsics.h"
+#include "server/core/camera/point_rectifier.h"
+#include "server/core/pipeline/pipeline_options.h"
+#include "server/core/track/feature_extractor.h"
+#include "server/core/track/feature_matcher.h"
+#include "server/core/understand/pnp_estimator.h"
+#include "server/core/understand/two_view_initializer.h"
+#include "server/core/util/rigid3.h"
+#include "server/core/util/timing.h"
+
+namespace marrt {
+
+enum class TrackingState {
+  kInitializing,
+  kTracking,
+  kLost,
+  // Tracking restarted after a loss with a new map chained to the last known pose; its scale is
+  // carried over from the scene depth, so it is approximate until relocalisation exists.
+  kNewMap,
+};
+
+const char* TrackingStateName(TrackingState state);
+
+struct TrackedFeature {
+  cv::Point2f pixel;
+  uint64_t point_id = 0;  // 0: no map point yet
+};
+
+// What the pipeline decided for one frame, and how long each stage took.
+struct FrameReport {
+  TrackingState state = TrackingState::kInitializing;
+  std::string note;  // why initialisation waits or tracking was lost
+  bool has_pose = false;
+  Rigid3d world_from_cam;
+  bool keyframe = false;
+  bool scale_is_metric = false;
+  int features = 0;  // features on this frame after detection
+  int tracked = 0;   // features carried over from the previous frame
+  int inliers = 0;
+  int map_points = 0;
+  int keyframes = 0;
+  StageTimings timings;
+  std::vector<TrackedFeature> tracks;
+};
+
+class TrackingPipeline {
+ public:
+  static absl::StatusOr<std::unique_ptr<TrackingPipeline>> Create(const CameraIntrinsics& intrinsics,
+                                                                   const PipelineOptions& options);
+
+  // `gray` is an 8-bit image of the session's size (the caller validates it).
+  FrameReport Process(const cv::Mat& gray, double timestamp_s);
+
+  // Drops the map; the next frame starts initialisation from scratch in a fresh world frame.
+  void Reset();
+
+  const CameraIntrinsics& intrinsics() const { return rectifier_.intrinsics(); }
+
+ private:
+  struct Track {
+    cv::Point2f pixel;               // in the current frame
+    cv::Point2f ref_pixel;           // in the initialisation reference frame
+    Eigen::Vector2d birth_xy;        // normalised, in the frame the track was born in
+    Rigid3d birth_cam_from_world;    // that frame's pose, once known
+    bool birth_posed = false;
+    uint64_t point_id = 0;
+  };
+
+  TrackingPipeline(const CameraIntrinsics& intrinsics, const PipelineOptions& options);
+
+  void TrackFeatures(const ImagePyramid& pyramid, FrameReport* report);
+  void StartReference(const cv::Mat& gray, FrameReport* report);
+  void TryInitialize(const cv::Mat& gray, FrameReport* report);
+  void TrackPose(const cv::Mat& gray, FrameReport* report);
+  void TriangulateNewPoints(FrameReport* report);
+  void AddFeatures(const cv::Mat& gray, bool posed, FrameReport* report);
+  void FillCounts(FrameReport* report) const;
+  void EraseTrack(size_t index);
+
+  PipelineOptions options_;
+  PointRectifier rectifier_;
+  double focal_px_;
+  FeatureExtractor extractor_;
+  FeatureMatcher matcher_;
+  TwoViewInitializer initializer_;
+  PnpEstimator pnp_;
+
+  bool initialized_ = false;
+  bool have_reference_ = false;
+  bool after_loss_ = false;
+  int reference_features_ = 0;
+  Rigid3d ref_from_world_;   // pose of the reference frame when re-initialising after a loss
+  double last_median_depth_ = 0.0;
+  Rigid3d cam_from_world_;   // pose of the last frame with a pose
+  ImagePyramid prev_pyramid_;
+  std::vector<Track> tracks_;
+  std::unordered_map<uint64_t, Eigen::Vector3d> points_world_;
+  uint64_t next_point_id_ = 1;
+  int keyframes_ = 0;
+};
+
+}  // namespace marrt

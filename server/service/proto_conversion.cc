@@ -1,0 +1,283 @@
+#include "server/service/proto_conversion.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "server/core/util/field_error.h"
+#include "server/core/util/status_macros.h"
+#include "server/ingest/image_decoder.h"
+
+namespace marrt {
+namespace {
+
+// Re-roots an error from a core Check() ("camera.fx") under a proto path ("open.camera.fx").
+absl::Status UnderField(const std::string& prefix, const absl::Status& status) {
+  if (status.ok()) return status;
+  const std::string field = ErrorField(status);
+  if (field.empty()) return FieldError(status.code(), prefix, status.message());
+  std::string message(status.message());
+  const std::string head = field + ": ";
+  if (message.rfind(head, 0) == 0) message = message.substr(head.size());
+  return FieldError(status.code(), absl::StrCat(prefix, ".", field), message);
+}
+
+absl::Status NotServed(const std::string& field, const std::string& what) {
+  return UnimplementedField(field, absl::StrCat(what, " is not served by this server yet"));
+}
+
+absl::Status ApplyTrackerOptions(const v1::TrackerOptions& in, PipelineOptions* out) {
+  if (in.has_max_features()) out->features.max_features = static_cast<int>(std::min<uint32_t>(in.max_features(), 1u << 20));
+  if (in.has_min_feature_distance_px()) out->features.min_distance_px = in.min_feature_distance_px();
+  if (in.has_min_init_parallax_px()) out->min_init_parallax_px = in.min_init_parallax_px();
+  if (in.has_klt_window_px()) out->matcher.window_px = static_cast<int>(std::min<uint32_t>(in.klt_window_px(), 1u << 20));
+  if (in.has_klt_levels()) out->matcher.levels = static_cast<int>(std::min<uint32_t>(in.klt_levels(), 1u << 20));
+  if (in.detector() != v1::FEATURE_DETECTOR_DEFAULT && in.detector() != v1::FEATURE_DETECTOR_SHI_TOMASI) {
+    return NotServed("open.options.tracker.detector", absl::StrCat("detector ", v1::FeatureDetector_Name(in.detector())));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ApplyEstimatorOptions(const v1::EstimatorOptions& in, PipelineOptions* out) {
+  const std::string p = "open.options.estimator";
+  if (in.scheme() != v1::ROBUST_SCHEME_DEFAULT && in.scheme() != v1::ROBUST_SCHEME_RANSAC) {
+    return NotServed(p + ".scheme", absl::StrCat("scheme ", v1::RobustScheme_Name(in.scheme())));
+  }
+  if (in.sampler() != v1::SAMPLER_DEFAULT && in.sampler() != v1::SAMPLER_UNIFORM) {
+    return NotServed(p + ".sampler", absl::StrCat("sampler ", v1::SamplerKind_Name(in.sampler())));
+  }
+  if (in.has_hypotheses()) return NotServed(p + ".hypotheses", "a fixed hypothesis count (preemptive schemes)");
+  if (in.has_block_size()) return NotServed(p + ".block_size", "preemption block size");
+  if (in.block_sizes_size() > 0) return NotServed(p + ".block_sizes", "a BRUMA block schedule");
+  if (in.has_rejection_factor()) return NotServed(p + ".rejection_factor", "the BRUMA rejection factor");
+  if (in.has_time_budget_ms()) return NotServed(p + ".time_budget_ms", "the time-budget scheme");
+  if (in.has_inlier_threshold_px()) {
+    if (!std::isfinite(in.inlier_threshold_px()) || in.inlier_threshold_px() <= 0.0) {
+      return InvalidField(p + ".inlier_threshold_px", "must be a positive number");
+    }
+    // Two-view Sampson threshold; PnP reprojection is a distance, not a Sampson error: twice it.
+    out->initializer.ransac_threshold_px = in.inlier_threshold_px();
+    out->pnp.reprojection_px = 2.0 * in.inlier_threshold_px();
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckPreprocessOptions(const v1::PreprocessOptions& in) {
+  const std::string p = "open.options.preprocess";
+  if (in.has_undistort_frames()) return NotServed(p + ".undistort_frames", "whole-frame undistortion (RaR)");
+  if (in.has_equalize_histogram()) return NotServed(p + ".equalize_histogram", "histogram equalisation (HEqual)");
+  if (in.has_clahe()) return NotServed(p + ".clahe", "CLAHE (HEqual)");
+  if (in.has_drop_blurred()) return NotServed(p + ".drop_blurred", "blur-based frame dropping (ShaCal/FraDe)");
+  if (in.has_detect_shot_boundaries()) return NotServed(p + ".detect_shot_boundaries", "shot boundary detection (ShoBouD)");
+  if (in.deinterlace() != v1::DEINTERLACE_DEFAULT) return NotServed(p + ".deinterlace", "deinterlacing (ViDein)");
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults) {
+  SessionConfig config;
+  config.session_id = open.session_id();
+  config.camera_id = open.camera_id().empty() ? "cam0" : open.camera_id();
+  if (config.session_id.size() > 128) return InvalidField("open.session_id", "is longer than 128 characters");
+  if (config.camera_id.size() > 128) return InvalidField("open.camera_id", "is longer than 128 characters");
+
+  if (!open.calibration_name().empty()) {
+    return NotServed("open.calibration_name", "a stored calibration (Calibrate rpc)");
+  }
+  if (!open.has_camera()) return InvalidField("open.camera", "is required (intrinsics and image size)");
+  const v1::CameraModel& cam = open.camera();
+  config.intrinsics.width = static_cast<int>(std::min<uint32_t>(cam.width(), 1u << 20));
+  config.intrinsics.height = static_cast<int>(std::min<uint32_t>(cam.height(), 1u << 20));
+  config.intrinsics.fx = cam.fx();
+  config.intrinsics.fy = cam.fy();
+  config.intrinsics.cx = cam.cx();
+  config.intrinsics.cy = cam.cy();
+  config.intrinsics.distortion.assign(cam.distortion().begin(), cam.distortion().end());
+  MARRT_RETURN_IF_ERROR(UnderField("open", config.intrinsics.Check()));
+
+  if (open.outputs().depth().enabled()) return NotServed("open.outputs.depth", "depth output (DeEst)");
+  if (open.outputs().composite().enabled()) return NotServed("open.outputs.composite", "composited frames (Inserter)");
+  config.send_features = open.outputs().features();
+  if (open.models_size() > 0) return NotServed("open.models", "virtual model insertion (Register)");
+  if (open.anchors_size() > 0) return NotServed("open.anchors", "anchors (Register)");
+
+  config.pipeline = defaults;
+  MARRT_RETURN_IF_ERROR(ApplyTrackerOptions(open.options().tracker(), &config.pipeline));
+  MARRT_RETURN_IF_ERROR(ApplyEstimatorOptions(open.options().estimator(), &config.pipeline));
+  MARRT_RETURN_IF_ERROR(CheckPreprocessOptions(open.options().preprocess()));
+  if (open.options().has_seed()) config.pipeline.seed = open.options().seed();
+  MARRT_RETURN_IF_ERROR(UnderField("open.options", config.pipeline.Check()));
+  return config;
+}
+
+namespace {
+
+absl::StatusOr<PixelFormat> PixelFormatFromProto(v1::PixelFormat f) {
+  switch (f) {
+    case v1::PIXEL_FORMAT_GRAY8: return PixelFormat::kGray8;
+    case v1::PIXEL_FORMAT_RGB8: return PixelFormat::kRgb8;
+    case v1::PIXEL_FORMAT_BGR8: return PixelFormat::kBgr8;
+    case v1::PIXEL_FORMAT_NV12: return PixelFormat::kNv12;
+    case v1::PIXEL_FORMAT_YUYV: return PixelFormat::kYuyv;
+    case v1::PIXEL_FORMAT_BAYER_RGGB8: return PixelFormat::kBayerRggb8;
+    case v1::PIXEL_FORMAT_BAYER_BGGR8: return PixelFormat::kBayerBggr8;
+    case v1::PIXEL_FORMAT_BAYER_GRBG8: return PixelFormat::kBayerGrbg8;
+    case v1::PIXEL_FORMAT_BAYER_GBRG8: return PixelFormat::kBayerGbrg8;
+    default: return InvalidField("frame.raw.format", absl::StrCat("unknown pixel format ", static_cast<int>(f)));
+  }
+}
+
+absl::StatusOr<RawImageView> RawView(const v1::RawImage& raw) {
+  RawImageView view;
+  MARRT_ASSIGN_OR_RETURN(view.format, PixelFormatFromProto(raw.format()));
+  view.width = static_cast<int>(std::min<uint32_t>(raw.width(), 1u << 30));
+  view.height = static_cast<int>(std::min<uint32_t>(raw.height(), 1u << 30));
+  view.stride = static_cast<int>(std::min<uint32_t>(raw.stride(), 1u << 30));
+  view.data = reinterpret_cast<const uint8_t*>(raw.data().data());
+  view.size = raw.data().size();
+  return view;
+}
+
+absl::StatusOr<ImageCodec> CodecFromProto(v1::ImageEncoding e) {
+  switch (e) {
+    case v1::IMAGE_ENCODING_JPEG: return ImageCodec::kJpeg;
+    case v1::IMAGE_ENCODING_PNG: return ImageCodec::kPng;
+    default: return InvalidField("frame.encoded.encoding", "must be JPEG or PNG");
+  }
+}
+
+absl::Status CheckSize(int width, int height, const CameraIntrinsics& camera, const std::string& field) {
+  if (width != camera.width || height != camera.height) {
+    return InvalidField(field, absl::StrCat("image is ", width, "x", height, " but the session's camera is ",
+                                            camera.width, "x", camera.height));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const ImageLimits& limits) {
+  if (!std::isfinite(frame.timestamp_s())) return InvalidField("frame.timestamp_s", "is not finite");
+  if (frame.interlaced()) return NotServed("frame.interlaced", "deinterlacing (ViDein)");
+  switch (frame.image_case()) {
+    case v1::Frame::kEncoded: {
+      MARRT_ASSIGN_OR_RETURN(const ImageCodec codec, CodecFromProto(frame.encoded().encoding()));
+      const std::string& data = frame.encoded().data();
+      MARRT_ASSIGN_OR_RETURN(const ImageHeader header,
+                             PeekImageHeader(codec, reinterpret_cast<const uint8_t*>(data.data()), data.size(),
+                                             "frame.encoded.data"));
+      return CheckSize(header.width, header.height, camera, "frame.encoded.data");
+    }
+    case v1::Frame::kRaw: {
+      MARRT_ASSIGN_OR_RETURN(const RawImageView view, RawView(frame.raw()));
+      MARRT_RETURN_IF_ERROR(CheckSize(view.width, view.height, camera, "frame.raw.width"));
+      return ValidateRawImage(view, limits, "frame.raw");
+    }
+    default: return InvalidField("frame.image", "holds neither `encoded` nor `raw` pixels");
+  }
+}
+
+absl::StatusOr<cv::Mat> FrameToGray(const v1::Frame& frame, const ImageLimits& limits) {
+  if (frame.image_case() == v1::Frame::kEncoded) {
+    MARRT_ASSIGN_OR_RETURN(const ImageCodec codec, CodecFromProto(frame.encoded().encoding()));
+    const std::string& data = frame.encoded().data();
+    return DecodeImage(codec, reinterpret_cast<const uint8_t*>(data.data()), data.size(), DecodeTarget::kGray, limits,
+                       "frame.encoded.data");
+  }
+  if (frame.image_case() == v1::Frame::kRaw) {
+    MARRT_ASSIGN_OR_RETURN(const RawImageView view, RawView(frame.raw()));
+    return ConvertToGray(view, limits, "frame.raw");
+  }
+  return InvalidField("frame.image", "holds neither `encoded` nor `raw` pixels");
+}
+
+v1::Transform ToProto(const Rigid3d& transform) {
+  v1::Transform out;
+  const Eigen::Quaterniond& q = transform.rotation;
+  out.mutable_rotation()->set_w(q.w());
+  out.mutable_rotation()->set_x(q.x());
+  out.mutable_rotation()->set_y(q.y());
+  out.mutable_rotation()->set_z(q.z());
+  out.mutable_translation()->set_x(transform.translation.x());
+  out.mutable_translation()->set_y(transform.translation.y());
+  out.mutable_translation()->set_z(transform.translation.z());
+  return out;
+}
+
+absl::StatusOr<Rigid3d> FromProto(const v1::Transform& transform, const std::string& field) {
+  const auto& r = transform.rotation();
+  const auto& t = transform.translation();
+  const Eigen::Quaterniond q(r.w(), r.x(), r.y(), r.z());
+  const Eigen::Vector3d v(t.x(), t.y(), t.z());
+  if (!q.coeffs().allFinite() || !v.allFinite()) return InvalidField(field, "holds a non-finite number");
+  if (q.norm() < 1e-9) return InvalidField(absl::StrCat(field, ".rotation"), "is a zero quaternion");
+  return Rigid3d(q, v);
+}
+
+std::array<float, 16> OpenGlViewMatrix(const Rigid3d& cam_from_world) {
+  Eigen::Matrix4d gl_from_cv = Eigen::Matrix4d::Identity();
+  gl_from_cv(1, 1) = -1.0;
+  gl_from_cv(2, 2) = -1.0;
+  const Eigen::Matrix4d view = gl_from_cv * cam_from_world.Matrix4();
+  std::array<float, 16> out;
+  for (int c = 0; c < 4; ++c) {
+    for (int r = 0; r < 4; ++r) out[c * 4 + r] = static_cast<float>(view(r, c));
+  }
+  return out;
+}
+
+v1::TrackingState ToProto(TrackingState state) {
+  switch (state) {
+    case TrackingState::kInitializing: return v1::TRACKING_STATE_INITIALIZING;
+    case TrackingState::kTracking: return v1::TRACKING_STATE_TRACKING;
+    case TrackingState::kLost: return v1::TRACKING_STATE_LOST;
+    case TrackingState::kNewMap: return v1::TRACKING_STATE_NEW_MAP;
+  }
+  return v1::TRACKING_STATE_UNSPECIFIED;
+}
+
+void FillResponse(const FrameReport& report, bool send_features, v1::TrackResponse* response) {
+  response->set_state(ToProto(report.state));
+  response->set_has_pose(report.has_pose);
+  if (report.has_pose) {
+    *response->mutable_world_from_cam() = ToProto(report.world_from_cam);
+    for (float v : OpenGlViewMatrix(report.world_from_cam.Inverse())) response->add_view_matrix(v);
+  }
+  response->set_scale_is_metric(report.scale_is_metric);
+  response->set_keyframe(report.keyframe);
+  v1::Counts* counts = response->mutable_counts();
+  counts->set_features(report.features);
+  counts->set_tracked(report.tracked);
+  counts->set_inliers(report.inliers);
+  counts->set_map_points(report.map_points);
+  counts->set_keyframes(report.keyframes);
+  for (const StageTiming& t : report.timings.entries()) {
+    v1::StageTiming* out = response->add_timings();
+    out->set_stage(t.stage);
+    out->set_micros(t.micros);
+  }
+  if (send_features) {
+    for (const TrackedFeature& f : report.tracks) {
+      v1::Feature* out = response->add_features();
+      out->set_u(f.pixel.x);
+      out->set_v(f.pixel.y);
+      out->set_point_id(f.point_id);
+    }
+  }
+}
+
+void FillFrameError(const absl::Status& status, v1::TrackResponse* response) {
+  response->set_state(v1::TRACKING_STATE_REJECTED);
+  v1::FrameError* error = response->mutable_error();
+  switch (status.code()) {
+    case absl::StatusCode::kInvalidArgument: error->set_code(v1::ERROR_CODE_INVALID_ARGUMENT); break;
+    case absl::StatusCode::kUnimplemented: error->set_code(v1::ERROR_CODE_UNIMPLEMENTED); break;
+    case absl::StatusCode::kResourceExhausted: error->set_code(v1::ERROR_CODE_RESOURCE_EXHAUSTED); break;
+    case absl::StatusCode::kFailedPrecondition: error->set_code(v1::ERROR_CODE_FAILED_PRECONDITION); break;
+    default: error->set_code(v1::ERROR_CODE_INTERNAL); break;
+  }
+  error->set_field(ErrorField(status));
+  error->set_message(std::string(status.message()));
+}
+
+}  // namespace marrt

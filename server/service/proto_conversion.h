@@ -1,0 +1,54 @@
+// The service edge: marrt.v1 messages <-> pipeline-core types. Validation of everything a
+// client sends happens here, before any heavy work, with errors that name the field
+// ("open.camera.fx", "frame.raw.data"). Fields whose module is not served yet are refused with
+// UNIMPLEMENTED naming the field, never ignored.
+#pragma once
+
+#include <array>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "absl/status/statusor.h"
+#include "marrt/v1/marrt.pb.h"
+#include "server/core/camera/camera_intrinsics.h"
+#include "server/core/pipeline/pipeline_options.h"
+#include "server/core/pipeline/tracking_pipeline.h"
+#include "server/core/preprocess/pixel_format.h"
+#include "server/core/util/rigid3.h"
+
+namespace marrt {
+
+struct SessionConfig {
+  std::string session_id;
+  std::string camera_id;
+  CameraIntrinsics intrinsics;
+  PipelineOptions pipeline;
+  bool send_features = false;
+};
+
+// Validates the open message and maps it onto the session's configuration, starting from the
+// server's defaults.
+absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults);
+
+// Cheap checks of a frame against the session (headers only, no decoding).
+absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const ImageLimits& limits);
+
+// Decodes or converts the frame's pixels to 8-bit grey (the heavy part; on the worker thread).
+absl::StatusOr<cv::Mat> FrameToGray(const v1::Frame& frame, const ImageLimits& limits);
+
+v1::Transform ToProto(const Rigid3d& transform);
+absl::StatusOr<Rigid3d> FromProto(const v1::Transform& transform, const std::string& field);
+
+// diag(1,-1,-1,1) * cam_from_world, column-major: the OpenGL view matrix.
+std::array<float, 16> OpenGlViewMatrix(const Rigid3d& cam_from_world);
+
+v1::TrackingState ToProto(TrackingState state);
+
+// Fills pose, state, counts, timings (and features if asked) of `response` from `report`.
+void FillResponse(const FrameReport& report, bool send_features, v1::TrackResponse* response);
+
+// Sets state REJECTED and the error (code, field, message) from `status`.
+void FillFrameError(const absl::Status& status, v1::TrackResponse* response);
+
+}  // namespace marrt

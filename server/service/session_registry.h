@@ -1,0 +1,44 @@
+// The sessions a server holds: ids, their cameras, and the --max-sessions limit. A session is
+// created by the first stream that opens it; several cameras (streams) may share it.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <set>
+#include <string>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+
+namespace marrt {
+
+class SessionRegistry {
+ public:
+  explicit SessionRegistry(int max_sessions) : max_sessions_(max_sessions) {}
+
+  struct Admission {
+    std::string session_id;
+    bool created = false;
+  };
+
+  // Admits camera `camera_id` into `session_id` (empty: a fresh id). Errors: RESOURCE_EXHAUSTED
+  // beyond the limit, ALREADY_EXISTS / NOT_FOUND by `require_new` / `require_existing`,
+  // ALREADY_EXISTS for a camera id already streaming in that session.
+  absl::StatusOr<Admission> Admit(const std::string& session_id, const std::string& camera_id, bool require_new,
+                                  bool require_existing);
+
+  // Removes the camera; the session goes when its last camera leaves.
+  void Leave(const std::string& session_id, const std::string& camera_id);
+
+  int active_sessions() const;
+  int max_sessions() const { return max_sessions_; }
+
+ private:
+  const int max_sessions_;
+  mutable absl::Mutex mu_;
+  std::map<std::string, std::set<std::string>> cameras_ ABSL_GUARDED_BY(mu_);
+  uint64_t next_id_ ABSL_GUARDED_BY(mu_) = 1;
+};
+
+}  // namespace marrt

@@ -1,0 +1,112 @@
+#include "server/service/session_worker.h"
+
+#include <utility>
+
+#include "server/core/util/field_error.h"
+#include "server/core/util/timing.h"
+
+namespace marrt {
+
+SessionWorker::SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline, ImageLimits limits,
+                             ServiceMetrics* metrics, ResponseSink* sink)
+    : config_(std::move(config)), pipeline_(std::move(pipeline)), limits_(limits), metrics_(metrics), sink_(sink) {
+  thread_ = std::thread([this] { Run(); });
+}
+
+SessionWorker::~SessionWorker() {
+  Drain(/*discard_pending=*/true);
+  Join();
+}
+
+void SessionWorker::Join() {
+  if (thread_.joinable()) thread_.join();
+}
+
+std::optional<PendingFrame> SessionWorker::Offer(PendingFrame frame) {
+  absl::MutexLock lock(&mu_);
+  return mailbox_.Put(std::move(frame));
+}
+
+void SessionWorker::RequestReset() {
+  absl::MutexLock lock(&mu_);
+  reset_requested_ = true;
+}
+
+void SessionWorker::Drain(bool discard_pending) {
+  absl::MutexLock lock(&mu_);
+  draining_ = true;
+  discard_pending_ = discard_pending_ || discard_pending;
+}
+
+v1::TrackResponse SessionWorker::ResponseHeader(const PendingFrame& frame) const {
+  v1::TrackResponse response;
+  response.set_session_id(config_.session_id);
+  response.set_camera_id(config_.camera_id);
+  response.set_frame_index(frame.frame_index);
+  response.set_timestamp_s(frame.frame.timestamp_s());
+  response.set_client_sequence(frame.frame.client_sequence());
+  return response;
+}
+
+v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
+  v1::TrackResponse response = ResponseHeader(frame);
+  Stopwatch decode_watch;
+  absl::StatusOr<cv::Mat> gray = FrameToGray(frame.frame, limits_);
+  const int64_t decode_us = decode_watch.ElapsedMicros();
+  if (!gray.ok()) {
+    metrics_->frames_rejected++;
+    metrics_->CountRejection(ErrorField(gray.status()));
+    FillFrameError(gray.status(), &response);
+    return response;
+  }
+  FrameReport report = pipeline_->Process(*gray, frame.frame.timestamp_s());
+  metrics_->frames_processed++;
+  v1::StageTiming* decode = response.add_timings();
+  decode->set_stage("decode");
+  decode->set_micros(decode_us);
+  FillResponse(report, config_.send_features, &response);
+  return response;
+}
+
+void SessionWorker::Run() {
+  for (;;) {
+    std::optional<PendingFrame> frame;
+    bool reset = false, draining = false, discard = false;
+    {
+      absl::MutexLock lock(&mu_);
+      mu_.Await(absl::Condition(
+          +[](SessionWorker* w) ABSL_EXCLUSIVE_LOCKS_REQUIRED(w->mu_) {
+            return !w->mailbox_.empty() || w->reset_requested_ || w->draining_;
+          },
+          this));
+      reset = std::exchange(reset_requested_, false);
+      frame = mailbox_.Take();
+      draining = draining_;
+      discard = discard_pending_;
+    }
+    if (reset) {
+      pipeline_->Reset();
+      v1::TrackResponse ack;
+      ack.set_session_id(config_.session_id);
+      ack.set_camera_id(config_.camera_id);
+      ack.mutable_control()->mutable_reset();
+      sink_->Send(std::move(ack));
+    }
+    if (frame) {
+      if (draining && discard) {
+        v1::TrackResponse dropped = ResponseHeader(*frame);
+        dropped.set_state(v1::TRACKING_STATE_DROPPED);
+        dropped.set_drop_reason(v1::DROP_REASON_SHUTTING_DOWN);
+        metrics_->frames_dropped++;
+        sink_->Send(std::move(dropped));
+      } else {
+        sink_->Send(Process(*frame));
+      }
+      continue;  // look again: another frame may be waiting
+    }
+    if (draining) break;
+  }
+  sink_->OnWorkerDrained();
+}
+
+}  // namespace marrt

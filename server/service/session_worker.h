@@ -1,0 +1,80 @@
+// A session's worker: the thread that runs one camera stream's pipeline, so that gRPC reactions
+// never block. Frames reach it through a one-slot, latest-frame-wins mailbox: a frame that arrives
+// while an older one is still waiting replaces it, and the replaced frame is answered DROPPED
+// (SUPERSEDED) by the caller. Decoding happens here too, since it is heavy.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <thread>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+#include "marrt/v1/marrt.pb.h"
+#include "server/core/pipeline/tracking_pipeline.h"
+#include "server/core/preprocess/pixel_format.h"
+#include "server/core/util/latest_mailbox.h"
+#include "server/service/proto_conversion.h"
+#include "server/service/service_metrics.h"
+
+namespace marrt {
+
+// Where the worker's responses go (the stream's reactor). Called from the worker thread.
+class ResponseSink {
+ public:
+  virtual ~ResponseSink() = default;
+  virtual void Send(v1::TrackResponse response) = 0;
+  // Called once, as the worker's last act, after Drain().
+  virtual void OnWorkerDrained() = 0;
+};
+
+struct PendingFrame {
+  uint64_t frame_index = 0;
+  v1::Frame frame;
+};
+
+class SessionWorker {
+ public:
+  SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline, ImageLimits limits,
+                ServiceMetrics* metrics, ResponseSink* sink);
+  ~SessionWorker();
+  SessionWorker(const SessionWorker&) = delete;
+  SessionWorker& operator=(const SessionWorker&) = delete;
+
+  // Latest frame wins: returns the waiting frame this one displaced, if any.
+  std::optional<PendingFrame> Offer(PendingFrame frame);
+
+  // Resets the pipeline before the next frame; acknowledged with a control response.
+  void RequestReset();
+
+  // Stops after the frame in progress. The waiting frame, if any, is processed first unless
+  // `discard_pending`, in which case it is answered DROPPED (SHUTTING_DOWN). Then
+  // sink->OnWorkerDrained() is called from the worker thread.
+  void Drain(bool discard_pending);
+
+  // Waits for the thread to end (after Drain).
+  void Join();
+
+  const SessionConfig& config() const { return config_; }
+
+ private:
+  void Run();
+  v1::TrackResponse Process(const PendingFrame& frame);
+  v1::TrackResponse ResponseHeader(const PendingFrame& frame) const;
+
+  const SessionConfig config_;
+  std::unique_ptr<TrackingPipeline> pipeline_;
+  const ImageLimits limits_;
+  ServiceMetrics* const metrics_;
+  ResponseSink* const sink_;
+
+  absl::Mutex mu_;
+  LatestMailbox<PendingFrame> mailbox_ ABSL_GUARDED_BY(mu_);
+  bool reset_requested_ ABSL_GUARDED_BY(mu_) = false;
+  bool draining_ ABSL_GUARDED_BY(mu_) = false;
+  bool discard_pending_ ABSL_GUARDED_BY(mu_) = false;
+  std::thread thread_;
+};
+
+}  // namespace marrt

@@ -1,0 +1,280 @@
+#include "server/service/track_reactor.h"
+
+#include <utility>
+
+#include <glog/logging.h>
+
+#include "absl/strings/str_cat.h"
+#include "server/core/util/field_error.h"
+#include "server/service/status_mapping.h"
+
+namespace marrt {
+
+TrackReactor::TrackReactor(ServiceContext* context) : context_(context) {
+  StartRead(&request_);
+}
+
+void TrackReactor::OnReadDone(bool ok) {
+  absl::MutexLock lock(&mu_);
+  if (!ok) {
+    // The client half-closed (or the call is going away): answer what is pending, then finish.
+    reading_ = false;
+    EndStream(grpc::Status::OK, /*discard_pending=*/false);
+    return;
+  }
+  if (final_status_) {
+    reading_ = false;
+    MaybeFinishLocked();
+    return;
+  }
+  switch (request_.kind_case()) {
+    case v1::TrackRequest::kOpen: HandleOpen(request_.open()); break;
+    case v1::TrackRequest::kFrame: HandleFrame(request_.mutable_frame()); break;
+    case v1::TrackRequest::kControl: HandleControl(request_.control()); break;
+    default:
+      context_->metrics.frames_rejected++;
+      context_->metrics.CountRejection("request.kind");
+      EndStream(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                             "request.kind: a TrackRequest must hold `open`, `frame` or `control`"),
+                true);
+      break;
+  }
+  if (!final_status_) {
+    request_.Clear();
+    StartRead(&request_);
+  } else {
+    reading_ = false;
+    MaybeFinishLocked();
+  }
+}
+
+void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
+  if (opened_) {
+    context_->metrics.CountRejection("request.open");
+    EndStream(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, "request.open: the session is already open"), true);
+    return;
+  }
+  absl::StatusOr<SessionConfig> config = SessionConfigFromProto(open, context_->options.pipeline_defaults);
+  if (!config.ok()) {
+    context_->metrics.streams_refused++;
+    context_->metrics.CountRejection(ErrorField(config.status()));
+    EndStream(ToGrpcStatus(config.status()), true);
+    return;
+  }
+  absl::StatusOr<SessionRegistry::Admission> admission = context_->registry.Admit(
+      config->session_id, config->camera_id, open.join_mode() == v1::JOIN_MODE_CREATE,
+      open.join_mode() == v1::JOIN_MODE_JOIN);
+  if (!admission.ok()) {
+    context_->metrics.streams_refused++;
+    EndStream(ToGrpcStatus(admission.status()), true);
+    return;
+  }
+  config->session_id = admission->session_id;
+  if (!admission->created) {
+    // A second camera in a session needs relocalisation against the shared map.
+    context_->registry.Leave(config->session_id, config->camera_id);
+    context_->metrics.streams_refused++;
+    EndStream(ToGrpcStatus(UnimplementedField(
+                  "open.session_id", absl::StrCat("joining session '", config->session_id,
+                                                  "' with a second camera is not served by this server yet"))),
+              true);
+    return;
+  }
+  absl::StatusOr<std::unique_ptr<TrackingPipeline>> pipeline =
+      TrackingPipeline::Create(config->intrinsics, config->pipeline);
+  if (!pipeline.ok()) {
+    context_->registry.Leave(config->session_id, config->camera_id);
+    context_->metrics.streams_refused++;
+    EndStream(ToGrpcStatus(pipeline.status()), true);
+    return;
+  }
+  opened_ = true;
+  config_ = *config;
+  context_->metrics.streams_opened++;
+  worker_drained_ = false;
+  worker_ = std::make_unique<SessionWorker>(config_, std::move(*pipeline), context_->options.image_limits,
+                                            &context_->metrics, this);
+  v1::TrackResponse started;
+  started.set_session_id(config_.session_id);
+  started.set_camera_id(config_.camera_id);
+  started.mutable_started()->set_session_id(config_.session_id);
+  started.mutable_started()->set_camera_id(config_.camera_id);
+  started.mutable_started()->set_created(true);
+  started.mutable_started()->set_server_version(MARRT_VERSION);
+  EnqueueLocked(std::move(started));
+  LOG(INFO) << "session " << config_.session_id << " camera " << config_.camera_id << " opened ("
+            << config_.intrinsics.width << "x" << config_.intrinsics.height << ")";
+}
+
+v1::TrackResponse TrackReactor::FrameResponseHeader(uint64_t frame_index, const v1::Frame& frame) const {
+  v1::TrackResponse response;
+  response.set_session_id(config_.session_id);
+  response.set_camera_id(config_.camera_id);
+  response.set_frame_index(frame_index);
+  response.set_timestamp_s(frame.timestamp_s());
+  response.set_client_sequence(frame.client_sequence());
+  return response;
+}
+
+void TrackReactor::HandleFrame(v1::Frame* frame) {
+  if (!opened_) {
+    context_->metrics.streams_refused++;
+    context_->metrics.CountRejection("request.open");
+    EndStream(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                           "request.open: the first message of a Track stream must be `open`"),
+              true);
+    return;
+  }
+  context_->metrics.frames_received++;
+  const uint64_t index = next_frame_index_++;
+  const absl::Status valid = ValidateFrame(*frame, config_.intrinsics, context_->options.image_limits);
+  if (!valid.ok()) {
+    context_->metrics.frames_rejected++;
+    context_->metrics.CountRejection(ErrorField(valid));
+    v1::TrackResponse rejected = FrameResponseHeader(index, *frame);
+    FillFrameError(valid, &rejected);
+    EnqueueLocked(std::move(rejected));
+    return;
+  }
+  PendingFrame pending;
+  pending.frame_index = index;
+  pending.frame = std::move(*frame);
+  std::optional<PendingFrame> displaced = worker_->Offer(std::move(pending));
+  if (displaced) {
+    context_->metrics.frames_dropped++;
+    v1::TrackResponse dropped = FrameResponseHeader(displaced->frame_index, displaced->frame);
+    dropped.set_state(v1::TRACKING_STATE_DROPPED);
+    dropped.set_drop_reason(v1::DROP_REASON_SUPERSEDED);
+    EnqueueLocked(std::move(dropped));
+  }
+}
+
+void TrackReactor::HandleControl(const v1::Control& control) {
+  context_->metrics.controls_received++;
+  if (!opened_) {
+    context_->metrics.CountRejection("request.open");
+    EndStream(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                           "request.open: the first message of a Track stream must be `open`"),
+              true);
+    return;
+  }
+  switch (control.kind_case()) {
+    case v1::Control::kReset: worker_->RequestReset(); break;
+    case v1::Control::kClose: {
+      v1::TrackResponse ack;
+      ack.set_session_id(config_.session_id);
+      ack.set_camera_id(config_.camera_id);
+      ack.mutable_control()->mutable_close();
+      EnqueueLocked(std::move(ack));
+      EndStream(grpc::Status::OK, /*discard_pending=*/false);
+      break;
+    }
+    case v1::Control::kPlaceAnchor: {
+      context_->metrics.CountRejection("control.place_anchor");
+      v1::TrackResponse error;
+      error.set_session_id(config_.session_id);
+      error.set_camera_id(config_.camera_id);
+      FillFrameError(UnimplementedField("control.place_anchor", "anchor hit tests are not served by this server yet"),
+                     &error);
+      error.clear_state();
+      EnqueueLocked(std::move(error));
+      break;
+    }
+    default: {
+      context_->metrics.CountRejection("control.kind");
+      v1::TrackResponse error;
+      error.set_session_id(config_.session_id);
+      FillFrameError(InvalidField("control.kind", "a Control must hold `reset`, `place_anchor` or `close`"), &error);
+      error.clear_state();
+      EnqueueLocked(std::move(error));
+      break;
+    }
+  }
+}
+
+void TrackReactor::EndStream(grpc::Status status, bool discard_pending) {
+  if (!final_status_) final_status_ = std::move(status);
+  if (worker_) worker_->Drain(discard_pending);
+  MaybeFinishLocked();
+}
+
+void TrackReactor::BeginShutdown() {
+  absl::MutexLock lock(&mu_);
+  EndStream(grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down"), /*discard_pending=*/false);
+}
+
+void TrackReactor::Send(v1::TrackResponse response) {
+  absl::MutexLock lock(&mu_);
+  EnqueueLocked(std::move(response));
+}
+
+void TrackReactor::OnWorkerDrained() {
+  absl::MutexLock lock(&mu_);
+  worker_drained_ = true;
+  MaybeFinishLocked();
+}
+
+void TrackReactor::EnqueueLocked(v1::TrackResponse response) {
+  if (cancelled_ || finished_) return;
+  if (static_cast<int>(outbox_.size()) >= context_->options.max_queued_responses) {
+    // The client does not read: keep the newest answers.
+    outbox_.pop_front();
+    context_->metrics.CountRejection("response.queue_full");
+  }
+  outbox_.push_back(std::move(response));
+  WriteNextLocked();
+}
+
+void TrackReactor::WriteNextLocked() {
+  if (writing_ || outbox_.empty() || cancelled_ || finished_) return;
+  in_flight_ = std::move(outbox_.front());
+  outbox_.pop_front();
+  writing_ = true;
+  StartWrite(&in_flight_);
+}
+
+void TrackReactor::OnWriteDone(bool ok) {
+  absl::MutexLock lock(&mu_);
+  writing_ = false;
+  if (!ok) {
+    // The client is gone; nothing more can be written.
+    cancelled_ = true;
+    outbox_.clear();
+    EndStream(grpc::Status(grpc::StatusCode::CANCELLED, "write failed: the client went away"), true);
+    return;
+  }
+  WriteNextLocked();
+  MaybeFinishLocked();
+}
+
+void TrackReactor::OnCancel() {
+  absl::MutexLock lock(&mu_);
+  cancelled_ = true;
+  outbox_.clear();
+  EndStream(grpc::Status::CANCELLED, /*discard_pending=*/true);
+}
+
+void TrackReactor::MaybeFinishLocked() {
+  if (finished_ || !final_status_ || !worker_drained_ || writing_) return;
+  if (!outbox_.empty() && !cancelled_) return;
+  // Finishing with a read outstanding is allowed; its OnReadDone(false) follows.
+  finished_ = true;
+  Finish(*final_status_);
+}
+
+void TrackReactor::OnDone() {
+  {
+    absl::MutexLock lock(&context_->streams_mu);
+    context_->streams.erase(this);
+  }
+  std::unique_ptr<SessionWorker> worker;
+  {
+    absl::MutexLock lock(&mu_);
+    worker = std::move(worker_);
+    if (opened_) context_->registry.Leave(config_.session_id, config_.camera_id);
+  }
+  if (worker) worker->Join();
+  delete this;
+}
+
+}  // namespace marrt

@@ -1,0 +1,71 @@
+// The Track stream's reactor (gRPC callback API): validates what the client sends, hands frames
+// to the session's worker, and writes responses back, one write in flight. Reactions never
+// block; heavy work is on the worker thread. The stream finishes once reading has ended (the
+// client half-closed, sent `close`, cancelled, or the server is shutting down), the worker has
+// drained and every response is written.
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+#include "marrt/v1/marrt.grpc.pb.h"
+#include "server/service/proto_conversion.h"
+#include "server/service/service_context.h"
+#include "server/service/session_worker.h"
+
+namespace marrt {
+
+class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>, public ResponseSink {
+ public:
+  explicit TrackReactor(ServiceContext* context);
+
+  // Server shutdown: stop taking frames, answer the pending ones, finish with UNAVAILABLE.
+  void BeginShutdown();
+
+  // ResponseSink (worker thread).
+  void Send(v1::TrackResponse response) override;
+  void OnWorkerDrained() override;
+
+  // gRPC reactions.
+  void OnReadDone(bool ok) override;
+  void OnWriteDone(bool ok) override;
+  void OnCancel() override;
+  void OnDone() override;
+
+ private:
+  void HandleOpen(const v1::SessionOpen& open) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void HandleFrame(v1::Frame* frame) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void HandleControl(const v1::Control& control) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Ends reading and asks the worker to drain; the stream finishes with `status` afterwards.
+  void EndStream(grpc::Status status, bool discard_pending) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void EnqueueLocked(v1::TrackResponse response) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void WriteNextLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  v1::TrackResponse FrameResponseHeader(uint64_t frame_index, const v1::Frame& frame) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+
+  ServiceContext* const context_;
+  v1::TrackRequest request_;
+
+  absl::Mutex mu_;
+  bool opened_ ABSL_GUARDED_BY(mu_) = false;
+  SessionConfig config_ ABSL_GUARDED_BY(mu_);
+  std::unique_ptr<SessionWorker> worker_ ABSL_GUARDED_BY(mu_);
+  uint64_t next_frame_index_ ABSL_GUARDED_BY(mu_) = 0;
+  std::deque<v1::TrackResponse> outbox_ ABSL_GUARDED_BY(mu_);
+  v1::TrackResponse in_flight_ ABSL_GUARDED_BY(mu_);
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool reading_ ABSL_GUARDED_BY(mu_) = true;
+  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
+  bool worker_drained_ ABSL_GUARDED_BY(mu_) = true;  // true while there is no worker
+  std::optional<grpc::Status> final_status_ ABSL_GUARDED_BY(mu_);
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+}  // namespace marrt

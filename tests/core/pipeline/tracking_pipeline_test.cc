@@ -1,0 +1,108 @@
+// The whole pipeline core on rendered sequences with exact ground truth: it initialises from
+// parallax, tracks every frame after that, and its trajectory matches the ground truth after
+// Sim(3) alignment. No gRPC here: this is the core as the service runs it.
+#include "server/core/pipeline/tracking_pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "tests/eval/trajectory_metrics.h"
+#include "tests/synth/synthetic_sequence.h"
+
+namespace marrt {
+namespace {
+
+struct RunResult {
+  Trajectory estimate;
+  Trajectory ground_truth;
+  int first_pose_index = -1;
+};
+
+RunResult RunScenario(const std::string& scenario, int frames, uint64_t seed) {
+  synth::SynthOptions so;
+  so.scenario = scenario;
+  so.frames = frames;
+  so.seed = seed;
+  auto seq = synth::SyntheticSequence::Create(so);
+  EXPECT_TRUE(seq.ok()) << seq.status();
+  RunResult result;
+  if (!seq.ok()) return result;
+  auto pipeline = TrackingPipeline::Create((*seq)->intrinsics(), PipelineOptions());
+  EXPECT_TRUE(pipeline.ok()) << pipeline.status();
+  result.ground_truth = (*seq)->GroundTruth();
+  for (int i = 0; i < (*seq)->num_frames(); ++i) {
+    auto frame = (*seq)->Render(i);
+    EXPECT_TRUE(frame.ok()) << frame.status();
+    if (!frame.ok()) break;
+    cv::Mat gray;
+    cv::cvtColor(frame->image, gray, cv::COLOR_BGR2GRAY);
+    const FrameReport report = (*pipeline)->Process(gray, frame->timestamp_s);
+    if (report.has_pose) {
+      if (result.first_pose_index < 0) result.first_pose_index = i;
+      result.estimate.push_back({frame->timestamp_s, report.world_from_cam});
+    } else if (result.first_pose_index >= 0) {
+      ADD_FAILURE() << "frame " << i << " lost after initialisation: " << TrackingStateName(report.state) << " "
+                    << report.note;
+    }
+  }
+  return result;
+}
+
+TEST(TrackingPipeline, OrbitIsTrackedAccurately) {
+  const RunResult r = RunScenario("orbit", 90, 1);
+  ASSERT_GE(r.first_pose_index, 0) << "never initialised";
+  EXPECT_LE(r.first_pose_index, 8);
+  auto report = eval::EvaluateTrajectory(r.ground_truth, r.estimate);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_GE(report->tracked_fraction, 0.9);
+  EXPECT_LE(report->ate_sim3_percent_of_path, 2.0) << eval::ToJson(*report);
+}
+
+TEST(TrackingPipeline, PureRotationNeverInitialises) {
+  const RunResult r = RunScenario("rotation", 30, 1);
+  EXPECT_EQ(r.first_pose_index, -1) << "a pose was reported from a rotation-only sequence";
+}
+
+TEST(TrackingPipeline, ResetStartsOver) {
+  synth::SynthOptions so;
+  so.frames = 20;
+  auto seq = synth::SyntheticSequence::Create(so);
+  ASSERT_TRUE(seq.ok());
+  auto pipeline = TrackingPipeline::Create((*seq)->intrinsics(), PipelineOptions());
+  ASSERT_TRUE(pipeline.ok());
+  bool had_pose = false;
+  for (int i = 0; i < 20; ++i) {
+    auto frame = (*seq)->Render(i);
+    ASSERT_TRUE(frame.ok());
+    cv::Mat gray;
+    cv::cvtColor(frame->image, gray, cv::COLOR_BGR2GRAY);
+    had_pose |= (*pipeline)->Process(gray, frame->timestamp_s).has_pose;
+  }
+  ASSERT_TRUE(had_pose);
+  (*pipeline)->Reset();
+  auto frame = (*seq)->Render(0);
+  ASSERT_TRUE(frame.ok());
+  cv::Mat gray;
+  cv::cvtColor(frame->image, gray, cv::COLOR_BGR2GRAY);
+  const FrameReport report = (*pipeline)->Process(gray, 0.0);
+  EXPECT_EQ(report.state, TrackingState::kInitializing);
+  EXPECT_FALSE(report.has_pose);
+  EXPECT_EQ(report.map_points, 0);
+}
+
+TEST(TrackingPipeline, CreateRefusesBadIntrinsics) {
+  CameraIntrinsics cam;
+  cam.width = 640;
+  cam.height = 480;
+  cam.fx = std::nan("");
+  cam.fy = 500;
+  cam.cx = 320;
+  cam.cy = 240;
+  auto pipeline = TrackingPipeline::Create(cam, PipelineOptions());
+  ASSERT_FALSE(pipeline.ok());
+  EXPECT_NE(std::string(pipeline.status().message()).find("camera.fx"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace marrt

@@ -1,0 +1,152 @@
+// End to end over real gRPC, as a user runs it: marrt-server as a process on a free loopback
+// port, marrt-client streaming a rendered orbit to it, the trajectory checked against the
+// renderer's ground truth, health SERVING while up and NOT_SERVING on SIGTERM, exit code 0.
+#include <signal.h>
+#include <stdlib.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "server/core/util/trajectory_io.h"
+#include "tests/e2e/child_process.h"
+#include "tests/eval/trajectory_metrics.h"
+
+namespace marrt {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::ChildProcess;
+
+const std::string kBin = std::string(MARRT_BINARY_DIR) + "/bin/";
+
+std::string MakeTempDir() {
+  std::string tmpl = (fs::temp_directory_path() / "marrt_e2e_XXXXXX").string();
+  return mkdtemp(tmpl.data());
+}
+
+class EndToEnd : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = MakeTempDir();
+    auto server = ChildProcess::Start({kBin + "marrt-server", "--listen", "127.0.0.1:0", "--max-sessions", "2"},
+                                      dir_ + "/server.log");
+    ASSERT_TRUE(server.has_value());
+    server_.emplace(std::move(*server));
+    const auto line = server_->WaitForLine("listening on", 20.0);
+    ASSERT_TRUE(line.has_value()) << "marrt-server did not start; see " << dir_ << "/server.log";
+    address_ = line->substr(line->rfind(' ') + 1);
+    channel_ = grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
+    ASSERT_TRUE(channel_->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(10)));
+  }
+  void TearDown() override {
+    if (server_) {
+      server_->Signal(SIGKILL);
+      server_->Wait(5);
+    }
+    std::error_code ec;
+    if (!HasFailure()) fs::remove_all(dir_, ec);
+  }
+
+  grpc::health::v1::HealthCheckResponse::ServingStatus Health() {
+    auto stub = grpc::health::v1::Health::NewStub(channel_);
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    grpc::health::v1::HealthCheckRequest req;
+    grpc::health::v1::HealthCheckResponse resp;
+    const grpc::Status st = stub->Check(&ctx, req, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp.status();
+  }
+
+  std::optional<int> RunClient(const std::vector<std::string>& extra, double timeout_s, const std::string& log_name) {
+    std::vector<std::string> argv = {kBin + "marrt-client", "--server", address_, "--quiet"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    auto client = ChildProcess::Start(argv, dir_ + "/" + log_name);
+    if (!client) return std::nullopt;
+    return client->Wait(timeout_s);
+  }
+
+  std::string dir_;
+  std::string address_;
+  std::optional<ChildProcess> server_;
+  std::shared_ptr<grpc::Channel> channel_;
+};
+
+TEST_F(EndToEnd, OrbitOverGrpcMatchesGroundTruthAndServerStopsCleanly) {
+  EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING);
+
+  const std::string out = dir_ + "/orbit";
+  const auto code = RunClient({"--source", "synthetic:orbit", "--frames", "120", "--max-rate", "--out", out}, 300.0,
+                              "client.log");
+  ASSERT_TRUE(code.has_value()) << "marrt-client timed out";
+  ASSERT_EQ(*code, 0) << "marrt-client failed; see " << dir_ << "/client.log";
+
+  auto gt = ReadTumTrajectory(out + "/groundtruth.tum");
+  auto est = ReadTumTrajectory(out + "/poses.tum");
+  ASSERT_TRUE(gt.ok()) << gt.status();
+  ASSERT_TRUE(est.ok()) << est.status();
+  auto report = eval::EvaluateTrajectory(*gt, *est);
+  ASSERT_TRUE(report.ok()) << report.status();
+  std::cout << "orbit over gRPC: " << eval::ToJson(*report) << "\n";
+  EXPECT_EQ(report->gt_frames, 120);
+  EXPECT_GE(report->tracked_fraction, 0.90);
+  EXPECT_LE(report->ate_sim3_percent_of_path, 2.0);
+
+  std::ifstream frames(out + "/frames.jsonl");
+  int lines = 0;
+  for (std::string line; std::getline(frames, line);) {
+    ++lines;
+    EXPECT_NE(line.find("\"frame_index\""), std::string::npos);
+  }
+  EXPECT_EQ(lines, 120);
+
+  // SIGTERM: health goes NOT_SERVING, the process exits 0.
+  auto health = grpc::health::v1::Health::NewStub(channel_);
+  grpc::ClientContext watch_ctx;
+  watch_ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+  grpc::health::v1::HealthCheckRequest req;
+  auto watch = health->Watch(&watch_ctx, req);
+  grpc::health::v1::HealthCheckResponse status;
+  ASSERT_TRUE(watch->Read(&status));
+  EXPECT_EQ(status.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  server_->Signal(SIGTERM);
+  bool saw_not_serving = false;
+  while (watch->Read(&status)) {
+    if (status.status() == grpc::health::v1::HealthCheckResponse::NOT_SERVING) saw_not_serving = true;
+  }
+  watch->Finish();
+  EXPECT_TRUE(saw_not_serving);
+  const auto exit_code = server_->Wait(20.0);
+  ASSERT_TRUE(exit_code.has_value()) << "marrt-server did not exit after SIGTERM";
+  EXPECT_EQ(*exit_code, 0);
+  server_.reset();
+}
+
+TEST_F(EndToEnd, ImageFolderWithCalibrationStreamsAndBadIntrinsicsAreReported) {
+  // A folder of rendered images with its calibration file, as a user would have.
+  auto synth = ChildProcess::Start({kBin + "marrt-synth", "--scenario", "orbit", "--frames", "2", "--size",
+                                          "640x480", "--out", dir_ + "/seq"},
+                                         dir_ + "/synth.log");
+  ASSERT_TRUE(synth.has_value());
+  ASSERT_EQ(synth->Wait(60.0).value_or(-1), 0);
+  const auto ok = RunClient({"--source", dir_ + "/seq/images", "--calibration", dir_ + "/seq/calibration.yaml",
+                             "--encoding", "png", "--out", dir_ + "/ok"},
+                            60.0, "client_ok.log");
+  EXPECT_EQ(ok.value_or(-1), 0);
+
+  const auto bad = RunClient({"--source", dir_ + "/seq/images", "--intrinsics", "500,500,900,240"}, 30.0, "client_bad.log");
+  ASSERT_TRUE(bad.has_value());
+  EXPECT_NE(*bad, 0);
+  std::ifstream log(dir_ + "/client_bad.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("cx"), std::string::npos) << text;
+  EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING);
+}
+
+}  // namespace
+}  // namespace marrt

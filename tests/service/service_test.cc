@@ -1,0 +1,382 @@
+// The service over real gRPC on loopback (port 0): the open message is validated field by
+// field, bad frames get a per-frame error naming the problem while the stream goes on, limits
+// answer RESOURCE_EXHAUSTED, fields not served answer UNIMPLEMENTED, every frame is answered
+// exactly once, and a client that vanishes costs the server nothing.
+#include <chrono>
+#include <memory>
+#include <set>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "marrt/v1/marrt.grpc.pb.h"
+#include "server/service/marrt_service.h"
+#include "tests/synth/synthetic_sequence.h"
+
+namespace marrt {
+namespace {
+
+using ::testing::HasSubstr;
+using Stream = grpc::ClientReaderWriter<v1::TrackRequest, v1::TrackResponse>;
+
+// Rendered orbit frames, shared by the tests (rendering is the slow part).
+class Frames {
+ public:
+  static Frames& Get() {
+    static Frames* frames = new Frames();
+    return *frames;
+  }
+  const cv::Mat& gray(int i) const { return gray_[i]; }
+  int size() const { return static_cast<int>(gray_.size()); }
+  const CameraIntrinsics& camera() const { return camera_; }
+
+ private:
+  Frames() {
+    synth::SynthOptions so;
+    so.frames = 24;
+    so.width = 320;
+    so.height = 240;
+    auto seq = synth::SyntheticSequence::Create(so);
+    EXPECT_TRUE(seq.ok()) << seq.status();
+    camera_ = (*seq)->intrinsics();
+    for (int i = 0; i < so.frames; ++i) {
+      auto f = (*seq)->Render(i);
+      cv::Mat g;
+      cv::cvtColor(f->image, g, cv::COLOR_BGR2GRAY);
+      gray_.push_back(g);
+    }
+  }
+  CameraIntrinsics camera_;
+  std::vector<cv::Mat> gray_;
+};
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  void StartServer(int max_sessions = 4) {
+    ServiceOptions options;
+    options.max_sessions = max_sessions;
+    service_ = std::make_unique<MarrtService>(options);
+    grpc::ServerBuilder builder;
+    int port = 0;
+    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    builder.RegisterService(service_.get());
+    server_ = builder.BuildAndStart();
+    ASSERT_NE(port, 0);
+    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
+    stub_ = v1::Marrt::NewStub(channel_);
+  }
+  void SetUp() override { StartServer(); }
+  void TearDown() override {
+    if (server_) {
+      service_->BeginShutdown();
+      server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    }
+  }
+
+  static v1::TrackRequest Open(const CameraIntrinsics& cam) {
+    v1::TrackRequest r;
+    v1::CameraModel* m = r.mutable_open()->mutable_camera();
+    m->set_width(cam.width);
+    m->set_height(cam.height);
+    m->set_fx(cam.fx);
+    m->set_fy(cam.fy);
+    m->set_cx(cam.cx);
+    m->set_cy(cam.cy);
+    return r;
+  }
+  static v1::TrackRequest RawFrame(const cv::Mat& gray, double t) {
+    v1::TrackRequest r;
+    r.mutable_frame()->set_timestamp_s(t);
+    v1::RawImage* raw = r.mutable_frame()->mutable_raw();
+    raw->set_format(v1::PIXEL_FORMAT_GRAY8);
+    raw->set_width(gray.cols);
+    raw->set_height(gray.rows);
+    raw->set_data(gray.data, gray.total());
+    return r;
+  }
+  static v1::TrackRequest JpegFrame(const cv::Mat& gray, double t, size_t keep_bytes = 0) {
+    std::vector<uchar> buf;
+    cv::imencode(".jpg", gray, buf, {cv::IMWRITE_JPEG_QUALITY, 95});
+    if (keep_bytes > 0) buf.resize(keep_bytes);
+    v1::TrackRequest r;
+    r.mutable_frame()->set_timestamp_s(t);
+    r.mutable_frame()->mutable_encoded()->set_encoding(v1::IMAGE_ENCODING_JPEG);
+    r.mutable_frame()->mutable_encoded()->set_data(buf.data(), buf.size());
+    return r;
+  }
+
+  // Sends `open`, then each request after the previous frame's answer; returns frame responses.
+  std::vector<v1::TrackResponse> RunLockstep(const v1::TrackRequest& open, const std::vector<v1::TrackRequest>& frames,
+                                             grpc::Status* status) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+    auto stream = stub_->Track(&ctx);
+    std::vector<v1::TrackResponse> out;
+    v1::TrackResponse r;
+    if (stream->Write(open) && stream->Read(&r) && r.has_started()) {
+      for (const auto& f : frames) {
+        if (!stream->Write(f) || !stream->Read(&r)) break;
+        out.push_back(r);
+      }
+    }
+    stream->WritesDone();
+    while (stream->Read(&r)) out.push_back(r);
+    *status = stream->Finish();
+    return out;
+  }
+
+  grpc::Status OpenOnly(const v1::TrackRequest& open) {
+    grpc::Status status;
+    RunLockstep(open, {}, &status);
+    return status;
+  }
+
+  std::unique_ptr<MarrtService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::Marrt::Stub> stub_;
+};
+
+TEST_F(ServiceTest, GoodFramesAreTracked) {
+  const Frames& f = Frames::Get();
+  std::vector<v1::TrackRequest> frames;
+  for (int i = 0; i < f.size(); ++i) frames.push_back(i % 2 ? JpegFrame(f.gray(i), i / 30.0) : RawFrame(f.gray(i), i / 30.0));
+  grpc::Status status;
+  const auto responses = RunLockstep(Open(f.camera()), frames, &status);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(responses.size(), frames.size());
+  int with_pose = 0;
+  for (size_t i = 0; i < responses.size(); ++i) {
+    EXPECT_EQ(responses[i].frame_index(), i);
+    with_pose += responses[i].has_pose();
+    if (responses[i].has_pose()) {
+      EXPECT_EQ(responses[i].view_matrix_size(), 16);
+      EXPECT_GT(responses[i].timings_size(), 2);
+    }
+  }
+  EXPECT_GE(with_pose, f.size() - 8);
+  EXPECT_EQ(service_->metrics().frames_processed.load(), f.size());
+}
+
+TEST_F(ServiceTest, BadFramesGetAnErrorAndTheNextGoodFrameIsTracked) {
+  const Frames& f = Frames::Get();
+  std::vector<v1::TrackRequest> frames;
+  for (int i = 0; i < 16; ++i) frames.push_back(RawFrame(f.gray(i), i / 30.0));
+  // A truncated JPEG.
+  std::vector<uchar> full;
+  cv::imencode(".jpg", f.gray(16), full);
+  frames.push_back(JpegFrame(f.gray(16), 16 / 30.0, full.size() / 2));
+  // A raw frame whose buffer is shorter than stride x height.
+  v1::TrackRequest short_raw = RawFrame(f.gray(17), 17 / 30.0);
+  short_raw.mutable_frame()->mutable_raw()->set_stride(f.gray(17).cols + 16);
+  frames.push_back(short_raw);
+  // A frame of the wrong size.
+  cv::Mat small;
+  cv::resize(f.gray(18), small, cv::Size(160, 120));
+  frames.push_back(RawFrame(small, 18 / 30.0));
+  // A NaN timestamp.
+  frames.push_back(RawFrame(f.gray(19), std::nan("")));
+  for (int i = 18; i < 24; ++i) frames.push_back(RawFrame(f.gray(i), i / 30.0));
+
+  grpc::Status status;
+  const auto r = RunLockstep(Open(f.camera()), frames, &status);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(r.size(), frames.size());
+  ASSERT_TRUE(r[15].has_pose()) << "not tracking before the bad frames";
+
+  EXPECT_EQ(r[16].state(), v1::TRACKING_STATE_REJECTED);
+  EXPECT_EQ(r[16].error().field(), "frame.encoded.data");
+  EXPECT_THAT(r[16].error().message(), HasSubstr("truncated"));
+  EXPECT_EQ(r[17].state(), v1::TRACKING_STATE_REJECTED);
+  EXPECT_EQ(r[17].error().field(), "frame.raw.data");
+  EXPECT_THAT(r[17].error().message(), HasSubstr("stride"));
+  EXPECT_EQ(r[18].error().field(), "frame.raw.width");
+  EXPECT_THAT(r[18].error().message(), HasSubstr("160x120"));
+  EXPECT_EQ(r[19].error().field(), "frame.timestamp_s");
+  for (size_t i = 20; i < r.size(); ++i) EXPECT_TRUE(r[i].has_pose()) << "frame " << i << " after the bad ones";
+
+  EXPECT_EQ(service_->metrics().frames_rejected.load(), 4);
+  EXPECT_EQ(service_->metrics().Rejections("frame.encoded.data"), 1);
+  EXPECT_EQ(service_->metrics().Rejections("frame.raw.data"), 1);
+}
+
+TEST_F(ServiceTest, OpenIsValidatedFieldByField) {
+  const Frames& f = Frames::Get();
+  v1::TrackRequest open = Open(f.camera());
+  open.mutable_open()->mutable_camera()->set_fx(std::nan(""));
+  grpc::Status st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.camera.fx"));
+
+  open = Open(f.camera());
+  open.mutable_open()->mutable_camera()->set_cx(-5);
+  st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.camera.cx"));
+
+  open = Open(f.camera());
+  open.mutable_open()->clear_camera();
+  EXPECT_EQ(OpenOnly(open).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  open = Open(f.camera());
+  open.mutable_open()->mutable_options()->mutable_tracker()->set_max_features(2);
+  st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.options.tracker.max_features"));
+  EXPECT_GE(service_->metrics().streams_refused.load(), 4);
+}
+
+TEST_F(ServiceTest, FieldsNotServedAreRefusedAsUnimplemented) {
+  const Frames& f = Frames::Get();
+  v1::TrackRequest open = Open(f.camera());
+  open.mutable_open()->mutable_outputs()->mutable_composite()->set_enabled(true);
+  grpc::Status st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.outputs.composite"));
+
+  open = Open(f.camera());
+  open.mutable_open()->mutable_options()->mutable_estimator()->set_scheme(v1::ROBUST_SCHEME_BRUMA);
+  st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.options.estimator.scheme"));
+
+  grpc::Status frame_status;
+  v1::TrackRequest interlaced = RawFrame(f.gray(0), 0);
+  interlaced.mutable_frame()->set_interlaced(true);
+  const auto r = RunLockstep(Open(f.camera()), {interlaced, RawFrame(f.gray(1), 0.1)}, &frame_status);
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_EQ(r[0].error().code(), v1::ERROR_CODE_UNIMPLEMENTED);
+  EXPECT_EQ(r[0].error().field(), "frame.interlaced");
+  EXPECT_EQ(r[1].state(), v1::TRACKING_STATE_INITIALIZING);
+
+  grpc::ClientContext ctx;
+  v1::IngestRequest ingest;
+  ingest.set_source("file:///nonexistent.mp4");
+  auto reader = stub_->Ingest(&ctx, ingest);
+  v1::TrackResponse ignored;
+  while (reader->Read(&ignored)) {
+  }
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::UNIMPLEMENTED);
+}
+
+TEST_F(ServiceTest, FirstMessageMustBeOpen) {
+  const Frames& f = Frames::Get();
+  grpc::ClientContext ctx;
+  auto stream = stub_->Track(&ctx);
+  stream->Write(RawFrame(f.gray(0), 0));
+  stream->WritesDone();
+  v1::TrackResponse r;
+  while (stream->Read(&r)) {
+  }
+  const grpc::Status st = stream->Finish();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open"));
+}
+
+TEST_F(ServiceTest, MaxSessionsAnswersResourceExhausted) {
+  server_->Shutdown();
+  StartServer(/*max_sessions=*/1);
+  const Frames& f = Frames::Get();
+  grpc::ClientContext first_ctx;
+  auto first = stub_->Track(&first_ctx);
+  ASSERT_TRUE(first->Write(Open(f.camera())));
+  v1::TrackResponse r;
+  ASSERT_TRUE(first->Read(&r));
+  ASSERT_TRUE(r.has_started());
+
+  EXPECT_EQ(OpenOnly(Open(f.camera())).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+
+  first->WritesDone();
+  while (first->Read(&r)) {
+  }
+  EXPECT_TRUE(first->Finish().ok());
+  // The slot is free again.
+  EXPECT_TRUE(OpenOnly(Open(f.camera())).ok());
+}
+
+TEST_F(ServiceTest, EveryFrameIsAnsweredOnceEvenWhenFramesAreDropped) {
+  const Frames& f = Frames::Get();
+  grpc::ClientContext ctx;
+  auto stream = stub_->Track(&ctx);
+  ASSERT_TRUE(stream->Write(Open(f.camera())));
+  // Send everything without waiting: frames arriving while the worker is busy are superseded.
+  constexpr int kFrames = 48;
+  std::thread writer([&] {
+    for (int i = 0; i < kFrames; ++i) stream->Write(RawFrame(f.gray(i % f.size()), i / 30.0));
+    stream->WritesDone();
+  });
+  std::multiset<uint64_t> answered;
+  int dropped = 0;
+  v1::TrackResponse r;
+  while (stream->Read(&r)) {
+    if (r.has_started()) continue;
+    answered.insert(r.frame_index());
+    if (r.state() == v1::TRACKING_STATE_DROPPED) {
+      EXPECT_EQ(r.drop_reason(), v1::DROP_REASON_SUPERSEDED);
+      ++dropped;
+    }
+  }
+  writer.join();
+  EXPECT_TRUE(stream->Finish().ok());
+  ASSERT_EQ(answered.size(), static_cast<size_t>(kFrames));
+  for (int i = 0; i < kFrames; ++i) EXPECT_EQ(answered.count(i), 1u) << "frame " << i;
+  EXPECT_EQ(service_->metrics().frames_dropped.load(), dropped);
+  EXPECT_EQ(service_->metrics().frames_processed.load() + dropped, kFrames);
+}
+
+TEST_F(ServiceTest, ClientThatVanishesCostsNothing) {
+  const Frames& f = Frames::Get();
+  for (int round = 0; round < 3; ++round) {
+    auto ctx = std::make_unique<grpc::ClientContext>();
+    auto stream = stub_->Track(ctx.get());
+    ASSERT_TRUE(stream->Write(Open(f.camera())));
+    for (int i = 0; i < 4; ++i) stream->Write(RawFrame(f.gray(i), i / 30.0));
+    ctx->TryCancel();  // the client disappears mid-stream
+    v1::TrackResponse r;
+    while (stream->Read(&r)) {
+    }
+    EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  }
+  // The server still serves, and the vanished streams are gone.
+  grpc::Status status;
+  const auto r = RunLockstep(Open(f.camera()), {RawFrame(f.gray(0), 0)}, &status);
+  EXPECT_TRUE(status.ok());
+  EXPECT_EQ(r.size(), 1u);
+  for (int i = 0; i < 100 && service_->active_streams() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(service_->active_streams(), 0);
+}
+
+TEST_F(ServiceTest, ResetAndCloseAreAcknowledged) {
+  const Frames& f = Frames::Get();
+  grpc::ClientContext ctx;
+  auto stream = stub_->Track(&ctx);
+  ASSERT_TRUE(stream->Write(Open(f.camera())));
+  v1::TrackResponse r;
+  ASSERT_TRUE(stream->Read(&r));
+  v1::TrackRequest reset;
+  reset.mutable_control()->mutable_reset();
+  ASSERT_TRUE(stream->Write(reset));
+  ASSERT_TRUE(stream->Read(&r));
+  EXPECT_TRUE(r.control().has_reset());
+  v1::TrackRequest anchor;
+  anchor.mutable_control()->mutable_place_anchor()->set_u(10);
+  ASSERT_TRUE(stream->Write(anchor));
+  ASSERT_TRUE(stream->Read(&r));
+  EXPECT_EQ(r.error().field(), "control.place_anchor");
+  EXPECT_EQ(r.error().code(), v1::ERROR_CODE_UNIMPLEMENTED);
+  v1::TrackRequest close;
+  close.mutable_control()->mutable_close();
+  ASSERT_TRUE(stream->Write(close));
+  ASSERT_TRUE(stream->Read(&r));
+  EXPECT_TRUE(r.control().has_close());
+  EXPECT_FALSE(stream->Read(&r));
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+}  // namespace
+}  // namespace marrt
