@@ -1,5 +1,8 @@
 # Tests mirror the source tree; tools used by tests and the demo (marrt-synth, marrt-eval) live here too.
-foreach(dir core synth eval ingest service e2e)
+foreach(dir core synth eval ingest service e2e bench)
+  if(dir STREQUAL "bench" AND NOT MARRT_BUILD_BENCHMARKS)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

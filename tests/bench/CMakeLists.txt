@@ -1,0 +1,12 @@
+# marrt-bench: one executable, one file per subcommand (see bench_command.h). Subcommand files
+# are linked whole so their static registrations run.
+set(MARRT_BENCH_COMMAND_SRCS)
+foreach(cmd preemption solvers ransac tracking register)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${cmd}_bench.cc)
+    list(APPEND MARRT_BENCH_COMMAND_SRCS ${cmd}_bench.cc)
+  endif()
+endforeach()
+
+marrt_add_executable(marrt-bench
+  SRCS bench_main.cc ${MARRT_BENCH_COMMAND_SRCS}
+  DEPS marrt_core_understand absl::strings absl::str_format)
