@@ -1,6 +1,8 @@
 // marrt-client: the thin client. Captures frames (image folder, video file, or the built-in
 // synthetic scene), streams them to marrt-server over Track, prints progress, and saves what
 // comes back (see client/run_recorder.h for the files).
+#include <unistd.h>
+
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -41,6 +43,7 @@ ABSL_FLAG(std::string, camera_id, "cam0", "this camera's id in the session");
 ABSL_FLAG(bool, features, false, "ask for the tracked 2-D features in every response");
 ABSL_FLAG(bool, quiet, false, "no progress line");
 ABSL_FLAG(double, connect_timeout, 10.0, "seconds to wait for the server");
+ABSL_FLAG(bool, check_health, false, "only ask the server's grpc.health.v1 service; exit 0 when SERVING");
 
 namespace {
 
@@ -85,6 +88,13 @@ int main(int argc, char** argv) {
       "  marrt-client --source DIR|VIDEO --calibration cam.yaml --out out/run");
   marrt::DashedFlags flags(argc, argv);
   absl::ParseCommandLine(flags.argc(), flags.argv());
+
+  if (absl::GetFlag(FLAGS_check_health)) {
+    auto status = marrt::client::CheckHealth(absl::GetFlag(FLAGS_server), absl::GetFlag(FLAGS_connect_timeout));
+    if (!status.ok()) return Fail(status.status());
+    std::printf("%s\n", status->c_str());
+    return *status == "SERVING" ? 0 : 1;
+  }
 
   marrt::client::SourceOptions source_options;
   source_options.frames = absl::GetFlag(FLAGS_frames);
@@ -161,6 +171,7 @@ int main(int argc, char** argv) {
   } replay(std::move(first), source->get());
 
   const bool quiet = absl::GetFlag(FLAGS_quiet);
+  const bool tty = isatty(STDERR_FILENO) == 1;
   const int total = (*source)->size_hint();
   std::fprintf(stderr, "marrt-client: %s -> %s (%dx%d, fx %.1f)\n", (*source)->description().c_str(),
                absl::GetFlag(FLAGS_server).c_str(), camera->width, camera->height, camera->fx);
@@ -174,17 +185,20 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "\nframe %llu: %s\n", static_cast<unsigned long long>(r.frame_index()),
                    r.error().message().c_str());
     }
+    if (quiet || r.state() == marrt::v1::TRACKING_STATE_UNSPECIFIED) return;
+    // On a terminal the progress line rewrites itself; in a log it is a line every few seconds.
     const double now = progress_clock.ElapsedSeconds();
-    if (!quiet && (now - last_print > 0.5 || static_cast<int>(r.frame_index()) + 1 == total)) {
+    const bool last_frame = (*recorder)->frame_responses() == total;
+    if (now - last_print > (tty ? 0.5 : 3.0) || last_frame) {
       last_print = now;
-      const auto& c = (*recorder)->last().counts();
-      std::fprintf(stderr, "\r[%4d/%d] %-13s features %4u inliers %4u map %5u  %5.1f fps   ",
-                   (*recorder)->frame_responses(), total,
-                   marrt::v1::TrackingState_Name((*recorder)->last().state()).substr(15).c_str(), c.features(),
-                   c.inliers(), c.map_points(), (*recorder)->frame_responses() / std::max(now, 1e-6));
+      const auto& c = r.counts();
+      std::fprintf(stderr, "%s[%4d/%d] %-13s features %4u inliers %4u map %5u  %5.1f fps%s",
+                   tty ? "\r" : "", (*recorder)->frame_responses(), total,
+                   marrt::v1::TrackingState_Name(r.state()).substr(15).c_str(), c.features(), c.inliers(),
+                   c.map_points(), (*recorder)->frame_responses() / std::max(now, 1e-6), tty ? "   " : "\n");
     }
   });
-  if (!quiet) std::fprintf(stderr, "\n");
+  if (!quiet && tty) std::fprintf(stderr, "\n");
   if (!summary.ok()) return Fail(summary.status());
   if (!record_status.ok()) return Fail(record_status);
   if (absl::Status st = (*recorder)->Finish(summary->wall_s, summary->frames_sent); !st.ok()) return Fail(st);

@@ -6,6 +6,8 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "server/core/util/status_macros.h"
 #include "server/core/util/timing.h"
 
 namespace marrt::client {
@@ -29,6 +31,17 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string
     return absl::UnavailableError(absl::StrCat("cannot connect to marrt-server at ", address, " within ", timeout_s, " s"));
   }
   return channel;
+}
+
+absl::StatusOr<std::string> CheckHealth(const std::string& address, double timeout_s) {
+  MARRT_ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel, ConnectToServer(address, timeout_s));
+  auto stub = grpc::health::v1::Health::NewStub(channel);
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
+  grpc::health::v1::HealthCheckResponse response;
+  const grpc::Status status = stub->Check(&context, grpc::health::v1::HealthCheckRequest(), &response);
+  if (!status.ok()) return absl::UnavailableError(absl::StrCat("health check of ", address, ": ", status.error_message()));
+  return grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status());
 }
 
 TrackClient::TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOptions options)

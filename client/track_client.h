@@ -50,6 +50,9 @@ class TrackClient {
   TrackClientOptions options_;
 };
 
+// The server's health (grpc.health.v1, overall service): "SERVING", "NOT_SERVING", ...
+absl::StatusOr<std::string> CheckHealth(const std::string& address, double timeout_s);
+
 // A channel to HOST:PORT, waiting up to `timeout_s` for it to connect.
 absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& address, double timeout_s);
 

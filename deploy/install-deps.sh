@@ -31,6 +31,7 @@ runtime_pkgs=(
   libceres3 libegl1 libgles2 libegl-mesa0 libgl1-mesa-dri libgbm1
   libgstreamer1.0-0 libgstreamer-plugins-base1.0-0 libgstrtspserver-1.0-0
   gstreamer1.0-plugins-base gstreamer1.0-plugins-good libturbojpeg0 libpng16-16
+  libopengv1 libgoogle-glog0v6 libabsl20220623
 )
 
 pkgs=("${build_pkgs[@]}")

@@ -1,0 +1,22 @@
+# marrt-server image. Multi-stage: build with the full toolchain, run on the runtime libraries
+# only. Both stages install packages through deploy/install-deps.sh, the project's one list.
+#   docker build -t marrt -f deploy/Dockerfile .
+#   docker run --rm -p 50051:50051 marrt
+FROM debian:12 AS build
+WORKDIR /src
+COPY deploy/install-deps.sh deploy/install-deps.sh
+RUN deploy/install-deps.sh && rm -rf /var/lib/apt/lists/*
+COPY . .
+RUN rm -rf build && deploy/build.sh Release -DMARRT_BUILD_TESTS=OFF -DMARRT_BUILD_BENCHMARKS=OFF
+
+FROM debian:12
+COPY deploy/install-deps.sh /tmp/install-deps.sh
+RUN /tmp/install-deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/install-deps.sh
+COPY --from=build /src/build/bin/marrt-server /src/build/bin/marrt-client /usr/local/bin/
+RUN useradd --system --uid 10001 --no-create-home marrt
+USER marrt
+EXPOSE 50051
+# gRPC health (grpc.health.v1): `marrt-client --check-health` exits 0 when SERVING.
+HEALTHCHECK --interval=10s --timeout=3s --start-period=5s CMD ["marrt-client", "--check-health", "--server", "127.0.0.1:50051"]
+STOPSIGNAL SIGTERM
+ENTRYPOINT ["marrt-server", "--listen", "0.0.0.0:50051"]
