@@ -10,9 +10,9 @@ set -euo pipefail
 build_pkgs=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   # wire contract and service
-  libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
+  libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc libabsl-dev
   # vision and estimation
-  libopencv-dev libeigen3-dev libceres-dev libopengv-dev
+  libopencv-dev libeigen3-dev libceres-dev libopengv-dev libgoogle-glog-dev libgflags-dev
   # headless rendering (Mesa surfaceless EGL + OpenGL ES)
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libgbm1
   # ingest

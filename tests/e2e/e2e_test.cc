@@ -129,6 +129,37 @@ TEST_F(EndToEnd, OrbitOverGrpcMatchesGroundTruthAndServerStopsCleanly) {
   server_.reset();
 }
 
+TEST_F(EndToEnd, SigtermFinishesOpenStreamsAndExitsZero) {
+  // A client streaming slowly is mid-session when the server is told to stop.
+  std::vector<std::string> argv = {kBin + "marrt-client", "--server", address_, "--quiet", "--source",
+                                   "synthetic:orbit", "--frames", "200", "--size", "320x240", "--fps", "5",
+                                   "--out", dir_ + "/slow"};
+  auto client = ChildProcess::Start(argv, dir_ + "/client_slow.log");
+  ASSERT_TRUE(client.has_value());
+  // Wait until the session has answered a few frames.
+  bool streaming = false;
+  for (int i = 0; i < 200 && !streaming; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::ifstream frames(dir_ + "/slow/frames.jsonl");
+    int lines = 0;
+    for (std::string line; std::getline(frames, line);) ++lines;
+    streaming = lines >= 3;
+  }
+  ASSERT_TRUE(streaming) << "the client never got going; see " << dir_ << "/client_slow.log";
+  server_->Signal(SIGTERM);
+  const auto server_code = server_->Wait(20.0);
+  ASSERT_TRUE(server_code.has_value()) << "marrt-server did not exit after SIGTERM with a stream open";
+  EXPECT_EQ(*server_code, 0);
+  server_.reset();
+  // The client's stream was finished by the server (not cut): it says so and exits non-zero.
+  const auto client_code = client->Wait(20.0);
+  ASSERT_TRUE(client_code.has_value());
+  EXPECT_NE(*client_code, 0);
+  std::ifstream log(dir_ + "/client_slow.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("shutting down"), std::string::npos) << text;
+}
+
 TEST_F(EndToEnd, ReflectionListsTheServices) {
   auto stub = grpc::reflection::v1alpha::ServerReflection::NewStub(channel_);
   grpc::ClientContext ctx;

@@ -40,7 +40,8 @@ absl::Status HypothesisEvaluatorOptions::Check() const {
 }
 
 HypothesisEvaluator::HypothesisEvaluator(const HypothesisEvaluatorOptions& options) : options_(options) {
-  CHECK_OK(options.Check());
+  const absl::Status status = options.Check();
+  CHECK(status.ok()) << status;
   squared_threshold_ = options.inlier_threshold * options.inlier_threshold;
   cauchy_cap_ = squared_threshold_ * kCauchyCapRatioSquared;
   cauchy_cap_cost_ = std::log1p(kCauchyCapRatioSquared);

@@ -1,0 +1,198 @@
+// Real roots of a univariate polynomial by Sturm sequences (thesis 4.4.4, Solver; 5.4.4: the
+// 5-point algorithm's "resolution of 10th-degree polynomials"). Nistér (2004) isolates the real
+// roots of the 5-point tenth-degree polynomial this way instead of solving a 10×10 companion
+// eigenproblem: only the real roots are wanted, and a Sturm chain counts them on any interval.
+//
+// Method: the chain p0 = p, p1 = p', p_{k+1} = −rem(p_{k−1}, p_k) (each member rescaled by a
+// positive factor, which keeps the sign pattern); the number of distinct real roots in (a, b] is
+// V(a) − V(b), V counting sign changes along the chain. Intervals are bisected until each holds
+// one root, which is then polished by Newton's method kept inside its bracket.
+//
+// Complexity: O(n²) to build the chain, O(n²) per chain evaluation (n = degree), a bounded number
+// of bisections; no heap allocation (fixed-size arrays, n ≤ kMaxDegree).
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace marrt {
+
+// Real roots of c[0] + c[1]·x + … + c[n]·x^n, n ≤ kMaxDegree, in increasing order, written to
+// `roots` (room for kMaxDegree). Leading coefficients that are negligible against the largest one
+// are dropped (their roots lie near infinity). Returns the number of roots; 0 for a constant or
+// non-finite polynomial. A multiple root is reported once.
+template <int kMaxDegree>
+int RealRootsSturm(const double* c, int n, double* roots);
+
+// ---------------------------------------------------------------------------------------------
+// Implementation.
+
+namespace sturm_internal {
+
+template <int N>
+struct Chain {
+  // poly[k] holds member k, ascending coefficients, degree deg[k]; `size` members.
+  std::array<std::array<double, N + 1>, N + 1> poly{};
+  std::array<int, N + 1> deg{};
+  int size = 0;
+
+  // Sign changes of the chain at x.
+  int SignChanges(double x) const {
+    int changes = 0;
+    double last = 0.0;
+    for (int k = 0; k < size; ++k) {
+      const double* p = poly[k].data();
+      double v = p[deg[k]];
+      for (int i = deg[k] - 1; i >= 0; --i) v = v * x + p[i];
+      if (v != 0.0) {
+        if ((v < 0.0) != (last < 0.0) && last != 0.0) ++changes;
+        last = v;
+      }
+    }
+    return changes;
+  }
+};
+
+inline double MaxAbs(const double* p, int n) {
+  double m = 0.0;
+  for (int i = 0; i <= n; ++i) m = std::max(m, std::abs(p[i]));
+  return m;
+}
+
+// Value and derivative of p (degree n) at x by Horner's rule.
+inline void EvalWithDerivative(const double* p, int n, double x, double* value, double* derivative) {
+  double v = p[n], d = 0.0;
+  for (int i = n - 1; i >= 0; --i) {
+    d = d * x + v;
+    v = v * x + p[i];
+  }
+  *value = v;
+  *derivative = d;
+}
+
+// The root of p (degree n) in [lo, hi], where p changes sign once: Newton steps, falling back to
+// bisection whenever a step leaves the bracket or does not shrink it fast enough.
+inline double PolishRoot(const double* p, int n, double lo, double hi) {
+  double f_lo, d;
+  EvalWithDerivative(p, n, lo, &f_lo, &d);
+  double x = 0.5 * (lo + hi);
+  for (int iter = 0; iter < 100; ++iter) {
+    double f, df;
+    EvalWithDerivative(p, n, x, &f, &df);
+    if (f == 0.0) return x;
+    // Keep the bracket.
+    if ((f < 0.0) == (f_lo < 0.0)) {
+      lo = x;
+      f_lo = f;
+    } else {
+      hi = x;
+    }
+    double next = (df != 0.0) ? x - f / df : 0.5 * (lo + hi);
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    const double step = std::abs(next - x);
+    x = next;
+    if (step <= 4e-16 * std::max(1.0, std::abs(x)) || hi - lo <= 4e-16 * std::max(1.0, std::abs(x))) break;
+  }
+  return x;
+}
+
+}  // namespace sturm_internal
+
+template <int kMaxDegree>
+int RealRootsSturm(const double* c, int n, double* roots) {
+  using sturm_internal::MaxAbs;
+  static_assert(kMaxDegree >= 1);
+  if (n > kMaxDegree || n < 1) return 0;
+  const double scale = MaxAbs(c, n);
+  if (!(scale > 0.0) || !std::isfinite(scale)) return 0;
+  while (n > 0 && std::abs(c[n]) <= 1e-13 * scale) --n;
+  if (n == 0) return 0;
+
+  sturm_internal::Chain<kMaxDegree> chain;
+  // p0: monic.
+  {
+    auto& p0 = chain.poly[0];
+    const double inv = 1.0 / c[n];
+    for (int i = 0; i <= n; ++i) p0[i] = c[i] * inv;
+    chain.deg[0] = n;
+    auto& p1 = chain.poly[1];
+    for (int i = 1; i <= n; ++i) p1[i - 1] = p0[i] * (i / static_cast<double>(n));  // p0'/n, positive scale
+    chain.deg[1] = n - 1;
+    chain.size = 2;
+  }
+  // p_{k+1} = −rem(p_{k−1}, p_k), rescaled so its largest coefficient has magnitude 1.
+  while (chain.deg[chain.size - 1] > 0) {
+    const int k = chain.size - 1;
+    std::array<double, kMaxDegree + 1> r = chain.poly[k - 1];
+    int dr = chain.deg[k - 1];
+    const auto& q = chain.poly[k];
+    const int dq = chain.deg[k];
+    const double lead = q[dq];
+    for (; dr >= dq; --dr) {
+      const double f = r[dr] / lead;
+      for (int i = 0; i <= dq; ++i) r[dr - dq + i] -= f * q[i];
+      r[dr] = 0.0;
+    }
+    const double before = MaxAbs(chain.poly[k - 1].data(), chain.deg[k - 1]);
+    // Trim negligible leading terms of the remainder.
+    while (dr > 0 && std::abs(r[dr]) <= 1e-14 * before) --dr;
+    const double m = MaxAbs(r.data(), dr);
+    if (dr < 0 || m <= 1e-14 * before) break;  // p_{k−1} and p_k share a factor: chain ends
+    auto& next = chain.poly[k + 1];
+    const double s = -1.0 / m;
+    for (int i = 0; i <= dr; ++i) next[i] = r[i] * s;
+    chain.deg[k + 1] = dr;
+    ++chain.size;
+  }
+
+  // Fujiwara's bound on the magnitude of the roots of the monic p0.
+  const auto& p0 = chain.poly[0];
+  double bound = 0.0;
+  for (int k = 1; k <= n; ++k) {
+    const double a = std::abs(p0[n - k]) / (k == n ? 2.0 : 1.0);
+    if (a > 0.0) bound = std::max(bound, std::pow(a, 1.0 / k));
+  }
+  bound = 2.0 * bound + 1e-12;
+  if (!std::isfinite(bound)) return 0;
+
+  struct Interval {
+    double lo, hi;
+    int v_lo, v_hi;
+  };
+  std::array<Interval, kMaxDegree + 2> stack;
+  int top = 0;
+  stack[top++] = {-bound, bound, chain.SignChanges(-bound), chain.SignChanges(bound)};
+  int count = 0;
+  while (top > 0) {
+    const Interval iv = stack[--top];
+    const int inside = iv.v_lo - iv.v_hi;
+    if (inside <= 0) continue;
+    const double width = iv.hi - iv.lo;
+    if (inside == 1) {
+      double f_lo, f_hi, d;
+      sturm_internal::EvalWithDerivative(p0.data(), n, iv.lo, &f_lo, &d);
+      sturm_internal::EvalWithDerivative(p0.data(), n, iv.hi, &f_hi, &d);
+      if ((f_lo < 0.0) != (f_hi < 0.0)) {
+        if (count < kMaxDegree) roots[count++] = sturm_internal::PolishRoot(p0.data(), n, iv.lo, iv.hi);
+        continue;
+      }
+      // One root but no sign change at the ends (the root sits at an end): keep bisecting.
+    }
+    if (width <= 1e-15 * std::max(1.0, std::abs(iv.lo))) {
+      // A cluster of roots closer than the resolution: report it once.
+      if (count < kMaxDegree) roots[count++] = 0.5 * (iv.lo + iv.hi);
+      continue;
+    }
+    const double mid = 0.5 * (iv.lo + iv.hi);
+    const int v_mid = chain.SignChanges(mid);
+    // Only intervals that hold roots are kept (at most n disjoint ones, so the stack cannot
+    // overflow); the upper half goes first so roots come out in increasing order.
+    const int room = static_cast<int>(stack.size());
+    if (v_mid > iv.v_hi && top < room) stack[top++] = {mid, iv.hi, v_mid, iv.v_hi};
+    if (iv.v_lo > v_mid && top < room) stack[top++] = {iv.lo, mid, iv.v_lo, v_mid};
+  }
+  return count;
+}
+
+}  // namespace marrt
