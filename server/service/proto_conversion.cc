@@ -236,6 +236,21 @@ v1::TrackingState ToProto(TrackingState state) {
   return v1::TRACKING_STATE_UNSPECIFIED;
 }
 
+v1::TrackResponse SessionResponse(const SessionConfig& config) {
+  v1::TrackResponse response;
+  response.set_session_id(config.session_id);
+  response.set_camera_id(config.camera_id);
+  return response;
+}
+
+v1::TrackResponse FrameResponseHeader(const SessionConfig& config, uint64_t frame_index, const v1::Frame& frame) {
+  v1::TrackResponse response = SessionResponse(config);
+  response.set_frame_index(frame_index);
+  response.set_timestamp_s(frame.timestamp_s());
+  response.set_client_sequence(frame.client_sequence());
+  return response;
+}
+
 void FillResponse(const FrameReport& report, bool send_features, v1::TrackResponse* response) {
   response->set_state(ToProto(report.state));
   response->set_has_pose(report.has_pose);

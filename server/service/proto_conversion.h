@@ -45,6 +45,11 @@ std::array<float, 16> OpenGlViewMatrix(const Rigid3d& cam_from_world);
 
 v1::TrackingState ToProto(TrackingState state);
 
+// A response addressed to the session's camera (session and camera ids set).
+v1::TrackResponse SessionResponse(const SessionConfig& config);
+// The same, answering frame `frame_index`: its timestamp and client sequence echoed.
+v1::TrackResponse FrameResponseHeader(const SessionConfig& config, uint64_t frame_index, const v1::Frame& frame);
+
 // Fills pose, state, counts, timings (and features if asked) of `response` from `report`.
 void FillResponse(const FrameReport& report, bool send_features, v1::TrackResponse* response);
 

@@ -38,18 +38,8 @@ void SessionWorker::Drain(bool discard_pending) {
   discard_pending_ = discard_pending_ || discard_pending;
 }
 
-v1::TrackResponse SessionWorker::ResponseHeader(const PendingFrame& frame) const {
-  v1::TrackResponse response;
-  response.set_session_id(config_.session_id);
-  response.set_camera_id(config_.camera_id);
-  response.set_frame_index(frame.frame_index);
-  response.set_timestamp_s(frame.frame.timestamp_s());
-  response.set_client_sequence(frame.frame.client_sequence());
-  return response;
-}
-
 v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
-  v1::TrackResponse response = ResponseHeader(frame);
+  v1::TrackResponse response = FrameResponseHeader(config_, frame.frame_index, frame.frame);
   Stopwatch decode_watch;
   absl::StatusOr<cv::Mat> gray = FrameToGray(frame.frame, limits_);
   const int64_t decode_us = decode_watch.ElapsedMicros();
@@ -86,15 +76,13 @@ void SessionWorker::Run() {
     }
     if (reset) {
       pipeline_->Reset();
-      v1::TrackResponse ack;
-      ack.set_session_id(config_.session_id);
-      ack.set_camera_id(config_.camera_id);
+      v1::TrackResponse ack = SessionResponse(config_);
       ack.mutable_control()->mutable_reset();
       sink_->Send(std::move(ack));
     }
     if (frame) {
       if (draining && discard) {
-        v1::TrackResponse dropped = ResponseHeader(*frame);
+        v1::TrackResponse dropped = FrameResponseHeader(config_, frame->frame_index, frame->frame);
         dropped.set_state(v1::TRACKING_STATE_DROPPED);
         dropped.set_drop_reason(v1::DROP_REASON_SHUTTING_DOWN);
         metrics_->frames_dropped++;

@@ -61,7 +61,6 @@ class SessionWorker {
  private:
   void Run();
   v1::TrackResponse Process(const PendingFrame& frame);
-  v1::TrackResponse ResponseHeader(const PendingFrame& frame) const;
 
   const SessionConfig config_;
   std::unique_ptr<TrackingPipeline> pipeline_;

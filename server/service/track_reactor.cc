@@ -94,9 +94,7 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
   worker_drained_ = false;
   worker_ = std::make_unique<SessionWorker>(config_, std::move(*pipeline), context_->options.image_limits,
                                             &context_->metrics, this);
-  v1::TrackResponse started;
-  started.set_session_id(config_.session_id);
-  started.set_camera_id(config_.camera_id);
+  v1::TrackResponse started = SessionResponse(config_);
   started.mutable_started()->set_session_id(config_.session_id);
   started.mutable_started()->set_camera_id(config_.camera_id);
   started.mutable_started()->set_created(true);
@@ -104,16 +102,6 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
   EnqueueLocked(std::move(started));
   LOG(INFO) << "session " << config_.session_id << " camera " << config_.camera_id << " opened ("
             << config_.intrinsics.width << "x" << config_.intrinsics.height << ")";
-}
-
-v1::TrackResponse TrackReactor::FrameResponseHeader(uint64_t frame_index, const v1::Frame& frame) const {
-  v1::TrackResponse response;
-  response.set_session_id(config_.session_id);
-  response.set_camera_id(config_.camera_id);
-  response.set_frame_index(frame_index);
-  response.set_timestamp_s(frame.timestamp_s());
-  response.set_client_sequence(frame.client_sequence());
-  return response;
 }
 
 void TrackReactor::HandleFrame(v1::Frame* frame) {
@@ -131,7 +119,7 @@ void TrackReactor::HandleFrame(v1::Frame* frame) {
   if (!valid.ok()) {
     context_->metrics.frames_rejected++;
     context_->metrics.CountRejection(ErrorField(valid));
-    v1::TrackResponse rejected = FrameResponseHeader(index, *frame);
+    v1::TrackResponse rejected = FrameResponseHeader(config_, index, *frame);
     FillFrameError(valid, &rejected);
     EnqueueLocked(std::move(rejected));
     return;
@@ -142,7 +130,7 @@ void TrackReactor::HandleFrame(v1::Frame* frame) {
   std::optional<PendingFrame> displaced = worker_->Offer(std::move(pending));
   if (displaced) {
     context_->metrics.frames_dropped++;
-    v1::TrackResponse dropped = FrameResponseHeader(displaced->frame_index, displaced->frame);
+    v1::TrackResponse dropped = FrameResponseHeader(config_, displaced->frame_index, displaced->frame);
     dropped.set_state(v1::TRACKING_STATE_DROPPED);
     dropped.set_drop_reason(v1::DROP_REASON_SUPERSEDED);
     EnqueueLocked(std::move(dropped));
@@ -161,9 +149,7 @@ void TrackReactor::HandleControl(const v1::Control& control) {
   switch (control.kind_case()) {
     case v1::Control::kReset: worker_->RequestReset(); break;
     case v1::Control::kClose: {
-      v1::TrackResponse ack;
-      ack.set_session_id(config_.session_id);
-      ack.set_camera_id(config_.camera_id);
+      v1::TrackResponse ack = SessionResponse(config_);
       ack.mutable_control()->mutable_close();
       EnqueueLocked(std::move(ack));
       EndStream(grpc::Status::OK, /*discard_pending=*/false);
@@ -171,9 +157,7 @@ void TrackReactor::HandleControl(const v1::Control& control) {
     }
     case v1::Control::kPlaceAnchor: {
       context_->metrics.CountRejection("control.place_anchor");
-      v1::TrackResponse error;
-      error.set_session_id(config_.session_id);
-      error.set_camera_id(config_.camera_id);
+      v1::TrackResponse error = SessionResponse(config_);
       FillFrameError(UnimplementedField("control.place_anchor", "anchor hit tests are not served by this server yet"),
                      &error);
       error.clear_state();
@@ -182,8 +166,7 @@ void TrackReactor::HandleControl(const v1::Control& control) {
     }
     default: {
       context_->metrics.CountRejection("control.kind");
-      v1::TrackResponse error;
-      error.set_session_id(config_.session_id);
+      v1::TrackResponse error = SessionResponse(config_);
       FillFrameError(InvalidField("control.kind", "a Control must hold `reset`, `place_anchor` or `close`"), &error);
       error.clear_state();
       EnqueueLocked(std::move(error));

@@ -47,8 +47,6 @@ class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::
   void EnqueueLocked(v1::TrackResponse response) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void WriteNextLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  v1::TrackResponse FrameResponseHeader(uint64_t frame_index, const v1::Frame& frame) const
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   ServiceContext* const context_;
   v1::TrackRequest request_;
