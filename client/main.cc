@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -16,6 +17,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "client/calibrate_client.h"
 #include "client/frame_source.h"
 #include "client/run_recorder.h"
 #include "client/track_client.h"
@@ -43,6 +45,12 @@ ABSL_FLAG(std::string, camera_id, "cam0", "this camera's id in the session");
 ABSL_FLAG(bool, features, false, "ask for the tracked 2-D features in every response");
 ABSL_FLAG(bool, quiet, false, "no progress line");
 ABSL_FLAG(double, connect_timeout, 10.0, "seconds to wait for the server");
+ABSL_FLAG(std::string, board, "9x6", "calibrate: board size — inner corners (chessboard) or squares (ChArUco), CxR");
+ABSL_FLAG(std::string, board_type, "chessboard", "calibrate: chessboard or charuco");
+ABSL_FLAG(double, square, 0.025, "calibrate: square side, metres");
+ABSL_FLAG(double, marker, 0.0, "calibrate: ChArUco marker side, metres");
+ABSL_FLAG(std::string, dictionary, "DICT_4X4_50", "calibrate: ChArUco dictionary");
+ABSL_FLAG(std::string, store_as, "", "calibrate: also keep the result on the server under this name");
 ABSL_FLAG(bool, check_health, false, "only ask the server's grpc.health.v1 service; exit 0 when SERVING");
 
 namespace {
@@ -75,8 +83,51 @@ absl::StatusOr<CameraIntrinsics> ResolveCamera(const marrt::client::FrameSource&
 }
 
 int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "\nmarrt-client: %s\n", std::string(status.message()).c_str());
+  std::fprintf(stderr, "marrt-client: %s\n", std::string(status.message()).c_str());
   return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+}
+
+// marrt-client calibrate: streams the source to the server's Calibrate and writes the YAML.
+int RunCalibrate(marrt::client::FrameSource* source) {
+  marrt::v1::CalibrationConfig config;
+  const std::string type = absl::GetFlag(FLAGS_board_type);
+  if (type != "chessboard" && type != "charuco") {
+    return Fail(absl::InvalidArgumentError("--board-type must be chessboard or charuco"));
+  }
+  config.set_board(type == "charuco" ? marrt::v1::BOARD_TYPE_CHARUCO : marrt::v1::BOARD_TYPE_CHESSBOARD);
+  unsigned columns = 0, rows = 0;
+  if (std::sscanf(absl::GetFlag(FLAGS_board).c_str(), "%ux%u", &columns, &rows) != 2) {
+    return Fail(absl::InvalidArgumentError("--board must be CxR, e.g. 9x6"));
+  }
+  config.set_columns(columns);
+  config.set_rows(rows);
+  config.set_square_size_m(absl::GetFlag(FLAGS_square));
+  config.set_marker_size_m(absl::GetFlag(FLAGS_marker));
+  config.set_charuco_dictionary(absl::GetFlag(FLAGS_dictionary));
+  config.set_store_as(absl::GetFlag(FLAGS_store_as));
+  const std::string out = absl::GetFlag(FLAGS_out);
+  if (out.empty()) return Fail(absl::InvalidArgumentError("calibrate needs --out FILE.yaml"));
+
+  auto channel = marrt::client::ConnectToServer(absl::GetFlag(FLAGS_server), absl::GetFlag(FLAGS_connect_timeout));
+  if (!channel.ok()) return Fail(channel.status());
+  std::fprintf(stderr, "marrt-client: calibrating from %s (%s %ux%u, %.4f m squares)\n", source->description().c_str(),
+               type.c_str(), columns, rows, config.square_size_m());
+  const bool quiet = absl::GetFlag(FLAGS_quiet);
+  auto result = marrt::client::CalibrateOverGrpc(*channel, config, source, [&](int sent) {
+    if (!quiet && sent % 10 == 0) std::fprintf(stderr, "  %d views sent\n", sent);
+  });
+  if (!result.ok()) return Fail(result.status());
+  for (const auto& rejected : result->rejected()) {
+    std::printf("view %u rejected: %s\n", rejected.index(), rejected.reason().c_str());
+  }
+  const auto& cam = result->camera();
+  std::printf("calibrated from %u views: fx %.2f fy %.2f cx %.2f cy %.2f, RMS %.3f px\n", result->views_used(), cam.fx(),
+              cam.fy(), cam.cx(), cam.cy(), result->rms_px());
+  std::ofstream file(out);
+  file << result->yaml();
+  if (!file) return Fail(absl::UnavailableError(absl::StrCat("cannot write ", out)));
+  std::printf("wrote %s\n", out.c_str());
+  return 0;
 }
 
 }  // namespace
@@ -85,9 +136,15 @@ int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(
       "marrt-client: stream a camera to marrt-server and save the poses.\n"
       "  marrt-client --server 127.0.0.1:50051 --source synthetic:orbit --out out/run\n"
-      "  marrt-client --source DIR|VIDEO --calibration cam.yaml --out out/run");
+      "  marrt-client --source DIR|VIDEO --calibration cam.yaml --out out/run\n"
+      "  marrt-client calibrate --source DIR|VIDEO --board 9x6 --square 0.025 --out cam.yaml");
   marrt::DashedFlags flags(argc, argv);
-  absl::ParseCommandLine(flags.argc(), flags.argv());
+  const std::vector<char*> positional = absl::ParseCommandLine(flags.argc(), flags.argv());
+  if (positional.size() > 2 || (positional.size() == 2 && std::string(positional[1]) != "calibrate")) {
+    return Fail(absl::InvalidArgumentError(absl::StrCat("unknown command '", positional.back(),
+                                                        "' (marrt-client [calibrate] [flags]; --help)")));
+  }
+  const bool calibrate = positional.size() == 2;
 
   if (absl::GetFlag(FLAGS_check_health)) {
     auto status = marrt::client::CheckHealth(absl::GetFlag(FLAGS_server), absl::GetFlag(FLAGS_connect_timeout));
@@ -109,6 +166,7 @@ int main(int argc, char** argv) {
 
   auto source = marrt::client::OpenFrameSource(absl::GetFlag(FLAGS_source), source_options);
   if (!source.ok()) return Fail(source.status());
+  if (calibrate) return RunCalibrate(source->get());
 
   // The camera needs the image size: a source that knows its camera says it; otherwise the first
   // frame is read for it and replayed. (Synthetic sources render on the sending thread only: their

@@ -8,7 +8,8 @@ marrt_add_library(marrt_core_util
 
 marrt_add_library(marrt_core_camera
   SRCS core/camera/camera_intrinsics.cc core/camera/calibration_io.cc core/camera/point_rectifier.cc
-  DEPS marrt_core_util opencv_core opencv_calib3d)
+       core/camera/board_calibrator.cc
+  DEPS marrt_core_util opencv_core opencv_calib3d opencv_imgproc opencv_aruco)
 
 
 
@@ -31,6 +32,10 @@ marrt_add_library(marrt_core_track
 marrt_add_library(marrt_core_understand
   SRCS core/understand/triangulation.cc core/understand/relative_pose_refiner.cc core/understand/two_view_initializer.cc
        core/understand/pnp_estimator.cc
+       core/understand/randomizer.cc core/understand/sampler.cc core/understand/valen_sampler.cc
+       core/understand/hypothesis_evaluator.cc core/understand/robust_options.cc core/understand/robust_report.cc
+       core/understand/preemption_schedule.cc core/understand/preemption_table.cc
+       core/understand/ransac.cc core/understand/preemptive_ransac.cc
   DEPS marrt_core_track marrt_core_camera opencv_calib3d Ceres::ceres)
 
 marrt_add_library(marrt_core_pipeline
@@ -45,7 +50,7 @@ marrt_add_library(marrt_ingest
 # The gRPC service: reactors, sessions, proto <-> core conversion.
 marrt_add_library(marrt_service
   SRCS service/service_metrics.cc service/session_registry.cc service/proto_conversion.cc
-       service/session_worker.cc service/track_reactor.cc service/marrt_service.cc
+       service/session_worker.cc service/track_reactor.cc service/calibrate_reactor.cc service/marrt_service.cc
   DEPS marrt_core_pipeline marrt_ingest marrt_proto absl::synchronization)
 target_compile_definitions(marrt_service PUBLIC MARRT_VERSION="${PROJECT_VERSION}")
 

@@ -4,6 +4,7 @@
 
 #include <glog/logging.h>
 
+#include "server/service/calibrate_reactor.h"
 #include "server/service/track_reactor.h"
 
 namespace marrt {
@@ -47,9 +48,8 @@ grpc::ServerWriteReactor<v1::TrackResponse>* MarrtService::Ingest(grpc::Callback
 }
 
 grpc::ServerReadReactor<v1::CalibrationRequest>* MarrtService::Calibrate(grpc::CallbackServerContext*,
-                                                                         v1::CalibrationResult*) {
-  return new RefusedReactor<grpc::ServerReadReactor<v1::CalibrationRequest>>(
-      grpc::Status(grpc::StatusCode::UNIMPLEMENTED, "Calibrate: board calibration (CaCal) is not served by this server yet"));
+                                                                         v1::CalibrationResult* result) {
+  return new CalibrateReactor(&context_, result);
 }
 
 void MarrtService::BeginShutdown() {

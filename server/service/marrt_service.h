@@ -1,6 +1,6 @@
-// The marrt.v1.Marrt service (gRPC callback API). Track streams get a TrackReactor each;
-// Ingest and Calibrate answer UNIMPLEMENTED until their modules (FraGra ingest, CaCal) are
-// served. BeginShutdown() ends every open stream cleanly (used on SIGINT/SIGTERM).
+// The marrt.v1.Marrt service (gRPC callback API). Track streams get a TrackReactor each,
+// Calibrate streams a CalibrateReactor; Ingest answers UNIMPLEMENTED until server-side sources
+// (FraGra ingest) are served. BeginShutdown() ends every open stream cleanly (used on SIGINT/SIGTERM).
 #pragma once
 
 #include <memory>

@@ -74,7 +74,8 @@ absl::Status CheckPreprocessOptions(const v1::PreprocessOptions& in) {
 
 }  // namespace
 
-absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults) {
+absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults,
+                                                     const CalibrationStore& calibrations) {
   SessionConfig config;
   config.session_id = open.session_id();
   config.camera_id = open.camera_id().empty() ? "cam0" : open.camera_id();
@@ -82,18 +83,26 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   if (config.camera_id.size() > 128) return InvalidField("open.camera_id", "is longer than 128 characters");
 
   if (!open.calibration_name().empty()) {
-    return NotServed("open.calibration_name", "a stored calibration (Calibrate rpc)");
+    if (open.has_camera()) return InvalidField("open.calibration_name", "give either `camera` or `calibration_name`, not both");
+    const std::optional<CameraIntrinsics> stored = calibrations.Get(open.calibration_name());
+    if (!stored) {
+      return InvalidField("open.calibration_name",
+                          absl::StrCat("no calibration is stored under '", open.calibration_name(),
+                                       "' (Calibrate with store_as first)"));
+    }
+    config.intrinsics = *stored;
+  } else {
+    if (!open.has_camera()) return InvalidField("open.camera", "is required (intrinsics and image size)");
+    const v1::CameraModel& cam = open.camera();
+    config.intrinsics.width = static_cast<int>(std::min<uint32_t>(cam.width(), 1u << 20));
+    config.intrinsics.height = static_cast<int>(std::min<uint32_t>(cam.height(), 1u << 20));
+    config.intrinsics.fx = cam.fx();
+    config.intrinsics.fy = cam.fy();
+    config.intrinsics.cx = cam.cx();
+    config.intrinsics.cy = cam.cy();
+    config.intrinsics.distortion.assign(cam.distortion().begin(), cam.distortion().end());
+    MARRT_RETURN_IF_ERROR(UnderField("open", config.intrinsics.Check()));
   }
-  if (!open.has_camera()) return InvalidField("open.camera", "is required (intrinsics and image size)");
-  const v1::CameraModel& cam = open.camera();
-  config.intrinsics.width = static_cast<int>(std::min<uint32_t>(cam.width(), 1u << 20));
-  config.intrinsics.height = static_cast<int>(std::min<uint32_t>(cam.height(), 1u << 20));
-  config.intrinsics.fx = cam.fx();
-  config.intrinsics.fy = cam.fy();
-  config.intrinsics.cx = cam.cx();
-  config.intrinsics.cy = cam.cy();
-  config.intrinsics.distortion.assign(cam.distortion().begin(), cam.distortion().end());
-  MARRT_RETURN_IF_ERROR(UnderField("open", config.intrinsics.Check()));
 
   if (open.outputs().depth().enabled()) return NotServed("open.outputs.depth", "depth output (DeEst)");
   if (open.outputs().composite().enabled()) return NotServed("open.outputs.composite", "composited frames (Inserter)");

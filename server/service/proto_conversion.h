@@ -16,6 +16,7 @@
 #include "server/core/pipeline/tracking_pipeline.h"
 #include "server/core/preprocess/pixel_format.h"
 #include "server/core/util/rigid3.h"
+#include "server/service/calibration_store.h"
 
 namespace marrt {
 
@@ -29,7 +30,9 @@ struct SessionConfig {
 
 // Validates the open message and maps it onto the session's configuration, starting from the
 // server's defaults.
-absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults);
+// `calibrations` resolves `open.calibration_name`.
+absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults,
+                                                     const CalibrationStore& calibrations);
 
 // Cheap checks of a frame against the session (headers only, no decoding).
 absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const ImageLimits& limits);

@@ -9,6 +9,7 @@
 #include "absl/synchronization/mutex.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/preprocess/pixel_format.h"
+#include "server/service/calibration_store.h"
 #include "server/service/service_metrics.h"
 #include "server/service/session_registry.h"
 
@@ -31,6 +32,7 @@ struct ServiceContext {
   const ServiceOptions options;
   SessionRegistry registry;
   ServiceMetrics metrics;
+  CalibrationStore calibrations;
 
   absl::Mutex streams_mu;
   std::set<TrackReactor*> streams ABSL_GUARDED_BY(streams_mu);

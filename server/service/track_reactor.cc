@@ -54,7 +54,7 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
     EndStream(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, "request.open: the session is already open"), true);
     return;
   }
-  absl::StatusOr<SessionConfig> config = SessionConfigFromProto(open, context_->options.pipeline_defaults);
+  absl::StatusOr<SessionConfig> config = SessionConfigFromProto(open, context_->options.pipeline_defaults, context_->calibrations);
   if (!config.ok()) {
     context_->metrics.streams_refused++;
     context_->metrics.CountRejection(ErrorField(config.status()));

@@ -30,3 +30,30 @@ marrt_add_test(tracking_pipeline_test
   SRCS pipeline/tracking_pipeline_test.cc
   DEPS marrt_core_pipeline marrt_synth marrt_eval
   LABELS unit TIMEOUT 300)
+
+marrt_add_test(board_calibrator_test
+  SRCS camera/board_calibrator_test.cc
+  DEPS marrt_core_camera opencv_imgcodecs
+  LABELS unit TIMEOUT 60)
+
+# Scene Understander robust-estimation framework: Randomizer, samplers (uniform, weighted,
+# VALEN), the preemption schedule of tables D.1–D.3, and the schemes on a toy estimator.
+marrt_add_test(randomizer_test
+  SRCS understand/randomizer_test.cc
+  DEPS marrt_core_understand
+  LABELS unit TIMEOUT 30)
+
+marrt_add_test(sampler_test
+  SRCS understand/sampler_test.cc
+  DEPS marrt_core_understand
+  LABELS unit TIMEOUT 30)
+
+marrt_add_test(preemption_test
+  SRCS understand/preemption_test.cc
+  DEPS marrt_core_understand
+  LABELS unit TIMEOUT 30)
+
+marrt_add_test(robust_schemes_test
+  SRCS understand/robust_schemes_test.cc
+  DEPS marrt_core_understand
+  LABELS unit TIMEOUT 60)

@@ -351,6 +351,102 @@ TEST_F(ServiceTest, ClientThatVanishesCostsNothing) {
   EXPECT_EQ(service_->active_streams(), 0);
 }
 
+v1::CalibrationRequest ChessboardConfig(const std::string& store_as = "") {
+  v1::CalibrationRequest r;
+  r.mutable_config()->set_board(v1::BOARD_TYPE_CHESSBOARD);
+  r.mutable_config()->set_columns(9);
+  r.mutable_config()->set_rows(6);
+  r.mutable_config()->set_square_size_m(0.025);
+  r.mutable_config()->set_store_as(store_as);
+  return r;
+}
+
+v1::CalibrationRequest PngView(const cv::Mat& gray) {
+  std::vector<uchar> png;
+  cv::imencode(".png", gray, png);
+  v1::CalibrationRequest r;
+  r.mutable_frame()->mutable_encoded()->set_encoding(v1::IMAGE_ENCODING_PNG);
+  r.mutable_frame()->mutable_encoded()->set_data(png.data(), png.size());
+  return r;
+}
+
+TEST_F(ServiceTest, CalibrateMatchesTheReferenceAndStoresTheResultForTrack) {
+  grpc::ClientContext ctx;
+  v1::CalibrationResult result;
+  auto writer = stub_->Calibrate(&ctx, &result);
+  ASSERT_TRUE(writer->Write(ChessboardConfig("left")));
+  for (int i : {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14}) {
+    const cv::Mat view = cv::imread(std::string(MARRT_SOURCE_DIR) + cv::format("/tests/data/calib_chessboard/left%02d.jpg", i),
+                                    cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(view.empty());
+    ASSERT_TRUE(writer->Write(PngView(view)));
+  }
+  ASSERT_TRUE(writer->Write(PngView(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90)))));  // no board
+  v1::CalibrationRequest truncated = PngView(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90)));
+  truncated.mutable_frame()->mutable_encoded()->mutable_data()->resize(100);
+  ASSERT_TRUE(writer->Write(truncated));
+  writer->WritesDone();
+  const grpc::Status status = writer->Finish();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  // OpenCV's reference calibration of this sample (tests/data/left_intrinsics.yml).
+  EXPECT_NEAR(result.camera().fx(), 535.92, 1.0);
+  EXPECT_NEAR(result.camera().fy(), 535.92, 1.0);
+  EXPECT_NEAR(result.camera().cx(), 342.28, 1.0);
+  EXPECT_NEAR(result.camera().cy(), 235.57, 1.0);
+  EXPECT_EQ(result.views_used(), 13u);
+  EXPECT_EQ(result.per_view_error_px_size(), 13);
+  ASSERT_EQ(result.rejected_size(), 2);
+  EXPECT_EQ(result.rejected(0).index(), 13u);
+  EXPECT_THAT(result.rejected(0).reason(), HasSubstr("no 9x6 chessboard"));
+  EXPECT_EQ(result.rejected(1).index(), 14u);
+  EXPECT_THAT(result.rejected(1).reason(), HasSubstr("frame.encoded.data"));
+  EXPECT_THAT(result.yaml(), HasSubstr("camera_matrix"));
+
+  // A Track session opens with the stored calibration instead of explicit intrinsics.
+  v1::TrackRequest open;
+  open.mutable_open()->set_calibration_name("left");
+  EXPECT_TRUE(OpenOnly(open).ok());
+  open.mutable_open()->set_calibration_name("right");
+  const grpc::Status missing = OpenOnly(open);
+  EXPECT_EQ(missing.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(missing.error_message(), HasSubstr("open.calibration_name"));
+}
+
+TEST_F(ServiceTest, CalibrateRefusesBadConfigAndTooFewViews) {
+  {
+    grpc::ClientContext ctx;
+    v1::CalibrationResult result;
+    auto writer = stub_->Calibrate(&ctx, &result);
+    v1::CalibrationRequest bad = ChessboardConfig();
+    bad.mutable_config()->set_square_size_m(-1);
+    writer->Write(bad);
+    writer->WritesDone();
+    const grpc::Status st = writer->Finish();
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(st.error_message(), HasSubstr("square_size_m"));
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::CalibrationResult result;
+    auto writer = stub_->Calibrate(&ctx, &result);
+    writer->Write(PngView(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90))));
+    writer->WritesDone();
+    EXPECT_EQ(writer->Finish().error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::CalibrationResult result;
+    auto writer = stub_->Calibrate(&ctx, &result);
+    writer->Write(ChessboardConfig());
+    writer->Write(PngView(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90))));
+    writer->WritesDone();
+    const grpc::Status st = writer->Finish();
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+    EXPECT_THAT(st.error_message(), HasSubstr("0 accepted, 1 rejected"));
+    EXPECT_THAT(st.error_message(), HasSubstr("no 9x6 chessboard found"));
+  }
+}
+
 TEST_F(ServiceTest, ResetAndCloseAreAcknowledged) {
   const Frames& f = Frames::Get();
   grpc::ClientContext ctx;

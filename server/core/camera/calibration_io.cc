@@ -1,5 +1,7 @@
 #include "server/core/camera/calibration_io.h"
 
+#include <fstream>
+
 #include <opencv2/core/persistence.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -58,20 +60,37 @@ absl::StatusOr<CameraIntrinsics> ReadCalibrationYaml(const std::string& path, in
   return cam;
 }
 
-absl::Status WriteCalibrationYaml(const std::string& path, const CameraIntrinsics& intrinsics, double rms) {
+absl::StatusOr<std::string> CalibrationYamlText(const CameraIntrinsics& intrinsics, const CalibrationQuality& quality) {
   MARRT_RETURN_IF_ERROR(intrinsics.Check());
-  cv::FileStorage fs;
   try {
-    if (!fs.open(path, cv::FileStorage::WRITE)) return absl::UnavailableError(absl::StrCat("cannot write '", path, "'"));
+    cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
     fs << "image_width" << intrinsics.width;
     fs << "image_height" << intrinsics.height;
     fs << "camera_matrix" << cv::Mat(intrinsics.CvK());
     fs << "distortion_coefficients" << intrinsics.CvDistortion();
-    if (rms >= 0.0) fs << "rms" << rms;
+    if (quality.rms_px >= 0.0) fs << "rms" << quality.rms_px;
+    if (!quality.per_view_error_px.empty()) {
+      fs << "per_view_reprojection_errors" << cv::Mat(quality.per_view_error_px, true);
+    }
+    return fs.releaseAndGetString();
   } catch (const cv::Exception& e) {
-    return absl::UnavailableError(absl::StrCat("writing '", path, "': ", e.what()));
+    return absl::InternalError(absl::StrCat("formatting calibration YAML: ", e.what()));
   }
-  return absl::OkStatus();
+}
+
+absl::Status WriteCalibrationYaml(const std::string& path, const CameraIntrinsics& intrinsics,
+                                  const CalibrationQuality& quality) {
+  MARRT_ASSIGN_OR_RETURN(const std::string text, CalibrationYamlText(intrinsics, quality));
+  std::ofstream out(path);
+  if (!out) return absl::UnavailableError(absl::StrCat("cannot write '", path, "'"));
+  out << text;
+  return out ? absl::OkStatus() : absl::DataLossError(absl::StrCat("write to '", path, "' failed"));
+}
+
+absl::Status WriteCalibrationYaml(const std::string& path, const CameraIntrinsics& intrinsics, double rms) {
+  CalibrationQuality quality;
+  quality.rms_px = rms;
+  return WriteCalibrationYaml(path, intrinsics, quality);
 }
 
 }  // namespace marrt

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "server/core/camera/camera_intrinsics.h"
@@ -14,6 +15,15 @@ namespace marrt {
 // Reads a calibration. If the file has no image size, `fallback_width/height` are used (0: error).
 absl::StatusOr<CameraIntrinsics> ReadCalibrationYaml(const std::string& path, int fallback_width = 0,
                                                      int fallback_height = 0);
+// How well a calibration fits its views, written beside it when known.
+struct CalibrationQuality {
+  double rms_px = -1.0;  // < 0: unknown
+  std::vector<double> per_view_error_px;
+};
+
+absl::StatusOr<std::string> CalibrationYamlText(const CameraIntrinsics& intrinsics, const CalibrationQuality& quality);
+absl::Status WriteCalibrationYaml(const std::string& path, const CameraIntrinsics& intrinsics,
+                                  const CalibrationQuality& quality);
 absl::Status WriteCalibrationYaml(const std::string& path, const CameraIntrinsics& intrinsics, double rms = -1.0);
 
 }  // namespace marrt

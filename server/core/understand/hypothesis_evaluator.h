@@ -67,20 +67,29 @@ class HypothesisEvaluator {
   double outlier_cost_;
 };
 
-// Score of `model` on every observation and its inliers (cleared first); counts the tests.
-template <RobustEstimator E>
-double ScoreOnAllObservations(const E& estimator, const typename E::Model& model, const HypothesisEvaluator& evaluator,
-                              std::vector<int>* inliers, int64_t* tests) {
-  inliers->clear();
+struct HypothesisScore {
   double cost = 0.0;
+  int num_inliers = 0;
+};
+
+// Score of `model` on every observation; its inliers in `inliers` (cleared first) when not null.
+// Adds the N tests to `tests`.
+template <RobustEstimator E>
+HypothesisScore ScoreOnAllObservations(const E& estimator, const typename E::Model& model,
+                                       const HypothesisEvaluator& evaluator, std::vector<int>* inliers, int64_t* tests) {
+  if (inliers != nullptr) inliers->clear();
+  HypothesisScore score;
   const int n = estimator.NumObservations();
   for (int j = 0; j < n; ++j) {
     const double r2 = estimator.SquaredResidual(model, j);
-    cost += evaluator.Cost(r2);
-    if (evaluator.IsInlier(r2)) inliers->push_back(j);
+    score.cost += evaluator.Cost(r2);
+    if (evaluator.IsInlier(r2)) {
+      ++score.num_inliers;
+      if (inliers != nullptr) inliers->push_back(j);
+    }
   }
   *tests += n;
-  return cost;
+  return score;
 }
 
 }  // namespace marrt

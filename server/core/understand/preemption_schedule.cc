@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -38,6 +39,35 @@ absl::Status PreemptionOptions::Check() const {
       return absl::OkStatus();
   }
   return InvalidField("schedule", absl::StrCat("unknown block schedule ", static_cast<int>(schedule)));
+}
+
+PreemptionOptions NisterPreemption(int block_size) {
+  PreemptionOptions options;
+  options.schedule = PreemptionOptions::BlockSchedule::kFixed;
+  options.block_size = block_size;
+  options.rejection_factor = 0.5;
+  return options;
+}
+
+PreemptionOptions BrumaPreemption(std::vector<int> blocks, double rejection_factor) {
+  PreemptionOptions options;
+  options.schedule = PreemptionOptions::BlockSchedule::kPerStep;
+  options.blocks = std::move(blocks);
+  options.rejection_factor = rejection_factor;
+  return options;
+}
+
+PreemptionOptions BrumaCoverAllPreemption(double rejection_factor) {
+  PreemptionOptions options;
+  options.schedule = PreemptionOptions::BlockSchedule::kCoverAll;
+  options.rejection_factor = rejection_factor;
+  return options;
+}
+
+PreemptionOptions BreadthFirstPreemption() {
+  PreemptionOptions options;
+  options.schedule = PreemptionOptions::BlockSchedule::kBreadthFirst;
+  return options;
 }
 
 const char* BlockScheduleName(PreemptionOptions::BlockSchedule schedule) {

@@ -49,6 +49,15 @@ struct PreemptionOptions {
   absl::Status Check() const;
 };
 
+// Preemption options for the named schemes.
+PreemptionOptions NisterPreemption(int block_size = 100);
+// BRUMA with explicit blocks B_1..B_k (the last repeats); one block is a resized fixed block.
+PreemptionOptions BrumaPreemption(std::vector<int> blocks, double rejection_factor = 0.5);
+// BRUMA with blocks derived to cover all N observations.
+PreemptionOptions BrumaCoverAllPreemption(double rejection_factor = 0.5);
+// Every hypothesis on every observation, one step.
+PreemptionOptions BreadthFirstPreemption();
+
 const char* BlockScheduleName(PreemptionOptions::BlockSchedule schedule);
 
 // One row of tables D.1–D.3.

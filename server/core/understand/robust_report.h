@@ -11,7 +11,6 @@
 #include <string>
 #include <vector>
 
-#include "absl/status/status.h"
 #include "server/core/understand/preemption_schedule.h"
 
 namespace marrt {
@@ -61,19 +60,6 @@ struct RobustReport {
   double scoring_seconds = 0.0;
   double refinement_seconds = 0.0;  // the winner's inliers and its refinement
   double total_seconds = 0.0;
-};
-
-// The options every scheme shares.
-struct RobustOptions {
-  HypothesisEvaluatorOptions evaluator;
-  // Inliers a winner needs for success; 0: the estimator's minimal sample size.
-  int min_inliers = 0;
-  // Refine the winner on its inliers when the estimator has Refine (RefinableEstimator); the
-  // refined model is kept only when its cost on all observations is not worse.
-  bool refine = true;
-  uint64_t seed = 0;
-
-  absl::Status Check() const;
 };
 
 }  // namespace marrt

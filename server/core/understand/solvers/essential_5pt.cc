@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/QR>
 
@@ -103,6 +104,54 @@ inline ZRow MakeZRow(const Eigen::Matrix<double, 10, 10>& b, int row_a, int row_
   r.y = {xa(5), xa(4) - xb(5), xa(3) - xb(4), -xb(3)};
   r.one = {xa(9), xa(8) - xb(9), xa(7) - xb(8), xa(6) - xb(7), -xb(6)};
   return r;
+}
+
+// How far E is from the essential manifold: ‖2·E·Eᵀ·E − tr(E·Eᵀ)·E‖ + |det E|, for ‖E‖_F = √2.
+inline double EssentialConstraintResidual(const Eigen::Matrix3d& e) {
+  const Eigen::Matrix3d eet = e * e.transpose();
+  return (2.0 * eet * e - eet.trace() * e).norm() + std::abs(e.determinant());
+}
+
+// Gauss–Newton on the ten cubic constraints m·monomials(x, y, z) = 0, from a root of the
+// univariate polynomial. Elimination and the polynomial's clustered roots can cost a few digits;
+// the original constraints are well conditioned at an isolated solution, so two or three steps
+// bring (x, y, z) back to full precision.
+inline void PolishSolution(const Eigen::Matrix<double, 10, 20>& m, double* x, double* y, double* z) {
+  for (int iter = 0; iter < 3; ++iter) {
+    const double px[4] = {1.0, *x, *x * *x, *x * *x * *x};
+    const double py[4] = {1.0, *y, *y * *y, *y * *y * *y};
+    const double pz[4] = {1.0, *z, *z * *z, *z * *z * *z};
+    Eigen::Matrix<double, 20, 1> mono;
+    Eigen::Matrix<double, 20, 3> d;
+    for (int i = 0; i < 20; ++i) {
+      const Monomial& t = kDeg3[i];
+      mono(i) = px[t.x] * py[t.y] * pz[t.z];
+      d(i, 0) = t.x > 0 ? t.x * px[t.x - 1] * py[t.y] * pz[t.z] : 0.0;
+      d(i, 1) = t.y > 0 ? t.y * px[t.x] * py[t.y - 1] * pz[t.z] : 0.0;
+      d(i, 2) = t.z > 0 ? t.z * px[t.x] * py[t.y] * pz[t.z - 1] : 0.0;
+    }
+    const Eigen::Matrix<double, 10, 1> r = m * mono;
+    const Eigen::Matrix<double, 10, 3> j = m * d;
+    const Eigen::Matrix3d jtj = j.transpose() * j;
+    const Eigen::Vector3d step = jtj.ldlt().solve(j.transpose() * r);
+    if (!step.allFinite()) return;
+    *x -= step(0);
+    *y -= step(1);
+    *z -= step(2);
+    if (step.squaredNorm() <= 1e-28 * (1.0 + *x * *x + *y * *y + *z * *z)) return;
+  }
+}
+
+// E = x·X + y·Y + z·Z + W, scaled to ‖E‖_F = √2; false when it is not finite.
+template <typename Basis>
+inline bool ToEssential(const Basis& basis, double x, double y, double z, Eigen::Matrix3d* e) {
+  const Eigen::Matrix<double, 9, 1> ev = x * basis.col(0) + y * basis.col(1) + z * basis.col(2) + basis.col(3);
+  const double norm = ev.norm();
+  if (!(norm > 0.0) || !std::isfinite(norm)) return false;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) (*e)(i, j) = ev(3 * i + j) * (M_SQRT2 / norm);
+  }
+  return true;
 }
 
 }  // namespace
@@ -214,14 +263,14 @@ int SolveEssential5pt(std::span<const Eigen::Vector3d, 5> x1, std::span<const Ei
     if (v2.squaredNorm() > v.squaredNorm()) v = v2;
     if (v3.squaredNorm() > v.squaredNorm()) v = v3;
     if (!(std::abs(v(2)) > 1e-14 * v.norm())) continue;
-    const double x = v(0) / v(2), y = v(1) / v(2);
-    const Eigen::Matrix<double, 9, 1> ev = x * basis.col(0) + y * basis.col(1) + z * basis.col(2) + basis.col(3);
-    const double norm = ev.norm();
-    if (!(norm > 0.0) || !std::isfinite(norm)) continue;
-    Eigen::Matrix3d& out = (*essentials)[count++];
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) out(i, j) = ev(3 * i + j) * (M_SQRT2 / norm);
+    double x = v(0) / v(2), y = v(1) / v(2), zz = z;
+    Eigen::Matrix3d& out = (*essentials)[count];
+    if (!ToEssential(basis, x, y, zz, &out)) continue;
+    if (EssentialConstraintResidual(out) > 1e-11) {
+      PolishSolution(m, &x, &y, &zz);
+      if (!ToEssential(basis, x, y, zz, &out)) continue;
     }
+    ++count;
   }
   return count;
 }

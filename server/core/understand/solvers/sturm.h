@@ -72,7 +72,8 @@ inline void EvalWithDerivative(const double* p, int n, double x, double* value, 
 }
 
 // The root of p (degree n) in [lo, hi], where p changes sign once: Newton steps, falling back to
-// bisection whenever a step leaves the bracket or does not shrink it fast enough.
+// bisection whenever a step would leave the bracket. Newton converges quadratically, so a step
+// below 1e-11 (relative) leaves an error far below double precision.
 inline double PolishRoot(const double* p, int n, double lo, double hi) {
   double f_lo, d;
   EvalWithDerivative(p, n, lo, &f_lo, &d);
@@ -81,18 +82,17 @@ inline double PolishRoot(const double* p, int n, double lo, double hi) {
     double f, df;
     EvalWithDerivative(p, n, x, &f, &df);
     if (f == 0.0) return x;
-    // Keep the bracket.
     if ((f < 0.0) == (f_lo < 0.0)) {
       lo = x;
       f_lo = f;
     } else {
       hi = x;
     }
-    double next = (df != 0.0) ? x - f / df : 0.5 * (lo + hi);
-    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    const double step = std::abs(next - x);
-    x = next;
-    if (step <= 4e-16 * std::max(1.0, std::abs(x)) || hi - lo <= 4e-16 * std::max(1.0, std::abs(x))) break;
+    const double step = (df != 0.0) ? f / df : hi - lo;
+    if (std::abs(step) <= 1e-11 * std::max(1.0, std::abs(x))) return std::clamp(x - step, lo, hi);
+    const double next = x - step;
+    x = (next > lo && next < hi) ? next : 0.5 * (lo + hi);
+    if (hi - lo <= 1e-15 * std::max(1.0, std::abs(x))) break;
   }
   return x;
 }

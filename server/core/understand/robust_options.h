@@ -1,0 +1,30 @@
+// The options every robust scheme of the Scene Understander shares (thesis 4.4.5): how
+// hypotheses are scored, what makes a winner a success, whether it is refined, and the seed
+// that makes a run reproducible. Each scheme embeds them as `robust` in its own options.
+#pragma once
+
+#include <cstdint>
+#include "absl/strings/string_view.h"
+
+#include "absl/status/status.h"
+#include "server/core/understand/hypothesis_evaluator.h"
+
+namespace marrt {
+
+struct RobustOptions {
+  HypothesisEvaluatorOptions evaluator;
+  // Inliers a winner needs for success; 0: the estimator's minimal sample size.
+  int min_inliers = 0;
+  // Refine the winner on its inliers when the estimator has Refine (RefinableEstimator); the
+  // refined model is kept only when its cost on all observations is not worse.
+  bool refine = true;
+  uint64_t seed = 0;
+
+  absl::Status Check() const;
+};
+
+// `status` with `prefix` put before the field it names ("evaluator.cost" -> "robust.evaluator.
+// cost"), for options nested in others. OK stays OK.
+absl::Status PrefixField(const absl::Status& status, absl::string_view prefix);
+
+}  // namespace marrt
