@@ -1,8 +1,6 @@
 // marrt-client: the thin client. Captures frames (image folder, video file, or the built-in
 // synthetic scene), streams them to marrt-server over Track, prints progress, and saves what
 // comes back (see client/run_recorder.h for the files).
-#include <unistd.h>
-
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -19,6 +17,8 @@
 #include "absl/strings/str_split.h"
 #include "client/calibrate_client.h"
 #include "client/frame_source.h"
+#include "client/ingest_client.h"
+#include "client/progress_line.h"
 #include "client/run_recorder.h"
 #include "client/track_client.h"
 #include "server/core/camera/calibration_io.h"
@@ -51,13 +51,16 @@ ABSL_FLAG(double, square, 0.025, "calibrate: square side, metres");
 ABSL_FLAG(double, marker, 0.0, "calibrate: ChArUco marker side, metres");
 ABSL_FLAG(std::string, dictionary, "DICT_4X4_50", "calibrate: ChArUco dictionary");
 ABSL_FLAG(std::string, store_as, "", "calibrate: also keep the result on the server under this name");
+ABSL_FLAG(std::string, ingest, "",
+          "instead of sending frames, ask the server to open this source itself: v4l2:///dev/videoN, rtsp://..., "
+          "file:///..., gst:PIPELINE, testsrc:[width=..,height=..] (needs --calibration, or --intrinsics with --size)");
 ABSL_FLAG(bool, check_health, false, "only ask the server's grpc.health.v1 service; exit 0 when SERVING");
 
 namespace {
 
 using marrt::CameraIntrinsics;
 
-absl::StatusOr<CameraIntrinsics> ResolveCamera(const marrt::client::FrameSource& source, int width, int height) {
+absl::StatusOr<CameraIntrinsics> ResolveCamera(const std::optional<CameraIntrinsics>& known, int width, int height) {
   const std::string calibration = absl::GetFlag(FLAGS_calibration);
   const std::string intrinsics = absl::GetFlag(FLAGS_intrinsics);
   if (!calibration.empty()) return marrt::ReadCalibrationYaml(calibration, width, height);
@@ -78,13 +81,61 @@ absl::StatusOr<CameraIntrinsics> ResolveCamera(const marrt::client::FrameSource&
     if (absl::Status st = cam.Check(); !st.ok()) return absl::InvalidArgumentError(absl::StrCat("--intrinsics: ", st.message()));
     return cam;
   }
-  if (auto known = source.intrinsics()) return *known;
+  if (known) return *known;
   return absl::InvalidArgumentError("this source needs --calibration FILE or --intrinsics fx,fy,cx,cy");
 }
 
 int Fail(const absl::Status& status) {
   std::fprintf(stderr, "marrt-client: %s\n", std::string(status.message()).c_str());
   return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+}
+
+absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
+  marrt::client::TrackClientOptions options;
+  options.fps = absl::GetFlag(FLAGS_fps);
+  options.max_rate = absl::GetFlag(FLAGS_max_rate);
+  auto encoding = marrt::client::ParseFrameEncoding(absl::GetFlag(FLAGS_encoding));
+  if (!encoding.ok()) return encoding.status();
+  options.encoder.encoding = *encoding;
+  options.encoder.jpeg_quality = absl::GetFlag(FLAGS_jpeg_quality);
+  options.session_id = absl::GetFlag(FLAGS_session);
+  options.camera_id = absl::GetFlag(FLAGS_camera_id);
+  options.send_features = absl::GetFlag(FLAGS_features);
+  options.connect_timeout_s = absl::GetFlag(FLAGS_connect_timeout);
+  if (absl::Status st = options.Check(); !st.ok()) return st;
+  return options;
+}
+
+// marrt-client --ingest URI: the server opens the source; the client records what comes back.
+int RunIngest(int width, int height) {
+  auto camera = ResolveCamera(std::nullopt, width, height);
+  if (!camera.ok()) return Fail(camera.status());
+  auto options = TrackOptionsFromFlags();
+  if (!options.ok()) return Fail(options.status());
+  marrt::v1::IngestRequest request;
+  request.set_source(absl::GetFlag(FLAGS_ingest));
+  *request.mutable_session() = marrt::client::SessionOpenFor(*options, *camera);
+  request.set_max_frames(static_cast<uint64_t>(std::max(0, absl::GetFlag(FLAGS_max_frames))));
+  auto recorder = marrt::client::RunRecorder::Create(absl::GetFlag(FLAGS_out));
+  if (!recorder.ok()) return Fail(recorder.status());
+  auto channel = marrt::client::ConnectToServer(absl::GetFlag(FLAGS_server), options->connect_timeout_s);
+  if (!channel.ok()) return Fail(channel.status());
+  std::fprintf(stderr, "marrt-client: the server reads %s (%dx%d, fx %.1f)\n", request.source().c_str(), camera->width,
+               camera->height, camera->fx);
+  marrt::client::ProgressLine progress(static_cast<int>(request.max_frames()), absl::GetFlag(FLAGS_quiet));
+  absl::Status record_status;
+  const marrt::Stopwatch wall;
+  const absl::Status status = marrt::client::IngestOverGrpc(*channel, request, [&](const marrt::v1::TrackResponse& r) {
+    if (absl::Status st = (*recorder)->Record(r); !st.ok() && record_status.ok()) record_status = st;
+    progress.Update(r, (*recorder)->frame_responses());
+  });
+  progress.Done();
+  if (!status.ok()) return Fail(status);
+  if (!record_status.ok()) return Fail(record_status);
+  const int frames = (*recorder)->frame_responses();
+  if (absl::Status st = (*recorder)->Finish(wall.ElapsedSeconds(), frames); !st.ok()) return Fail(st);
+  std::printf("%s", (*recorder)->SummaryText(wall.ElapsedSeconds(), frames).c_str());
+  return 0;
 }
 
 // marrt-client calibrate: streams the source to the server's Calibrate and writes the YAML.
@@ -164,6 +215,8 @@ int main(int argc, char** argv) {
   source_options.fps = absl::GetFlag(FLAGS_fps);
   source_options.max_frames = absl::GetFlag(FLAGS_max_frames);
 
+  if (!absl::GetFlag(FLAGS_ingest).empty()) return RunIngest(source_options.width, source_options.height);
+
   auto source = marrt::client::OpenFrameSource(absl::GetFlag(FLAGS_source), source_options);
   if (!source.ok()) return Fail(source.status());
   if (calibrate) return RunCalibrate(source->get());
@@ -182,25 +235,15 @@ int main(int argc, char** argv) {
     first = std::move(**peeked);
     size = first->image.size();
   }
-  auto camera = ResolveCamera(**source, size.width, size.height);
+  auto camera = ResolveCamera((*source)->intrinsics(), size.width, size.height);
   if (!camera.ok()) return Fail(camera.status());
   if (camera->width != size.width || camera->height != size.height) {
     return Fail(absl::InvalidArgumentError(absl::StrFormat("the calibration is for %dx%d but the source gives %dx%d",
                                                            camera->width, camera->height, size.width, size.height)));
   }
 
-  marrt::client::TrackClientOptions options;
-  options.fps = absl::GetFlag(FLAGS_fps);
-  options.max_rate = absl::GetFlag(FLAGS_max_rate);
-  auto encoding = marrt::client::ParseFrameEncoding(absl::GetFlag(FLAGS_encoding));
-  if (!encoding.ok()) return Fail(encoding.status());
-  options.encoder.encoding = *encoding;
-  options.encoder.jpeg_quality = absl::GetFlag(FLAGS_jpeg_quality);
-  options.session_id = absl::GetFlag(FLAGS_session);
-  options.camera_id = absl::GetFlag(FLAGS_camera_id);
-  options.send_features = absl::GetFlag(FLAGS_features);
-  options.connect_timeout_s = absl::GetFlag(FLAGS_connect_timeout);
-  if (absl::Status st = options.Check(); !st.ok()) return Fail(st);
+  auto options = TrackOptionsFromFlags();
+  if (!options.ok()) return Fail(options.status());
 
   auto recorder = marrt::client::RunRecorder::Create(absl::GetFlag(FLAGS_out));
   if (!recorder.ok()) return Fail(recorder.status());
@@ -208,7 +251,7 @@ int main(int argc, char** argv) {
     if (absl::Status st = (*recorder)->WriteGroundTruth(*gt); !st.ok()) return Fail(st);
   }
 
-  auto channel = marrt::client::ConnectToServer(absl::GetFlag(FLAGS_server), options.connect_timeout_s);
+  auto channel = marrt::client::ConnectToServer(absl::GetFlag(FLAGS_server), options->connect_timeout_s);
   if (!channel.ok()) return Fail(channel.status());
 
   // Replays the frame read for the size, then the rest.
@@ -228,35 +271,17 @@ int main(int argc, char** argv) {
     marrt::client::FrameSource* rest_;
   } replay(std::move(first), source->get());
 
-  const bool quiet = absl::GetFlag(FLAGS_quiet);
-  const bool tty = isatty(STDERR_FILENO) == 1;
   const int total = (*source)->size_hint();
   std::fprintf(stderr, "marrt-client: %s -> %s (%dx%d, fx %.1f)\n", (*source)->description().c_str(),
                absl::GetFlag(FLAGS_server).c_str(), camera->width, camera->height, camera->fx);
-  marrt::Stopwatch progress_clock;
-  double last_print = -1.0;
+  marrt::client::ProgressLine progress(total, absl::GetFlag(FLAGS_quiet));
   absl::Status record_status;
-  marrt::client::TrackClient client(*channel, options);
+  marrt::client::TrackClient client(*channel, *options);
   auto summary = client.Run(&replay, *camera, [&](const marrt::v1::TrackResponse& r) {
     if (absl::Status st = (*recorder)->Record(r); !st.ok() && record_status.ok()) record_status = st;
-    if (r.has_error() && !r.error().message().empty()) {
-      std::fprintf(stderr, "\nframe %llu: %s\n", static_cast<unsigned long long>(r.frame_index()),
-                   r.error().message().c_str());
-    }
-    if (quiet || r.state() == marrt::v1::TRACKING_STATE_UNSPECIFIED) return;
-    // On a terminal the progress line rewrites itself; in a log it is a line every few seconds.
-    const double now = progress_clock.ElapsedSeconds();
-    const bool last_frame = (*recorder)->frame_responses() == total;
-    if (now - last_print > (tty ? 0.5 : 3.0) || last_frame) {
-      last_print = now;
-      const auto& c = r.counts();
-      std::fprintf(stderr, "%s[%4d/%d] %-13s features %4u inliers %4u map %5u  %5.1f fps%s",
-                   tty ? "\r" : "", (*recorder)->frame_responses(), total,
-                   marrt::v1::TrackingState_Name(r.state()).substr(15).c_str(), c.features(), c.inliers(),
-                   c.map_points(), (*recorder)->frame_responses() / std::max(now, 1e-6), tty ? "   " : "\n");
-    }
+    progress.Update(r, (*recorder)->frame_responses());
   });
-  if (!quiet && tty) std::fprintf(stderr, "\n");
+  progress.Done();
   if (!summary.ok()) return Fail(summary.status());
   if (!record_status.ok()) return Fail(record_status);
   if (absl::Status st = (*recorder)->Finish(summary->wall_s, summary->frames_sent); !st.ok()) return Fail(st);

@@ -49,9 +49,13 @@ TrackClient::TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOpti
 
 namespace {
 
-v1::TrackRequest OpenRequest(const TrackClientOptions& options, const CameraIntrinsics& camera) {
-  v1::TrackRequest request;
-  v1::SessionOpen* open = request.mutable_open();
+bool IsFrameResponse(const v1::TrackResponse& r) { return !r.has_started() && !r.has_control() && r.state() != 0; }
+
+}  // namespace
+
+v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIntrinsics& camera) {
+  v1::SessionOpen result;
+  v1::SessionOpen* open = &result;
   open->set_session_id(options.session_id);
   open->set_camera_id(options.camera_id);
   v1::CameraModel* model = open->mutable_camera();
@@ -63,12 +67,8 @@ v1::TrackRequest OpenRequest(const TrackClientOptions& options, const CameraIntr
   model->set_cy(camera.cy);
   for (double d : camera.distortion) model->add_distortion(d);
   open->mutable_outputs()->set_features(options.send_features);
-  return request;
+  return result;
 }
-
-bool IsFrameResponse(const v1::TrackResponse& r) { return !r.has_started() && !r.has_control() && r.state() != 0; }
-
-}  // namespace
 
 absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const CameraIntrinsics& camera,
                                                const std::function<void(const v1::TrackResponse&)>& on_response) {
@@ -87,7 +87,9 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
   absl::Status source_status;  // written by the writer thread only, read after join
 
   std::thread writer([&] {
-    if (!stream->Write(OpenRequest(options_, camera))) return;
+    v1::TrackRequest open;
+    *open.mutable_open() = SessionOpenFor(options_, camera);
+    if (!stream->Write(open)) return;
     const auto t0 = std::chrono::steady_clock::now();
     for (int sent = 0;; ++sent) {
       absl::StatusOr<std::optional<SourceFrame>> next = source->Next();

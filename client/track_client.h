@@ -50,6 +50,9 @@ class TrackClient {
   TrackClientOptions options_;
 };
 
+// The open message for `camera` with the session settings of `options`.
+v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIntrinsics& camera);
+
 // The server's health (grpc.health.v1, overall service): "SERVING", "NOT_SERVING", ...
 absl::StatusOr<std::string> CheckHealth(const std::string& address, double timeout_s);
 

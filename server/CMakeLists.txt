@@ -36,6 +36,15 @@ marrt_add_library(marrt_core_understand
        core/understand/hypothesis_evaluator.cc core/understand/robust_options.cc core/understand/robust_report.cc
        core/understand/preemption_schedule.cc core/understand/preemption_table.cc
        core/understand/ransac.cc core/understand/preemptive_ransac.cc
+       core/understand/solvers/dlt.cc core/understand/solvers/essential_matrix.cc
+       core/understand/solvers/essential_5pt.cc core/understand/solvers/fundamental_8pt.cc
+       core/understand/solvers/homography_4pt.cc core/understand/solvers/p3p.cc
+       core/understand/solvers/absolute_pose_refiner.cc
+       core/understand/estimators/correspondence_check.cc core/understand/estimators/essential_estimator.cc
+       core/understand/estimators/fundamental_estimator.cc core/understand/estimators/homography_estimator.cc
+       core/understand/estimators/absolute_pose_estimator.cc
+       core/understand/pose/essential_decomposition.cc core/understand/pose/homography_decomposition.cc
+       core/understand/pose/model_selection.cc core/understand/pose/pose_estimator.cc
   DEPS marrt_core_track marrt_core_camera opencv_calib3d Ceres::ceres)
 
 marrt_add_library(marrt_core_pipeline
@@ -50,10 +59,25 @@ marrt_add_library(marrt_ingest
 # The gRPC service: reactors, sessions, proto <-> core conversion.
 marrt_add_library(marrt_service
   SRCS service/service_metrics.cc service/session_registry.cc service/proto_conversion.cc
-       service/session_worker.cc service/track_reactor.cc service/calibrate_reactor.cc service/marrt_service.cc
-  DEPS marrt_core_pipeline marrt_ingest marrt_proto absl::synchronization)
+       service/session_worker.cc service/track_reactor.cc service/calibrate_reactor.cc service/ingest_reactor.cc
+       service/marrt_service.cc
+  DEPS marrt_core_pipeline marrt_ingest marrt_ingest_gst marrt_proto absl::synchronization)
 target_compile_definitions(marrt_service PUBLIC MARRT_VERSION="${PROJECT_VERSION}")
 
 marrt_add_executable(marrt-server
   SRCS main.cc
   DEPS marrt_service gRPC::grpc++_reflection absl::flags absl::flags_parse absl::flags_usage)
+
+# Pre-processor modules (thesis 4.2): ViDein, HEqual, ICon, IGraC, ShaCal, DiEst, ShoBouD, FraDe.
+marrt_add_library(marrt_core_preprocess_modules
+  SRCS core/preprocess/deinterlacer.cc core/preprocess/histogram_equalizer.cc core/preprocess/image_convolver.cc
+       core/preprocess/gradient_calculator.cc core/preprocess/sharpness.cc core/preprocess/disparity_estimator.cc
+       core/preprocess/shot_boundary_detector.cc core/preprocess/frame_decimator.cc
+  DEPS marrt_core_preprocess opencv_core opencv_imgproc absl::str_format glog::glog)
+
+# FraGra (thesis 4.2.1): GStreamer sources the server opens itself (v4l2src, rtspsrc,
+# uridecodebin, videotestsrc, a raw pipeline), with live-source settings and reconnects.
+pkg_check_modules(GST REQUIRED IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-video-1.0)
+marrt_add_library(marrt_ingest_gst
+  SRCS ingest/source_uri.cc ingest/gst_runtime.cc ingest/gst_source.cc
+  DEPS marrt_ingest PkgConfig::GST opencv_core opencv_imgproc absl::strings absl::synchronization glog::glog)

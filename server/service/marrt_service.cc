@@ -5,6 +5,7 @@
 #include <glog/logging.h>
 
 #include "server/service/calibrate_reactor.h"
+#include "server/service/ingest_reactor.h"
 #include "server/service/track_reactor.h"
 
 namespace marrt {
@@ -41,10 +42,16 @@ grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>* MarrtService::Trac
 }
 
 grpc::ServerWriteReactor<v1::TrackResponse>* MarrtService::Ingest(grpc::CallbackServerContext*,
-                                                                  const v1::IngestRequest*) {
-  return new RefusedReactor<grpc::ServerWriteReactor<v1::TrackResponse>>(grpc::Status(
-      grpc::StatusCode::UNIMPLEMENTED,
-      "Ingest: server-side sources (GStreamer v4l2/rtsp/file) are not served by this server yet; push frames with Track"));
+                                                                  const v1::IngestRequest* request) {
+  absl::MutexLock lock(&context_.streams_mu);
+  if (context_.shutting_down) {
+    context_.metrics.streams_refused++;
+    return new RefusedReactor<grpc::ServerWriteReactor<v1::TrackResponse>>(
+        grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down"));
+  }
+  auto* reactor = new IngestReactor(&context_, *request);
+  context_.ingests.insert(reactor);
+  return reactor;
 }
 
 grpc::ServerReadReactor<v1::CalibrationRequest>* MarrtService::Calibrate(grpc::CallbackServerContext*,
@@ -55,13 +62,14 @@ grpc::ServerReadReactor<v1::CalibrationRequest>* MarrtService::Calibrate(grpc::C
 void MarrtService::BeginShutdown() {
   absl::MutexLock lock(&context_.streams_mu);
   context_.shutting_down = true;
-  LOG(INFO) << "shutting down: ending " << context_.streams.size() << " open stream(s)";
+  LOG(INFO) << "shutting down: ending " << context_.streams.size() + context_.ingests.size() << " open stream(s)";
   for (TrackReactor* stream : context_.streams) stream->BeginShutdown();
+  for (IngestReactor* ingest : context_.ingests) ingest->BeginShutdown();
 }
 
 int MarrtService::active_streams() {
   absl::MutexLock lock(&context_.streams_mu);
-  return static_cast<int>(context_.streams.size());
+  return static_cast<int>(context_.streams.size() + context_.ingests.size());
 }
 
 }  // namespace marrt

@@ -1,6 +1,6 @@
 // The marrt.v1.Marrt service (gRPC callback API). Track streams get a TrackReactor each,
-// Calibrate streams a CalibrateReactor; Ingest answers UNIMPLEMENTED until server-side sources
-// (FraGra ingest) are served. BeginShutdown() ends every open stream cleanly (used on SIGINT/SIGTERM).
+// Ingest streams an IngestReactor (the server opens the source with GStreamer), Calibrate
+// streams a CalibrateReactor. BeginShutdown() ends every open stream cleanly (used on SIGINT/SIGTERM).
 #pragma once
 
 #include <memory>

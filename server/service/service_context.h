@@ -16,6 +16,7 @@
 namespace marrt {
 
 class TrackReactor;
+class IngestReactor;
 
 struct ServiceOptions {
   int max_sessions = 16;
@@ -36,6 +37,7 @@ struct ServiceContext {
 
   absl::Mutex streams_mu;
   std::set<TrackReactor*> streams ABSL_GUARDED_BY(streams_mu);
+  std::set<IngestReactor*> ingests ABSL_GUARDED_BY(streams_mu);
   bool shutting_down ABSL_GUARDED_BY(streams_mu) = false;
 };
 

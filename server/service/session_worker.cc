@@ -27,6 +27,17 @@ std::optional<PendingFrame> SessionWorker::Offer(PendingFrame frame) {
   return mailbox_.Put(std::move(frame));
 }
 
+bool SessionWorker::WaitForEmptyMailbox(absl::Duration timeout) {
+  absl::MutexLock lock(&mu_);
+  return mu_.AwaitWithTimeout(absl::Condition(
+                                  +[](SessionWorker* w) ABSL_EXCLUSIVE_LOCKS_REQUIRED(w->mu_) {
+                                    return w->mailbox_.empty() || w->draining_;
+                                  },
+                                  this),
+                              timeout) &&
+         mailbox_.empty();
+}
+
 void SessionWorker::RequestReset() {
   absl::MutexLock lock(&mu_);
   reset_requested_ = true;

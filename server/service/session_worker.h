@@ -11,6 +11,7 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
 #include "marrt/v1/marrt.pb.h"
 #include "server/core/pipeline/tracking_pipeline.h"
 #include "server/core/preprocess/pixel_format.h"
@@ -44,6 +45,10 @@ class SessionWorker {
 
   // Latest frame wins: returns the waiting frame this one displaced, if any.
   std::optional<PendingFrame> Offer(PendingFrame frame);
+
+  // Waits until no frame is waiting in the mailbox (the worker took it) or `timeout` passes;
+  // true if the mailbox is empty. Sources that must not lose frames (files) call it before Offer.
+  bool WaitForEmptyMailbox(absl::Duration timeout);
 
   // Resets the pipeline before the next frame; acknowledged with a control response.
   void RequestReset();

@@ -10,7 +10,8 @@
 
 namespace marrt {
 
-TrackReactor::TrackReactor(ServiceContext* context) : context_(context) {
+TrackReactor::TrackReactor(ServiceContext* context)
+    : context_(context), outbox_(context->options.max_queued_responses) {
   StartRead(&request_);
 }
 
@@ -199,30 +200,23 @@ void TrackReactor::OnWorkerDrained() {
 
 void TrackReactor::EnqueueLocked(v1::TrackResponse response) {
   if (cancelled_ || finished_) return;
-  if (static_cast<int>(outbox_.size()) >= context_->options.max_queued_responses) {
-    // The client does not read: keep the newest answers.
-    outbox_.pop_front();
-    context_->metrics.CountRejection("response.queue_full");
-  }
-  outbox_.push_back(std::move(response));
+  // A client that does not read keeps the newest answers.
+  if (outbox_.Push(std::move(response))) context_->metrics.CountRejection("response.queue_full");
   WriteNextLocked();
 }
 
 void TrackReactor::WriteNextLocked() {
-  if (writing_ || outbox_.empty() || cancelled_ || finished_) return;
-  in_flight_ = std::move(outbox_.front());
-  outbox_.pop_front();
-  writing_ = true;
-  StartWrite(&in_flight_);
+  if (cancelled_ || finished_) return;
+  if (const v1::TrackResponse* next = outbox_.StartNext()) StartWrite(next);
 }
 
 void TrackReactor::OnWriteDone(bool ok) {
   absl::MutexLock lock(&mu_);
-  writing_ = false;
+  outbox_.WriteDone();
   if (!ok) {
     // The client is gone; nothing more can be written.
     cancelled_ = true;
-    outbox_.clear();
+    outbox_.Clear();
     EndStream(grpc::Status(grpc::StatusCode::CANCELLED, "write failed: the client went away"), true);
     return;
   }
@@ -233,15 +227,17 @@ void TrackReactor::OnWriteDone(bool ok) {
 void TrackReactor::OnCancel() {
   absl::MutexLock lock(&mu_);
   cancelled_ = true;
-  outbox_.clear();
+  outbox_.Clear();
   EndStream(grpc::Status::CANCELLED, /*discard_pending=*/true);
 }
 
 void TrackReactor::MaybeFinishLocked() {
-  if (finished_ || !final_status_ || !worker_drained_ || writing_) return;
+  if (finished_ || !final_status_ || !worker_drained_ || outbox_.writing()) return;
   if (!outbox_.empty() && !cancelled_) return;
   // Finishing with a read outstanding is allowed; its OnReadDone(false) follows.
   finished_ = true;
+  // Free the session's slot before the client learns the stream ended, so it can open again.
+  if (opened_) context_->registry.Leave(config_.session_id, config_.camera_id);
   Finish(*final_status_);
 }
 
@@ -254,7 +250,6 @@ void TrackReactor::OnDone() {
   {
     absl::MutexLock lock(&mu_);
     worker = std::move(worker_);
-    if (opened_) context_->registry.Leave(config_.session_id, config_.camera_id);
   }
   if (worker) worker->Join();
   delete this;

@@ -5,7 +5,6 @@
 // drained and every response is written.
 #pragma once
 
-#include <deque>
 #include <memory>
 #include <optional>
 #include <string>
@@ -16,6 +15,7 @@
 #include "absl/synchronization/mutex.h"
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/service/proto_conversion.h"
+#include "server/service/response_outbox.h"
 #include "server/service/service_context.h"
 #include "server/service/session_worker.h"
 
@@ -56,9 +56,7 @@ class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::
   SessionConfig config_ ABSL_GUARDED_BY(mu_);
   std::unique_ptr<SessionWorker> worker_ ABSL_GUARDED_BY(mu_);
   uint64_t next_frame_index_ ABSL_GUARDED_BY(mu_) = 0;
-  std::deque<v1::TrackResponse> outbox_ ABSL_GUARDED_BY(mu_);
-  v1::TrackResponse in_flight_ ABSL_GUARDED_BY(mu_);
-  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  ResponseOutbox outbox_ ABSL_GUARDED_BY(mu_);
   bool reading_ ABSL_GUARDED_BY(mu_) = true;
   bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
   bool worker_drained_ ABSL_GUARDED_BY(mu_) = true;  // true while there is no worker

@@ -57,3 +57,44 @@ marrt_add_test(robust_schemes_test
   SRCS understand/robust_schemes_test.cc
   DEPS marrt_core_understand
   LABELS unit TIMEOUT 60)
+
+# Pre-processor modules (thesis 4.2): ViDein, HEqual, ICon, IGraC, ShaCal, DiEst, ShoBouD, FraDe.
+marrt_add_test(deinterlacer_test
+  SRCS preprocess/deinterlacer_test.cc
+  DEPS marrt_core_preprocess_modules marrt_synth
+  LABELS unit TIMEOUT 60)
+
+marrt_add_test(histogram_equalizer_test
+  SRCS preprocess/histogram_equalizer_test.cc
+  DEPS marrt_core_preprocess_modules marrt_synth opencv_features2d
+  LABELS unit TIMEOUT 60)
+
+marrt_add_test(image_convolver_test
+  SRCS preprocess/image_convolver_test.cc
+  DEPS marrt_core_preprocess_modules
+  LABELS unit TIMEOUT 30)
+
+marrt_add_test(gradient_calculator_test
+  SRCS preprocess/gradient_calculator_test.cc
+  DEPS marrt_core_preprocess_modules
+  LABELS unit TIMEOUT 30)
+
+marrt_add_test(sharpness_test
+  SRCS preprocess/sharpness_test.cc
+  DEPS marrt_core_preprocess_modules marrt_synth
+  LABELS unit TIMEOUT 60)
+
+marrt_add_test(disparity_estimator_test
+  SRCS preprocess/disparity_estimator_test.cc
+  DEPS marrt_core_preprocess_modules marrt_synth
+  LABELS unit TIMEOUT 60)
+
+marrt_add_test(shot_boundary_detector_test
+  SRCS preprocess/shot_boundary_detector_test.cc
+  DEPS marrt_core_preprocess_modules marrt_synth opencv_videoio
+  LABELS unit TIMEOUT 60)
+
+marrt_add_test(frame_decimator_test
+  SRCS preprocess/frame_decimator_test.cc
+  DEPS marrt_core_preprocess_modules marrt_synth
+  LABELS unit TIMEOUT 60)

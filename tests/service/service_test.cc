@@ -2,7 +2,11 @@
 // field, bad frames get a per-frame error naming the problem while the stream goes on, limits
 // answer RESOURCE_EXHAUSTED, fields not served answer UNIMPLEMENTED, every frame is answered
 // exactly once, and a client that vanishes costs the server nothing.
+#include <unistd.h>
+
 #include <chrono>
+#include <cstdlib>
+#include <filesystem>
 #include <memory>
 #include <set>
 #include <thread>
@@ -254,14 +258,87 @@ TEST_F(ServiceTest, FieldsNotServedAreRefusedAsUnimplemented) {
   EXPECT_EQ(r[0].error().field(), "frame.interlaced");
   EXPECT_EQ(r[1].state(), v1::TRACKING_STATE_INITIALIZING);
 
+}
+
+// Runs an Ingest stream to its end; returns the frame responses.
+std::vector<v1::TrackResponse> RunIngest(v1::Marrt::Stub* stub, const v1::IngestRequest& request, grpc::Status* status) {
   grpc::ClientContext ctx;
-  v1::IngestRequest ingest;
-  ingest.set_source("file:///nonexistent.mp4");
-  auto reader = stub_->Ingest(&ctx, ingest);
-  v1::TrackResponse ignored;
-  while (reader->Read(&ignored)) {
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  auto reader = stub->Ingest(&ctx, request);
+  std::vector<v1::TrackResponse> out;
+  v1::TrackResponse r;
+  while (reader->Read(&r)) {
+    if (r.state() != v1::TRACKING_STATE_UNSPECIFIED) out.push_back(r);
   }
-  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  *status = reader->Finish();
+  return out;
+}
+
+TEST_F(ServiceTest, IngestReadsAGStreamerSourceItOpensItself) {
+  v1::IngestRequest request;
+  request.set_source("testsrc:width=320,height=240,live=false,num-buffers=12");
+  *request.mutable_session() = Open(Frames::Get().camera()).open();
+  grpc::Status status;
+  const auto r = RunIngest(stub_.get(), request, &status);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(r.size(), 12u);
+  for (size_t i = 0; i < r.size(); ++i) {
+    EXPECT_EQ(r[i].frame_index(), i);
+    EXPECT_NE(r[i].state(), v1::TRACKING_STATE_DROPPED) << "a finite source must not lose frames";
+    if (i > 0) {
+      EXPECT_GT(r[i].timestamp_s(), r[i - 1].timestamp_s());
+    }
+  }
+}
+
+TEST_F(ServiceTest, IngestTracksARenderedVideoFile) {
+  // The rendered orbit as an MJPEG AVI, made with GStreamer as a camera recording would be.
+  const Frames& f = Frames::Get();
+  const std::string dir = ::testing::TempDir() + "/ingest_" + std::to_string(::getpid());
+  std::filesystem::create_directories(dir);
+  for (int i = 0; i < f.size(); ++i) cv::imwrite(cv::format("%s/%06d.png", dir.c_str(), i), f.gray(i));
+  const std::string video = dir + "/orbit.avi";
+  const std::string cmd = "gst-launch-1.0 -q multifilesrc location=" + dir +
+                          "/%06d.png index=0 caps=image/png,framerate=30/1 ! pngdec ! videoconvert ! "
+                          "jpegenc quality=98 ! avimux ! filesink location=" + video + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+
+  v1::IngestRequest request;
+  request.set_source("file://" + video);
+  *request.mutable_session() = Open(f.camera()).open();
+  grpc::Status status;
+  const auto r = RunIngest(stub_.get(), request, &status);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(static_cast<int>(r.size()), f.size());
+  int with_pose = 0;
+  for (const auto& response : r) with_pose += response.has_pose();
+  EXPECT_GE(with_pose, f.size() - 8);
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(ServiceTest, IngestNamesWhatIsWrong) {
+  v1::IngestRequest request;
+  request.set_source("file:///nonexistent/clip.mp4");
+  *request.mutable_session() = Open(Frames::Get().camera()).open();
+  grpc::Status status;
+  RunIngest(stub_.get(), request, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_THAT(status.error_message(), HasSubstr("/nonexistent/clip.mp4"));
+
+  request.set_source("testsrc:width=160,height=120,live=false,num-buffers=3");
+  RunIngest(stub_.get(), request, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("160x120"));
+
+  request.set_source("");
+  RunIngest(stub_.get(), request, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("request.source"));
+
+  request.set_source("ftp://example/x");
+  RunIngest(stub_.get(), request, &status);
+  EXPECT_NE(status.error_code(), grpc::StatusCode::OK);
+  EXPECT_THAT(status.error_message(), HasSubstr("ftp://example/x"));
 }
 
 TEST_F(ServiceTest, FirstMessageMustBeOpen) {

@@ -10,29 +10,52 @@
 namespace marrt {
 namespace {
 
-// Right-aligned columns as wide as their headers (or their widest cell).
+// Right-aligned columns as wide as their headers (or their widest cell); the first column is
+// left-aligned. A footer's label ("Untested observations") may run over the blank cells after
+// it, so it does not widen the step column.
 class TextTable {
  public:
-  explicit TextTable(std::vector<std::string> header) { rows_.push_back(std::move(header)); }
-  void Add(std::vector<std::string> row) { rows_.push_back(std::move(row)); }
+  explicit TextTable(std::vector<std::string> header) { rows_.push_back({std::move(header), false}); }
+  void Add(std::vector<std::string> row) { rows_.push_back({std::move(row), false}); }
+  void AddFooter(std::vector<std::string> row) { rows_.push_back({std::move(row), true}); }
 
   std::string Render() const {
     std::vector<size_t> width;
-    for (const auto& row : rows_) {
+    for (const auto& [row, footer] : rows_) {
       for (size_t c = 0; c < row.size(); ++c) {
         if (c >= width.size()) width.push_back(0);
-        width[c] = std::max(width[c], row[c].size());
+        if (!(footer && c == 0)) width[c] = std::max(width[c], row[c].size());
       }
     }
+    // Widen the first column where a footer's label would not fit in the blanks after it.
+    for (const auto& [row, footer] : rows_) {
+      if (!footer) continue;
+      size_t room = width[0];
+      for (size_t c = 1; c < row.size(); ++c) {
+        room += 2 + width[c] - row[c].size();
+        if (!row[c].empty()) break;
+      }
+      if (row[0].size() + 2 > room) width[0] += row[0].size() + 2 - room;
+    }
     std::string out;
-    for (const auto& row : rows_) {
+    for (const auto& [row, footer] : rows_) {
       std::string line;
       for (size_t c = 0; c < row.size(); ++c) {
-        // The first column (labels such as "Untested observations") is left-aligned.
+        const std::string cell = footer && c == 0 ? "" : row[c];
         if (c == 0) {
-          absl::StrAppend(&line, row[c], std::string(width[c] - row[c].size(), ' '));
+          absl::StrAppend(&line, cell, std::string(width[c] - cell.size(), ' '));
         } else {
-          absl::StrAppend(&line, "  ", std::string(width[c] - row[c].size(), ' '), row[c]);
+          absl::StrAppend(&line, "  ", std::string(width[c] - cell.size(), ' '), cell);
+        }
+      }
+      if (footer) {
+        const std::string& label = row[0];
+        const size_t first_text = line.find_first_not_of(' ');
+        if (first_text == std::string::npos || first_text >= label.size() + 2) {
+          if (line.size() < label.size()) line.resize(label.size(), ' ');
+          line.replace(0, label.size(), label);
+        } else {
+          line = label + "  " + line.substr(first_text);
         }
       }
       while (!line.empty() && line.back() == ' ') line.pop_back();
@@ -42,7 +65,11 @@ class TextTable {
   }
 
  private:
-  std::vector<std::vector<std::string>> rows_;
+  struct Row {
+    std::vector<std::string> cells;
+    bool footer;
+  };
+  std::vector<Row> rows_;
 };
 
 std::string Title(const std::string& title, const PreemptionSchedule& s, bool with_n) {
@@ -75,8 +102,8 @@ std::string FormatPreemptionTable(const PreemptionSchedule& s, const std::string
     table.Add({absl::StrCat(step.step), WithThousands(step.block_size), WithThousands(step.consumed_observations),
                WithThousands(step.hypotheses), WithThousands(step.tests)});
   }
-  table.Add({"Untested observations", "", WithThousands(s.untested_observations), "", ""});
-  table.Add({"Sum of tests", "", "", "", WithThousands(s.total_tests)});
+  table.AddFooter({"Untested observations", "", WithThousands(s.untested_observations), "", ""});
+  table.AddFooter({"Sum of tests", "", "", "", WithThousands(s.total_tests)});
   return Title(title, s, /*with_n=*/true) + table.Render();
 }
 
@@ -124,12 +151,12 @@ absl::StatusOr<std::string> FormatPreemptionTableByObservations(std::span<const 
   for (const PreemptionSchedule& s : schedules) row.push_back(WithThousands(s.untested_observations));
   row.push_back("");
   row.push_back("");
-  table.Add(row);
+  table.AddFooter(row);
   row = {"Sum of tests"};
   for (const PreemptionSchedule& s : schedules) row.push_back(WithThousands(s.total_tests));
   row.push_back("");
   row.push_back(WithThousands(longest->total_tests));
-  table.Add(row);
+  table.AddFooter(row);
   return Title(title, *longest, /*with_n=*/false) + table.Render();
 }
 

@@ -170,19 +170,19 @@ TEST(PreemptionTable, PrintsTableD2InTheThesisLayout) {
   const std::string table = FormatPreemptionTable(Schedule(2000, 500, NisterPreemption(222)), "Table D.2");
   const std::string expected =
       "Table D.2: N = 2,000 observations, M = 500 hypotheses, fixed block 222, p = 0.5\n"
-      "Step                   Block size  Consumed observations  Remaining hypotheses  Total tests\n"
-      "0                             222              N = 2,000               M = 500            0\n"
-      "1                             222                    222                   500      111,000\n"
-      "2                             222                    444                   250       55,500\n"
-      "3                             222                    666                   125       27,750\n"
-      "4                             222                    888                    62       13,764\n"
-      "5                             222                  1,110                    31        6,882\n"
-      "6                             222                  1,332                    15        3,330\n"
-      "7                             222                  1,554                     7        1,554\n"
-      "8                             222                  1,776                     3          666\n"
-      "9                             222                  1,998                     1          222\n"
-      "Untested observations                                  2\n"
-      "Sum of tests                                                                        220,668\n";
+      "Step  Block size  Consumed observations  Remaining hypotheses  Total tests\n"
+      "0            222              N = 2,000               M = 500            0\n"
+      "1            222                    222                   500      111,000\n"
+      "2            222                    444                   250       55,500\n"
+      "3            222                    666                   125       27,750\n"
+      "4            222                    888                    62       13,764\n"
+      "5            222                  1,110                    31        6,882\n"
+      "6            222                  1,332                    15        3,330\n"
+      "7            222                  1,554                     7        1,554\n"
+      "8            222                  1,776                     3          666\n"
+      "9            222                  1,998                     1          222\n"
+      "Untested observations                 2\n"
+      "Sum of tests                                                       220,668\n";
   EXPECT_EQ(table, expected);
 }
 
@@ -192,7 +192,7 @@ TEST(PreemptionTable, PrintsTableD1WithOneColumnPerObservationCount) {
   absl::StatusOr<std::string> table = FormatPreemptionTableByObservations(d1, "Table D.1");
   ASSERT_TRUE(table.ok()) << table.status();
   EXPECT_NE(table->find("Consumed, N = 500  Consumed, N = 1,000  Consumed, N = 2,000"), std::string::npos) << *table;
-  EXPECT_NE(table->find("Untested observations                  0                  100                1,100"),
+  EXPECT_NE(table->find("Untested observations  0                  100                1,100"),
             std::string::npos)
       << *table;
   EXPECT_NE(table->find("99,400"), std::string::npos);

@@ -1,10 +1,10 @@
 #include "server/core/understand/solvers/essential_5pt.h"
 
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Geometry>
-#include <Eigen/LU>
-#include <Eigen/QR>
+#include <Eigen/Cholesky>
 
 #include "server/core/understand/solvers/sturm.h"
 
@@ -95,7 +95,7 @@ struct ZRow {
   std::array<double, 5> one;
 };
 
-inline ZRow MakeZRow(const Eigen::Matrix<double, 10, 10>& b, int row_a, int row_b) {
+inline ZRow MakeZRow(const Eigen::Matrix<double, 10, 10, Eigen::RowMajor>& b, int row_a, int row_b) {
   // Columns of b: x·z², x·z, x, y·z², y·z, y, z³, z², z, 1.
   const auto xa = [&](int c) { return b(row_a, c); };
   const auto xb = [&](int c) { return b(row_b, c); };
@@ -116,7 +116,7 @@ inline double EssentialConstraintResidual(const Eigen::Matrix3d& e) {
 // univariate polynomial. Elimination and the polynomial's clustered roots can cost a few digits;
 // the original constraints are well conditioned at an isolated solution, so two or three steps
 // bring (x, y, z) back to full precision.
-inline void PolishSolution(const Eigen::Matrix<double, 10, 20>& m, double* x, double* y, double* z) {
+inline void PolishSolution(const Eigen::Matrix<double, 10, 20, Eigen::RowMajor>& m, double* x, double* y, double* z) {
   for (int iter = 0; iter < 3; ++iter) {
     const double px[4] = {1.0, *x, *x * *x, *x * *x * *x};
     const double py[4] = {1.0, *y, *y * *y, *y * *y * *y};
@@ -154,6 +154,57 @@ inline bool ToEssential(const Basis& basis, double x, double y, double z, Eigen:
   return true;
 }
 
+// Orthonormal basis of the null space of the five constraints (the columns of `at`, 9×5): the
+// last four columns of Q in at = Q·R, by Householder reflections. False when the constraints have
+// rank < 5 (a repeated correspondence, or five points that do not pin the epipolar geometry).
+inline bool NullSpace(Eigen::Matrix<double, 9, 5> at, Eigen::Matrix<double, 9, 4>* basis) {
+  Eigen::Matrix<double, 9, 5> v = Eigen::Matrix<double, 9, 5>::Zero();  // reflector k in column k
+  double beta[5];
+  double r_min = std::numeric_limits<double>::infinity(), r_max = 0.0;
+  for (int k = 0; k < 5; ++k) {
+    const double norm = at.col(k).tail(9 - k).norm();
+    const double alpha = at(k, k) > 0.0 ? -norm : norm;
+    v.col(k).tail(9 - k) = at.col(k).tail(9 - k);
+    v(k, k) -= alpha;
+    const double vv = v.col(k).squaredNorm();
+    beta[k] = vv > 0.0 ? 2.0 / vv : 0.0;
+    for (int c = k + 1; c < 5; ++c) at.col(c) -= (beta[k] * v.col(k).dot(at.col(c))) * v.col(k);
+    r_min = std::min(r_min, std::abs(alpha));
+    r_max = std::max(r_max, std::abs(alpha));
+  }
+  if (!(r_min > 1e-10 * r_max)) return false;
+  basis->setZero();
+  for (int j = 0; j < 4; ++j) {
+    auto q = basis->col(j);
+    q(5 + j) = 1.0;
+    for (int k = 4; k >= 0; --k) q -= (beta[k] * v.col(k).dot(q)) * v.col(k);
+  }
+  return true;
+}
+
+// Gauss–Jordan elimination with partial pivoting of the first ten columns of m: writes B with
+// m ~ [I | B]. False when those columns are (numerically) singular.
+inline bool EliminateLeadingMonomials(Eigen::Matrix<double, 10, 20, Eigen::RowMajor> m,
+                                      Eigen::Matrix<double, 10, 10, Eigen::RowMajor>* b) {
+  const double tiny = 1e-13 * m.cwiseAbs().maxCoeff();
+  for (int c = 0; c < 10; ++c) {
+    int pivot = c;
+    for (int r = c + 1; r < 10; ++r) {
+      if (std::abs(m(r, c)) > std::abs(m(pivot, c))) pivot = r;
+    }
+    if (!(std::abs(m(pivot, c)) > tiny)) return false;
+    if (pivot != c) m.row(pivot).swap(m.row(c));
+    m.row(c) *= 1.0 / m(c, c);
+    for (int r = 0; r < 10; ++r) {
+      if (r == c) continue;
+      const double f = m(r, c);
+      if (f != 0.0) m.row(r) -= f * m.row(c);
+    }
+  }
+  *b = m.rightCols<10>();
+  return b->allFinite();
+}
+
 }  // namespace
 
 int SolveEssential5pt(std::span<const Eigen::Vector3d, 5> x1, std::span<const Eigen::Vector3d, 5> x2,
@@ -169,24 +220,15 @@ int SolveEssential5pt(std::span<const Eigen::Vector3d, 5> x1, std::span<const Ei
   }
   if (!at.allFinite()) return 0;
 
-  // Null space: the last four columns of Q in Aᵀ = Q·R.
-  const Eigen::HouseholderQR<Eigen::Matrix<double, 9, 5>> qr(at);
-  const Eigen::Matrix<double, 9, 5>& packed = qr.matrixQR();
-  double r_min = std::abs(packed(0, 0)), r_max = r_min;
-  for (int i = 1; i < 5; ++i) {
-    r_min = std::min(r_min, std::abs(packed(i, i)));
-    r_max = std::max(r_max, std::abs(packed(i, i)));
-  }
-  if (!(r_min > 1e-10 * r_max)) return 0;  // fewer than five independent constraints
-  Eigen::Matrix<double, 9, 9> q = qr.householderQ();
-  const auto basis = q.rightCols<4>();  // X, Y, Z, W
+  Eigen::Matrix<double, 9, 4> basis;  // X, Y, Z, W
+  if (!NullSpace(at, &basis)) return 0;
 
   std::array<Poly1, 9> e;  // E's entries as polynomials x·X + y·Y + z·Z + W
   for (int k = 0; k < 9; ++k) e[k] = {basis(k, 0), basis(k, 1), basis(k, 2), basis(k, 3)};
   const auto entry = [&](int i, int j) -> const Poly1& { return e[3 * i + j]; };
 
   // Ten cubic constraints over Nistér's 20 monomials.
-  Eigen::Matrix<double, 10, 20> m;
+  Eigen::Matrix<double, 10, 20, Eigen::RowMajor> m;
   {
     Poly3 det{};
     MulAdd(Sub(Mul(entry(1, 1), entry(2, 2)), Mul(entry(1, 2), entry(2, 1))), entry(0, 0), 1.0, &det);
@@ -220,10 +262,8 @@ int SolveEssential5pt(std::span<const Eigen::Vector3d, 5> x1, std::span<const Ei
     }
   }
 
-  // Gauss–Jordan elimination of the first ten monomials.
-  const Eigen::PartialPivLU<Eigen::Matrix<double, 10, 10>> lu(m.leftCols<10>());
-  const Eigen::Matrix<double, 10, 10> b = lu.solve(m.rightCols<10>());
-  if (!b.allFinite()) return 0;
+  Eigen::Matrix<double, 10, 10, Eigen::RowMajor> b;
+  if (!EliminateLeadingMonomials(m, &b)) return 0;
 
   // Rows of the reduced system, by leading monomial: 4 x²z, 5 x², 6 y²z, 7 y², 8 xyz, 9 xy.
   const ZRow k = MakeZRow(b, 4, 5);
@@ -266,9 +306,13 @@ int SolveEssential5pt(std::span<const Eigen::Vector3d, 5> x1, std::span<const Ei
     double x = v(0) / v(2), y = v(1) / v(2), zz = z;
     Eigen::Matrix3d& out = (*essentials)[count];
     if (!ToEssential(basis, x, y, zz, &out)) continue;
-    if (EssentialConstraintResidual(out) > 1e-11) {
+    const double residual = EssentialConstraintResidual(out);
+    if (residual > 1e-11) {
+      // Keep the polished solution only where it is closer to the essential manifold (near a
+      // double root the Jacobian is nearly singular and Gauss–Newton may wander).
       PolishSolution(m, &x, &y, &zz);
-      if (!ToEssential(basis, x, y, zz, &out)) continue;
+      Eigen::Matrix3d polished;
+      if (ToEssential(basis, x, y, zz, &polished) && EssentialConstraintResidual(polished) < residual) out = polished;
     }
     ++count;
   }

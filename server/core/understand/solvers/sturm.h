@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <utility>
 
 namespace marrt {
 
@@ -36,6 +37,28 @@ struct Chain {
   std::array<std::array<double, N + 1>, N + 1> poly{};
   std::array<int, N + 1> deg{};
   int size = 0;
+
+  // Sign changes of the chain at x when it is generic: n + 1 members of degrees n, n−1, …, 0
+  // (every remainder one degree lower). Fully unrolled Horner, branch-free counting; a member
+  // that vanishes at x counts as positive, which cannot change the count (its neighbours then
+  // have opposite signs).
+  template <int n>
+  int SignChangesGeneric(double x) const {
+    return SignChangesGenericImpl<n>(x, std::make_integer_sequence<int, n + 1>());
+  }
+  template <int n, int... k>
+  int SignChangesGenericImpl(double x, std::integer_sequence<int, k...>) const {
+    const double values[] = {Horner<n - k>(poly[k].data(), x)...};
+    int changes = 0;
+    for (int i = 1; i <= n; ++i) changes += std::signbit(values[i]) != std::signbit(values[i - 1]);
+    return changes;
+  }
+  template <int d>
+  static double Horner(const double* p, double x) {
+    double v = p[d];
+    for (int i = d - 1; i >= 0; --i) v = v * x + p[i];
+    return v;
+  }
 
   // Sign changes of the chain at x.
   int SignChanges(double x) const {
@@ -75,12 +98,21 @@ inline void EvalWithDerivative(const double* p, int n, double x, double* value, 
 // bisection whenever a step would leave the bracket. Newton converges quadratically, so a step
 // below 1e-11 (relative) leaves an error far below double precision.
 inline double PolishRoot(const double* p, int n, double lo, double hi) {
-  double f_lo, d;
-  EvalWithDerivative(p, n, lo, &f_lo, &d);
+  double f_lo;
+  {
+    double v = p[n];
+    for (int i = n - 1; i >= 0; --i) v = v * lo + p[i];
+    f_lo = v;
+  }
   double x = 0.5 * (lo + hi);
   for (int iter = 0; iter < 100; ++iter) {
-    double f, df;
-    EvalWithDerivative(p, n, x, &f, &df);
+    double f = p[n], d1 = 0.0, d2 = 0.0;
+    for (int i = n - 1; i >= 0; --i) {
+      d2 = d2 * x + d1;
+      d1 = d1 * x + f;
+      f = f * x + p[i];
+    }
+    d2 *= 2.0;
     if (f == 0.0) return x;
     if ((f < 0.0) == (f_lo < 0.0)) {
       lo = x;
@@ -88,7 +120,13 @@ inline double PolishRoot(const double* p, int n, double lo, double hi) {
     } else {
       hi = x;
     }
-    const double step = (df != 0.0) ? f / df : hi - lo;
+    // Laguerre's step.
+    const double g = d1 / f;
+    const double h = g * g - d2 / f;
+    const double disc = std::max(0.0, (n - 1) * (n * h - g * g));
+    const double sq = std::sqrt(disc);
+    const double den = (g >= 0.0) ? g + sq : g - sq;
+    const double step = (den != 0.0) ? n / den : hi - lo;
     if (std::abs(step) <= 1e-11 * std::max(1.0, std::abs(x))) return std::clamp(x - step, lo, hi);
     const double next = x - step;
     x = (next > lo && next < hi) ? next : 0.5 * (lo + hi);
@@ -156,13 +194,18 @@ int RealRootsSturm(const double* c, int n, double* roots) {
   bound = 2.0 * bound + 1e-12;
   if (!std::isfinite(bound)) return 0;
 
+  const bool generic = n == kMaxDegree && chain.size == kMaxDegree + 1;
+  const auto sign_changes = [&](double x) {
+    return generic ? chain.template SignChangesGeneric<kMaxDegree>(x) : chain.SignChanges(x);
+  };
+
   struct Interval {
     double lo, hi;
     int v_lo, v_hi;
   };
   std::array<Interval, kMaxDegree + 2> stack;
   int top = 0;
-  stack[top++] = {-bound, bound, chain.SignChanges(-bound), chain.SignChanges(bound)};
+  stack[top++] = {-bound, bound, sign_changes(-bound), sign_changes(bound)};
   int count = 0;
   while (top > 0) {
     const Interval iv = stack[--top];
@@ -185,7 +228,7 @@ int RealRootsSturm(const double* c, int n, double* roots) {
       continue;
     }
     const double mid = 0.5 * (iv.lo + iv.hi);
-    const int v_mid = chain.SignChanges(mid);
+    const int v_mid = sign_changes(mid);
     // Only intervals that hold roots are kept (at most n disjoint ones, so the stack cannot
     // overflow); the upper half goes first so roots come out in increasing order.
     const int room = static_cast<int>(stack.size());

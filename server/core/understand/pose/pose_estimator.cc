@@ -1,0 +1,217 @@
+#include "server/core/understand/pose/pose_estimator.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/SVD>
+#include <glog/logging.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "server/core/understand/estimators/correspondence_check.h"
+#include "server/core/understand/estimators/homography_estimator.h"
+#include "server/core/understand/estimators/residuals.h"
+#include "server/core/understand/pose/essential_decomposition.h"
+#include "server/core/understand/pose/homography_decomposition.h"
+#include "server/core/understand/solvers/homography_4pt.h"
+#include "server/core/understand/triangulation.h"
+#include "server/core/util/field_error.h"
+
+namespace marrt {
+namespace {
+
+absl::Status Degenerate(absl::string_view field, absl::string_view message) {
+  return FieldError(absl::StatusCode::kFailedPrecondition, field, message);
+}
+
+absl::Status CheckModel(const Eigen::Matrix3d& m, absl::string_view field) {
+  if (!m.allFinite()) return InvalidField(field, "has non-finite entries");
+  if (!(m.norm() > 0.0)) return InvalidField(field, "is zero");
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status PoseEstimatorOptions::Check() const {
+  if (!(inlier_threshold > 0.0)) return InvalidField("pose_estimator.inlier_threshold", "must be positive");
+  if (!(noise_sigma > 0.0)) return InvalidField("pose_estimator.noise_sigma", "must be positive");
+  if (min_inliers < 5) return InvalidField("pose_estimator.min_inliers", "must be at least 5");
+  if (!(min_in_front_ratio > 0.0 && min_in_front_ratio <= 1.0)) {
+    return InvalidField("pose_estimator.min_in_front_ratio", "must lie in (0, 1]");
+  }
+  if (!(max_ambiguity >= 0.0 && max_ambiguity < 1.0)) {
+    return InvalidField("pose_estimator.max_ambiguity", "must lie in [0, 1)");
+  }
+  if (!(max_planar_ratio > 0.0 && max_planar_ratio <= 1.0)) {
+    return InvalidField("pose_estimator.max_planar_ratio", "must lie in (0, 1]");
+  }
+  if (!(max_reprojection > 0.0)) return InvalidField("pose_estimator.max_reprojection", "must be positive");
+  if (!(min_median_parallax_deg >= 0.0)) {
+    return InvalidField("pose_estimator.min_median_parallax_deg", "must not be negative");
+  }
+  return absl::OkStatus();
+}
+
+PoseEstimator::PoseEstimator(const PoseEstimatorOptions& options) : options_(options) {
+  const absl::Status status = options.Check();
+  CHECK(status.ok()) << status;
+}
+
+absl::StatusOr<TwoViewPose> PoseEstimator::FromEssential(const Eigen::Matrix3d& e, std::span<const Eigen::Vector2d> ref,
+                                                         std::span<const Eigen::Vector2d> cur) const {
+  return EssentialPose(e, ref, cur, /*check_planarity=*/true);
+}
+
+absl::StatusOr<TwoViewPose> PoseEstimator::EssentialPose(const Eigen::Matrix3d& e,
+                                                         std::span<const Eigen::Vector2d> ref,
+                                                         std::span<const Eigen::Vector2d> cur,
+                                                         bool check_planarity) const {
+  if (absl::Status s = CheckTwoViewCorrespondences(ref, cur, 5); !s.ok()) return s;
+  if (absl::Status s = CheckModel(e, "essential"); !s.ok()) return s;
+  const Eigen::Vector3d sigma = Eigen::JacobiSVD<Eigen::Matrix3d>(e).singularValues();
+  if (sigma(1) < 0.5 * sigma(0) || sigma(2) > 0.1 * sigma(0)) {
+    return InvalidField("essential", absl::StrFormat("is not an essential matrix (singular values %.3g, %.3g, %.3g)",
+                                                     sigma(0), sigma(1), sigma(2)));
+  }
+  const double threshold2 = options_.inlier_threshold * options_.inlier_threshold;
+  TwoViewPose pose;
+  pose.model = TwoViewModel::kEssential;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    if (SampsonSquaredError(e, ref[i], cur[i]) <= threshold2) pose.inliers.push_back(static_cast<int>(i));
+  }
+  const int num_inliers = static_cast<int>(pose.inliers.size());
+  if (num_inliers < options_.min_inliers) {
+    return Degenerate("essential", absl::StrCat(num_inliers, " of ", ref.size(), " correspondences are inliers, ",
+                                                options_.min_inliers, " needed"));
+  }
+  if (check_planarity) {
+    // Five-point solutions from coplanar points (or a pure rotation) come in ambiguous pairs.
+    std::vector<Eigen::Vector2d> in_ref, in_cur;
+    for (int i : pose.inliers) {
+      in_ref.push_back(ref[i]);
+      in_cur.push_back(cur[i]);
+    }
+    Eigen::Matrix3d h;
+    HomographyModel model;
+    if (SolveHomography4pt(in_ref, in_cur, &h) && HomographyModel::FromMatrix(h, &model)) {
+      int explained = 0;
+      for (size_t k = 0; k < in_ref.size(); ++k) {
+        explained += 0.5 * SymmetricTransferSquaredError(model.cur_from_ref, model.ref_from_cur, in_ref[k],
+                                                         in_cur[k]) <= threshold2;
+      }
+      if (explained >= options_.max_planar_ratio * num_inliers) {
+        return Degenerate("correspondences",
+                          absl::StrCat("a homography explains ", explained, " of the ", num_inliers,
+                                       " inliers: the points are coplanar or the motion is a pure rotation, which "
+                                       "leaves the essential matrix ambiguous (use the homography model)"));
+      }
+    }
+  }
+  const CheiralityVote vote = SelectPoseByCheirality(e, ref, cur, pose.inliers, /*max_points=*/256);
+  if (vote.in_front < options_.min_in_front_ratio * vote.tested) {
+    return Degenerate("essential", absl::StrCat("no decomposition puts the inliers in front of both cameras (best: ",
+                                                vote.in_front, " of ", vote.tested, ")"));
+  }
+  if (vote.second > options_.max_ambiguity * vote.in_front) {
+    return Degenerate("essential", absl::StrCat("ambiguous decomposition: ", vote.in_front, " and ", vote.second,
+                                                " points in front for the two best candidates"));
+  }
+  pose.cur_from_ref = vote.cur_from_ref;
+  if (absl::Status s = Triangulate(ref, cur, &pose); !s.ok()) return s;
+  return pose;
+}
+
+absl::StatusOr<TwoViewPose> PoseEstimator::FromHomography(const Eigen::Matrix3d& h,
+                                                          std::span<const Eigen::Vector2d> ref,
+                                                          std::span<const Eigen::Vector2d> cur) const {
+  if (absl::Status s = CheckTwoViewCorrespondences(ref, cur, 4); !s.ok()) return s;
+  if (absl::Status s = CheckModel(h, "homography"); !s.ok()) return s;
+  HomographyModel model;
+  if (!HomographyModel::FromMatrix(h, &model)) return InvalidField("homography", "is singular");
+  const double threshold2 = options_.inlier_threshold * options_.inlier_threshold;
+  TwoViewPose pose;
+  pose.model = TwoViewModel::kHomography;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    if (0.5 * SymmetricTransferSquaredError(model.cur_from_ref, model.ref_from_cur, ref[i], cur[i]) <= threshold2) {
+      pose.inliers.push_back(static_cast<int>(i));
+    }
+  }
+  const int num_inliers = static_cast<int>(pose.inliers.size());
+  if (num_inliers < options_.min_inliers) {
+    return Degenerate("homography", absl::StrCat(num_inliers, " of ", ref.size(), " correspondences are inliers, ",
+                                                 options_.min_inliers, " needed"));
+  }
+  const PlanarMotionVote vote = SelectPlanarMotion(h, ref, cur, pose.inliers);
+  if (vote.candidates == 0) return Degenerate("homography", "does not decompose into a planar motion");
+  const double baseline = vote.motion.cur_from_ref.translation.norm();  // in plane-distance units
+  if (vote.motion.normal_ref.isZero() || !(baseline > 1e-9)) {
+    return Degenerate("correspondences", "pure rotation: the homography has no translation to triangulate from");
+  }
+  if (vote.in_front < options_.min_in_front_ratio * num_inliers) {
+    return Degenerate("homography", absl::StrCat("no decomposition puts the inliers in front of both cameras (best: ",
+                                                 vote.in_front, " of ", num_inliers, ")"));
+  }
+  if (vote.second > options_.max_ambiguity * vote.in_front) {
+    return Degenerate("homography",
+                      absl::StrCat("two decompositions are physically valid (", vote.in_front, " and ", vote.second,
+                                   " points in front): the planar motion is ambiguous from these two views"));
+  }
+  pose.cur_from_ref = Rigid3d(vote.motion.cur_from_ref.rotation, vote.motion.cur_from_ref.translation / baseline);
+  pose.plane_normal_ref = vote.motion.normal_ref;
+  pose.plane_distance = 1.0 / baseline;
+  if (absl::Status s = Triangulate(ref, cur, &pose); !s.ok()) return s;
+  return pose;
+}
+
+absl::StatusOr<TwoViewPose> PoseEstimator::FromBest(const Eigen::Matrix3d& e, const Eigen::Matrix3d& h,
+                                                    std::span<const Eigen::Vector2d> ref,
+                                                    std::span<const Eigen::Vector2d> cur) const {
+  if (absl::Status s = CheckTwoViewCorrespondences(ref, cur, 5); !s.ok()) return s;
+  if (absl::Status s = CheckModel(e, "essential"); !s.ok()) return s;
+  if (absl::Status s = CheckModel(h, "homography"); !s.ok()) return s;
+  const ModelSelection selection = SelectTwoViewModel(e, h, ref, cur, options_.noise_sigma);
+  absl::StatusOr<TwoViewPose> pose = selection.model == TwoViewModel::kEssential
+                                         ? EssentialPose(e, ref, cur, /*check_planarity=*/false)
+                                         : FromHomography(h, ref, cur);
+  if (!pose.ok()) {
+    return absl::Status(pose.status().code(), absl::StrCat("model selection chose the ",
+                                                           TwoViewModelName(selection.model), " model (GRIC E ",
+                                                           absl::StrFormat("%.1f", selection.gric_essential), ", H ",
+                                                           absl::StrFormat("%.1f", selection.gric_homography),
+                                                           "): ", pose.status().message()));
+  }
+  pose->gric_essential = selection.gric_essential;
+  pose->gric_homography = selection.gric_homography;
+  return pose;
+}
+
+absl::Status PoseEstimator::Triangulate(std::span<const Eigen::Vector2d> ref, std::span<const Eigen::Vector2d> cur,
+                                        TwoViewPose* pose) const {
+  const Rigid3d ref_from_ref;
+  TriangulationChecks checks;
+  checks.min_parallax_deg = 0.0;  // judged on the median below
+  checks.max_reprojection_norm = options_.max_reprojection;
+  std::vector<double> parallax;
+  for (int i : pose->inliers) {
+    const auto x = TriangulateChecked(ref_from_ref, pose->cur_from_ref, ref[i], cur[i], checks);
+    if (!x) continue;
+    pose->point_indices.push_back(i);
+    pose->points_ref.push_back(*x);
+    parallax.push_back(ParallaxAngleDeg(ref_from_ref, pose->cur_from_ref, *x));
+  }
+  const int triangulated = static_cast<int>(pose->points_ref.size());
+  if (triangulated < options_.min_inliers) {
+    return Degenerate("correspondences", absl::StrCat("only ", triangulated, " of ", pose->inliers.size(),
+                                                      " inliers triangulate in front of both cameras"));
+  }
+  std::nth_element(parallax.begin(), parallax.begin() + parallax.size() / 2, parallax.end());
+  pose->median_parallax_deg = parallax[parallax.size() / 2];
+  if (pose->median_parallax_deg < options_.min_median_parallax_deg) {
+    return Degenerate("correspondences", absl::StrFormat("median parallax %.2f deg < %.2f deg (pure rotation or too "
+                                                         "small a baseline)",
+                                                         pose->median_parallax_deg, options_.min_median_parallax_deg));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace marrt

@@ -1,0 +1,65 @@
+#include "server/core/understand/solvers/absolute_pose_refiner.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include "server/core/util/field_error.h"
+
+namespace marrt {
+namespace {
+
+struct ReprojectionCost {
+  Eigen::Vector3d point;
+  Eigen::Vector2d xy;
+  template <typename T>
+  bool operator()(const T* q_wxyz, const T* t, T* residual) const {
+    const T x[3] = {T(point.x()), T(point.y()), T(point.z())};
+    T c[3];
+    ceres::UnitQuaternionRotatePoint(q_wxyz, x, c);
+    c[0] += t[0];
+    c[1] += t[1];
+    c[2] += t[2];
+    // Points that cross behind the camera during the iterations are not divided by ~0.
+    const T z = c[2] > T(1e-9) ? c[2] : T(1e-9);
+    residual[0] = c[0] / z - T(xy.x());
+    residual[1] = c[1] / z - T(xy.y());
+    return true;
+  }
+};
+
+}  // namespace
+
+absl::Status AbsolutePoseRefinerOptions::Check() const {
+  if (!(loss_scale > 0.0)) return InvalidField("absolute_pose_refiner.loss_scale", "must be positive");
+  if (max_iterations < 1) return InvalidField("absolute_pose_refiner.max_iterations", "must be at least 1");
+  return absl::OkStatus();
+}
+
+bool RefineAbsolutePose(std::span<const Eigen::Vector3d> points_world, std::span<const Eigen::Vector2d> xy,
+                        const AbsolutePoseRefinerOptions& options, Rigid3d* cam_from_world) {
+  if (points_world.size() != xy.size() || xy.size() < 3) return false;
+  const Eigen::Quaterniond q0 = cam_from_world->rotation.normalized();
+  double q[4] = {q0.w(), q0.x(), q0.y(), q0.z()};
+  Eigen::Vector3d t = cam_from_world->translation;
+  ceres::Problem problem;
+  for (size_t i = 0; i < xy.size(); ++i) {
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 4, 3>(new ReprojectionCost{points_world[i], xy[i]}),
+        new ceres::CauchyLoss(options.loss_scale), q, t.data());
+  }
+  problem.SetManifold(q, new ceres::QuaternionManifold());
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::DENSE_QR;
+  solver.max_num_iterations = options.max_iterations;
+  solver.num_threads = 1;
+  solver.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  if (!summary.IsSolutionUsable()) return false;
+  const Eigen::Quaterniond refined(q[0], q[1], q[2], q[3]);
+  if (!refined.coeffs().allFinite() || !t.allFinite()) return false;
+  *cam_from_world = Rigid3d(refined.normalized(), t);
+  return true;
+}
+
+}  // namespace marrt

@@ -1,0 +1,202 @@
+#include "server/service/ingest_reactor.h"
+
+#include <cstring>
+
+#include <glog/logging.h>
+
+#include "absl/strings/str_cat.h"
+#include "server/core/util/field_error.h"
+#include "server/ingest/gst_source.h"
+#include "server/service/status_mapping.h"
+
+namespace marrt {
+namespace {
+
+// A captured grey frame as the raw GRAY8 frame a client would have pushed.
+v1::Frame ToRawFrame(const CapturedFrame& captured) {
+  v1::Frame frame;
+  frame.set_timestamp_s(captured.timestamp_s);
+  frame.set_client_sequence(static_cast<uint64_t>(captured.index));
+  v1::RawImage* raw = frame.mutable_raw();
+  raw->set_format(v1::PIXEL_FORMAT_GRAY8);
+  raw->set_width(captured.image.cols);
+  raw->set_height(captured.image.rows);
+  raw->set_stride(captured.image.cols);
+  std::string* data = raw->mutable_data();
+  data->resize(captured.image.total());
+  for (int r = 0; r < captured.image.rows; ++r) {
+    std::memcpy(data->data() + static_cast<size_t>(r) * captured.image.cols, captured.image.ptr(r), captured.image.cols);
+  }
+  return frame;
+}
+
+}  // namespace
+
+IngestReactor::IngestReactor(ServiceContext* context, const v1::IngestRequest& request)
+    : context_(context), outbox_(context->options.max_queued_responses) {
+  absl::MutexLock lock(&mu_);
+  if (request.source().empty()) {
+    context_->metrics.CountRejection("request.source");
+    EndLocked(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "request.source: is empty (v4l2:///dev/videoN, rtsp://…, file:///…, gst:…)"));
+    return;
+  }
+  absl::StatusOr<SessionConfig> config =
+      SessionConfigFromProto(request.session(), context_->options.pipeline_defaults, context_->calibrations);
+  if (!config.ok()) {
+    context_->metrics.streams_refused++;
+    context_->metrics.CountRejection(ErrorField(config.status()));
+    EndLocked(ToGrpcStatus(absl::Status(config.status().code(), absl::StrCat("request.session.", config.status().message()))));
+    return;
+  }
+  absl::StatusOr<SessionRegistry::Admission> admission =
+      context_->registry.Admit(config->session_id, config->camera_id, /*require_new=*/true, /*require_existing=*/false);
+  if (!admission.ok()) {
+    context_->metrics.streams_refused++;
+    EndLocked(ToGrpcStatus(admission.status()));
+    return;
+  }
+  admitted_ = true;
+  config_ = *config;
+  config_.session_id = admission->session_id;
+  context_->metrics.streams_opened++;
+  source_done_ = false;
+  source_thread_ = std::thread([this, request] { RunSource(request); });
+}
+
+void IngestReactor::RunSource(v1::IngestRequest request) {
+  SourceOptions options;
+  options.limits = context_->options.image_limits;
+  absl::StatusOr<std::unique_ptr<GstFrameSource>> source = GstFrameSource::Open(request.source(), options);
+  absl::Status end = absl::OkStatus();
+  if (!source.ok()) {
+    end = source.status();
+  } else {
+    absl::StatusOr<std::unique_ptr<TrackingPipeline>> pipeline = TrackingPipeline::Create(config_.intrinsics, config_.pipeline);
+    if (!pipeline.ok()) {
+      end = pipeline.status();
+    } else {
+      {
+        absl::MutexLock lock(&mu_);
+        worker_drained_ = false;
+      }
+      worker_ = std::make_unique<SessionWorker>(config_, std::move(*pipeline), context_->options.image_limits,
+                                                &context_->metrics, this);
+      v1::TrackResponse started = SessionResponse(config_);
+      started.mutable_started()->set_session_id(config_.session_id);
+      started.mutable_started()->set_camera_id(config_.camera_id);
+      started.mutable_started()->set_created(true);
+      started.mutable_started()->set_server_version(MARRT_VERSION);
+      Send(std::move(started));
+      LOG(INFO) << "ingest session " << config_.session_id << " reading " << request.source();
+      const bool live = (*source)->stats().live;
+      uint64_t index = 0;
+      while (!stop_.load() && (request.max_frames() == 0 || index < request.max_frames())) {
+        absl::StatusOr<std::optional<CapturedFrame>> captured = (*source)->Next(0.5);
+        if (absl::IsDeadlineExceeded(captured.status())) continue;  // a live source reconnecting
+        if (!captured.ok()) {
+          end = captured.status();
+          break;
+        }
+        if (!captured->has_value()) break;  // the end of a file
+        const cv::Mat& image = (**captured).image;
+        if (image.cols != config_.intrinsics.width || image.rows != config_.intrinsics.height) {
+          end = InvalidField("request.session.camera",
+                             absl::StrCat("the source gives ", image.cols, "x", image.rows, " frames but the camera is ",
+                                          config_.intrinsics.width, "x", config_.intrinsics.height));
+          break;
+        }
+        context_->metrics.frames_received++;
+        PendingFrame pending;
+        pending.frame_index = index++;
+        pending.frame = ToRawFrame(**captured);
+        if (!live) {
+          while (!stop_.load() && !worker_->WaitForEmptyMailbox(absl::Milliseconds(200))) {
+          }
+        }
+        std::optional<PendingFrame> displaced = worker_->Offer(std::move(pending));
+        if (displaced) {
+          context_->metrics.frames_dropped++;
+          v1::TrackResponse dropped = FrameResponseHeader(config_, displaced->frame_index, displaced->frame);
+          dropped.set_state(v1::TRACKING_STATE_DROPPED);
+          dropped.set_drop_reason(v1::DROP_REASON_SUPERSEDED);
+          Send(std::move(dropped));
+        }
+      }
+    }
+  }
+  if (!end.ok()) LOG(WARNING) << "ingest " << request.source() << ": " << end;
+  absl::MutexLock lock(&mu_);
+  source_done_ = true;
+  EndLocked(ToGrpcStatus(end));
+  if (worker_) worker_->Drain(/*discard_pending=*/false);
+  MaybeFinishLocked();
+}
+
+void IngestReactor::BeginShutdown() {
+  stop_.store(true);
+  absl::MutexLock lock(&mu_);
+  EndLocked(grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down"));
+}
+
+void IngestReactor::Send(v1::TrackResponse response) {
+  absl::MutexLock lock(&mu_);
+  if (cancelled_ || finished_) return;
+  if (outbox_.Push(std::move(response))) context_->metrics.CountRejection("response.queue_full");
+  if (const v1::TrackResponse* next = outbox_.StartNext()) StartWrite(next);
+}
+
+void IngestReactor::OnWorkerDrained() {
+  absl::MutexLock lock(&mu_);
+  worker_drained_ = true;
+  MaybeFinishLocked();
+}
+
+void IngestReactor::OnWriteDone(bool ok) {
+  absl::MutexLock lock(&mu_);
+  outbox_.WriteDone();
+  if (!ok) {
+    cancelled_ = true;
+    stop_.store(true);
+    outbox_.Clear();
+    EndLocked(grpc::Status(grpc::StatusCode::CANCELLED, "write failed: the client went away"));
+  } else if (!finished_ && !cancelled_) {
+    if (const v1::TrackResponse* next = outbox_.StartNext()) StartWrite(next);
+  }
+  MaybeFinishLocked();
+}
+
+void IngestReactor::OnCancel() {
+  stop_.store(true);
+  absl::MutexLock lock(&mu_);
+  cancelled_ = true;
+  outbox_.Clear();
+  EndLocked(grpc::Status::CANCELLED);
+}
+
+void IngestReactor::EndLocked(grpc::Status status) {
+  if (!final_status_) final_status_ = std::move(status);
+  if (source_done_ && !worker_drained_ && worker_) worker_->Drain(/*discard_pending=*/cancelled_);
+  MaybeFinishLocked();
+}
+
+void IngestReactor::MaybeFinishLocked() {
+  if (finished_ || !final_status_ || !source_done_ || !worker_drained_ || outbox_.writing()) return;
+  if (!outbox_.empty() && !cancelled_) return;
+  finished_ = true;
+  // Free the session's slot before the client learns the stream ended, so it can open again.
+  if (admitted_) context_->registry.Leave(config_.session_id, config_.camera_id);
+  Finish(*final_status_);
+}
+
+void IngestReactor::OnDone() {
+  stop_.store(true);
+  {
+    absl::MutexLock lock(&context_->streams_mu);
+    context_->ingests.erase(this);
+  }
+  if (source_thread_.joinable()) source_thread_.join();
+  if (worker_) worker_->Join();
+  delete this;
+}
+
+}  // namespace marrt

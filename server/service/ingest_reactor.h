@@ -1,0 +1,60 @@
+// The Ingest stream's reactor (FraGra, thesis 4.2.1, server side): the server opens the source
+// itself (v4l2, RTSP, a file or URL, a GStreamer pipeline) on a thread of its own, feeds its
+// frames to the session's worker and streams one TrackResponse per frame back. Live sources go
+// through the latest-frame-wins mailbox (a frame the worker cannot take in time is answered
+// DROPPED); files and other finite sources wait for the worker, so no frame is lost. The stream
+// ends at the end of the source, after `max_frames`, when the client cancels, or at shutdown.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <optional>
+#include <thread>
+
+#include <grpcpp/grpcpp.h>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+#include "marrt/v1/marrt.grpc.pb.h"
+#include "server/service/proto_conversion.h"
+#include "server/service/response_outbox.h"
+#include "server/service/service_context.h"
+#include "server/service/session_worker.h"
+
+namespace marrt {
+
+class IngestReactor final : public grpc::ServerWriteReactor<v1::TrackResponse>, public ResponseSink {
+ public:
+  IngestReactor(ServiceContext* context, const v1::IngestRequest& request);
+
+  // Server shutdown: stop reading the source, answer what is pending, finish with UNAVAILABLE.
+  void BeginShutdown();
+
+  void Send(v1::TrackResponse response) override;
+  void OnWorkerDrained() override;
+  void OnWriteDone(bool ok) override;
+  void OnCancel() override;
+  void OnDone() override;
+
+ private:
+  void RunSource(v1::IngestRequest request);
+  void EndLocked(grpc::Status status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+
+  ServiceContext* const context_;
+  SessionConfig config_;
+  bool admitted_ = false;
+  std::atomic<bool> stop_{false};
+  std::thread source_thread_;
+  std::unique_ptr<SessionWorker> worker_;  // created and driven by the source thread
+
+  absl::Mutex mu_;
+  ResponseOutbox outbox_ ABSL_GUARDED_BY(mu_);
+  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
+  bool source_done_ ABSL_GUARDED_BY(mu_) = true;  // false while the source thread runs
+  bool worker_drained_ ABSL_GUARDED_BY(mu_) = true;
+  std::optional<grpc::Status> final_status_ ABSL_GUARDED_BY(mu_);
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+}  // namespace marrt

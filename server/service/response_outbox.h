@@ -1,0 +1,46 @@
+// The responses a server stream still has to write, with at most one write in flight (gRPC's
+// rule for a reactor). Bounded: a client that stops reading loses the oldest answers, counted,
+// never the server's memory. Not synchronised: the owning reactor guards it with its mutex.
+#pragma once
+
+#include <deque>
+
+#include "marrt/v1/marrt.pb.h"
+
+namespace marrt {
+
+class ResponseOutbox {
+ public:
+  explicit ResponseOutbox(int max_queued) : max_queued_(max_queued) {}
+
+  // Queues `response`; true if the oldest queued one was dropped to make room.
+  bool Push(v1::TrackResponse response) {
+    const bool full = static_cast<int>(queue_.size()) >= max_queued_;
+    if (full) queue_.pop_front();
+    queue_.push_back(std::move(response));
+    return full;
+  }
+
+  // The message to write now, or nullptr if one is in flight or none is queued. It stays valid
+  // until WriteDone().
+  const v1::TrackResponse* StartNext() {
+    if (writing_ || queue_.empty()) return nullptr;
+    in_flight_ = std::move(queue_.front());
+    queue_.pop_front();
+    writing_ = true;
+    return &in_flight_;
+  }
+
+  void WriteDone() { writing_ = false; }
+  void Clear() { queue_.clear(); }
+  bool writing() const { return writing_; }
+  bool empty() const { return queue_.empty(); }
+
+ private:
+  const int max_queued_;
+  std::deque<v1::TrackResponse> queue_;
+  v1::TrackResponse in_flight_;
+  bool writing_ = false;
+};
+
+}  // namespace marrt
