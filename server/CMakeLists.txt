@@ -48,8 +48,8 @@ marrt_add_library(marrt_core_understand
   DEPS marrt_core_track marrt_core_camera opencv_calib3d Ceres::ceres)
 
 marrt_add_library(marrt_core_pipeline
-  SRCS core/pipeline/pipeline_options.cc core/pipeline/tracking_pipeline.cc
-  DEPS marrt_core_understand)
+  SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc
+  DEPS marrt_core_understand marrt_core_preprocess_modules)
 
 # Ingest: decoders for client-pushed frames (and, with the FraGra issue, GStreamer sources).
 marrt_add_library(marrt_ingest

@@ -10,17 +10,6 @@
 namespace marrt {
 namespace {
 
-// Re-roots an error from a core Check() ("camera.fx") under a proto path ("open.camera.fx").
-absl::Status UnderField(const std::string& prefix, const absl::Status& status) {
-  if (status.ok()) return status;
-  const std::string field = ErrorField(status);
-  if (field.empty()) return FieldError(status.code(), prefix, status.message());
-  std::string message(status.message());
-  const std::string head = field + ": ";
-  if (message.rfind(head, 0) == 0) message = message.substr(head.size());
-  return FieldError(status.code(), absl::StrCat(prefix, ".", field), message);
-}
-
 absl::Status NotServed(const std::string& field, const std::string& what) {
   return UnimplementedField(field, absl::StrCat(what, " is not served by this server yet"));
 }
@@ -61,14 +50,22 @@ absl::Status ApplyEstimatorOptions(const v1::EstimatorOptions& in, PipelineOptio
   return absl::OkStatus();
 }
 
-absl::Status CheckPreprocessOptions(const v1::PreprocessOptions& in) {
+absl::Status ApplyPreprocessOptions(const v1::PreprocessOptions& in, FramePreprocessorOptions* out) {
   const std::string p = "open.options.preprocess";
   if (in.has_undistort_frames()) return NotServed(p + ".undistort_frames", "whole-frame undistortion (RaR)");
-  if (in.has_equalize_histogram()) return NotServed(p + ".equalize_histogram", "histogram equalisation (HEqual)");
-  if (in.has_clahe()) return NotServed(p + ".clahe", "CLAHE (HEqual)");
-  if (in.has_drop_blurred()) return NotServed(p + ".drop_blurred", "blur-based frame dropping (ShaCal/FraDe)");
-  if (in.has_detect_shot_boundaries()) return NotServed(p + ".detect_shot_boundaries", "shot boundary detection (ShoBouD)");
-  if (in.deinterlace() != v1::DEINTERLACE_DEFAULT) return NotServed(p + ".deinterlace", "deinterlacing (ViDein)");
+  if (in.equalize_histogram() && in.clahe()) return InvalidField(p + ".clahe", "choose equalize_histogram or clahe, not both");
+  if (in.equalize_histogram()) out->equalizer.method = EqualizationMethod::kGlobal;
+  if (in.clahe()) out->equalizer.method = EqualizationMethod::kClahe;
+  if (in.has_drop_blurred()) out->decimate = in.drop_blurred();
+  if (in.has_detect_shot_boundaries()) out->detect_shot_boundaries = in.detect_shot_boundaries();
+  switch (in.deinterlace()) {
+    case v1::DEINTERLACE_DEFAULT: break;
+    case v1::DEINTERLACE_WEAVE: out->deinterlacer.method = DeinterlaceMethod::kWeave; break;
+    case v1::DEINTERLACE_BOB: out->deinterlacer.method = DeinterlaceMethod::kBob; break;
+    case v1::DEINTERLACE_LINEAR_BLEND: out->deinterlacer.method = DeinterlaceMethod::kLinearBlend; break;
+    case v1::DEINTERLACE_MOTION_ADAPTIVE: out->deinterlacer.method = DeinterlaceMethod::kMotionAdaptive; break;
+    default: return InvalidField(p + ".deinterlace", "unknown method");
+  }
   return absl::OkStatus();
 }
 
@@ -101,7 +98,7 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
     config.intrinsics.cx = cam.cx();
     config.intrinsics.cy = cam.cy();
     config.intrinsics.distortion.assign(cam.distortion().begin(), cam.distortion().end());
-    MARRT_RETURN_IF_ERROR(UnderField("open", config.intrinsics.Check()));
+    MARRT_RETURN_IF_ERROR(PrefixField(config.intrinsics.Check(), "open"));
   }
 
   if (open.outputs().depth().enabled()) return NotServed("open.outputs.depth", "depth output (DeEst)");
@@ -113,9 +110,9 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   config.pipeline = defaults;
   MARRT_RETURN_IF_ERROR(ApplyTrackerOptions(open.options().tracker(), &config.pipeline));
   MARRT_RETURN_IF_ERROR(ApplyEstimatorOptions(open.options().estimator(), &config.pipeline));
-  MARRT_RETURN_IF_ERROR(CheckPreprocessOptions(open.options().preprocess()));
+  MARRT_RETURN_IF_ERROR(ApplyPreprocessOptions(open.options().preprocess(), &config.pipeline.preprocess));
   if (open.options().has_seed()) config.pipeline.seed = open.options().seed();
-  MARRT_RETURN_IF_ERROR(UnderField("open.options", config.pipeline.Check()));
+  MARRT_RETURN_IF_ERROR(PrefixField(config.pipeline.Check(), "open.options"));
   return config;
 }
 
@@ -167,7 +164,6 @@ absl::Status CheckSize(int width, int height, const CameraIntrinsics& camera, co
 
 absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const ImageLimits& limits) {
   if (!std::isfinite(frame.timestamp_s())) return InvalidField("frame.timestamp_s", "is not finite");
-  if (frame.interlaced()) return NotServed("frame.interlaced", "deinterlacing (ViDein)");
   switch (frame.image_case()) {
     case v1::Frame::kEncoded: {
       MARRT_ASSIGN_OR_RETURN(const ImageCodec codec, CodecFromProto(frame.encoded().encoding()));
@@ -241,6 +237,7 @@ v1::TrackingState ToProto(TrackingState state) {
     case TrackingState::kTracking: return v1::TRACKING_STATE_TRACKING;
     case TrackingState::kLost: return v1::TRACKING_STATE_LOST;
     case TrackingState::kNewMap: return v1::TRACKING_STATE_NEW_MAP;
+    case TrackingState::kDropped: return v1::TRACKING_STATE_DROPPED;
   }
   return v1::TRACKING_STATE_UNSPECIFIED;
 }
@@ -262,6 +259,10 @@ v1::TrackResponse FrameResponseHeader(const SessionConfig& config, uint64_t fram
 
 void FillResponse(const FrameReport& report, bool send_features, v1::TrackResponse* response) {
   response->set_state(ToProto(report.state));
+  if (report.drop == DropCause::kBlurred) response->set_drop_reason(v1::DROP_REASON_BLURRED);
+  if (report.drop == DropCause::kNoMotion) response->set_drop_reason(v1::DROP_REASON_NO_MOTION);
+  response->set_note(report.note);
+  response->set_shot_boundary(report.shot_boundary);
   response->set_has_pose(report.has_pose);
   if (report.has_pose) {
     *response->mutable_world_from_cam() = ToProto(report.world_from_cam);

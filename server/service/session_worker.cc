@@ -60,7 +60,7 @@ v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
     FillFrameError(gray.status(), &response);
     return response;
   }
-  FrameReport report = pipeline_->Process(*gray, frame.frame.timestamp_s());
+  FrameReport report = pipeline_->Process(*gray, frame.frame.timestamp_s(), frame.frame.interlaced());
   metrics_->frames_processed++;
   v1::StageTiming* decode = response.add_timings();
   decode->set_stage("decode");

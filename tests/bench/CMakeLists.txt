@@ -7,6 +7,9 @@ foreach(cmd preemption solvers ransac tracking register)
   endif()
 endforeach()
 
+# OpenGV (Debian's libopengv-dev) and OpenCV are the baselines `marrt-bench solvers` times ours against.
+find_package(opengv REQUIRED)
+
 marrt_add_executable(marrt-bench
   SRCS bench_main.cc ${MARRT_BENCH_COMMAND_SRCS}
-  DEPS marrt_core_understand absl::strings absl::str_format)
+  DEPS marrt_core_understand absl::strings absl::str_format opengv opencv_core opencv_imgproc opencv_calib3d)

@@ -98,3 +98,19 @@ marrt_add_test(frame_decimator_test
   SRCS preprocess/frame_decimator_test.cc
   DEPS marrt_core_preprocess_modules marrt_synth
   LABELS unit TIMEOUT 60)
+
+# Scene Understander solvers, estimator adapters and Pose Estimator (thesis 4.4.3–4.4.6).
+marrt_add_test(solvers_test
+  SRCS understand/solvers_test.cc
+  DEPS marrt_core_understand
+  LABELS unit TIMEOUT 60)
+
+marrt_add_test(estimators_test
+  SRCS understand/estimators_test.cc
+  DEPS marrt_core_understand
+  LABELS unit TIMEOUT 60)
+
+marrt_add_test(pose_estimator_test
+  SRCS understand/pose_estimator_test.cc
+  DEPS marrt_core_understand
+  LABELS unit TIMEOUT 60)

@@ -249,15 +249,46 @@ TEST_F(ServiceTest, FieldsNotServedAreRefusedAsUnimplemented) {
   EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
   EXPECT_THAT(st.error_message(), HasSubstr("open.options.estimator.scheme"));
 
-  grpc::Status frame_status;
-  v1::TrackRequest interlaced = RawFrame(f.gray(0), 0);
-  interlaced.mutable_frame()->set_interlaced(true);
-  const auto r = RunLockstep(Open(f.camera()), {interlaced, RawFrame(f.gray(1), 0.1)}, &frame_status);
-  ASSERT_EQ(r.size(), 2u);
-  EXPECT_EQ(r[0].error().code(), v1::ERROR_CODE_UNIMPLEMENTED);
-  EXPECT_EQ(r[0].error().field(), "frame.interlaced");
-  EXPECT_EQ(r[1].state(), v1::TRACKING_STATE_INITIALIZING);
+  open = Open(f.camera());
+  open.mutable_open()->mutable_options()->mutable_preprocess()->set_undistort_frames(true);
+  st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.options.preprocess.undistort_frames"));
+}
 
+TEST_F(ServiceTest, PreprocessorDropsBlurredAndStaticFramesAndDeinterlaces) {
+  const Frames& f = Frames::Get();
+  v1::TrackRequest open = Open(f.camera());
+  open.mutable_open()->mutable_options()->mutable_preprocess()->set_drop_blurred(true);
+  open.mutable_open()->mutable_options()->mutable_preprocess()->set_clahe(true);
+  std::vector<v1::TrackRequest> frames;
+  for (int i = 0; i < 8; ++i) frames.push_back(RawFrame(f.gray(i), i / 30.0));
+  cv::Mat blurred;
+  cv::GaussianBlur(f.gray(8), blurred, cv::Size(0, 0), 4.0);
+  frames.push_back(RawFrame(blurred, 8 / 30.0));        // 8: blurred
+  frames.push_back(RawFrame(f.gray(9), 9 / 30.0));
+  frames.push_back(RawFrame(f.gray(9), 10 / 30.0));     // 10: the same picture again
+  v1::TrackRequest interlaced = RawFrame(f.gray(11), 11 / 30.0);
+  interlaced.mutable_frame()->set_interlaced(true);     // 11: deinterlaced, then tracked
+  frames.push_back(interlaced);
+  grpc::Status status;
+  const auto r = RunLockstep(open, frames, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(r.size(), frames.size());
+  EXPECT_EQ(r[8].state(), v1::TRACKING_STATE_DROPPED);
+  EXPECT_EQ(r[8].drop_reason(), v1::DROP_REASON_BLURRED);
+  EXPECT_FALSE(r[8].note().empty());
+  EXPECT_EQ(r[10].state(), v1::TRACKING_STATE_DROPPED);
+  EXPECT_EQ(r[10].drop_reason(), v1::DROP_REASON_NO_MOTION);
+  EXPECT_NE(r[11].state(), v1::TRACKING_STATE_REJECTED);
+  auto stage_names = [](const v1::TrackResponse& response) {
+    std::set<std::string> names;
+    for (const auto& t : response.timings()) names.insert(t.stage());
+    return names;
+  };
+  EXPECT_TRUE(stage_names(r[11]).count("videin"));
+  EXPECT_TRUE(stage_names(r[5]).count("hequal"));
+  EXPECT_TRUE(stage_names(r[5]).count("frade"));
 }
 
 // Runs an Ingest stream to its end; returns the frame responses.

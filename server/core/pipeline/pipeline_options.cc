@@ -6,6 +6,7 @@
 namespace marrt {
 
 absl::Status PipelineOptions::Check() const {
+  MARRT_RETURN_IF_ERROR(preprocess.Check());
   MARRT_RETURN_IF_ERROR(features.Check());
   MARRT_RETURN_IF_ERROR(matcher.Check());
   MARRT_RETURN_IF_ERROR(initializer.Check());

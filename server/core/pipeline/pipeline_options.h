@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "absl/status/status.h"
+#include "server/core/pipeline/frame_preprocessor.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
 #include "server/core/understand/pnp_estimator.h"
@@ -14,6 +15,7 @@
 namespace marrt {
 
 struct PipelineOptions {
+  FramePreprocessorOptions preprocess;
   FeatureExtractorOptions features;
   FeatureMatcherOptions matcher;
   TwoViewInitializerOptions initializer;

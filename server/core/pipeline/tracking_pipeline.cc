@@ -34,6 +34,7 @@ const char* TrackingStateName(TrackingState state) {
     case TrackingState::kTracking: return "TRACKING";
     case TrackingState::kLost: return "LOST";
     case TrackingState::kNewMap: return "NEW_MAP";
+    case TrackingState::kDropped: return "DROPPED";
   }
   return "UNKNOWN";
 }
@@ -42,11 +43,14 @@ absl::StatusOr<std::unique_ptr<TrackingPipeline>> TrackingPipeline::Create(const
                                                                            const PipelineOptions& options) {
   MARRT_RETURN_IF_ERROR(intrinsics.Check());
   MARRT_RETURN_IF_ERROR(options.Check());
-  return std::unique_ptr<TrackingPipeline>(new TrackingPipeline(intrinsics, options));
+  MARRT_ASSIGN_OR_RETURN(FramePreprocessor preprocessor, FramePreprocessor::Create(options.preprocess));
+  return std::unique_ptr<TrackingPipeline>(new TrackingPipeline(intrinsics, options, std::move(preprocessor)));
 }
 
-TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const PipelineOptions& options)
+TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const PipelineOptions& options,
+                                   FramePreprocessor preprocessor)
     : options_(options),
+      preprocessor_(std::move(preprocessor)),
       rectifier_(intrinsics),
       focal_px_(0.5 * (intrinsics.fx + intrinsics.fy)),
       extractor_(options.features),
@@ -59,6 +63,12 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
       pnp_(options.pnp) {}
 
 void TrackingPipeline::Reset() {
+  preprocessor_.Reset();
+  new_shot_ = false;
+  ResetMap();
+}
+
+void TrackingPipeline::ResetMap() {
   initialized_ = false;
   have_reference_ = false;
   after_loss_ = false;
@@ -71,8 +81,29 @@ void TrackingPipeline::Reset() {
   keyframes_ = 0;
 }
 
-FrameReport TrackingPipeline::Process(const cv::Mat& gray, double /*timestamp_s*/) {
+FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s*/, bool interlaced) {
   FrameReport report;
+  absl::StatusOr<PreprocessedFrame> pre = preprocessor_.Process(input, interlaced, &report.timings);
+  if (!pre.ok()) {
+    // The service validated the frame; a failure here is a bug, reported as a lost frame.
+    report.state = TrackingState::kLost;
+    report.note = absl::StrCat("pre-processing failed: ", pre.status().message());
+    FillCounts(&report);
+    return report;
+  }
+  if (pre->drop != DropCause::kNone) {
+    report.state = TrackingState::kDropped;
+    report.drop = pre->drop;
+    report.note = pre->note;
+    FillCounts(&report);
+    return report;
+  }
+  if (pre->shot_boundary) {
+    report.shot_boundary = true;
+    ResetMap();
+    new_shot_ = true;
+  }
+  const cv::Mat& gray = pre->gray;
   ImagePyramid pyramid;
   {
     ScopedStageTimer t(&report.timings, "pyramid");
@@ -193,7 +224,8 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
   cam_from_world_ = cur_from_ref * ref_from_world_;
   initialized_ = true;
   keyframes_ += 2;
-  report->state = after_loss_ ? TrackingState::kNewMap : TrackingState::kTracking;
+  report->state = after_loss_ || new_shot_ ? TrackingState::kNewMap : TrackingState::kTracking;
+  new_shot_ = false;
   report->note = absl::StrCat("initialised: ", two_view.inliers, " inliers, median parallax ",
                               two_view.median_parallax_deg, " deg");
   after_loss_ = false;

@@ -4,7 +4,9 @@
 //   pyramid (ICon/IGraC: image pyramid with gradients) → feam (KLT, forward-backward checked)
 //   → init (two-view E + triangulation, while initialising) or pnp (robust PnP + LM refinement)
 //   → triangulate (new map points from tracks with enough parallax) → feex (new corners at keyframes).
-// Every pose is in the world frame of the first initialised reference camera (OCoST), with the
+// Before them, the session's Pre-processor (frame_preprocessor.h) may deinterlace, equalise and
+// drop the frame (blurred, no motion); a shot boundary starts a new map (state NEW_MAP at its
+// initialisation). Every pose is in the world frame of the first initialised reference camera (OCoST), with the
 // first baseline of length 1 unless a metric reference says otherwise.
 //
 // Not thread-safe: a session runs its pipeline on one worker thread.
@@ -36,9 +38,12 @@ enum class TrackingState {
   kInitializing,
   kTracking,
   kLost,
-  // Tracking restarted after a loss with a new map chained to the last known pose; its scale is
-  // carried over from the scene depth, so it is approximate until relocalisation exists.
+  // A new map: after a loss, chained to the last known pose with the scale carried over from
+  // the scene depth (approximate until relocalisation exists); after a shot boundary, a fresh
+  // world frame.
   kNewMap,
+  // The Pre-processor dropped the frame (see FrameReport::drop).
+  kDropped,
 };
 
 const char* TrackingStateName(TrackingState state);
@@ -51,6 +56,8 @@ struct TrackedFeature {
 // What the pipeline decided for one frame, and how long each stage took.
 struct FrameReport {
   TrackingState state = TrackingState::kInitializing;
+  DropCause drop = DropCause::kNone;
+  bool shot_boundary = false;
   std::string note;  // why initialisation waits or tracking was lost
   bool has_pose = false;
   Rigid3d world_from_cam;
@@ -70,8 +77,9 @@ class TrackingPipeline {
   static absl::StatusOr<std::unique_ptr<TrackingPipeline>> Create(const CameraIntrinsics& intrinsics,
                                                                    const PipelineOptions& options);
 
-  // `gray` is an 8-bit image of the session's size (the caller validates it).
-  FrameReport Process(const cv::Mat& gray, double timestamp_s);
+  // `gray` is an 8-bit image of the session's size (the caller validates it); `interlaced`
+  // frames are deinterlaced first.
+  FrameReport Process(const cv::Mat& gray, double timestamp_s, bool interlaced = false);
 
   // Drops the map; the next frame starts initialisation from scratch in a fresh world frame.
   void Reset();
@@ -88,8 +96,9 @@ class TrackingPipeline {
     uint64_t point_id = 0;
   };
 
-  TrackingPipeline(const CameraIntrinsics& intrinsics, const PipelineOptions& options);
+  TrackingPipeline(const CameraIntrinsics& intrinsics, const PipelineOptions& options, FramePreprocessor preprocessor);
 
+  void ResetMap();
   void TrackFeatures(const ImagePyramid& pyramid, FrameReport* report);
   void StartReference(const cv::Mat& gray, FrameReport* report);
   void TryInitialize(const cv::Mat& gray, FrameReport* report);
@@ -100,6 +109,7 @@ class TrackingPipeline {
   void EraseTrack(size_t index);
 
   PipelineOptions options_;
+  FramePreprocessor preprocessor_;
   PointRectifier rectifier_;
   double focal_px_;
   FeatureExtractor extractor_;
@@ -110,6 +120,7 @@ class TrackingPipeline {
   bool initialized_ = false;
   bool have_reference_ = false;
   bool after_loss_ = false;
+  bool new_shot_ = false;  // a shot boundary reset the map; the next initialisation is a NEW_MAP
   int reference_features_ = 0;
   Rigid3d ref_from_world_;   // pose of the reference frame when re-initialising after a loss
   double last_median_depth_ = 0.0;

@@ -49,9 +49,9 @@ absl::Status FrameDecimatorOptions::Check() const {
   }
   if (!(min_motion_px >= 0.0)) return InvalidField("min_motion_px", "must be >= 0");
   if (!(max_static_mad >= 0.0)) return InvalidField("max_static_mad", "must be >= 0");
-  if (absl::Status s = sharpness.Check(); !s.ok()) return PrefixField(s, "sharpness.");
-  if (absl::Status s = disparity.Check(); !s.ok()) return PrefixField(s, "disparity.");
-  if (absl::Status s = shot_boundary.Check(); !s.ok()) return PrefixField(s, "shot_boundary.");
+  if (absl::Status s = sharpness.Check(); !s.ok()) return PrefixField(s, "sharpness");
+  if (absl::Status s = disparity.Check(); !s.ok()) return PrefixField(s, "disparity");
+  if (absl::Status s = shot_boundary.Check(); !s.ok()) return PrefixField(s, "shot_boundary");
   return absl::OkStatus();
 }
 

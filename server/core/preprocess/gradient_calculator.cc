@@ -47,8 +47,8 @@ absl::StatusOr<ImageGradients> ComputeGradients(const cv::Mat& image, const Grad
 }
 
 absl::Status FrameDerivativesOptions::Check() const {
-  if (absl::Status s = smoothing.Check(); !s.ok()) return PrefixField(s, "smoothing.");
-  if (absl::Status s = gradient.Check(); !s.ok()) return PrefixField(s, "gradient.");
+  if (absl::Status s = smoothing.Check(); !s.ok()) return PrefixField(s, "smoothing");
+  if (absl::Status s = gradient.Check(); !s.ok()) return PrefixField(s, "gradient");
   return absl::OkStatus();
 }
 

@@ -32,10 +32,5 @@ inline absl::Status RequireGray8Or32F(const cv::Mat& image, absl::string_view fi
   return absl::OkStatus();
 }
 
-// A nested options struct's error with its field prefixed ("smoothing." + "gaussian_sigma").
-inline absl::Status PrefixField(const absl::Status& status, absl::string_view prefix) {
-  if (status.ok()) return status;
-  return InvalidField(absl::StrCat(prefix, ErrorField(status)), status.message());
-}
 
 }  // namespace marrt

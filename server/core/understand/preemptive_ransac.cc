@@ -11,8 +11,8 @@ constexpr int kMaxHypotheses = 1'000'000;
 }  // namespace
 
 absl::Status PreemptiveRansacOptions::Check() const {
-  if (absl::Status s = robust.Check(); !s.ok()) return PrefixField(s, "robust.");
-  if (absl::Status s = preemption.Check(); !s.ok()) return PrefixField(s, "preemption.");
+  if (absl::Status s = robust.Check(); !s.ok()) return PrefixField(s, "robust");
+  if (absl::Status s = preemption.Check(); !s.ok()) return PrefixField(s, "preemption");
   if (num_hypotheses < 1 || num_hypotheses > kMaxHypotheses) {
     return InvalidField("num_hypotheses", absl::StrCat("must be in [1, ", kMaxHypotheses, "], got ", num_hypotheses));
   }

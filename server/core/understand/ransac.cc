@@ -8,7 +8,7 @@
 namespace marrt {
 
 absl::Status RansacOptions::Check() const {
-  if (absl::Status s = robust.Check(); !s.ok()) return PrefixField(s, "robust.");
+  if (absl::Status s = robust.Check(); !s.ok()) return PrefixField(s, "robust");
   if (max_iterations < 1) return InvalidField("max_iterations", absl::StrCat("must be >= 1, got ", max_iterations));
   if (min_iterations < 0 || min_iterations > max_iterations) {
     return InvalidField("min_iterations", absl::StrCat("must be in [0, max_iterations = ", max_iterations, "], got ",

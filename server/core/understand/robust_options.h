@@ -23,8 +23,5 @@ struct RobustOptions {
   absl::Status Check() const;
 };
 
-// `status` with `prefix` put before the field it names ("evaluator.cost" -> "robust.evaluator.
-// cost"), for options nested in others. OK stays OK.
-absl::Status PrefixField(const absl::Status& status, absl::string_view prefix);
 
 }  // namespace marrt

@@ -14,6 +14,16 @@ absl::Status FieldError(absl::StatusCode code, absl::string_view field, absl::st
   return status;
 }
 
+absl::Status PrefixField(const absl::Status& status, absl::string_view prefix) {
+  if (status.ok()) return status;
+  const std::string field = ErrorField(status);
+  std::string message(status.message());
+  if (field.empty()) return FieldError(status.code(), prefix, message);
+  const std::string head = field + ": ";
+  if (message.rfind(head, 0) == 0) message = message.substr(head.size());
+  return FieldError(status.code(), absl::StrCat(prefix, ".", field), message);
+}
+
 std::string ErrorField(const absl::Status& status) {
   const auto payload = status.GetPayload(kFieldPayload);
   return payload ? std::string(*payload) : std::string();

@@ -20,6 +20,11 @@ inline absl::Status UnimplementedField(absl::string_view field, absl::string_vie
   return FieldError(absl::StatusCode::kUnimplemented, field, message);
 }
 
+// `status` re-rooted under `prefix` for options nested in others: the field "cost" becomes
+// "evaluator.cost" and the message follows ("evaluator.cost: must be ..."). A status that names
+// no field gets `prefix` as its field. OK stays OK; the code is kept.
+absl::Status PrefixField(const absl::Status& status, absl::string_view prefix);
+
 // The field an error is about, or "" when it names none.
 std::string ErrorField(const absl::Status& status);
 

@@ -63,6 +63,9 @@ struct TwoViewSceneOptions {
   double focal_px = 500.0;
   double max_rotation_rad = 0.3;
   double baseline = 1.0;  // 0 for a pure rotation
+  // Translation mostly parallel to the image plane (|t_z| ≤ 0.25·‖t‖), as when a user pans the
+  // camera sideways to initialise; otherwise any direction.
+  bool lateral = false;
   // Points in front of the reference camera at depth in [min_depth, max_depth] within the field
   // of view |x| ≤ half_fov_tan, |y| ≤ 0.75·half_fov_tan; they must also be seen by the current view.
   double min_depth = 4.0, max_depth = 8.0;
@@ -75,7 +78,12 @@ struct TwoViewSceneOptions {
 inline TwoViewScene MakeTwoViewScene(const TwoViewSceneOptions& o, GeometryRng* rng) {
   TwoViewScene s;
   const Eigen::Matrix3d r = rng->Rotation(o.max_rotation_rad);
-  s.cur_from_ref = Rigid3d(r, o.baseline * rng->UnitVector());
+  Eigen::Vector3d direction = rng->UnitVector();
+  if (o.lateral) {
+    const double phi = rng->Uniform(0.0, 2.0 * M_PI);
+    direction = Eigen::Vector3d(std::cos(phi), std::sin(phi), rng->Uniform(-0.25, 0.25)).normalized();
+  }
+  s.cur_from_ref = Rigid3d(r, o.baseline * direction);
   if (o.planar) {
     // Normal towards the camera: −z tilted, plane through a point at mid depth.
     const Eigen::Matrix3d tilt = rng->Rotation(o.max_plane_tilt_rad);

@@ -5,8 +5,9 @@
 //
 // Observations are correspondences ref[i] ↔ cur[i] in normalised image coordinates; a model holds
 // H with cur ~ H·ref and its inverse (computed once per hypothesis, not once per test). The
-// residual is the symmetric transfer error ‖cur − H·ref‖² + ‖ref − H⁻¹·cur‖² in normalised units
-// (twice the squared correction of one point, which a threshold on it should account for).
+// residual is the symmetric transfer error ‖cur − H·ref‖² + ‖ref − H⁻¹·cur‖² in normalised units:
+// about four times the squared Sampson-like correction of the correspondence, so the squared
+// threshold that suits the essential model should be multiplied by four here.
 // Refine re-solves the normalised DLT on all the inliers.
 //
 // Complexity: Estimate O(1), SquaredResidual O(1), Refine O(N).

@@ -7,7 +7,8 @@
 //   Sampson: the first-order approximation of the squared geometric distance of a correspondence
 //     to the variety x2ᵀ·F·x1 = 0 (Hartley & Zisserman, "Multiple View Geometry", 2nd ed., 11.4.3).
 //   Symmetric epipolar: squared distances of each point to the other's epipolar line, summed.
-//   Symmetric transfer: ‖x2 − H·x1‖² + ‖x1 − H⁻¹·x2‖² (H&Z 4.2.2).
+//   Symmetric transfer: ‖x2 − H·x1‖² + ‖x1 − H⁻¹·x2‖² (H&Z 4.2.2), and a quarter of it as the
+//     correspondence's squared correction, comparable with Sampson.
 //   Reprojection: ‖π(cam_from_world·X) − x‖², with a fixed large value behind the camera.
 #pragma once
 
@@ -53,6 +54,16 @@ inline double SymmetricTransferSquaredError(const Eigen::Matrix3d& h, const Eige
   if (hx1.z() == 0.0 || hix2.z() == 0.0) return kInvalidSquaredResidual;
   const double e = (hx1.hnormalized() - x2).squaredNorm() + (hix2.hnormalized() - x1).squaredNorm();
   return std::isfinite(e) ? std::min(e, kInvalidSquaredResidual) : kInvalidSquaredResidual;
+}
+
+// The symmetric transfer error as the squared correction of the correspondence (the distance in
+// (x1, x2) space to the model, which the squared Sampson distance approximates for E and F): a
+// quarter of it, exact where H is locally a unit-scale map and the correction splits evenly
+// between the images. Model selection and the Pose Estimator use it so that one threshold and one
+// noise level serve E and H alike.
+inline double HomographyCorrectionSquaredError(const Eigen::Matrix3d& h, const Eigen::Matrix3d& h_inv,
+                                               const Eigen::Vector2d& x1, const Eigen::Vector2d& x2) {
+  return 0.25 * SymmetricTransferSquaredError(h, h_inv, x1, x2);
 }
 
 // ‖π(cam_from_world·X) − xy‖²; kInvalidSquaredResidual for a point not in front of the camera.

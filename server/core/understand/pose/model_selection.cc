@@ -26,13 +26,18 @@ double Gric(std::span<const double> squared_residuals, double sigma, int model_d
 
 ModelSelection SelectTwoViewModel(const Eigen::Matrix3d& e, const Eigen::Matrix3d& h,
                                   std::span<const Eigen::Vector2d> ref, std::span<const Eigen::Vector2d> cur,
-                                  double sigma) {
-  const size_t n = ref.size();
-  std::vector<double> e_residuals(n), h_residuals(n);
+                                  double sigma, double inlier_threshold) {
+  const double threshold2 = inlier_threshold * inlier_threshold;
+  std::vector<double> e_residuals, h_residuals;
+  e_residuals.reserve(ref.size());
+  h_residuals.reserve(ref.size());
   const Eigen::Matrix3d h_inv = h.inverse();
-  for (size_t i = 0; i < n; ++i) {
-    e_residuals[i] = SampsonSquaredError(e, ref[i], cur[i]);
-    h_residuals[i] = 0.5 * SymmetricTransferSquaredError(h, h_inv, ref[i], cur[i]);
+  for (size_t i = 0; i < ref.size(); ++i) {
+    const double re = SampsonSquaredError(e, ref[i], cur[i]);
+    const double rh = HomographyCorrectionSquaredError(h, h_inv, ref[i], cur[i]);
+    if (re > threshold2 && rh > threshold2) continue;
+    e_residuals.push_back(re);
+    h_residuals.push_back(rh);
   }
   ModelSelection selection;
   selection.gric_essential = Gric(e_residuals, sigma, /*model_dimension=*/3, /*num_parameters=*/5);

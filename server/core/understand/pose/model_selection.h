@@ -7,8 +7,8 @@
 // 1998: GRIC = Σ ρ(e_i²/σ²) + λ1·d·n + λ2·k, ρ(x) = min(x, λ3·(r − d)), with r = 4 (two image
 // points per observation), d the model's dimension (3 for E, 2 for H), k its parameters (5 for E,
 // 8 for H), λ1 = ln r, λ2 = ln(r·n), λ3 = 2. The lower score wins. e_i² is the squared Sampson
-// distance for E and half the symmetric transfer error for H (both estimate the squared
-// correction of the correspondence, split between the two images).
+// distance for E and a quarter of the symmetric transfer error for H (both estimate the squared
+// correction of the correspondence; estimators/residuals.h).
 //
 // Complexity: O(N).
 #pragma once
@@ -32,9 +32,12 @@ struct ModelSelection {
   double gric_homography = 0.0;
 };
 
-// Scores E and H (cur ~ H·ref) on all the correspondences (normalised coordinates) and picks one.
+// Scores E and H (cur ~ H·ref) on the correspondences (normalised coordinates) that are inliers
+// of at least one of them (correction within `inlier_threshold`), and picks one. Outliers of
+// both carry no information on the model but would favour E (its ρ cap, λ3·(r − d) = 2, is
+// lower than H's, 4), so that a planar scene with many outliers would pick E.
 ModelSelection SelectTwoViewModel(const Eigen::Matrix3d& e, const Eigen::Matrix3d& h,
                                   std::span<const Eigen::Vector2d> ref, std::span<const Eigen::Vector2d> cur,
-                                  double sigma);
+                                  double sigma, double inlier_threshold);
 
 }  // namespace marrt

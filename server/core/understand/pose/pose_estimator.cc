@@ -42,6 +42,9 @@ absl::Status PoseEstimatorOptions::Check() const {
   if (!(max_ambiguity >= 0.0 && max_ambiguity < 1.0)) {
     return InvalidField("pose_estimator.max_ambiguity", "must lie in [0, 1)");
   }
+  if (!(min_refuting_ratio >= 0.0 && min_refuting_ratio <= 1.0)) {
+    return InvalidField("pose_estimator.min_refuting_ratio", "must lie in [0, 1]");
+  }
   if (!(max_planar_ratio > 0.0 && max_planar_ratio <= 1.0)) {
     return InvalidField("pose_estimator.max_planar_ratio", "must lie in (0, 1]");
   }
@@ -96,8 +99,8 @@ absl::StatusOr<TwoViewPose> PoseEstimator::EssentialPose(const Eigen::Matrix3d& 
     if (SolveHomography4pt(in_ref, in_cur, &h) && HomographyModel::FromMatrix(h, &model)) {
       int explained = 0;
       for (size_t k = 0; k < in_ref.size(); ++k) {
-        explained += 0.5 * SymmetricTransferSquaredError(model.cur_from_ref, model.ref_from_cur, in_ref[k],
-                                                         in_cur[k]) <= threshold2;
+        explained += HomographyCorrectionSquaredError(model.cur_from_ref, model.ref_from_cur, in_ref[k], in_cur[k]) <=
+                     threshold2;
       }
       if (explained >= options_.max_planar_ratio * num_inliers) {
         return Degenerate("correspondences",
@@ -112,12 +115,12 @@ absl::StatusOr<TwoViewPose> PoseEstimator::EssentialPose(const Eigen::Matrix3d& 
     return Degenerate("essential", absl::StrCat("no decomposition puts the inliers in front of both cameras (best: ",
                                                 vote.in_front, " of ", vote.tested, ")"));
   }
+  pose.cur_from_ref = vote.cur_from_ref;
+  if (absl::Status s = Triangulate(ref, cur, &pose); !s.ok()) return s;
   if (vote.second > options_.max_ambiguity * vote.in_front) {
     return Degenerate("essential", absl::StrCat("ambiguous decomposition: ", vote.in_front, " and ", vote.second,
                                                 " points in front for the two best candidates"));
   }
-  pose.cur_from_ref = vote.cur_from_ref;
-  if (absl::Status s = Triangulate(ref, cur, &pose); !s.ok()) return s;
   return pose;
 }
 
@@ -132,7 +135,7 @@ absl::StatusOr<TwoViewPose> PoseEstimator::FromHomography(const Eigen::Matrix3d&
   TwoViewPose pose;
   pose.model = TwoViewModel::kHomography;
   for (size_t i = 0; i < ref.size(); ++i) {
-    if (0.5 * SymmetricTransferSquaredError(model.cur_from_ref, model.ref_from_cur, ref[i], cur[i]) <= threshold2) {
+    if (HomographyCorrectionSquaredError(model.cur_from_ref, model.ref_from_cur, ref[i], cur[i]) <= threshold2) {
       pose.inliers.push_back(static_cast<int>(i));
     }
   }
@@ -151,15 +154,16 @@ absl::StatusOr<TwoViewPose> PoseEstimator::FromHomography(const Eigen::Matrix3d&
     return Degenerate("homography", absl::StrCat("no decomposition puts the inliers in front of both cameras (best: ",
                                                  vote.in_front, " of ", num_inliers, ")"));
   }
-  if (vote.second > options_.max_ambiguity * vote.in_front) {
+  pose.cur_from_ref = Rigid3d(vote.motion.cur_from_ref.rotation, vote.motion.cur_from_ref.translation / baseline);
+  pose.plane_normal_ref = vote.motion.normal_ref;
+  pose.plane_distance = 1.0 / baseline;
+  // Parallax first: a (near) pure rotation makes every decomposition look alike.
+  if (absl::Status s = Triangulate(ref, cur, &pose); !s.ok()) return s;
+  if (vote.in_front - vote.second < std::max(3.0, options_.min_refuting_ratio * num_inliers)) {
     return Degenerate("homography",
                       absl::StrCat("two decompositions are physically valid (", vote.in_front, " and ", vote.second,
                                    " points in front): the planar motion is ambiguous from these two views"));
   }
-  pose.cur_from_ref = Rigid3d(vote.motion.cur_from_ref.rotation, vote.motion.cur_from_ref.translation / baseline);
-  pose.plane_normal_ref = vote.motion.normal_ref;
-  pose.plane_distance = 1.0 / baseline;
-  if (absl::Status s = Triangulate(ref, cur, &pose); !s.ok()) return s;
   return pose;
 }
 
@@ -169,7 +173,8 @@ absl::StatusOr<TwoViewPose> PoseEstimator::FromBest(const Eigen::Matrix3d& e, co
   if (absl::Status s = CheckTwoViewCorrespondences(ref, cur, 5); !s.ok()) return s;
   if (absl::Status s = CheckModel(e, "essential"); !s.ok()) return s;
   if (absl::Status s = CheckModel(h, "homography"); !s.ok()) return s;
-  const ModelSelection selection = SelectTwoViewModel(e, h, ref, cur, options_.noise_sigma);
+  const ModelSelection selection =
+      SelectTwoViewModel(e, h, ref, cur, options_.noise_sigma, options_.inlier_threshold);
   absl::StatusOr<TwoViewPose> pose = selection.model == TwoViewModel::kEssential
                                          ? EssentialPose(e, ref, cur, /*check_planarity=*/false)
                                          : FromHomography(h, ref, cur);

@@ -32,16 +32,20 @@
 namespace marrt {
 
 struct PoseEstimatorOptions {
-  // Inlier bound on the residual's square root, normalised units (px / focal): the Sampson
-  // distance for E, the per-image transfer error (√(symmetric transfer / 2)) for H.
+  // Inlier bound on the correspondence's correction, normalised units (px / focal): the Sampson
+  // distance for E, half the root of the symmetric transfer error for H (estimators/residuals.h).
   double inlier_threshold = 1.0 / 500.0;
   // Noise standard deviation for GRIC, normalised units.
   double noise_sigma = 0.5 / 500.0;
   int min_inliers = 15;
   // The chosen decomposition must put at least this fraction of the inliers in front of both
-  // cameras, and the runner-up at most `max_ambiguity` times as many as the winner.
+  // cameras; for E the runner-up at most `max_ambiguity` times as many as the winner.
   double min_in_front_ratio = 0.9;
   double max_ambiguity = 0.7;
+  // For H the runner-up is the other physically plausible decomposition, which fails only for the
+  // rays that miss its plane: it is refuted when it puts at least this fraction of the inliers
+  // behind a camera (beyond the winner's count); otherwise the motion is reported as ambiguous.
+  double min_refuting_ratio = 0.05;
   // Coplanarity test of the essential path: a homography fitted to E's inliers that explains
   // this fraction of them means E is ambiguous (planar scene or pure rotation).
   double max_planar_ratio = 0.9;

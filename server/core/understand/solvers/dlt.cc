@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 
 namespace marrt {
 
@@ -22,13 +22,27 @@ bool HartleyNormalization(std::span<const Eigen::Vector2d> points, Eigen::Matrix
   return true;
 }
 
-bool DltNullVector(const Matrix9d& ata, Vector9d* v, double rank_tolerance) {
-  if (!ata.allFinite()) return false;
-  const Eigen::SelfAdjointEigenSolver<Matrix9d> eig(ata);
-  if (eig.info() != Eigen::Success) return false;
-  const auto& values = eig.eigenvalues();  // ascending
-  if (!(values(8) > 0.0) || values(1) <= rank_tolerance * values(8)) return false;
-  *v = eig.eigenvectors().col(0);
+void DltAccumulator::AddRow(const Vector9d& row) {
+  Vector9d a = row;
+  for (int j = 0; j < 9; ++j) {
+    if (a(j) == 0.0) continue;
+    // Rotate (R_jj, a_j) onto (‖·‖, 0), carrying the rest of the row along.
+    const double rho = std::hypot(r_(j, j), a(j));
+    const double c = r_(j, j) / rho, s = a(j) / rho;
+    for (int k = j; k < 9; ++k) {
+      const double rk = r_(j, k), ak = a(k);
+      r_(j, k) = c * rk + s * ak;
+      a(k) = -s * rk + c * ak;
+    }
+  }
+}
+
+bool DltAccumulator::NullVector(Vector9d* v, double rank_tolerance) const {
+  if (!r_.allFinite()) return false;
+  const Eigen::JacobiSVD<Matrix9d> svd(r_, Eigen::ComputeFullV);
+  const auto& sigma = svd.singularValues();  // descending
+  if (!(sigma(0) > 0.0) || sigma(7) <= rank_tolerance * sigma(0)) return false;
+  *v = svd.matrixV().col(8);
   return true;
 }
 

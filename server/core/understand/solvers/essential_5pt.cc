@@ -1,11 +1,11 @@
 #include "server/core/understand/solvers/essential_5pt.h"
 
 #include <cmath>
-#include <limits>
 
 #include <Eigen/Geometry>
 #include <Eigen/Cholesky>
 
+#include "server/core/understand/solvers/dlt.h"
 #include "server/core/understand/solvers/sturm.h"
 
 namespace marrt {
@@ -154,34 +154,6 @@ inline bool ToEssential(const Basis& basis, double x, double y, double z, Eigen:
   return true;
 }
 
-// Orthonormal basis of the null space of the five constraints (the columns of `at`, 9×5): the
-// last four columns of Q in at = Q·R, by Householder reflections. False when the constraints have
-// rank < 5 (a repeated correspondence, or five points that do not pin the epipolar geometry).
-inline bool NullSpace(Eigen::Matrix<double, 9, 5> at, Eigen::Matrix<double, 9, 4>* basis) {
-  Eigen::Matrix<double, 9, 5> v = Eigen::Matrix<double, 9, 5>::Zero();  // reflector k in column k
-  double beta[5];
-  double r_min = std::numeric_limits<double>::infinity(), r_max = 0.0;
-  for (int k = 0; k < 5; ++k) {
-    const double norm = at.col(k).tail(9 - k).norm();
-    const double alpha = at(k, k) > 0.0 ? -norm : norm;
-    v.col(k).tail(9 - k) = at.col(k).tail(9 - k);
-    v(k, k) -= alpha;
-    const double vv = v.col(k).squaredNorm();
-    beta[k] = vv > 0.0 ? 2.0 / vv : 0.0;
-    for (int c = k + 1; c < 5; ++c) at.col(c) -= (beta[k] * v.col(k).dot(at.col(c))) * v.col(k);
-    r_min = std::min(r_min, std::abs(alpha));
-    r_max = std::max(r_max, std::abs(alpha));
-  }
-  if (!(r_min > 1e-10 * r_max)) return false;
-  basis->setZero();
-  for (int j = 0; j < 4; ++j) {
-    auto q = basis->col(j);
-    q(5 + j) = 1.0;
-    for (int k = 4; k >= 0; --k) q -= (beta[k] * v.col(k).dot(q)) * v.col(k);
-  }
-  return true;
-}
-
 // Gauss–Jordan elimination with partial pivoting of the first ten columns of m: writes B with
 // m ~ [I | B]. False when those columns are (numerically) singular.
 inline bool EliminateLeadingMonomials(Eigen::Matrix<double, 10, 20, Eigen::RowMajor> m,
@@ -218,10 +190,9 @@ int SolveEssential5pt(std::span<const Eigen::Vector3d, 5> x1, std::span<const Ei
       for (int j = 0; j < 3; ++j) at(3 * i + j, p) = b(i) * a(j);
     }
   }
-  if (!at.allFinite()) return 0;
 
   Eigen::Matrix<double, 9, 4> basis;  // X, Y, Z, W
-  if (!NullSpace(at, &basis)) return 0;
+  if (!NullSpaceOfRows<5>(at, &basis)) return 0;
 
   std::array<Poly1, 9> e;  // E's entries as polynomials x·X + y·Y + z·Z + W
   for (int k = 0; k < 9; ++k) e[k] = {basis(k, 0), basis(k, 1), basis(k, 2), basis(k, 3)};

@@ -15,19 +15,17 @@ bool SolveLinear(std::span<const Eigen::Vector2d> x1, std::span<const Eigen::Vec
                  Eigen::Matrix3d* t2, Eigen::Matrix3d* m_normalized) {
   if (x1.size() != x2.size() || x1.size() < 8) return false;
   if (!HartleyNormalization(x1, t1) || !HartleyNormalization(x2, t2)) return false;
-  Matrix9d ata = Matrix9d::Zero();
-  for (size_t k = 0; k < x1.size(); ++k) {
+  const auto row = [&](int k) {
     const Eigen::Vector3d a = *t1 * x1[k].homogeneous();
     const Eigen::Vector3d b = *t2 * x2[k].homogeneous();
-    Vector9d row;
+    Vector9d r;
     for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) row(3 * i + j) = b(i) * a(j);
+      for (int j = 0; j < 3; ++j) r(3 * i + j) = b(i) * a(j);
     }
-    ata.selfadjointView<Eigen::Lower>().rankUpdate(row);
-  }
-  ata = ata.selfadjointView<Eigen::Lower>();
+    return r;
+  };
   Vector9d v;
-  if (!DltNullVector(ata, &v)) return false;
+  if (!DltNullVector(static_cast<int>(x1.size()), row, &v)) return false;
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) (*m_normalized)(i, j) = v(3 * i + j);
   }

@@ -30,20 +30,20 @@ bool SolveHomography4pt(std::span<const Eigen::Vector2d> x1, std::span<const Eig
   Eigen::Matrix3d t1, t2;
   if (!HartleyNormalization(x1, &t1) || !HartleyNormalization(x2, &t2)) return false;
   if (x1.size() == 4 && (AnyThreeCollinear(x1) || AnyThreeCollinear(x2))) return false;
-  Matrix9d ata = Matrix9d::Zero();
-  for (size_t k = 0; k < x1.size(); ++k) {
-    const Eigen::Vector3d a = t1 * x1[k].homogeneous();
-    const Eigen::Vector3d b = t2 * x2[k].homogeneous();
-    // x2 × (H·a) = 0: rows for its first two components (the third is their combination).
-    Vector9d r1, r2;
-    r1 << 0.0, 0.0, 0.0, -b.z() * a, b.y() * a;
-    r2 << b.z() * a, 0.0, 0.0, 0.0, -b.x() * a;
-    ata.selfadjointView<Eigen::Lower>().rankUpdate(r1);
-    ata.selfadjointView<Eigen::Lower>().rankUpdate(r2);
-  }
-  ata = ata.selfadjointView<Eigen::Lower>();
+  // x2 × (H·x1) = 0: two rows per correspondence (the third component is their combination).
+  const auto row = [&](int i) {
+    const Eigen::Vector3d a = t1 * x1[i / 2].homogeneous();
+    const Eigen::Vector3d b = t2 * x2[i / 2].homogeneous();
+    Vector9d r;
+    if (i % 2 == 0) {
+      r << 0.0, 0.0, 0.0, -b.z() * a, b.y() * a;
+    } else {
+      r << b.z() * a, 0.0, 0.0, 0.0, -b.x() * a;
+    }
+    return r;
+  };
   Vector9d v;
-  if (!DltNullVector(ata, &v)) return false;
+  if (!DltNullVector(2 * static_cast<int>(x1.size()), row, &v)) return false;
   Eigen::Matrix3d hn;
   hn << v(0), v(1), v(2), v(3), v(4), v(5), v(6), v(7), v(8);
   const Eigen::Matrix3d denormalized = t2.inverse() * hn * t1;

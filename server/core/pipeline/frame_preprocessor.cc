@@ -1,0 +1,63 @@
+#include "server/core/pipeline/frame_preprocessor.h"
+
+#include "server/core/util/field_error.h"
+#include "server/core/util/status_macros.h"
+
+namespace marrt {
+absl::Status FramePreprocessorOptions::Check() const {
+  MARRT_RETURN_IF_ERROR(PrefixField(deinterlacer.Check(), "preprocess.deinterlacer"));
+  MARRT_RETURN_IF_ERROR(PrefixField(equalizer.Check(), "preprocess.equalizer"));
+  MARRT_RETURN_IF_ERROR(PrefixField(decimator.Check(), "preprocess.decimator"));
+  MARRT_RETURN_IF_ERROR(PrefixField(shot_boundary.Check(), "preprocess.shot_boundary"));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<FramePreprocessor> FramePreprocessor::Create(const FramePreprocessorOptions& options) {
+  MARRT_RETURN_IF_ERROR(options.Check());
+  return FramePreprocessor(options);
+}
+
+FramePreprocessor::FramePreprocessor(const FramePreprocessorOptions& options) : options_(options) {
+  if (options_.equalizer.method != EqualizationMethod::kNone) equalizer_.emplace(options_.equalizer);
+  if (options_.decimate) {
+    decimator_.emplace(options_.decimator);
+  } else if (options_.detect_shot_boundaries) {
+    shot_detector_.emplace(options_.shot_boundary);
+  }
+}
+
+void FramePreprocessor::Reset() {
+  if (decimator_) decimator_->Reset();
+  if (shot_detector_) shot_detector_->Reset();
+}
+
+absl::StatusOr<PreprocessedFrame> FramePreprocessor::Process(const cv::Mat& gray, bool interlaced,
+                                                             StageTimings* timings) {
+  PreprocessedFrame out;
+  out.gray = gray;
+  if (interlaced) {
+    ScopedStageTimer t(timings, "videin");
+    MARRT_ASSIGN_OR_RETURN(DeinterlaceResult d, Deinterlace(out.gray, options_.deinterlacer));
+    out.gray = std::move(d.image);
+  }
+  if (equalizer_) {
+    ScopedStageTimer t(timings, "hequal");
+    MARRT_ASSIGN_OR_RETURN(EqualizedImage e, equalizer_->Apply(out.gray));
+    out.gray = std::move(e.image);
+  }
+  if (decimator_) {
+    ScopedStageTimer t(timings, "frade");
+    MARRT_ASSIGN_OR_RETURN(const FrameDecimationReport d, decimator_->Process(out.gray));
+    out.note = d.text;
+    out.shot_boundary = d.reason == FrameReason::kShotBoundary;
+    if (d.reason == FrameReason::kBlurred) out.drop = DropCause::kBlurred;
+    if (d.reason == FrameReason::kNoMotion) out.drop = DropCause::kNoMotion;
+  } else if (shot_detector_) {
+    ScopedStageTimer t(timings, "shobou");
+    MARRT_ASSIGN_OR_RETURN(const ShotBoundaryReport s, shot_detector_->Process(out.gray));
+    out.shot_boundary = s.cut;
+  }
+  return out;
+}
+
+}  // namespace marrt
