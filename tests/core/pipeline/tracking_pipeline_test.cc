@@ -106,3 +106,42 @@ TEST(TrackingPipeline, CreateRefusesBadIntrinsics) {
 
 }  // namespace
 }  // namespace marrt
+
+namespace marrt {
+namespace {
+
+// Two rendered shots joined: the cut is found at the join, the map restarts there, and the
+// second shot initialises as NEW_MAP and is tracked.
+TEST(TrackingPipeline, ShotBoundaryStartsANewMap) {
+  synth::SynthOptions first, second;
+  first.frames = second.frames = 24;
+  first.width = second.width = 320;
+  first.height = second.height = 240;
+  second.scenario = "forward";
+  second.seed = 7;
+  auto a = synth::SyntheticSequence::Create(first);
+  auto b = synth::SyntheticSequence::Create(second);
+  ASSERT_TRUE(a.ok() && b.ok());
+  PipelineOptions options;
+  options.preprocess.detect_shot_boundaries = true;
+  auto pipeline = TrackingPipeline::Create((*a)->intrinsics(), options);
+  ASSERT_TRUE(pipeline.ok()) << pipeline.status();
+  std::vector<int> cuts;
+  int new_map_at = -1, poses_after = 0;
+  for (int i = 0; i < 48; ++i) {
+    auto frame = i < 24 ? (*a)->Render(i) : (*b)->Render(i - 24);
+    ASSERT_TRUE(frame.ok());
+    cv::Mat gray;
+    cv::cvtColor(frame->image, gray, cv::COLOR_BGR2GRAY);
+    const FrameReport report = (*pipeline)->Process(gray, i / 30.0);
+    if (report.shot_boundary) cuts.push_back(i);
+    if (report.state == TrackingState::kNewMap && new_map_at < 0) new_map_at = i;
+    if (i >= 24 && report.has_pose) ++poses_after;
+  }
+  EXPECT_EQ(cuts, std::vector<int>{24});
+  EXPECT_GT(new_map_at, 24);
+  EXPECT_GE(poses_after, 14);
+}
+
+}  // namespace
+}  // namespace marrt
