@@ -30,7 +30,7 @@ marrt_add_library(marrt_core_track
   DEPS marrt_core_preprocess opencv_core opencv_imgproc opencv_video)
 
 marrt_add_library(marrt_core_understand
-  SRCS core/understand/triangulation.cc core/understand/relative_pose_refiner.cc core/understand/two_view_initializer.cc
+  SRCS core/understand/triangulation.cc core/understand/relative_pose_refiner.cc core/understand/robust_estimation.cc core/understand/two_view_initializer.cc
        core/understand/pnp_estimator.cc
        core/understand/randomizer.cc core/understand/sampler.cc core/understand/valen_sampler.cc
        core/understand/hypothesis_evaluator.cc core/understand/robust_options.cc core/understand/robust_report.cc

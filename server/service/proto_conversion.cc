@@ -28,22 +28,38 @@ absl::Status ApplyTrackerOptions(const v1::TrackerOptions& in, PipelineOptions* 
 
 absl::Status ApplyEstimatorOptions(const v1::EstimatorOptions& in, PipelineOptions* out) {
   const std::string p = "open.options.estimator";
-  if (in.scheme() != v1::ROBUST_SCHEME_DEFAULT && in.scheme() != v1::ROBUST_SCHEME_RANSAC) {
-    return NotServed(p + ".scheme", absl::StrCat("scheme ", v1::RobustScheme_Name(in.scheme())));
+  // One choice for both robust estimates of the session: two-view initialisation and PnP.
+  for (RobustEstimationOptions* robust : {&out->initializer.robust, &out->pnp.robust}) {
+    switch (in.scheme()) {
+      case v1::ROBUST_SCHEME_DEFAULT: break;
+      case v1::ROBUST_SCHEME_RANSAC: robust->scheme = RobustScheme::kRansac; break;
+      case v1::ROBUST_SCHEME_PREEMPTIVE_NISTER: robust->scheme = RobustScheme::kPreemptiveNister; break;
+      case v1::ROBUST_SCHEME_BRUMA: robust->scheme = RobustScheme::kBruma; break;
+      case v1::ROBUST_SCHEME_BREADTH_FIRST: robust->scheme = RobustScheme::kBreadthFirst; break;
+      case v1::ROBUST_SCHEME_TIME_BUDGET: robust->scheme = RobustScheme::kTimeBudget; break;
+      default: return InvalidField(p + ".scheme", "unknown scheme");
+    }
+    switch (in.sampler()) {
+      case v1::SAMPLER_DEFAULT: break;
+      case v1::SAMPLER_UNIFORM: robust->sampler = SamplerChoice::kUniform; break;
+      case v1::SAMPLER_VALEN: robust->sampler = SamplerChoice::kValen; break;
+      case v1::SAMPLER_WEIGHTED: return NotServed(p + ".sampler", "weighted sampling (no match scores on tracks yet)");
+      default: return InvalidField(p + ".sampler", "unknown sampler");
+    }
+    if (in.has_hypotheses()) robust->hypotheses = static_cast<int>(std::min<uint32_t>(in.hypotheses(), 1u << 20));
+    if (in.has_block_size()) robust->block_size = static_cast<int>(std::min<uint32_t>(in.block_size(), 1u << 20));
+    if (in.block_sizes_size() > 0) {
+      robust->blocks.clear();
+      for (uint32_t b : in.block_sizes()) robust->blocks.push_back(static_cast<int>(std::min<uint32_t>(b, 1u << 20)));
+    }
+    if (in.has_rejection_factor()) robust->rejection_factor = in.rejection_factor();
+    if (in.has_time_budget_ms()) robust->time_budget_ms = in.time_budget_ms();
   }
-  if (in.sampler() != v1::SAMPLER_DEFAULT && in.sampler() != v1::SAMPLER_UNIFORM) {
-    return NotServed(p + ".sampler", absl::StrCat("sampler ", v1::SamplerKind_Name(in.sampler())));
-  }
-  if (in.has_hypotheses()) return NotServed(p + ".hypotheses", "a fixed hypothesis count (preemptive schemes)");
-  if (in.has_block_size()) return NotServed(p + ".block_size", "preemption block size");
-  if (in.block_sizes_size() > 0) return NotServed(p + ".block_sizes", "a BRUMA block schedule");
-  if (in.has_rejection_factor()) return NotServed(p + ".rejection_factor", "the BRUMA rejection factor");
-  if (in.has_time_budget_ms()) return NotServed(p + ".time_budget_ms", "the time-budget scheme");
   if (in.has_inlier_threshold_px()) {
     if (!std::isfinite(in.inlier_threshold_px()) || in.inlier_threshold_px() <= 0.0) {
       return InvalidField(p + ".inlier_threshold_px", "must be a positive number");
     }
-    // Two-view Sampson threshold; PnP reprojection is a distance, not a Sampson error: twice it.
+    // Two-view Sampson bound; the PnP reprojection error is a distance in both axes: twice it.
     out->initializer.ransac_threshold_px = in.inlier_threshold_px();
     out->pnp.reprojection_px = 2.0 * in.inlier_threshold_px();
   }

@@ -9,6 +9,7 @@
 // number of solutions. The machines are shared and noisy: read the ratios, not the absolutes.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <complex>
 #include <cstdio>
 #include <cstring>
@@ -140,8 +141,10 @@ MethodResult Run(const std::string& problem, const std::string& method, int coun
     const auto t1 = std::chrono::steady_clock::now();
     r.us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     r.solutions += n;
-    const double best = errors.empty() ? std::numeric_limits<double>::infinity()
-                                       : *std::min_element(errors.begin(), errors.end());
+    double best = std::numeric_limits<double>::infinity();  // non-finite solutions never count
+    for (double e : errors) {
+      if (std::isfinite(e)) best = std::min(best, e);
+    }
     r.best_errors.push_back(best);
     r.found += best < tolerance;
   }
@@ -385,7 +388,7 @@ std::string Table(const std::vector<MethodResult>& results, int count, uint64_t 
     const bool first = r.problem != last;
     if (first && !last.empty()) absl::StrAppend(&text, "\n");
     last = r.problem;
-    absl::StrAppend(&text, absl::StrFormat("%-12s %-36s %10.2f %9.2f %9.2fx %7.1f%% %11.1e %6.2f\n",
+    absl::StrAppend(&text, absl::StrFormat("%-12s %-36s %10.2f %9.2f %9.2fx %7.2f%% %11.1e %6.2f\n",
                                            first ? r.problem : "", r.method, r.median_us, r.p90_us, r.ratio,
                                            100.0 * r.found / r.us.size(), Percentile(r.best_errors, 0.5),
                                            static_cast<double>(r.solutions) / r.us.size()));

@@ -57,10 +57,14 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
       matcher_(options.matcher),
       initializer_([&] {
         TwoViewInitializerOptions o = options.initializer;
-        o.seed = options.seed;
+        o.robust.seed = options.seed;
         return o;
       }()),
-      pnp_(options.pnp) {}
+      pnp_([&] {
+        PnpOptions o = options.pnp;
+        o.robust.seed = options.seed;
+        return o;
+      }()) {}
 
 void TrackingPipeline::Reset() {
   preprocessor_.Reset();
@@ -187,7 +191,7 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
     ScopedStageTimer t(&report->timings, "init");
     rectifier_.ToNormalized(ref_px, &ref_xy);
     rectifier_.ToNormalized(cur_px, &cur_xy);
-    two_view = initializer_.Initialize(ref_xy, cur_xy, focal_px_);
+    two_view = initializer_.Initialize(ref_xy, cur_xy, rectifier_.intrinsics());
   }
   if (!two_view.success) {
     report->note = absl::StrCat("initialisation refused: ", two_view.reason);
@@ -251,7 +255,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
     ScopedStageTimer t(&report->timings, "pnp");
     std::vector<Eigen::Vector2d> xy;
     rectifier_.ToNormalized(pixels, &xy);
-    pnp = pnp_.Estimate(points, xy, focal_px_);
+    pnp = pnp_.Estimate(points, xy, rectifier_.intrinsics());
   }
   if (!pnp.success) {
     // Lost: remember the scene depth, then re-initialise from the last known pose.

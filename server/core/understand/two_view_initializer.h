@@ -1,13 +1,13 @@
-// Two-view initialisation (thesis 4.4.3–4.4.6: HyGe + HypE + PosEst on the first pair): the
-// essential matrix between a reference frame and the current one from robust estimation, the
-// four (R, t) disambiguated by cheirality, and the inliers triangulated into the first map. The
-// reference camera defines the world frame (OCoST) and the baseline has length 1 until the scale
-// is calibrated. A pair without enough parallax (pure rotation, a far or tiny motion) is refused
-// with the reason, never turned into a pose.
-//
-// This first version estimates E with OpenCV's USAC (RANSAC with local optimisation); the Scene Understander's own Preemptive
-// RANSAC / BRUMA replace it behind the same interface.
-// Complexity: O(M·N) hypothesis tests for M hypotheses and N correspondences, O(N) triangulation.
+// Two-view initialisation (thesis 4.4.3–4.4.6 on the first pair: HyGe + HypE + PosEst): the
+// essential matrix (5-point) and a homography (4-point) between a reference frame and the
+// current one, each from the session's robust scheme (Preemptive RANSAC with BRUMA by default;
+// robust_estimation.h), then the Pose Estimator: GRIC picks E or H so that planar scenes
+// initialise too, the decomposition is disambiguated by cheirality, and the inliers are
+// triangulated into the first map. The reference camera defines the world frame (OCoST) and the
+// baseline has length 1 until the scale is calibrated. A pair without enough parallax (pure
+// rotation, a far or tiny motion), or a degenerate one, is refused with the reason, never
+// turned into a pose.
+// Complexity: the scheme's tests (≈ Σ B_i·H_i, appendix D) for each model, O(N) triangulation.
 #pragma once
 
 #include <string>
@@ -16,22 +16,28 @@
 #include <Eigen/Core>
 
 #include "absl/status/status.h"
+#include "server/core/camera/camera_intrinsics.h"
+#include "server/core/understand/robust_estimation.h"
 #include "server/core/util/rigid3.h"
 
 namespace marrt {
 
 struct TwoViewInitializerOptions {
-  // Sampson threshold, pixels (converted to normalised units with the focal length).
+  // Inlier bound on the Sampson correction, pixels (converted with the focal length).
   double ransac_threshold_px = 1.0;
-  double confidence = 0.999;
   int min_correspondences = 50;
   int min_inliers = 40;
-  // Fraction of inliers that must triangulate in front of both cameras with good reprojection.
-  double min_triangulated_ratio = 0.6;
   // Median parallax angle of the triangulated points; below it the pair is degenerate.
   double min_median_parallax_deg = 1.0;
   double max_reprojection_px = 2.0;
-  uint64_t seed = 0;
+  // The 5-point solver gives ~4.7 essential matrices a sample, so M hypotheses are ~M/4.7
+  // samples: 2000 keep an all-inlier sample likely at high outlier rates. Initialisation runs
+  // once per map, so the cost (~2 ms) does not matter.
+  RobustEstimationOptions robust = [] {
+    RobustEstimationOptions o;
+    o.hypotheses = 2000;
+    return o;
+  }();
   absl::Status Check() const;
 };
 
@@ -39,8 +45,10 @@ struct TwoViewResult {
   bool success = false;
   std::string reason;  // why it failed, for the response and the logs
   Rigid3d cur_from_ref;
+  bool planar = false;  // the homography won the model selection
   int inliers = 0;
   double median_parallax_deg = 0.0;
+  int64_t tests = 0;  // hypothesis × observation tests of both robust runs
   // For each triangulated correspondence: its index in the input and its position in the
   // reference camera frame.
   std::vector<int> point_indices;
@@ -51,10 +59,9 @@ class TwoViewInitializer {
  public:
   explicit TwoViewInitializer(const TwoViewInitializerOptions& options) : options_(options) {}
 
-  // `ref` and `cur` are normalised image coordinates of the same features; `focal_px` converts
-  // pixel thresholds.
+  // `ref` and `cur` are normalised (undistorted) image coordinates of the same features.
   TwoViewResult Initialize(const std::vector<Eigen::Vector2d>& ref, const std::vector<Eigen::Vector2d>& cur,
-                           double focal_px) const;
+                           const CameraIntrinsics& camera) const;
 
  private:
   TwoViewInitializerOptions options_;

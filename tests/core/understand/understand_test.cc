@@ -14,6 +14,16 @@ namespace {
 
 constexpr double kFocal = 500.0;
 
+CameraIntrinsics TestCamera() {
+  CameraIntrinsics cam;
+  cam.width = 640;
+  cam.height = 480;
+  cam.fx = cam.fy = kFocal;
+  cam.cx = 320;
+  cam.cy = 240;
+  return cam;
+}
+
 // Deterministic on every platform: uniform doubles from the raw 64-bit engine output.
 class TestRng {
  public:
@@ -87,7 +97,7 @@ TEST(TwoViewInitializer, RecoversMotionUpToScaleWithOutliers) {
   TestRng rng(2);
   for (int i = 0; i < 60; ++i) s.xy2[i] = Eigen::Vector2d(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.45, 0.45));
   TwoViewInitializerOptions options;
-  const TwoViewResult r = TwoViewInitializer(options).Initialize(s.xy1, s.xy2, kFocal);
+  const TwoViewResult r = TwoViewInitializer(options).Initialize(s.xy1, s.xy2, TestCamera());
   ASSERT_TRUE(r.success) << r.reason;
   EXPECT_LT(RotationAngleDeg(r.cur_from_ref.rotation, cam2_from_world.rotation), 0.3);
   const double t_angle = std::acos(std::clamp(r.cur_from_ref.translation.normalized().dot(
@@ -100,14 +110,14 @@ TEST(TwoViewInitializer, RecoversMotionUpToScaleWithOutliers) {
 TEST(TwoViewInitializer, RefusesPureRotation) {
   const Rigid3d rotation_only(GeneralMotion().rotation, Eigen::Vector3d::Zero());
   const Scene s = MakeScene(rotation_only, 300, 0.5, 3);
-  const TwoViewResult r = TwoViewInitializer(TwoViewInitializerOptions()).Initialize(s.xy1, s.xy2, kFocal);
+  const TwoViewResult r = TwoViewInitializer(TwoViewInitializerOptions()).Initialize(s.xy1, s.xy2, TestCamera());
   EXPECT_FALSE(r.success);
   EXPECT_FALSE(r.reason.empty());
 }
 
 TEST(TwoViewInitializer, RefusesTooFewPoints) {
   const Scene s = MakeScene(GeneralMotion(), 20, 0.5, 4);
-  const TwoViewResult r = TwoViewInitializer(TwoViewInitializerOptions()).Initialize(s.xy1, s.xy2, kFocal);
+  const TwoViewResult r = TwoViewInitializer(TwoViewInitializerOptions()).Initialize(s.xy1, s.xy2, TestCamera());
   EXPECT_FALSE(r.success);
   EXPECT_NE(r.reason.find("too few"), std::string::npos);
 }
@@ -117,7 +127,7 @@ TEST(PnpEstimator, RecoversPoseWithOutliers) {
   Scene s = MakeScene(cam2_from_world, 200, 0.5, 5);
   TestRng rng(6);
   for (int i = 0; i < 50; ++i) s.xy2[i] = Eigen::Vector2d(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.45, 0.45));
-  const PnpResult r = PnpEstimator(PnpOptions()).Estimate(s.points_world, s.xy2, kFocal);
+  const PnpResult r = PnpEstimator(PnpOptions()).Estimate(s.points_world, s.xy2, TestCamera());
   ASSERT_TRUE(r.success) << r.reason;
   EXPECT_LT(RotationAngleDeg(r.cam_from_world.rotation, cam2_from_world.rotation), 0.1);
   EXPECT_LT((r.cam_from_world.translation - cam2_from_world.translation).norm(), 0.01);
@@ -127,7 +137,7 @@ TEST(PnpEstimator, RecoversPoseWithOutliers) {
 
 TEST(PnpEstimator, RefusesTooFewPoints) {
   const Scene s = MakeScene(GeneralMotion(), 5, 0.5, 7);
-  const PnpResult r = PnpEstimator(PnpOptions()).Estimate(s.points_world, s.xy2, kFocal);
+  const PnpResult r = PnpEstimator(PnpOptions()).Estimate(s.points_world, s.xy2, TestCamera());
   EXPECT_FALSE(r.success);
 }
 

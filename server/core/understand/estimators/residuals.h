@@ -61,6 +61,10 @@ inline double SymmetricTransferSquaredError(const Eigen::Matrix3d& h, const Eige
 // quarter of it, exact where H is locally a unit-scale map and the correction splits evenly
 // between the images. Model selection and the Pose Estimator use it so that one threshold and one
 // noise level serve E and H alike.
+// That correction has two degrees of freedom where the epipolar one has one: a squared inlier
+// threshold chosen for E gives H the same confidence when multiplied by χ²₂(0.95) / χ²₁(0.95).
+inline constexpr double kHomographyThresholdScale2 = 5.991 / 3.841;
+
 inline double HomographyCorrectionSquaredError(const Eigen::Matrix3d& h, const Eigen::Matrix3d& h_inv,
                                                const Eigen::Vector2d& x1, const Eigen::Vector2d& x2) {
   return 0.25 * SymmetricTransferSquaredError(h, h_inv, x1, x2);

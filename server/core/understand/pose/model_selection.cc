@@ -35,7 +35,7 @@ ModelSelection SelectTwoViewModel(const Eigen::Matrix3d& e, const Eigen::Matrix3
   for (size_t i = 0; i < ref.size(); ++i) {
     const double re = SampsonSquaredError(e, ref[i], cur[i]);
     const double rh = HomographyCorrectionSquaredError(h, h_inv, ref[i], cur[i]);
-    if (re > threshold2 && rh > threshold2) continue;
+    if (re > threshold2 && rh > kHomographyThresholdScale2 * threshold2) continue;
     e_residuals.push_back(re);
     h_residuals.push_back(rh);
   }

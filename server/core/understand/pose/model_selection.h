@@ -33,7 +33,8 @@ struct ModelSelection {
 };
 
 // Scores E and H (cur ~ H·ref) on the correspondences (normalised coordinates) that are inliers
-// of at least one of them (correction within `inlier_threshold`), and picks one. Outliers of
+// of at least one of them (E's correction within `inlier_threshold`, H's within the same
+// confidence, estimators/residuals.h), and picks one. Outliers of
 // both carry no information on the model but would favour E (its ρ cap, λ3·(r − d) = 2, is
 // lower than H's, 4), so that a planar scene with many outliers would pick E.
 ModelSelection SelectTwoViewModel(const Eigen::Matrix3d& e, const Eigen::Matrix3d& h,

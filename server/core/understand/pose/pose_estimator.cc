@@ -6,6 +6,7 @@
 #include <Eigen/SVD>
 #include <glog/logging.h>
 
+#include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "server/core/understand/estimators/correspondence_check.h"
@@ -28,6 +29,70 @@ absl::Status CheckModel(const Eigen::Matrix3d& m, absl::string_view field) {
   if (!m.allFinite()) return InvalidField(field, "has non-finite entries");
   if (!(m.norm() > 0.0)) return InvalidField(field, "is zero");
   return absl::OkStatus();
+}
+
+// A homography and the correspondences among `indices` it explains (squared correction within
+// `h_threshold2`), refitted by least squares (DLT) on those while that explains more, at most
+// `rounds` times: a robust winner was chosen on a 4-point sample, and a fit to E's inliers may
+// have followed a few off-plane points.
+struct HomographyFit {
+  HomographyModel model;
+  std::vector<int> inliers;
+};
+
+HomographyFit FitHomography(const HomographyModel& start, std::span<const Eigen::Vector2d> ref,
+                            std::span<const Eigen::Vector2d> cur, std::span<const int> indices, double h_threshold2,
+                            int rounds) {
+  const auto inliers_of = [&](const HomographyModel& m) {
+    std::vector<int> inliers;
+    for (int i : indices) {
+      if (HomographyCorrectionSquaredError(m.cur_from_ref, m.ref_from_cur, ref[i], cur[i]) <= h_threshold2) {
+        inliers.push_back(i);
+      }
+    }
+    return inliers;
+  };
+  HomographyFit fit{start, inliers_of(start)};
+  for (int round = 0; round < rounds && fit.inliers.size() >= 4; ++round) {
+    std::vector<Eigen::Vector2d> in_ref, in_cur;
+    for (int i : fit.inliers) in_ref.push_back(ref[i]), in_cur.push_back(cur[i]);
+    Eigen::Matrix3d h;
+    HomographyModel model;
+    if (!SolveHomography4pt(in_ref, in_cur, &h) || !HomographyModel::FromMatrix(h, &model)) break;
+    std::vector<int> inliers = inliers_of(model);
+    if (inliers.size() < fit.inliers.size()) break;
+    const bool same = inliers == fit.inliers;
+    fit = HomographyFit{model, std::move(inliers)};
+    if (same) break;
+  }
+  return fit;
+}
+
+std::vector<int> AllIndices(size_t n) {
+  std::vector<int> all(n);
+  for (size_t i = 0; i < n; ++i) all[i] = static_cast<int>(i);
+  return all;
+}
+
+// How many of E's inliers a homography explains: the better of `given` (refitted on them) and a
+// DLT fit to all of them (refitted on the points it explains within a loose, then the right,
+// threshold).
+int ExplainedByHomography(std::span<const Eigen::Vector2d> ref, std::span<const Eigen::Vector2d> cur,
+                          std::span<const int> indices, const Eigen::Matrix3d* given, double threshold2) {
+  const double h_threshold2 = kHomographyThresholdScale2 * threshold2;
+  size_t best = 0;
+  HomographyModel model;
+  if (given != nullptr && HomographyModel::FromMatrix(*given, &model)) {
+    best = FitHomography(model, ref, cur, indices, h_threshold2, 2).inliers.size();
+  }
+  std::vector<Eigen::Vector2d> in_ref, in_cur;
+  for (int i : indices) in_ref.push_back(ref[i]), in_cur.push_back(cur[i]);
+  Eigen::Matrix3d h;
+  if (SolveHomography4pt(in_ref, in_cur, &h) && HomographyModel::FromMatrix(h, &model)) {
+    const HomographyFit loose = FitHomography(model, ref, cur, indices, 9.0 * h_threshold2, 1);
+    best = std::max(best, FitHomography(loose.model, ref, cur, indices, h_threshold2, 2).inliers.size());
+  }
+  return static_cast<int>(best);
 }
 
 }  // namespace
@@ -62,13 +127,13 @@ PoseEstimator::PoseEstimator(const PoseEstimatorOptions& options) : options_(opt
 
 absl::StatusOr<TwoViewPose> PoseEstimator::FromEssential(const Eigen::Matrix3d& e, std::span<const Eigen::Vector2d> ref,
                                                          std::span<const Eigen::Vector2d> cur) const {
-  return EssentialPose(e, ref, cur, /*check_planarity=*/true);
+  return EssentialPose(e, ref, cur, /*planar_fallback=*/nullptr);
 }
 
 absl::StatusOr<TwoViewPose> PoseEstimator::EssentialPose(const Eigen::Matrix3d& e,
                                                          std::span<const Eigen::Vector2d> ref,
                                                          std::span<const Eigen::Vector2d> cur,
-                                                         bool check_planarity) const {
+                                                         const Eigen::Matrix3d* planar_fallback) const {
   if (absl::Status s = CheckTwoViewCorrespondences(ref, cur, 5); !s.ok()) return s;
   if (absl::Status s = CheckModel(e, "essential"); !s.ok()) return s;
   const Eigen::Vector3d sigma = Eigen::JacobiSVD<Eigen::Matrix3d>(e).singularValues();
@@ -87,28 +152,14 @@ absl::StatusOr<TwoViewPose> PoseEstimator::EssentialPose(const Eigen::Matrix3d& 
     return Degenerate("essential", absl::StrCat(num_inliers, " of ", ref.size(), " correspondences are inliers, ",
                                                 options_.min_inliers, " needed"));
   }
-  if (check_planarity) {
-    // Five-point solutions from coplanar points (or a pure rotation) come in ambiguous pairs.
-    std::vector<Eigen::Vector2d> in_ref, in_cur;
-    for (int i : pose.inliers) {
-      in_ref.push_back(ref[i]);
-      in_cur.push_back(cur[i]);
-    }
-    Eigen::Matrix3d h;
-    HomographyModel model;
-    if (SolveHomography4pt(in_ref, in_cur, &h) && HomographyModel::FromMatrix(h, &model)) {
-      int explained = 0;
-      for (size_t k = 0; k < in_ref.size(); ++k) {
-        explained += HomographyCorrectionSquaredError(model.cur_from_ref, model.ref_from_cur, in_ref[k], in_cur[k]) <=
-                     threshold2;
-      }
-      if (explained >= options_.max_planar_ratio * num_inliers) {
-        return Degenerate("correspondences",
-                          absl::StrCat("a homography explains ", explained, " of the ", num_inliers,
-                                       " inliers: the points are coplanar or the motion is a pure rotation, which "
-                                       "leaves the essential matrix ambiguous (use the homography model)"));
-      }
-    }
+  // Five-point solutions from coplanar points (or a pure rotation) come in ambiguous pairs.
+  const int explained = ExplainedByHomography(ref, cur, pose.inliers, planar_fallback, threshold2);
+  if (explained >= options_.max_planar_ratio * num_inliers) {
+    if (planar_fallback != nullptr) return FromHomography(*planar_fallback, ref, cur);
+    return Degenerate("correspondences",
+                      absl::StrCat("a homography explains ", explained, " of the ", num_inliers,
+                                   " inliers: the points are coplanar or the motion is a pure rotation, which "
+                                   "leaves the essential matrix ambiguous (use the homography model)"));
   }
   const CheiralityVote vote = SelectPoseByCheirality(e, ref, cur, pose.inliers, /*max_points=*/256);
   if (vote.in_front < options_.min_in_front_ratio * vote.tested) {
@@ -131,20 +182,17 @@ absl::StatusOr<TwoViewPose> PoseEstimator::FromHomography(const Eigen::Matrix3d&
   if (absl::Status s = CheckModel(h, "homography"); !s.ok()) return s;
   HomographyModel model;
   if (!HomographyModel::FromMatrix(h, &model)) return InvalidField("homography", "is singular");
-  const double threshold2 = options_.inlier_threshold * options_.inlier_threshold;
+  const double h_threshold2 = kHomographyThresholdScale2 * options_.inlier_threshold * options_.inlier_threshold;
+  HomographyFit fit = FitHomography(model, ref, cur, AllIndices(ref.size()), h_threshold2, /*rounds=*/2);
   TwoViewPose pose;
   pose.model = TwoViewModel::kHomography;
-  for (size_t i = 0; i < ref.size(); ++i) {
-    if (HomographyCorrectionSquaredError(model.cur_from_ref, model.ref_from_cur, ref[i], cur[i]) <= threshold2) {
-      pose.inliers.push_back(static_cast<int>(i));
-    }
-  }
+  pose.inliers = std::move(fit.inliers);
   const int num_inliers = static_cast<int>(pose.inliers.size());
   if (num_inliers < options_.min_inliers) {
     return Degenerate("homography", absl::StrCat(num_inliers, " of ", ref.size(), " correspondences are inliers, ",
                                                  options_.min_inliers, " needed"));
   }
-  const PlanarMotionVote vote = SelectPlanarMotion(h, ref, cur, pose.inliers);
+  const PlanarMotionVote vote = SelectPlanarMotion(fit.model.cur_from_ref, ref, cur, pose.inliers);
   if (vote.candidates == 0) return Degenerate("homography", "does not decompose into a planar motion");
   const double baseline = vote.motion.cur_from_ref.translation.norm();  // in plane-distance units
   if (vote.motion.normal_ref.isZero() || !(baseline > 1e-9)) {
@@ -173,17 +221,25 @@ absl::StatusOr<TwoViewPose> PoseEstimator::FromBest(const Eigen::Matrix3d& e, co
   if (absl::Status s = CheckTwoViewCorrespondences(ref, cur, 5); !s.ok()) return s;
   if (absl::Status s = CheckModel(e, "essential"); !s.ok()) return s;
   if (absl::Status s = CheckModel(h, "homography"); !s.ok()) return s;
+  HomographyModel h_model;
+  if (!HomographyModel::FromMatrix(h, &h_model)) return InvalidField("homography", "is singular");
+  // Score H at its best: refitted on its inliers, as FromHomography would use it.
+  const double h_threshold2 = kHomographyThresholdScale2 * options_.inlier_threshold * options_.inlier_threshold;
+  const Eigen::Matrix3d h_fit =
+      FitHomography(h_model, ref, cur, AllIndices(ref.size()), h_threshold2, /*rounds=*/2).model.cur_from_ref;
   const ModelSelection selection =
-      SelectTwoViewModel(e, h, ref, cur, options_.noise_sigma, options_.inlier_threshold);
+      SelectTwoViewModel(e, h_fit, ref, cur, options_.noise_sigma, options_.inlier_threshold);
   absl::StatusOr<TwoViewPose> pose = selection.model == TwoViewModel::kEssential
-                                         ? EssentialPose(e, ref, cur, /*check_planarity=*/false)
-                                         : FromHomography(h, ref, cur);
+                                         ? EssentialPose(e, ref, cur, /*planar_fallback=*/&h_fit)
+                                         : FromHomography(h_fit, ref, cur);
   if (!pose.ok()) {
-    return absl::Status(pose.status().code(), absl::StrCat("model selection chose the ",
-                                                           TwoViewModelName(selection.model), " model (GRIC E ",
-                                                           absl::StrFormat("%.1f", selection.gric_essential), ", H ",
-                                                           absl::StrFormat("%.1f", selection.gric_homography),
-                                                           "): ", pose.status().message()));
+    // The message still starts with the field of the path that failed; the payload is kept.
+    absl::Status status(pose.status().code(),
+                        absl::StrFormat("%s (model selection: GRIC E %.1f, H %.1f, %s preferred)",
+                                        pose.status().message(), selection.gric_essential,
+                                        selection.gric_homography, TwoViewModelName(selection.model)));
+    pose.status().ForEachPayload([&](absl::string_view url, const absl::Cord& payload) { status.SetPayload(url, payload); });
+    return status;
   }
   pose->gric_essential = selection.gric_essential;
   pose->gric_homography = selection.gric_homography;

@@ -33,7 +33,8 @@ namespace marrt {
 
 struct PoseEstimatorOptions {
   // Inlier bound on the correspondence's correction, normalised units (px / focal): the Sampson
-  // distance for E, half the root of the symmetric transfer error for H (estimators/residuals.h).
+  // distance for E; for H, half the root of the symmetric transfer error, bounded at the same
+  // confidence (√(5.99 / 3.84) times this; estimators/residuals.h).
   double inlier_threshold = 1.0 / 500.0;
   // Noise standard deviation for GRIC, normalised units.
   double noise_sigma = 0.5 / 500.0;
@@ -87,14 +88,18 @@ class PoseEstimator {
   absl::StatusOr<TwoViewPose> FromHomography(const Eigen::Matrix3d& h, std::span<const Eigen::Vector2d> ref,
                                              std::span<const Eigen::Vector2d> cur) const;
 
-  // GRIC picks E or H, then the pose from the chosen one.
+  // GRIC picks E or H, then the pose from the chosen one; E's inliers that turn out coplanar
+  // send it to H all the same (on a plane E has an equally good twin).
   absl::StatusOr<TwoViewPose> FromBest(const Eigen::Matrix3d& e, const Eigen::Matrix3d& h,
                                        std::span<const Eigen::Vector2d> ref,
                                        std::span<const Eigen::Vector2d> cur) const;
 
  private:
+  // The essential path. When a homography explains E's inliers (coplanar points or a pure
+  // rotation) it refuses, or with `planar_fallback` hands over to the homography path.
   absl::StatusOr<TwoViewPose> EssentialPose(const Eigen::Matrix3d& e, std::span<const Eigen::Vector2d> ref,
-                                            std::span<const Eigen::Vector2d> cur, bool check_planarity) const;
+                                            std::span<const Eigen::Vector2d> cur,
+                                            const Eigen::Matrix3d* planar_fallback) const;
   // Triangulates the inliers with the chosen pose and applies the parallax check.
   absl::Status Triangulate(std::span<const Eigen::Vector2d> ref, std::span<const Eigen::Vector2d> cur,
                            TwoViewPose* pose) const;

@@ -6,7 +6,8 @@
 // Method: the chain p0 = p, p1 = p', p_{k+1} = −rem(p_{k−1}, p_k) (each member rescaled by a
 // positive factor, which keeps the sign pattern); the number of distinct real roots in (a, b] is
 // V(a) − V(b), V counting sign changes along the chain. Intervals are bisected until each holds
-// one root, which is then polished by Newton's method kept inside its bracket.
+// one root, which is then polished by Laguerre's method (cubically convergent, and fast from afar
+// where Newton crawls when roots cluster) kept inside its bracket.
 //
 // Complexity: O(n²) to build the chain, O(n²) per chain evaluation (n = degree), a bounded number
 // of bisections; no heap allocation (fixed-size arrays, n ≤ kMaxDegree).
@@ -40,8 +41,8 @@ struct Chain {
 
   // Sign changes of the chain at x when it is generic: n + 1 members of degrees n, n−1, …, 0
   // (every remainder one degree lower). Fully unrolled Horner, branch-free counting; a member
-  // that vanishes at x counts as positive, which cannot change the count (its neighbours then
-  // have opposite signs).
+  // that vanishes at x counts with the sign of its zero, which cannot change the count (its
+  // neighbours then have opposite signs).
   template <int n>
   int SignChangesGeneric(double x) const {
     return SignChangesGenericImpl<n>(x, std::make_integer_sequence<int, n + 1>());
@@ -83,27 +84,18 @@ inline double MaxAbs(const double* p, int n) {
   return m;
 }
 
-// Value and derivative of p (degree n) at x by Horner's rule.
-inline void EvalWithDerivative(const double* p, int n, double x, double* value, double* derivative) {
-  double v = p[n], d = 0.0;
-  for (int i = n - 1; i >= 0; --i) {
-    d = d * x + v;
-    v = v * x + p[i];
-  }
-  *value = v;
-  *derivative = d;
+// p(x) for p of degree n, by Horner's rule.
+inline double Evaluate(const double* p, int n, double x) {
+  double v = p[n];
+  for (int i = n - 1; i >= 0; --i) v = v * x + p[i];
+  return v;
 }
 
-// The root of p (degree n) in [lo, hi], where p changes sign once: Newton steps, falling back to
-// bisection whenever a step would leave the bracket. Newton converges quadratically, so a step
-// below 1e-11 (relative) leaves an error far below double precision.
+// The root of p (degree n) in [lo, hi], where p changes sign once: Laguerre steps, falling back
+// to bisection whenever a step would leave the bracket. Convergence is cubic, so a step below
+// 1e-11 (relative) leaves an error far below double precision.
 inline double PolishRoot(const double* p, int n, double lo, double hi) {
-  double f_lo;
-  {
-    double v = p[n];
-    for (int i = n - 1; i >= 0; --i) v = v * lo + p[i];
-    f_lo = v;
-  }
+  double f_lo = Evaluate(p, n, lo);
   double x = 0.5 * (lo + hi);
   for (int iter = 0; iter < 100; ++iter) {
     double f = p[n], d1 = 0.0, d2 = 0.0;
@@ -213,9 +205,8 @@ int RealRootsSturm(const double* c, int n, double* roots) {
     if (inside <= 0) continue;
     const double width = iv.hi - iv.lo;
     if (inside == 1) {
-      double f_lo, f_hi, d;
-      sturm_internal::EvalWithDerivative(p0.data(), n, iv.lo, &f_lo, &d);
-      sturm_internal::EvalWithDerivative(p0.data(), n, iv.hi, &f_hi, &d);
+      const double f_lo = sturm_internal::Evaluate(p0.data(), n, iv.lo);
+      const double f_hi = sturm_internal::Evaluate(p0.data(), n, iv.hi);
       if ((f_lo < 0.0) != (f_hi < 0.0)) {
         if (count < kMaxDegree) roots[count++] = sturm_internal::PolishRoot(p0.data(), n, iv.lo, iv.hi);
         continue;
