@@ -244,16 +244,45 @@ TEST_F(ServiceTest, FieldsNotServedAreRefusedAsUnimplemented) {
   EXPECT_THAT(st.error_message(), HasSubstr("open.outputs.composite"));
 
   open = Open(f.camera());
-  open.mutable_open()->mutable_options()->mutable_estimator()->set_scheme(v1::ROBUST_SCHEME_BRUMA);
+  open.mutable_open()->mutable_options()->mutable_estimator()->set_sampler(v1::SAMPLER_WEIGHTED);
   st = OpenOnly(open);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_THAT(st.error_message(), HasSubstr("open.options.estimator.scheme"));
+  EXPECT_THAT(st.error_message(), HasSubstr("open.options.estimator.sampler"));
 
   open = Open(f.camera());
   open.mutable_open()->mutable_options()->mutable_preprocess()->set_undistort_frames(true);
   st = OpenOnly(open);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
   EXPECT_THAT(st.error_message(), HasSubstr("open.options.preprocess.undistort_frames"));
+}
+
+TEST_F(ServiceTest, EverySchemeAndSamplerTracks) {
+  const Frames& f = Frames::Get();
+  std::vector<v1::TrackRequest> frames;
+  for (int i = 0; i < f.size(); ++i) frames.push_back(RawFrame(f.gray(i), i / 30.0));
+  for (auto scheme : {v1::ROBUST_SCHEME_RANSAC, v1::ROBUST_SCHEME_PREEMPTIVE_NISTER, v1::ROBUST_SCHEME_BRUMA,
+                      v1::ROBUST_SCHEME_BREADTH_FIRST, v1::ROBUST_SCHEME_TIME_BUDGET}) {
+    for (auto sampler : {v1::SAMPLER_UNIFORM, v1::SAMPLER_VALEN}) {
+      v1::TrackRequest open = Open(f.camera());
+      v1::EstimatorOptions* est = open.mutable_open()->mutable_options()->mutable_estimator();
+      est->set_scheme(scheme);
+      est->set_sampler(sampler);
+      if (scheme == v1::ROBUST_SCHEME_BRUMA) {
+        for (uint32_t b : {64, 70, 72, 80, 96, 192, 320, 1106}) est->add_block_sizes(b);
+      }
+      grpc::Status status;
+      const auto r = RunLockstep(open, frames, &status);
+      ASSERT_TRUE(status.ok()) << v1::RobustScheme_Name(scheme) << ": " << status.error_message();
+      int with_pose = 0;
+      for (const auto& response : r) with_pose += response.has_pose();
+      EXPECT_GE(with_pose, f.size() - 8) << v1::RobustScheme_Name(scheme) << " " << v1::SamplerKind_Name(sampler);
+    }
+  }
+  v1::TrackRequest open = Open(f.camera());
+  open.mutable_open()->mutable_options()->mutable_estimator()->set_rejection_factor(1.5);
+  const grpc::Status bad = OpenOnly(open);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(bad.error_message(), HasSubstr("rejection_factor"));
 }
 
 TEST_F(ServiceTest, PreprocessorDropsBlurredAndStaticFramesAndDeinterlaces) {
