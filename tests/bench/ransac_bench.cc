@@ -72,7 +72,7 @@ constexpr char kUsage[] =
     "  --outliers L    outlier ratios in percent (default 0,25,50,70)\n"
     "  --noise L       pixel noise sigma (default 0.5,1); the inlier threshold is 2 sigma px\n"
     "  --scenes L      nonplanar, planar (default both)\n"
-    "  --methods L     of ransac, nister, bruma-d2, bruma-d3, bruma-cover, valen-bruma,\n"
+    "  --methods L     of ransac, nister, bruma-d2, bruma-d3, bruma-cover, valen-bruma, bruma-cover-m2000,\n"
     "                  opencv-ransac, opencv-magsac (default all)\n"
     "  --seed S        seed of the problems and of every method (default 1)\n"
     "  --json FILE     also write the results as JSON\n"
@@ -272,6 +272,10 @@ std::vector<Method> AllMethods() {
   cover.blocks.clear();
   RobustEstimationOptions valen = cover;
   valen.sampler = SamplerChoice::kValen;
+  // The two-view initialiser's default (two_view_initializer.h): more hypotheses, since the
+  // 5-point solver gives ~4.7 of them a sample.
+  RobustEstimationOptions cover_m2000 = cover;
+  cover_m2000.hypotheses = 2000;
   return {
       {"ransac", "ours, depth-first RANSAC (MSAC, <= 1000 samples, confidence 0.999)", ours(ransac)},
       {"nister", "ours, Preemptive RANSAC, Nister's function (B = 100, M = 500)", ours(nister)},
@@ -279,6 +283,7 @@ std::vector<Method> AllMethods() {
       {"bruma-d3", "ours, BRUMA blocks 64,70,72,80,96,192,320,1106 (table D.3), M = 500", ours(d3)},
       {"bruma-cover", "ours, BRUMA cover-all, M = 500", ours(cover)},
       {"valen-bruma", "ours, VALEN sampler + BRUMA cover-all, M = 500", ours(valen)},
+      {"bruma-cover-m2000", "ours, BRUMA cover-all, M = 2000 (the initialiser's default)", ours(cover_m2000)},
       {"opencv-ransac", "cv::findEssentialMat(RANSAC, 0.999) + cv::recoverPose",
        [](const Problem& p, double t, uint64_t s) { return RunOpenCv(cv::RANSAC, p, t, s); }},
       {"opencv-magsac", "cv::findEssentialMat(USAC_MAGSAC, 0.999) + cv::recoverPose",

@@ -114,3 +114,8 @@ marrt_add_test(pose_estimator_test
   SRCS understand/pose_estimator_test.cc
   DEPS marrt_core_understand
   LABELS unit TIMEOUT 60)
+
+marrt_add_test(rectifier_test
+  SRCS camera/rectifier_test.cc
+  DEPS marrt_core_camera opencv_imgcodecs
+  LABELS unit TIMEOUT 30)

@@ -18,6 +18,8 @@ struct RobustOptions {
   // Refine the winner on its inliers when the estimator has Refine (RefinableEstimator); the
   // refined model is kept only when its cost on all observations is not worse.
   bool refine = true;
+  // Refine, re-select the inliers and refine again, at most this many times (>= 1).
+  int refine_iterations = 3;
   uint64_t seed = 0;
 
   absl::Status Check() const;
