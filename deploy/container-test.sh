@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Opt-in check of deploy/Dockerfile (not part of deploy/test.sh: it takes minutes). Builds the
+# image and runs marrt-server in it, then asks its health from the host with marrt-client.
+# Uses Docker when a daemon answers, else Podman (which needs no daemon; see the notes below).
+#   deploy/container-test.sh            build + run + health check
+# Podman on a machine without registry access: a Debian 12 base image is made locally with
+# debootstrap from the machine's apt mirror and imported as debian:12.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+tag=marrt:dev
+
+if docker info >/dev/null 2>&1; then
+  engine=(docker)
+else
+  SUDO=""; [[ "$(id -u)" -ne 0 ]] && SUDO="sudo"
+  if ! command -v podman >/dev/null 2>&1; then
+    $SUDO apt-get update -qq
+    $SUDO apt-get install -y -qq --no-install-recommends podman runc debootstrap uidmap slirp4netns fuse-overlayfs
+  fi
+  # No default rlimits, and runc (crun refuses hybrid cgroups on some hosts).
+  export CONTAINERS_CONF="$(mktemp)"
+  printf '[containers]\ndefault_ulimits = []\n' >"$CONTAINERS_CONF"
+  engine=(podman --runtime runc)
+  if ! "${engine[@]}" image exists debian:12; then
+    mirror=$(awk '/^URIs:/{print $2; exit}' /etc/apt/sources.list.d/debian.sources 2>/dev/null || true)
+    mirror=${mirror:-http://deb.debian.org/debian}
+    rootfs=$(mktemp -d)
+    echo "container-test: making a debian:12 base image from $mirror"
+    $SUDO debootstrap --variant=minbase bookworm "$rootfs" "$mirror" >/dev/null
+    $SUDO tar -C "$rootfs" -c . | "${engine[@]}" import - debian:12 >/dev/null
+    $SUDO rm -rf "$rootfs"
+  fi
+fi
+
+echo "container-test: building $tag with ${engine[0]}"
+"${engine[@]}" build --pull=never --network host -t "$tag" -f deploy/Dockerfile .
+
+port=$((20000 + RANDOM % 20000))
+name="marrt-test-$$"
+"${engine[@]}" run -d --rm --name "$name" --network host --entrypoint marrt-server "$tag" \
+  --listen "127.0.0.1:$port" >/dev/null
+trap '"${engine[@]}" stop -t 5 "$name" >/dev/null 2>&1 || true' EXIT
+for _ in $(seq 50); do
+  if "$root/build/bin/marrt-client" --check-health --server "127.0.0.1:$port" --connect-timeout 1 >/dev/null 2>&1; then
+    echo "container-test: marrt-server in the image answers SERVING on 127.0.0.1:$port"
+    "$root/build/bin/marrt-client" --server "127.0.0.1:$port" --source synthetic:orbit --frames 30 --size 320x240 \
+      --max-rate --quiet | head -3
+    exit 0
+  fi
+  sleep 0.5
+done
+echo "container-test: the server in the image never became healthy" >&2
+"${engine[@]}" logs "$name" >&2 || true
+exit 1
