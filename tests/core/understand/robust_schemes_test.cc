@@ -294,11 +294,24 @@ TEST(PreemptiveRansac, RefinesTheWinnerOnlyWhenAskedAndAble) {
   const LineScene scene = MakeLineScene(1000, 0.6, 4);
   const RefinableLineEstimator refinable = MakeEstimator<RefinableLineEstimator>(scene);
   PreemptiveRansacOptions options = Preemptive(NisterPreemption(100));
+  options.robust.refine_iterations = 1;
   auto refined = PreemptiveRansac<RefinableLineEstimator>(options).Estimate(refinable);
   ASSERT_TRUE(refined.ok());
   EXPECT_TRUE(refined->refined);
   EXPECT_EQ(refined->final_tests, 2000);  // inliers of the winner, then of the refined model
   ExpectExactAccounting(*refined, refinable.residual_calls, 1000);
+
+  // Iterated: each pass re-scores all N; it stops when the inliers no longer change.
+  options.robust.refine_iterations = 3;
+  const RefinableLineEstimator iterated_estimator = MakeEstimator<RefinableLineEstimator>(scene);
+  auto iterated = PreemptiveRansac<RefinableLineEstimator>(options).Estimate(iterated_estimator);
+  ASSERT_TRUE(iterated.ok());
+  EXPECT_TRUE(iterated->refined);
+  EXPECT_EQ(iterated->final_tests % 1000, 0);
+  EXPECT_GE(iterated->final_tests, 2000);
+  EXPECT_LE(iterated->final_tests, 4000);
+  EXPECT_LE(iterated->cost, refined->cost);
+  ExpectExactAccounting(*iterated, iterated_estimator.residual_calls, 1000);
 
   options.robust.refine = false;
   const RefinableLineEstimator again = MakeEstimator<RefinableLineEstimator>(scene);
