@@ -81,11 +81,7 @@ void IngestReactor::RunSource(v1::IngestRequest request) {
       }
       worker_ = std::make_unique<SessionWorker>(config_, std::move(*pipeline), context_->options.image_limits,
                                                 &context_->metrics, this);
-      v1::TrackResponse started = SessionResponse(config_);
-      started.mutable_started()->set_session_id(config_.session_id);
-      started.mutable_started()->set_camera_id(config_.camera_id);
-      started.mutable_started()->set_created(true);
-      started.mutable_started()->set_server_version(MARRT_VERSION);
+      v1::TrackResponse started = SessionStartedResponse(config_);
       Send(std::move(started));
       LOG(INFO) << "ingest session " << config_.session_id << " reading " << request.source();
       const bool live = (*source)->stats().live;

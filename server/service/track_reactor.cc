@@ -95,11 +95,7 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
   worker_drained_ = false;
   worker_ = std::make_unique<SessionWorker>(config_, std::move(*pipeline), context_->options.image_limits,
                                             &context_->metrics, this);
-  v1::TrackResponse started = SessionResponse(config_);
-  started.mutable_started()->set_session_id(config_.session_id);
-  started.mutable_started()->set_camera_id(config_.camera_id);
-  started.mutable_started()->set_created(true);
-  started.mutable_started()->set_server_version(MARRT_VERSION);
+  v1::TrackResponse started = SessionStartedResponse(config_);
   EnqueueLocked(std::move(started));
   LOG(INFO) << "session " << config_.session_id << " camera " << config_.camera_id << " opened ("
             << config_.intrinsics.width << "x" << config_.intrinsics.height << ")";

@@ -1,4 +1,5 @@
 #include "server/core/understand/relative_pose_refiner.h"
+#include "server/core/understand/solvers/dense_pose_solve.h"
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -65,14 +66,7 @@ bool RefineRelativePose(const std::vector<Eigen::Vector2d>& ref, const std::vect
   }
   problem.SetManifold(q, new ceres::QuaternionManifold());
   problem.SetManifold(t.data(), new ceres::SphereManifold<3>());
-  ceres::Solver::Options solver;
-  solver.linear_solver_type = ceres::DENSE_QR;
-  solver.max_num_iterations = options.max_iterations;
-  solver.num_threads = 1;
-  solver.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver, &problem, &summary);
-  if (!summary.IsSolutionUsable()) return false;
+  if (!SolveDensePoseProblem(&problem, options.max_iterations)) return false;
   const Eigen::Quaterniond refined(q[0], q[1], q[2], q[3]);
   if (!refined.coeffs().allFinite() || !t.allFinite()) return false;
   *cur_from_ref = Rigid3d(refined.normalized(), t.normalized());

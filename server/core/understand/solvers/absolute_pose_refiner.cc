@@ -1,4 +1,5 @@
 #include "server/core/understand/solvers/absolute_pose_refiner.h"
+#include "server/core/understand/solvers/dense_pose_solve.h"
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -48,14 +49,7 @@ bool RefineAbsolutePose(std::span<const Eigen::Vector3d> points_world, std::span
         new ceres::CauchyLoss(options.loss_scale), q, t.data());
   }
   problem.SetManifold(q, new ceres::QuaternionManifold());
-  ceres::Solver::Options solver;
-  solver.linear_solver_type = ceres::DENSE_QR;
-  solver.max_num_iterations = options.max_iterations;
-  solver.num_threads = 1;
-  solver.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver, &problem, &summary);
-  if (!summary.IsSolutionUsable()) return false;
+  if (!SolveDensePoseProblem(&problem, options.max_iterations)) return false;
   const Eigen::Quaterniond refined(q[0], q[1], q[2], q[3]);
   if (!refined.coeffs().allFinite() || !t.allFinite()) return false;
   *cam_from_world = Rigid3d(refined.normalized(), t);
