@@ -27,7 +27,7 @@ runtime_pkgs=(
   ca-certificates
   libgrpc++1.51 libprotobuf32 libgrpc29
   libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-video406
-  libopencv-calib3d406 libopencv-features2d406 libopencv-videoio406
+  libopencv-calib3d406 libopencv-features2d406 libopencv-videoio406 libopencv-contrib406
   libceres3 libegl1 libgles2 libegl-mesa0 libgl1-mesa-dri libgbm1
   libgstreamer1.0-0 libgstreamer-plugins-base1.0-0 libgstrtspserver-1.0-0
   gstreamer1.0-plugins-base gstreamer1.0-plugins-good libturbojpeg0 libpng16-16
