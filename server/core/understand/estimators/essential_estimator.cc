@@ -1,5 +1,6 @@
 #include "server/core/understand/estimators/essential_estimator.h"
 
+#include "server/core/understand/estimators/sample_gather.h"
 #include <array>
 
 #include <glog/logging.h>
@@ -24,28 +25,19 @@ void EssentialEstimator::Estimate(std::span<const int> sample, int generator, st
   models->clear();
   if (static_cast<int>(sample.size()) < SampleSize(generator)) return;
   if (generator == kFivePoint) {
-    std::array<Eigen::Vector3d, 5> x1, x2;
-    for (int k = 0; k < 5; ++k) {
-      x1[k] = ref_[sample[k]].homogeneous();
-      x2[k] = cur_[sample[k]].homogeneous();
-    }
+    const auto x1 = GatherSampleHomogeneous<5>(sample, ref_);
+    const auto x2 = GatherSampleHomogeneous<5>(sample, cur_);
     Essential5ptSolutions solutions;
     const int n = SolveEssential5pt(x1, x2, &solutions);
     models->assign(solutions.begin(), solutions.begin() + n);
   } else if (generator == kEightPoint) {
-    std::array<Eigen::Vector2d, 8> x1, x2;
-    for (int k = 0; k < 8; ++k) {
-      x1[k] = ref_[sample[k]];
-      x2[k] = cur_[sample[k]];
-    }
+    const auto x1 = GatherSample<8>(sample, ref_);
+    const auto x2 = GatherSample<8>(sample, cur_);
     Eigen::Matrix3d e;
     if (SolveEssential8pt(x1, x2, &e)) models->push_back(e);
   } else if (generator == kHomography) {
-    std::array<Eigen::Vector2d, 4> x1, x2;
-    for (int k = 0; k < 4; ++k) {
-      x1[k] = ref_[sample[k]];
-      x2[k] = cur_[sample[k]];
-    }
+    const auto x1 = GatherSample<4>(sample, ref_);
+    const auto x2 = GatherSample<4>(sample, cur_);
     Eigen::Matrix3d h;
     if (!SolveHomography4pt(x1, x2, &h)) return;
     const std::array<int, 4> local = {0, 1, 2, 3};

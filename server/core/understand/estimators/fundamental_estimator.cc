@@ -1,5 +1,6 @@
 #include "server/core/understand/estimators/fundamental_estimator.h"
 
+#include "server/core/understand/estimators/sample_gather.h"
 #include <array>
 
 #include <glog/logging.h>
@@ -16,11 +17,8 @@ FundamentalEstimator::FundamentalEstimator(std::span<const Eigen::Vector2d> ref,
 
 void FundamentalEstimator::Estimate(std::span<const int> sample, std::vector<Model>* models) const {
   CHECK_EQ(static_cast<int>(sample.size()), kMinSampleSize);
-  std::array<Eigen::Vector2d, kMinSampleSize> x1, x2;
-  for (int k = 0; k < kMinSampleSize; ++k) {
-    x1[k] = ref_[sample[k]];
-    x2[k] = cur_[sample[k]];
-  }
+  const auto x1 = GatherSample<kMinSampleSize>(sample, ref_);
+  const auto x2 = GatherSample<kMinSampleSize>(sample, cur_);
   models->clear();
   Eigen::Matrix3d f;
   if (SolveFundamental8pt(x1, x2, &f)) models->push_back(f);

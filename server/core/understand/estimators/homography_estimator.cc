@@ -1,5 +1,6 @@
 #include "server/core/understand/estimators/homography_estimator.h"
 
+#include "server/core/understand/estimators/sample_gather.h"
 #include <array>
 #include <cmath>
 
@@ -28,11 +29,8 @@ HomographyEstimator::HomographyEstimator(std::span<const Eigen::Vector2d> ref, s
 
 void HomographyEstimator::Estimate(std::span<const int> sample, std::vector<Model>* models) const {
   CHECK_EQ(static_cast<int>(sample.size()), kMinSampleSize);
-  std::array<Eigen::Vector2d, kMinSampleSize> x1, x2;
-  for (int k = 0; k < kMinSampleSize; ++k) {
-    x1[k] = ref_[sample[k]];
-    x2[k] = cur_[sample[k]];
-  }
+  const auto x1 = GatherSample<kMinSampleSize>(sample, ref_);
+  const auto x2 = GatherSample<kMinSampleSize>(sample, cur_);
   models->clear();
   Eigen::Matrix3d h;
   HomographyModel model;
