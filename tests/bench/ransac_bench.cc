@@ -43,6 +43,7 @@
 #include "server/core/understand/estimators/essential_estimator.h"
 #include "server/core/understand/pose/pose_estimator.h"
 #include "server/core/understand/robust_estimation.h"
+#include "server/core/understand/robust_winner.h"
 #include "tests/bench/bench_command.h"
 #include "tests/core/understand/synthetic_geometry.h"
 
@@ -73,6 +74,7 @@ constexpr char kUsage[] =
     "  --noise L       pixel noise sigma (default 0.5,1); the inlier threshold is 2 sigma px\n"
     "  --scenes L      nonplanar, planar (default both)\n"
     "  --methods L     of ransac, nister, bruma-d2, bruma-d3, bruma-cover, valen-bruma, bruma-cover-m2000,\n"
+    "                  valen128-m2000, valen256-m2000,\n"
     "                  opencv-ransac, opencv-magsac (default all)\n"
     "  --seed S        seed of the problems and of every method (default 1)\n"
     "  --json FILE     also write the results as JSON\n"
@@ -100,6 +102,7 @@ struct Problem {
   // fraction of a pixel; a tracker's features are always inside): VALEN's partition input.
   std::vector<Eigen::Vector2d> cur_positions_px;
   int true_inliers = 0;
+  std::vector<int> inlier_indices;  // the correspondences left as they were (ground truth)
 };
 
 Eigen::Vector2d ToPixel(const Eigen::Vector2d& xy) { return {kFocal * xy.x() + kCx, kFocal * xy.y() + kCy}; }
@@ -145,6 +148,8 @@ Problem MakeProblem(int n, double outlier_ratio, double noise_px, bool planar, G
     cur_px[order[k]] = Eigen::Vector2d(rng->Uniform(0, kWidth), rng->Uniform(0, kHeight));
   }
   p.true_inliers = n - outliers;
+  for (int k = outliers; k < n; ++k) p.inlier_indices.push_back(order[k]);
+  std::sort(p.inlier_indices.begin(), p.inlier_indices.end());
   for (int i = 0; i < n; ++i) {
     ref_px[i] += Eigen::Vector2d(rng->Gaussian(noise_px), rng->Gaussian(noise_px));
     cur_px[i] += Eigen::Vector2d(rng->Gaussian(noise_px), rng->Gaussian(noise_px));
@@ -195,6 +200,7 @@ Outcome RunOurs(const RobustEstimationOptions& base, const Problem& p, double th
   } else {
     o.inliers = static_cast<int>(report->inliers.size());
     o.tests = report->tests;
+
     if (report->success) {
       PoseEstimatorOptions pose_options;
       pose_options.inlier_threshold = threshold;
@@ -207,6 +213,39 @@ Outcome RunOurs(const RobustEstimationOptions& base, const Problem& p, double th
         o.cur_from_ref = pose->cur_from_ref;
       }
     }
+  }
+  o.total_ms = Ms(t0, Clock::now());
+  return o;
+}
+
+// The ceiling of our methods on a problem: the true essential matrix handed to the same last
+// stage every scheme ends with (FinalizeWinner: inliers at the same threshold, iterated
+// refinement) and to the same PosEst. A trial it fails is one where the inliers that the data
+// itself shows at this threshold (some true inliers fall outside it, a few outliers land on
+// their epipolar lines) move the best fit past the success bounds: no search can do better.
+Outcome RunOracle(const Problem& p, double threshold_px, uint64_t /*seed*/) {
+  Outcome o;
+  const double threshold = threshold_px / kFocal;
+  const auto t0 = Clock::now();
+  const EssentialEstimator estimator(p.ref, p.cur);
+  const Eigen::Vector3d& t = p.cur_from_ref.translation;
+  Eigen::Matrix3d skew;
+  skew << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
+  RobustOptions robust;
+  robust.evaluator.inlier_threshold = threshold;
+  RobustReport<Eigen::Matrix3d> report;
+  FinalizeWinner(estimator, robust, HypothesisEvaluator(robust.evaluator), Eigen::Matrix3d(skew * p.cur_from_ref.rotation),
+                 &report);
+  o.estimate_ms = Ms(t0, Clock::now());
+  o.inliers = static_cast<int>(report.inliers.size());
+  PoseEstimatorOptions pose_options;
+  pose_options.inlier_threshold = threshold;
+  pose_options.noise_sigma = 0.5 * threshold;
+  pose_options.max_reprojection = 2.0 * threshold;
+  const absl::StatusOr<TwoViewPose> pose = PoseEstimator(pose_options).FromEssential(report.model, p.ref, p.cur);
+  if (pose.ok()) {
+    o.has_pose = true;
+    o.cur_from_ref = pose->cur_from_ref;
   }
   o.total_ms = Ms(t0, Clock::now());
   return o;
@@ -276,6 +315,13 @@ std::vector<Method> AllMethods() {
   // 5-point solver gives ~4.7 of them a sample.
   RobustEstimationOptions cover_m2000 = cover;
   cover_m2000.hypotheses = 2000;
+  // VALEN with larger nodes (n_max 128 and 256 of N = 500: 4 and 2 nodes' worth of features), at
+  // the initialiser's M: how far locality costs accuracy as the nodes grow towards the image.
+  RobustEstimationOptions valen_128 = cover_m2000;
+  valen_128.sampler = SamplerChoice::kValen;
+  valen_128.valen.max_node_features = 128;
+  RobustEstimationOptions valen_256 = valen_128;
+  valen_256.valen.max_node_features = 256;
   return {
       {"ransac", "ours, depth-first RANSAC (MSAC, <= 1000 samples, confidence 0.999)", ours(ransac)},
       {"nister", "ours, Preemptive RANSAC, Nister's function (B = 100, M = 500)", ours(nister)},
@@ -284,10 +330,13 @@ std::vector<Method> AllMethods() {
       {"bruma-cover", "ours, BRUMA cover-all, M = 500", ours(cover)},
       {"valen-bruma", "ours, VALEN sampler + BRUMA cover-all, M = 500", ours(valen)},
       {"bruma-cover-m2000", "ours, BRUMA cover-all, M = 2000 (the initialiser's default)", ours(cover_m2000)},
+      {"valen128-m2000", "ours, VALEN (n_max 128) + BRUMA cover-all, M = 2000", ours(valen_128)},
+      {"valen256-m2000", "ours, VALEN (n_max 256) + BRUMA cover-all, M = 2000", ours(valen_256)},
       {"opencv-ransac", "cv::findEssentialMat(RANSAC, 0.999) + cv::recoverPose",
        [](const Problem& p, double t, uint64_t s) { return RunOpenCv(cv::RANSAC, p, t, s); }},
       {"opencv-magsac", "cv::findEssentialMat(USAC_MAGSAC, 0.999) + cv::recoverPose",
        [](const Problem& p, double t, uint64_t s) { return RunOpenCv(cv::USAC_MAGSAC, p, t, s); }},
+      {"oracle", "reference, not a method: the true E through the same inlier selection, refinement and PosEst", RunOracle},
   };
 }
 
@@ -415,8 +464,14 @@ std::string GoalLines(const std::vector<Result>& results) {
   std::string s;
   for (double noise : {0.5, 1.0}) {
     std::vector<std::string> meet, miss;
+    std::string ceiling;
     for (const Result& r : results) {
       if (r.cell.planar || r.cell.n != 500 || r.cell.outlier_pct != 50 || r.cell.noise_px != noise) continue;
+      if (r.method == "oracle") {
+        absl::StrAppend(&ceiling, absl::StrFormat("  ceiling (oracle): %.1f%% of the trials can succeed at all\n",
+                                                  100.0 * r.success));
+        continue;
+      }
       const bool fast = r.total_ms <= kGoalMs, good = r.success >= kGoalSuccess;
       const std::string what = absl::StrFormat("%s (%.2f ms, %.1f%%)", r.method, r.total_ms, 100.0 * r.success);
       if (fast && good) {
@@ -433,6 +488,7 @@ std::string GoalLines(const std::vector<Result>& results) {
                                         noise, kGoalMs, 100.0 * kGoalSuccess, results.front().trials));
     absl::StrAppend(&s, "  meet: ", meet.empty() ? std::string("none") : absl::StrJoin(meet, "; "), "\n");
     absl::StrAppend(&s, "  fall short: ", miss.empty() ? std::string("none") : absl::StrJoin(miss, "; "), "\n");
+    absl::StrAppend(&s, ceiling);
   }
   return s;
 }

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/SVD>
+#include <Eigen/LU>
 
 namespace marrt {
 
@@ -16,10 +16,17 @@ std::optional<Eigen::Vector3d> TriangulateDlt(const Rigid3d& cam1_from_world, co
   a.row(1) = xy1.y() * p1.row(2) - p1.row(1);
   a.row(2) = xy2.x() * p2.row(2) - p2.row(0);
   a.row(3) = xy2.y() * p2.row(2) - p2.row(1);
-  const Eigen::JacobiSVD<Eigen::Matrix4d> svd(a, Eigen::ComputeFullV);
-  const Eigen::Vector4d x = svd.matrixV().col(3);
-  if (std::abs(x(3)) < 1e-12 || !x.allFinite()) return std::nullopt;
-  return Eigen::Vector3d(x.head<3>() / x(3));
+  // A·(X, 1) = 0 in least squares through the 3×3 normal equations: a closed-form solve, a few
+  // dozen times faster than the 4×4 SVD and the same point up to noise-level differences.
+  // Parallel rays make the normal matrix singular (the point lies at infinity).
+  const Eigen::Matrix<double, 4, 3> a3 = a.leftCols<3>();
+  const Eigen::Matrix3d normal = a3.transpose() * a3;
+  const double scale = normal.trace();
+  const double det = normal.determinant();
+  if (!std::isfinite(det) || !(det > 1e-24 * scale * scale * scale)) return std::nullopt;
+  const Eigen::Vector3d x = normal.inverse() * (a3.transpose() * -a.col(3));
+  if (!x.allFinite() || x.squaredNorm() > 1e24) return std::nullopt;
+  return x;
 }
 
 double ParallaxAngleDeg(const Rigid3d& cam1_from_world, const Rigid3d& cam2_from_world,

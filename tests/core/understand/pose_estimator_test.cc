@@ -18,6 +18,7 @@
 #include "server/core/understand/pose/homography_decomposition.h"
 #include "server/core/understand/pose/model_selection.h"
 #include "server/core/understand/pose/pose_estimator.h"
+#include "server/core/understand/robust_estimation.h"
 #include "server/core/understand/solvers/essential_matrix.h"
 #include "server/core/understand/solvers/fundamental_8pt.h"
 #include "server/core/understand/solvers/homography_4pt.h"
@@ -234,6 +235,45 @@ TEST(PoseEstimatorTest, RefusesCoplanarPointsForTheEssentialModel) {
   ASSERT_FALSE(pose.ok());
   EXPECT_EQ(pose.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_NE(pose.status().message().find("coplanar"), absl::string_view::npos) << pose.status();
+}
+
+// A plane and outliers: the five-point winner is the member of E's two-parameter family on the
+// plane that catches the most outliers, so a few of them sit among its inliers off the plane.
+// They must not pass for structure: FromEssential refuses, every time, and FromBest falls back
+// to the homography or reports the ambiguity; a general scene with as many outliers keeps its E.
+TEST(PoseEstimatorTest, OutliersOnAPlaneDoNotPassForStructureOffIt) {
+  GeometryRng rng(39);
+  PoseEstimatorOptions pose_options;
+  const PoseEstimator posest(pose_options);
+  RobustEstimationOptions robust;
+  robust.hypotheses = 2000;
+  int general_posed = 0;
+  for (int trial = 0; trial < 32; ++trial) {
+    TwoViewSceneOptions o;
+    o.num_points = 100;
+    // The default inlier threshold is 1 px: 2 and 3 sigma (the options ask for at least 2).
+    o.noise_px = trial % 4 < 2 ? 0.5 : 0.33;
+    o.planar = trial % 2 == 0;
+    TwoViewScene s = MakeTwoViewScene(o, &rng);
+    for (size_t i = 0; i < s.cur.size(); i += 2) {  // 50% outliers, anywhere in the current view
+      s.cur[i] = Eigen::Vector2d(rng.Uniform(-0.9, 0.9), rng.Uniform(-0.675, 0.675));
+    }
+    const EssentialEstimator estimator(s.ref, s.cur);
+    robust.seed = 100 + trial;
+    const auto report = EstimateRobustly(estimator, robust, pose_options.inlier_threshold, {}, 0, 0);
+    ASSERT_TRUE(report.ok()) << report.status();
+    const absl::StatusOr<TwoViewPose> pose = posest.FromEssential(report->model, s.ref, s.cur);
+    if (o.planar) {
+      ASSERT_FALSE(pose.ok()) << "trial " << trial << ": a pose from coplanar points, rotation error "
+                              << RotationAngleDeg(pose->cur_from_ref.rotation, s.cur_from_ref.rotation) << " deg";
+      EXPECT_EQ(pose.status().code(), absl::StatusCode::kFailedPrecondition);
+      EXPECT_NE(pose.status().message().find("coplanar"), absl::string_view::npos) << pose.status();
+    } else if (pose.ok()) {
+      ++general_posed;
+      EXPECT_LT(RotationAngleDeg(pose->cur_from_ref.rotation, s.cur_from_ref.rotation), 1.0) << trial;
+    }
+  }
+  EXPECT_GE(general_posed, 13);  // of 16 general scenes
 }
 
 TEST(PoseEstimatorTest, RefusesAPureRotation) {

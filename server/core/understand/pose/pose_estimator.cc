@@ -14,6 +14,7 @@
 #include "server/core/understand/estimators/residuals.h"
 #include "server/core/understand/pose/essential_decomposition.h"
 #include "server/core/understand/pose/homography_decomposition.h"
+#include "server/core/understand/ransac.h"
 #include "server/core/understand/solvers/homography_4pt.h"
 #include "server/core/understand/triangulation.h"
 #include "server/core/util/field_error.h"
@@ -75,24 +76,61 @@ std::vector<int> AllIndices(size_t n) {
 }
 
 // How many of E's inliers a homography explains: the better of `given` (refitted on them) and a
-// DLT fit to all of them (refitted on the points it explains within a loose, then the right,
-// threshold).
-int ExplainedByHomography(std::span<const Eigen::Vector2d> ref, std::span<const Eigen::Vector2d> cur,
-                          std::span<const int> indices, const Eigen::Matrix3d* given, double threshold2) {
+// homography found among them by RANSAC (then refitted). A least-squares fit to all of them is
+// not enough: on a plane the five-point winner is one of a two-parameter family that all explain
+// the plane, and it is the one that also catches the most outliers, so E's inliers hold a few
+// gross outliers that would drag a DLT fit off the plane.
+HomographyFit ExplainedByHomography(std::span<const Eigen::Vector2d> ref, std::span<const Eigen::Vector2d> cur,
+                                   std::span<const int> indices, const Eigen::Matrix3d* given, double threshold2) {
   const double h_threshold2 = kHomographyThresholdScale2 * threshold2;
-  size_t best = 0;
+  HomographyFit best;
   HomographyModel model;
   if (given != nullptr && HomographyModel::FromMatrix(*given, &model)) {
-    best = FitHomography(model, ref, cur, indices, h_threshold2, 2).inliers.size();
+    best = FitHomography(model, ref, cur, indices, h_threshold2, 2);
   }
   std::vector<Eigen::Vector2d> in_ref, in_cur;
   for (int i : indices) in_ref.push_back(ref[i]), in_cur.push_back(cur[i]);
-  Eigen::Matrix3d h;
-  if (SolveHomography4pt(in_ref, in_cur, &h) && HomographyModel::FromMatrix(h, &model)) {
-    const HomographyFit loose = FitHomography(model, ref, cur, indices, 9.0 * h_threshold2, 1);
-    best = std::max(best, FitHomography(loose.model, ref, cur, indices, h_threshold2, 2).inliers.size());
+  if (in_ref.size() < 4) return best;
+  RansacOptions ransac;
+  // The symmetric transfer error bound matching the correction bound (residuals.h).
+  ransac.robust.evaluator.inlier_threshold = 2.0 * std::sqrt(h_threshold2);
+  ransac.robust.refine = false;  // FitHomography refits below
+  ransac.robust.seed = 1;        // deterministic
+  // The homography matters only when it explains most of E's inliers (below, the rest must still
+  // outnumber chance): at 70% of them on the plane, 32 samples find it with 99.9% confidence.
+  ransac.max_iterations = 32;
+  const HomographyEstimator estimator(in_ref, in_cur);
+  const absl::StatusOr<RobustReport<HomographyModel>> found = Ransac<HomographyEstimator>(ransac).Estimate(estimator);
+  if (found.ok() && found->success) {
+    HomographyFit fit = FitHomography(found->model, ref, cur, indices, h_threshold2, 2);
+    if (fit.inliers.size() > best.inliers.size()) best = std::move(fit);
   }
-  return static_cast<int>(best);
+  return best;
+}
+
+// The count of observations that a random correspondence reaches in the band of the best of a
+// two-parameter family of epipolar geometries with probability below `tail`: the correspondences
+// off the plane that a five-point winner on a plane catches by chance. A random current position
+// falls within `threshold` of a given epipolar line (Sampson: about √2·threshold in that image)
+// with probability band ≈ 2·√2·threshold·diagonal / area over the points' bounding box; the count
+// among `candidates` such points is Poisson(λ = band·candidates), and the winner is the best of
+// many hypotheses, so only a count with a tail below `tail` is taken as real structure.
+int ChanceOffPlaneSupport(std::span<const Eigen::Vector2d> cur, int candidates, double threshold, double tail) {
+  Eigen::Vector2d lo = cur[0], hi = cur[0];
+  for (const Eigen::Vector2d& c : cur) lo = lo.cwiseMin(c), hi = hi.cwiseMax(c);
+  const Eigen::Vector2d extent = hi - lo;
+  const double area = extent.x() * extent.y();
+  if (!(area > 0.0)) return candidates;
+  const double band = std::min(1.0, 2.0 * M_SQRT2 * threshold * extent.norm() / area);
+  const double lambda = band * candidates;
+  // Smallest k with P(X >= k) < tail: accumulate P(X = j) until the rest falls below it.
+  double term = std::exp(-lambda), below = 0.0;
+  int k = 0;
+  for (; k <= candidates && 1.0 - below >= tail; ++k) {
+    below += term;
+    term *= lambda / (k + 1);
+  }
+  return k;
 }
 
 }  // namespace
@@ -112,6 +150,9 @@ absl::Status PoseEstimatorOptions::Check() const {
   }
   if (!(max_planar_ratio > 0.0 && max_planar_ratio <= 1.0)) {
     return InvalidField("pose_estimator.max_planar_ratio", "must lie in (0, 1]");
+  }
+  if (!(off_plane_chance > 0.0 && off_plane_chance < 1.0)) {
+    return InvalidField("pose_estimator.off_plane_chance", "must lie in (0, 1)");
   }
   if (!(max_reprojection > 0.0)) return InvalidField("pose_estimator.max_reprojection", "must be positive");
   if (!(min_median_parallax_deg >= 0.0)) {
@@ -153,12 +194,25 @@ absl::StatusOr<TwoViewPose> PoseEstimator::EssentialPose(const Eigen::Matrix3d& 
                                                 options_.min_inliers, " needed"));
   }
   // Five-point solutions from coplanar points (or a pure rotation) come in ambiguous pairs.
-  const int explained = ExplainedByHomography(ref, cur, pose.inliers, planar_fallback, threshold2);
-  if (explained >= options_.max_planar_ratio * num_inliers) {
+  const HomographyFit plane = ExplainedByHomography(ref, cur, pose.inliers, planar_fallback, threshold2);
+  const int explained = static_cast<int>(plane.inliers.size());
+  // Off the plane: E's inliers that the homography does not explain even at twice the bound (a
+  // tight threshold leaves noisy points of the plane inside E's one-sided band but outside H's).
+  const double loose2 = 4.0 * kHomographyThresholdScale2 * threshold2;
+  int near_plane = 0;
+  for (int i : pose.inliers) {
+    near_plane += HomographyCorrectionSquaredError(plane.model.cur_from_ref, plane.model.ref_from_cur, ref[i],
+                                                   cur[i]) <= loose2;
+  }
+  const int off_plane = explained >= 4 ? num_inliers - std::max(explained, near_plane) : num_inliers;
+  const int chance = ChanceOffPlaneSupport(cur, static_cast<int>(ref.size()) - explained, options_.inlier_threshold,
+                                           options_.off_plane_chance);
+  if (explained >= options_.max_planar_ratio * num_inliers || (explained >= 4 && off_plane < chance)) {
     if (planar_fallback != nullptr) return FromHomography(*planar_fallback, ref, cur);
     return Degenerate("correspondences",
-                      absl::StrCat("a homography explains ", explained, " of the ", num_inliers,
-                                   " inliers: the points are coplanar or the motion is a pure rotation, which "
+                      absl::StrCat("a homography explains ", explained, " of the ", num_inliers, " inliers and the ",
+                                   off_plane, " others are no more than chance gives (", chance,
+                                   "): the points are coplanar or the motion is a pure rotation, which "
                                    "leaves the essential matrix ambiguous (use the homography model)"));
   }
   const CheiralityVote vote = SelectPoseByCheirality(e, ref, cur, pose.inliers, /*max_points=*/256);

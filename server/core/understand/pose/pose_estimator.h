@@ -34,7 +34,9 @@ namespace marrt {
 struct PoseEstimatorOptions {
   // Inlier bound on the correspondence's correction, normalised units (px / focal): the Sampson
   // distance for E; for H, half the root of the symmetric transfer error, bounded at the same
-  // confidence (√(5.99 / 3.84) times this; estimators/residuals.h).
+  // confidence (√(5.99 / 3.84) times this; estimators/residuals.h). It should be at least twice
+  // the noise's standard deviation: a tighter bound drops so many true inliers that neither the
+  // pose's accuracy nor the coplanarity test below can be relied on.
   double inlier_threshold = 1.0 / 500.0;
   // Noise standard deviation for GRIC, normalised units.
   double noise_sigma = 0.5 / 500.0;
@@ -50,6 +52,11 @@ struct PoseEstimatorOptions {
   // Coplanarity test of the essential path: a homography fitted to E's inliers that explains
   // this fraction of them means E is ambiguous (planar scene or pure rotation).
   double max_planar_ratio = 0.9;
+  // ... or when the inliers off that homography's plane are no more than chance explains: a
+  // five-point winner on a plane is the member of a two-parameter family that catches the most
+  // outliers, and a count of them that random correspondences reach with probability above
+  // this is not taken as structure off the plane.
+  double off_plane_chance = 1e-9;
   // Triangulation checks on the inliers, and the median parallax below which the pair is refused.
   double max_reprojection = 2.0 / 500.0;
   double min_median_parallax_deg = 1.0;
