@@ -54,6 +54,10 @@ ABSL_FLAG(std::string, store_as, "", "calibrate: also keep the result on the ser
 ABSL_FLAG(std::string, ingest, "",
           "instead of sending frames, ask the server to open this source itself: v4l2:///dev/videoN, rtsp://..., "
           "file:///..., gst:PIPELINE, testsrc:[width=..,height=..] (needs --calibration, or --intrinsics with --size)");
+ABSL_FLAG(double, scale_height, 0.0,
+          "metric scale (SCal): the camera's height over the ground in view, metres (0: none)");
+ABSL_FLAG(std::string, scale_chessboard, "",
+          "metric scale (SCal): a chessboard in view, CxR:SQUARE_M inner corners and square side, e.g. 8x6:0.03");
 ABSL_FLAG(bool, check_health, false, "only ask the server's grpc.health.v1 service; exit 0 when SERVING");
 
 namespace {
@@ -102,6 +106,29 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
   options.camera_id = absl::GetFlag(FLAGS_camera_id);
   options.send_features = absl::GetFlag(FLAGS_features);
   options.connect_timeout_s = absl::GetFlag(FLAGS_connect_timeout);
+  const double height = absl::GetFlag(FLAGS_scale_height);
+  const std::string board = absl::GetFlag(FLAGS_scale_chessboard);
+  if (height != 0.0 && !board.empty()) {
+    return absl::InvalidArgumentError("--scale_height and --scale_chessboard: give one metric reference, not both");
+  }
+  if (height != 0.0) {
+    options.scale_reference.emplace();
+    options.scale_reference->mutable_camera_height()->set_height_m(height);
+  }
+  if (!board.empty()) {
+    unsigned columns = 0, rows = 0;
+    double square = 0.0;
+    char end = 0;
+    if (std::sscanf(board.c_str(), "%ux%u:%lf%c", &columns, &rows, &square, &end) != 3) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--scale_chessboard: expected CxR:SQUARE_M such as 8x6:0.03, got '", board, "'"));
+    }
+    options.scale_reference.emplace();
+    marrt::v1::ChessboardScale* chessboard = options.scale_reference->mutable_chessboard();
+    chessboard->set_columns(columns);
+    chessboard->set_rows(rows);
+    chessboard->set_square_size_m(square);
+  }
   if (absl::Status st = options.Check(); !st.ok()) return st;
   return options;
 }

@@ -67,6 +67,7 @@ v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIn
   model->set_cy(camera.cy);
   for (double d : camera.distortion) model->add_distortion(d);
   open->mutable_outputs()->set_features(options.send_features);
+  if (options.scale_reference) *open->mutable_scale_reference() = *options.scale_reference;
   return result;
 }
 

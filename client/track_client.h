@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <grpcpp/grpcpp.h>
@@ -26,6 +27,8 @@ struct TrackClientOptions {
   std::string camera_id = "cam0";
   bool send_features = false;
   double connect_timeout_s = 10.0;
+  // SCal: a metric reference sent with the open message (unset: the map keeps its own unit).
+  std::optional<v1::ScaleReference> scale_reference;
   absl::Status Check() const;
 };
 

@@ -8,7 +8,7 @@ marrt_add_library(marrt_core_util
 
 marrt_add_library(marrt_core_camera
   SRCS core/camera/camera_intrinsics.cc core/camera/calibration_io.cc core/camera/point_rectifier.cc
-       core/camera/board_calibrator.cc core/camera/frame_rectifier.cc
+       core/camera/board_detector.cc core/camera/board_calibrator.cc core/camera/frame_rectifier.cc
   DEPS marrt_core_util opencv_core opencv_calib3d opencv_imgproc opencv_aruco)
 
 
@@ -42,13 +42,14 @@ marrt_add_library(marrt_core_understand
        core/understand/solvers/absolute_pose_refiner.cc
        core/understand/estimators/correspondence_check.cc core/understand/estimators/essential_estimator.cc
        core/understand/estimators/fundamental_estimator.cc core/understand/estimators/homography_estimator.cc
-       core/understand/estimators/absolute_pose_estimator.cc
+       core/understand/estimators/absolute_pose_estimator.cc core/understand/estimators/plane_estimator.cc
        core/understand/pose/essential_decomposition.cc core/understand/pose/homography_decomposition.cc
        core/understand/pose/model_selection.cc core/understand/pose/pose_estimator.cc
   DEPS marrt_core_track marrt_core_camera opencv_calib3d Ceres::ceres)
 
 marrt_add_library(marrt_core_pipeline
   SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc
+       core/pipeline/scale_calibrator.cc
   DEPS marrt_core_understand marrt_core_preprocess_modules)
 
 # Ingest: decoders for client-pushed frames (and, with the FraGra issue, GStreamer sources).

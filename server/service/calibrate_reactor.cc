@@ -36,12 +36,12 @@ CalibrateReactor::CalibrateReactor(ServiceContext* context, v1::CalibrationResul
 
 void CalibrateReactor::Configure(const v1::CalibrationConfig& config) {
   BoardCalibratorOptions options;
-  options.board = config.board() == v1::BOARD_TYPE_CHARUCO ? BoardType::kCharuco : BoardType::kChessboard;
-  options.columns = static_cast<int>(std::min<uint32_t>(config.columns(), 1000));
-  options.rows = static_cast<int>(std::min<uint32_t>(config.rows(), 1000));
-  options.square_size_m = config.square_size_m();
-  options.marker_size_m = config.marker_size_m();
-  if (!config.charuco_dictionary().empty()) options.charuco_dictionary = config.charuco_dictionary();
+  options.board.board = config.board() == v1::BOARD_TYPE_CHARUCO ? BoardType::kCharuco : BoardType::kChessboard;
+  options.board.columns = static_cast<int>(std::min<uint32_t>(config.columns(), 1000));
+  options.board.rows = static_cast<int>(std::min<uint32_t>(config.rows(), 1000));
+  options.board.square_size_m = config.square_size_m();
+  options.board.marker_size_m = config.marker_size_m();
+  if (!config.charuco_dictionary().empty()) options.board.charuco_dictionary = config.charuco_dictionary();
   absl::StatusOr<BoardCalibrator> calibrator = BoardCalibrator::Create(options);
   if (!calibrator.ok()) {
     const std::string field = ErrorField(calibrator.status());

@@ -87,6 +87,30 @@ absl::Status ApplyPreprocessOptions(const v1::PreprocessOptions& in, FramePrepro
 
 }  // namespace
 
+absl::StatusOr<ScaleReference> ScaleReferenceFromProto(const v1::ScaleReference& in, const CameraIntrinsics& camera,
+                                                       absl::string_view prefix) {
+  ScaleReference reference;
+  switch (in.kind_case()) {
+    case v1::ScaleReference::kChessboard:
+      reference.kind = ChessboardScaleReference{static_cast<int>(std::min<uint32_t>(in.chessboard().columns(), 1000)),
+                                                static_cast<int>(std::min<uint32_t>(in.chessboard().rows(), 1000)),
+                                                in.chessboard().square_size_m()};
+      break;
+    case v1::ScaleReference::kKnownDistance: {
+      const v1::KnownDistance& k = in.known_distance();
+      reference.kind = KnownDistanceReference{{k.u1(), k.v1()}, {k.u2(), k.v2()}, k.distance_m()};
+      break;
+    }
+    case v1::ScaleReference::kCameraHeight:
+      reference.kind = CameraHeightReference{in.camera_height().height_m()};
+      break;
+    default:
+      return InvalidField(prefix, "must hold `chessboard`, `known_distance` or `camera_height`");
+  }
+  if (absl::Status s = reference.Check(camera.width, camera.height); !s.ok()) return PrefixField(s, prefix);
+  return reference;
+}
+
 absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults,
                                                      const CalibrationStore& calibrations) {
   SessionConfig config;
@@ -128,6 +152,10 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   MARRT_RETURN_IF_ERROR(ApplyEstimatorOptions(open.options().estimator(), &config.pipeline));
   MARRT_RETURN_IF_ERROR(ApplyPreprocessOptions(open.options().preprocess(), &config.pipeline.preprocess));
   if (open.options().has_seed()) config.pipeline.seed = open.options().seed();
+  if (open.has_scale_reference()) {
+    MARRT_ASSIGN_OR_RETURN(config.pipeline.scale_reference,
+                           ScaleReferenceFromProto(open.scale_reference(), config.intrinsics, "open.scale_reference"));
+  }
   MARRT_RETURN_IF_ERROR(PrefixField(config.pipeline.Check(), "open.options"));
   return config;
 }
@@ -287,7 +315,9 @@ void FillResponse(const FrameReport& report, bool send_features, v1::TrackRespon
   response->set_state(ToProto(report.state));
   if (report.drop == DropCause::kBlurred) response->set_drop_reason(v1::DROP_REASON_BLURRED);
   if (report.drop == DropCause::kNoMotion) response->set_drop_reason(v1::DROP_REASON_NO_MOTION);
-  response->set_note(report.note);
+  response->set_note(report.scale_note.empty()    ? report.note
+                     : report.note.empty()        ? report.scale_note
+                                                  : absl::StrCat(report.note, "; ", report.scale_note));
   response->set_shot_boundary(report.shot_boundary);
   response->set_has_pose(report.has_pose);
   if (report.has_pose) {

@@ -34,6 +34,12 @@ struct SessionConfig {
 absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults,
                                                      const CalibrationStore& calibrations);
 
+// A metric reference (SCal) from the wire; `prefix` is where it sits ("open.scale_reference",
+// "control.set_scale") and errors name the field under it
+// ("open.scale_reference.camera_height.height_m", "control.set_scale.known_distance.pixel_a").
+absl::StatusOr<ScaleReference> ScaleReferenceFromProto(const v1::ScaleReference& in, const CameraIntrinsics& camera,
+                                                       absl::string_view prefix);
+
 // Cheap checks of a frame against the session (headers only, no decoding).
 absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const ImageLimits& limits);
 

@@ -43,6 +43,11 @@ void SessionWorker::RequestReset() {
   reset_requested_ = true;
 }
 
+void SessionWorker::RequestScale(ScaleReference reference) {
+  absl::MutexLock lock(&mu_);
+  scale_requested_ = std::move(reference);
+}
+
 void SessionWorker::Drain(bool discard_pending) {
   absl::MutexLock lock(&mu_);
   draining_ = true;
@@ -69,18 +74,43 @@ v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
   return response;
 }
 
+v1::TrackResponse SessionWorker::ApplyScale(const ScaleReference& reference) {
+  const TrackingPipeline::ScaleOutcome outcome = pipeline_->SetScaleReference(reference);
+  v1::TrackResponse response = SessionResponse(config_);
+  if (!outcome.applied && !outcome.pending) {
+    const absl::Status status = PrefixField(outcome.status, "control.set_scale");
+    metrics_->CountRejection(ErrorField(status));
+    FillFrameError(status, &response);
+    response.clear_state();
+    return response;
+  }
+  v1::ScaleSet* set = response.mutable_control()->mutable_scale_set();
+  set->set_applied(outcome.applied);
+  set->set_pending(outcome.pending);
+  if (outcome.applied) {
+    set->set_metres_per_unit(outcome.scale.metres_per_unit);
+    set->set_support(static_cast<uint32_t>(outcome.scale.support));
+    set->set_note(outcome.scale.description);
+  } else {
+    set->set_note(std::string(outcome.status.message()));
+  }
+  return response;
+}
+
 void SessionWorker::Run() {
   for (;;) {
     std::optional<PendingFrame> frame;
     bool reset = false, draining = false, discard = false;
+    std::optional<ScaleReference> scale;
     {
       absl::MutexLock lock(&mu_);
       mu_.Await(absl::Condition(
           +[](SessionWorker* w) ABSL_EXCLUSIVE_LOCKS_REQUIRED(w->mu_) {
-            return !w->mailbox_.empty() || w->reset_requested_ || w->draining_;
+            return !w->mailbox_.empty() || w->reset_requested_ || w->scale_requested_.has_value() || w->draining_;
           },
           this));
       reset = std::exchange(reset_requested_, false);
+      scale = std::exchange(scale_requested_, std::nullopt);
       frame = mailbox_.Take();
       draining = draining_;
       discard = discard_pending_;
@@ -91,6 +121,7 @@ void SessionWorker::Run() {
       ack.mutable_control()->mutable_reset();
       sink_->Send(std::move(ack));
     }
+    if (scale) sink_->Send(ApplyScale(*scale));
     if (frame) {
       if (draining && discard) {
         v1::TrackResponse dropped = FrameResponseHeader(config_, frame->frame_index, frame->frame);

@@ -53,6 +53,11 @@ class SessionWorker {
   // Resets the pipeline before the next frame; acknowledged with a control response.
   void RequestReset();
 
+  // SCal: judges the reference on the last frame answered with a pose, on the worker thread and
+  // before the next frame; answered with ControlResult.scale_set (applied or pending) or, when
+  // it cannot hold, an error naming the field under `control.set_scale`.
+  void RequestScale(ScaleReference reference);
+
   // Stops after the frame in progress. The waiting frame, if any, is processed first unless
   // `discard_pending`, in which case it is answered DROPPED (SHUTTING_DOWN). Then
   // sink->OnWorkerDrained() is called from the worker thread.
@@ -66,6 +71,7 @@ class SessionWorker {
  private:
   void Run();
   v1::TrackResponse Process(const PendingFrame& frame);
+  v1::TrackResponse ApplyScale(const ScaleReference& reference);
 
   const SessionConfig config_;
   std::unique_ptr<TrackingPipeline> pipeline_;
@@ -76,6 +82,7 @@ class SessionWorker {
   absl::Mutex mu_;
   LatestMailbox<PendingFrame> mailbox_ ABSL_GUARDED_BY(mu_);
   bool reset_requested_ ABSL_GUARDED_BY(mu_) = false;
+  std::optional<ScaleReference> scale_requested_ ABSL_GUARDED_BY(mu_);
   bool draining_ ABSL_GUARDED_BY(mu_) = false;
   bool discard_pending_ ABSL_GUARDED_BY(mu_) = false;
   std::thread thread_;

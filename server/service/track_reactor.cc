@@ -152,6 +152,20 @@ void TrackReactor::HandleControl(const v1::Control& control) {
       EndStream(grpc::Status::OK, /*discard_pending=*/false);
       break;
     }
+    case v1::Control::kSetScale: {
+      absl::StatusOr<ScaleReference> reference =
+          ScaleReferenceFromProto(control.set_scale(), config_.intrinsics, "control.set_scale");
+      if (!reference.ok()) {
+        context_->metrics.CountRejection(ErrorField(reference.status()));
+        v1::TrackResponse error = SessionResponse(config_);
+        FillFrameError(reference.status(), &error);
+        error.clear_state();
+        EnqueueLocked(std::move(error));
+        break;
+      }
+      worker_->RequestScale(std::move(*reference));
+      break;
+    }
     case v1::Control::kPlaceAnchor: {
       context_->metrics.CountRejection("control.place_anchor");
       v1::TrackResponse error = SessionResponse(config_);
@@ -164,7 +178,7 @@ void TrackReactor::HandleControl(const v1::Control& control) {
     default: {
       context_->metrics.CountRejection("control.kind");
       v1::TrackResponse error = SessionResponse(config_);
-      FillFrameError(InvalidField("control.kind", "a Control must hold `reset`, `place_anchor` or `close`"), &error);
+      FillFrameError(InvalidField("control.kind", "a Control must hold `reset`, `place_anchor`, `set_scale` or `close`"), &error);
       error.clear_state();
       EnqueueLocked(std::move(error));
       break;

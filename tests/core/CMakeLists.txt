@@ -31,6 +31,12 @@ marrt_add_test(tracking_pipeline_test
   DEPS marrt_core_pipeline marrt_synth marrt_eval
   LABELS unit TIMEOUT 300)
 
+# SCal: metric scale from a board, a known distance, the camera height (no rendering).
+marrt_add_test(scale_calibrator_test
+  SRCS pipeline/scale_calibrator_test.cc
+  DEPS marrt_core_pipeline
+  LABELS unit TIMEOUT 60)
+
 marrt_add_test(board_calibrator_test
   SRCS camera/board_calibrator_test.cc
   DEPS marrt_core_camera opencv_imgcodecs

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
@@ -608,6 +609,85 @@ TEST_F(ServiceTest, ResetAndCloseAreAcknowledged) {
   ASSERT_TRUE(stream->Read(&r));
   EXPECT_TRUE(r.control().has_close());
   EXPECT_FALSE(stream->Read(&r));
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+// SCal over gRPC: a reference in the open message or as a control; a known distance between two
+// tracked pixels upgrades the map and every later response says it is metric; bad references
+// name their field.
+TEST_F(ServiceTest, SetScaleMakesTheMapMetricAndNamesBadFields) {
+  const Frames& f = Frames::Get();
+  v1::TrackRequest bad_open = Open(f.camera());
+  bad_open.mutable_open()->mutable_scale_reference()->mutable_chessboard()->set_columns(8);
+  bad_open.mutable_open()->mutable_scale_reference()->mutable_chessboard()->set_rows(6);
+  const grpc::Status refused = OpenOnly(bad_open);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(refused.error_message(), HasSubstr("open.scale_reference.chessboard.square_size_m"));
+
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  auto stream = stub_->Track(&ctx);
+  v1::TrackRequest open = Open(f.camera());
+  open.mutable_open()->mutable_outputs()->set_features(true);
+  ASSERT_TRUE(stream->Write(open));
+  v1::TrackResponse r;
+  ASSERT_TRUE(stream->Read(&r));
+  // Before any map: a camera height waits for one.
+  v1::TrackRequest height;
+  height.mutable_control()->mutable_set_scale()->mutable_camera_height()->set_height_m(1.45);
+  ASSERT_TRUE(stream->Write(height));
+  ASSERT_TRUE(stream->Read(&r));
+  EXPECT_TRUE(r.control().scale_set().pending()) << r.DebugString();
+  EXPECT_FALSE(r.control().scale_set().applied());
+  v1::TrackRequest bad;
+  bad.mutable_control()->mutable_set_scale()->mutable_camera_height()->set_height_m(-1.0);
+  ASSERT_TRUE(stream->Write(bad));
+  ASSERT_TRUE(stream->Read(&r));
+  EXPECT_EQ(r.error().field(), "control.set_scale.camera_height.height_m");
+  EXPECT_EQ(r.error().code(), v1::ERROR_CODE_INVALID_ARGUMENT);
+
+  const int half = f.size() * 2 / 3;
+  v1::TrackResponse last;
+  for (int i = 0; i < half; ++i) {
+    ASSERT_TRUE(stream->Write(RawFrame(f.gray(i), i / 30.0)));
+    ASSERT_TRUE(stream->Read(&last));
+  }
+  ASSERT_TRUE(last.has_pose()) << last.note();
+  // Two tracked features with map points, far apart: "they are 1.5 m apart".
+  const v1::Feature* a = nullptr;
+  const v1::Feature* b = nullptr;
+  double best = 0.0;
+  for (const v1::Feature& p : last.features()) {
+    for (const v1::Feature& q : last.features()) {
+      const double d = std::hypot(p.u() - q.u(), p.v() - q.v());
+      if (p.point_id() != 0 && q.point_id() != 0 && d > best) best = d, a = &p, b = &q;
+    }
+  }
+  ASSERT_NE(a, nullptr);
+  v1::TrackRequest known;
+  v1::KnownDistance* k = known.mutable_control()->mutable_set_scale()->mutable_known_distance();
+  k->set_u1(a->u());
+  k->set_v1(a->v());
+  k->set_u2(b->u());
+  k->set_v2(b->v());
+  k->set_distance_m(1.5);
+  ASSERT_TRUE(stream->Write(known));
+  ASSERT_TRUE(stream->Read(&r));
+  ASSERT_TRUE(r.control().scale_set().applied()) << r.DebugString();
+  EXPECT_GT(r.control().scale_set().metres_per_unit(), 0.0);
+  EXPECT_GT(r.control().scale_set().support(), 0u);
+  int metric = 0, posed = 0;
+  for (int i = half; i < f.size(); ++i) {
+    ASSERT_TRUE(stream->Write(RawFrame(f.gray(i), i / 30.0)));
+    ASSERT_TRUE(stream->Read(&r));
+    posed += r.has_pose();
+    metric += r.scale_is_metric();
+  }
+  EXPECT_GT(posed, 0);
+  EXPECT_EQ(metric, posed);
+  stream->WritesDone();
+  while (stream->Read(&r)) {
+  }
   EXPECT_TRUE(stream->Finish().ok());
 }
 

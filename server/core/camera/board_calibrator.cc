@@ -4,7 +4,6 @@
 #include <cmath>
 #include <map>
 
-#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -15,17 +14,6 @@
 namespace marrt {
 namespace {
 
-const std::map<std::string, int>& DictionaryNames() {
-  static const auto* names = new std::map<std::string, int>{
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},     {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},   {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
-      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},   {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},     {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},   {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
-      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-  };
-  return *names;
-}
 
 // Largest distance between the corners two views share (by id), or infinity if they share none.
 // The largest, not the mean: tilting the board about its centre moves its edges and barely its
@@ -45,21 +33,7 @@ double MaxCornerChange(const std::vector<cv::Point2f>& a, const std::vector<int>
 }  // namespace
 
 absl::Status BoardCalibratorOptions::Check() const {
-  const int min_side = board == BoardType::kChessboard ? 2 : 3;
-  if (columns < min_side || rows < min_side) {
-    return InvalidField("board.columns/rows", absl::StrCat("must both be at least ", min_side, ", got ", columns, "x", rows));
-  }
-  if (!(square_size_m > 0.0) || !std::isfinite(square_size_m)) {
-    return InvalidField("board.square_size_m", "must be a positive number of metres");
-  }
-  if (board == BoardType::kCharuco) {
-    if (!(marker_size_m > 0.0 && marker_size_m < square_size_m)) {
-      return InvalidField("board.marker_size_m", "must be positive and smaller than the square");
-    }
-    if (!DictionaryNames().count(charuco_dictionary)) {
-      return InvalidField("board.charuco_dictionary", absl::StrCat("unknown dictionary '", charuco_dictionary, "'"));
-    }
-  }
+  if (absl::Status s = board.Check(); !s.ok()) return s;
   if (!(min_view_change_px >= 0.0)) return InvalidField("min_view_change_px", "must not be negative");
   if (min_views < 3) return InvalidField("min_views", "must be at least 3");
   return absl::OkStatus();
@@ -68,45 +42,6 @@ absl::Status BoardCalibratorOptions::Check() const {
 absl::StatusOr<BoardCalibrator> BoardCalibrator::Create(const BoardCalibratorOptions& options) {
   if (absl::Status st = options.Check(); !st.ok()) return st;
   return BoardCalibrator(options);
-}
-
-bool BoardCalibrator::Detect(const cv::Mat& gray, std::vector<cv::Point2f>* corners, std::vector<cv::Point3f>* board,
-                             std::vector<int>* ids, std::string* reason) const {
-  const float s = static_cast<float>(options_.square_size_m);
-  if (options_.board == BoardType::kChessboard) {
-    const cv::Size pattern(options_.columns, options_.rows);
-    const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK;
-    if (!cv::findChessboardCorners(gray, pattern, *corners, flags)) {
-      *reason = absl::StrCat("no ", options_.columns, "x", options_.rows, " chessboard found");
-      return false;
-    }
-    cv::cornerSubPix(gray, *corners, cv::Size(11, 11), cv::Size(-1, -1),
-                     cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
-    for (int i = 0; i < options_.rows * options_.columns; ++i) {
-      board->emplace_back(s * static_cast<float>(i % options_.columns), s * static_cast<float>(i / options_.columns), 0.f);
-      ids->push_back(i);
-    }
-    return true;
-  }
-  const cv::Ptr<cv::aruco::Dictionary> dictionary =
-      cv::aruco::getPredefinedDictionary(DictionaryNames().at(options_.charuco_dictionary));
-  const cv::Ptr<cv::aruco::CharucoBoard> charuco = cv::aruco::CharucoBoard::create(
-      options_.columns, options_.rows, s, static_cast<float>(options_.marker_size_m), dictionary);
-  std::vector<std::vector<cv::Point2f>> marker_corners;
-  std::vector<int> marker_ids;
-  cv::aruco::detectMarkers(gray, dictionary, marker_corners, marker_ids);
-  if (marker_ids.empty()) {
-    *reason = "no ChArUco markers found";
-    return false;
-  }
-  cv::aruco::interpolateCornersCharuco(marker_corners, marker_ids, gray, charuco, *corners, *ids);
-  // Fewer than 6 corners (or all on one line) cannot constrain a homography well.
-  if (corners->size() < 6) {
-    *reason = absl::StrCat("only ", corners->size(), " ChArUco corners found");
-    return false;
-  }
-  for (int id : *ids) board->push_back(charuco->chessboardCorners[id]);
-  return true;
 }
 
 ViewResult BoardCalibrator::AddView(const cv::Mat& image) {
@@ -120,15 +55,15 @@ ViewResult BoardCalibrator::AddView(const cv::Mat& image) {
     result.reason = absl::StrCat("size ", gray.cols, "x", gray.rows, " differs from the first view's ", image_size_.width,
                                  "x", image_size_.height);
   } else {
-    std::vector<cv::Point2f> corners;
-    std::vector<cv::Point3f> board;
-    std::vector<int> ids;
+    BoardDetection detection;
     std::string reason;
     try {
-      if (!Detect(gray, &corners, &board, &ids, &reason)) result.reason = reason;
+      if (!DetectBoard(gray, options_.board, &detection, &reason)) result.reason = reason;
     } catch (const cv::Exception& e) {
       result.reason = absl::StrCat("board detection failed: ", e.what());
     }
+    std::vector<cv::Point2f>& corners = detection.corners;
+    std::vector<int>& ids = detection.ids;
     result.corners = static_cast<int>(corners.size());
     if (result.reason.empty()) {
       for (size_t v = 0; v < corners_.size(); ++v) {
@@ -144,7 +79,7 @@ ViewResult BoardCalibrator::AddView(const cv::Mat& image) {
       result.accepted = true;
       view_indices_.push_back(result.index);
       corners_.push_back(std::move(corners));
-      board_points_.push_back(std::move(board));
+      board_points_.push_back(std::move(detection.board_points));
       corner_ids_.push_back(std::move(ids));
     }
   }

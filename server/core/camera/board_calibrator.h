@@ -14,22 +14,13 @@
 #include <opencv2/core.hpp>
 
 #include "absl/status/statusor.h"
+#include "server/core/camera/board_detector.h"
 #include "server/core/camera/camera_intrinsics.h"
 
 namespace marrt {
 
-enum class BoardType { kChessboard, kCharuco };
-
 struct BoardCalibratorOptions {
-  BoardType board = BoardType::kChessboard;
-  // Chessboard: inner corners along each side. ChArUco: squares along each side.
-  int columns = 9;
-  int rows = 6;
-  // Square side and (ChArUco) marker side, metres.
-  double square_size_m = 0.025;
-  double marker_size_m = 0.0;
-  // OpenCV ArUco dictionary name for ChArUco boards (DICT_4X4_50, DICT_5X5_100, DICT_6X6_250, ...).
-  std::string charuco_dictionary = "DICT_4X4_50";
+  BoardSpec board;  // 9x6 inner corners of 25 mm by default
   // A view none of whose corners moves more than this (pixels) from an accepted view's adds no coverage.
   double min_view_change_px = 10.0;
   // Views needed before calibrating.
@@ -73,8 +64,6 @@ class BoardCalibrator {
   explicit BoardCalibrator(const BoardCalibratorOptions& options) : options_(options) {}
 
   // Corners found in the view and their board coordinates; false with a reason if none.
-  bool Detect(const cv::Mat& gray, std::vector<cv::Point2f>* corners, std::vector<cv::Point3f>* board,
-              std::vector<int>* ids, std::string* reason) const;
 
   BoardCalibratorOptions options_;
   cv::Size image_size_;

@@ -24,7 +24,7 @@ absl::Status PipelineOptions::Check() const {
   if (!(keyframe_tracked_ratio > 0.0 && keyframe_tracked_ratio <= 1.0)) {
     return InvalidField("keyframe_tracked_ratio", "must lie in (0, 1]");
   }
-  return absl::OkStatus();
+  return scale.Check();
 }
 
 }  // namespace marrt

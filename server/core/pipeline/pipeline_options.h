@@ -4,9 +4,11 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 
 #include "absl/status/status.h"
 #include "server/core/pipeline/frame_preprocessor.h"
+#include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
 #include "server/core/understand/pnp_estimator.h"
@@ -31,6 +33,10 @@ struct PipelineOptions {
   // A keyframe (new features) is made when fewer tracks than this fraction of max_features remain
   // with a map point.
   double keyframe_tracked_ratio = 0.6;
+  // SCal: the session's metric reference (none: the map keeps the first baseline as its unit),
+  // tried on every frame with a pose until the frame shows it.
+  std::optional<ScaleReference> scale_reference;
+  ScaleCalibratorOptions scale;
   // Seed of every random choice (the thesis' Randomizer).
   uint64_t seed = 1;
 

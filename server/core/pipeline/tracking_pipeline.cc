@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "server/core/understand/triangulation.h"
+#include "server/core/util/field_error.h"
 #include "server/core/util/status_macros.h"
 
 namespace marrt {
@@ -43,6 +45,10 @@ absl::StatusOr<std::unique_ptr<TrackingPipeline>> TrackingPipeline::Create(const
                                                                            const PipelineOptions& options) {
   MARRT_RETURN_IF_ERROR(intrinsics.Check());
   MARRT_RETURN_IF_ERROR(options.Check());
+  if (options.scale_reference) {
+    MARRT_RETURN_IF_ERROR(
+        PrefixField(options.scale_reference->Check(intrinsics.width, intrinsics.height), "scale_reference"));
+  }
   MARRT_ASSIGN_OR_RETURN(FramePreprocessor preprocessor, FramePreprocessor::Create(options.preprocess));
   return std::unique_ptr<TrackingPipeline>(new TrackingPipeline(intrinsics, options, std::move(preprocessor)));
 }
@@ -64,7 +70,9 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
         PnpOptions o = options.pnp;
         o.robust.seed = options.seed;
         return o;
-      }()) {}
+      }()),
+      pending_scale_(options.scale_reference),
+      standing_scale_(options.scale_reference) {}
 
 void TrackingPipeline::Reset() {
   preprocessor_.Reset();
@@ -83,6 +91,10 @@ void TrackingPipeline::ResetMap() {
   tracks_.clear();
   points_world_.clear();
   keyframes_ = 0;
+  // A new map has a new unit: metric again only when its reference holds on it.
+  scale_is_metric_ = false;
+  pending_scale_ = standing_scale_;
+  last_posed_gray_ = cv::Mat();
 }
 
 FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s*/, bool interlaced) {
@@ -125,8 +137,77 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
   } else {
     TrackPose(gray, &report);
   }
+  if (report.has_pose) {
+    last_posed_gray_ = gray;
+    if (pending_scale_) TryPendingScale(gray, &report);
+  }
+  report.scale_is_metric = scale_is_metric_;
   FillCounts(&report);
   return report;
+}
+
+absl::StatusOr<MetricScale> TrackingPipeline::JudgeScale(const ScaleReference& reference, const cv::Mat& gray) const {
+  ScaleFrame frame;
+  frame.gray = gray;
+  frame.rectifier = &rectifier_;
+  frame.cam_from_world = cam_from_world_;
+  for (const Track& tr : tracks_) {
+    if (tr.point_id == 0) continue;
+    frame.pixels.emplace_back(tr.pixel.x, tr.pixel.y);
+    frame.points_world.push_back(points_world_.at(tr.point_id));
+  }
+  return EstimateMetricScale(reference, frame, options_.scale);
+}
+
+void TrackingPipeline::TryPendingScale(const cv::Mat& gray, FrameReport* report) {
+  ScopedStageTimer t(&report->timings, "scal");
+  const absl::StatusOr<MetricScale> scale = JudgeScale(*pending_scale_, gray);
+  if (!scale.ok()) {
+    report->scale_note = absl::StrCat("metric scale (", pending_scale_->Name(), ") waits: ", scale.status().message());
+    return;
+  }
+  RescaleMap(scale->metres_per_unit);
+  report->world_from_cam = cam_from_world_.Inverse();
+  report->scale_note = absl::StrCat("metric scale from the ", scale->description, ": 1 map unit was ",
+                                    scale->metres_per_unit, " m");
+  pending_scale_.reset();
+}
+
+TrackingPipeline::ScaleOutcome TrackingPipeline::SetScaleReference(const ScaleReference& reference) {
+  ScaleOutcome outcome;
+  if (reference.WaitsForView()) standing_scale_ = reference;
+  pending_scale_.reset();
+  if (absl::Status s = reference.Check(rectifier_.intrinsics().width, rectifier_.intrinsics().height); !s.ok()) {
+    outcome.status = s;
+    return outcome;
+  }
+  if (!initialized_ || last_posed_gray_.empty()) {
+    outcome.status = absl::FailedPreconditionError("there is no map yet: the last frame has no pose");
+  } else {
+    absl::StatusOr<MetricScale> scale = JudgeScale(reference, last_posed_gray_);
+    if (scale.ok()) {
+      RescaleMap(scale->metres_per_unit);
+      outcome.applied = true;
+      outcome.scale = *scale;
+      return outcome;
+    }
+    outcome.status = scale.status();
+  }
+  if (reference.WaitsForView() && outcome.status.code() == absl::StatusCode::kFailedPrecondition) {
+    pending_scale_ = reference;
+    outcome.pending = true;
+  }
+  return outcome;
+}
+
+void TrackingPipeline::RescaleMap(double metres_per_unit) {
+  const double s = metres_per_unit;
+  for (auto& [id, x] : points_world_) x *= s;
+  cam_from_world_.translation *= s;
+  ref_from_world_.translation *= s;
+  for (Track& tr : tracks_) tr.birth_cam_from_world.translation *= s;
+  last_median_depth_ *= s;
+  scale_is_metric_ = true;
 }
 
 void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* report) {

@@ -25,6 +25,7 @@
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/camera/point_rectifier.h"
 #include "server/core/pipeline/pipeline_options.h"
+#include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
 #include "server/core/understand/pnp_estimator.h"
@@ -62,7 +63,9 @@ struct FrameReport {
   bool has_pose = false;
   Rigid3d world_from_cam;
   bool keyframe = false;
+  // The map's unit is the metre (SCal has run on this map); `scale_note` says when it changed.
   bool scale_is_metric = false;
+  std::string scale_note;
   int features = 0;  // features on this frame after detection
   int tracked = 0;   // features carried over from the previous frame
   int inliers = 0;
@@ -83,6 +86,18 @@ class TrackingPipeline {
 
   // Drops the map; the next frame starts initialisation from scratch in a fresh world frame.
   void Reset();
+
+  // SCal (scale_calibrator.h): judges `reference` on the last frame with a pose and, when it
+  // holds, rescales the map to metres. A reference that waits for a view (a board, the ground)
+  // and is not yet satisfied stays pending and is tried on every later frame with a pose, and
+  // again on every new map; it replaces the session's reference. A known distance is judged once.
+  struct ScaleOutcome {
+    absl::Status status;   // why it is not applied (yet); OK when applied
+    bool applied = false;
+    bool pending = false;  // kept, to be tried on later frames
+    MetricScale scale;
+  };
+  ScaleOutcome SetScaleReference(const ScaleReference& reference);
 
   const CameraIntrinsics& intrinsics() const { return rectifier_.intrinsics(); }
 
@@ -106,6 +121,11 @@ class TrackingPipeline {
   void TriangulateNewPoints(FrameReport* report);
   void AddFeatures(const cv::Mat& gray, bool posed, FrameReport* report);
   void FillCounts(FrameReport* report) const;
+  // Judges the pending reference on this frame (it has a pose) and applies it when it holds.
+  void TryPendingScale(const cv::Mat& gray, FrameReport* report);
+  absl::StatusOr<MetricScale> JudgeScale(const ScaleReference& reference, const cv::Mat& gray) const;
+  // Multiplies every length of the map (points, poses) by `metres_per_unit`.
+  void RescaleMap(double metres_per_unit);
   void EraseTrack(size_t index);
 
   PipelineOptions options_;
@@ -130,6 +150,12 @@ class TrackingPipeline {
   std::unordered_map<uint64_t, Eigen::Vector3d> points_world_;
   uint64_t next_point_id_ = 1;
   int keyframes_ = 0;
+
+  // SCal state: the reference waiting for a view, the one re-armed for every new map, and the
+  // last frame with a pose (what a control's known distance refers to).
+  std::optional<ScaleReference> pending_scale_, standing_scale_;
+  bool scale_is_metric_ = false;
+  cv::Mat last_posed_gray_;
 };
 
 }  // namespace marrt

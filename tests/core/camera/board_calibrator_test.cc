@@ -71,11 +71,11 @@ TEST(BoardCalibrator, ViewsWithoutBoardOrNewCoverageAreRejectedWithTheReason) {
 // A ChArUco board printed at 1 px = 0.5 mm, seen through a pinhole camera with known K.
 TEST(BoardCalibrator, CharucoViewsOfAKnownCameraGiveItsIntrinsicsBack) {
   BoardCalibratorOptions options;
-  options.board = BoardType::kCharuco;
-  options.columns = 7;
-  options.rows = 5;
-  options.square_size_m = 0.04;
-  options.marker_size_m = 0.03;
+  options.board.board = BoardType::kCharuco;
+  options.board.columns = 7;
+  options.board.rows = 5;
+  options.board.square_size_m = 0.04;
+  options.board.marker_size_m = 0.03;
   auto calibrator = BoardCalibrator::Create(options);
   ASSERT_TRUE(calibrator.ok()) << calibrator.status();
 
@@ -118,15 +118,15 @@ TEST(BoardCalibrator, CharucoViewsOfAKnownCameraGiveItsIntrinsicsBack) {
 
 TEST(BoardCalibrator, OptionsAreChecked) {
   BoardCalibratorOptions o;
-  o.columns = 1;
+  o.board.columns = 1;
   EXPECT_THAT(std::string(o.Check().message()), HasSubstr("board.columns"));
   o = BoardCalibratorOptions();
-  o.square_size_m = std::nan("");
+  o.board.square_size_m = std::nan("");
   EXPECT_FALSE(o.Check().ok());
   o = BoardCalibratorOptions();
-  o.board = BoardType::kCharuco;
-  o.marker_size_m = 0.01;
-  o.charuco_dictionary = "DICT_NOPE";
+  o.board.board = BoardType::kCharuco;
+  o.board.marker_size_m = 0.01;
+  o.board.charuco_dictionary = "DICT_NOPE";
   EXPECT_THAT(std::string(o.Check().message()), HasSubstr("DICT_NOPE"));
 }
 

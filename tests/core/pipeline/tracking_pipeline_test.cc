@@ -3,6 +3,9 @@
 // Sim(3) alignment. No gRPC here: this is the core as the service runs it.
 #include "server/core/pipeline/tracking_pipeline.h"
 
+#include <cstdio>
+#include <functional>
+
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
@@ -141,6 +144,116 @@ TEST(TrackingPipeline, ShotBoundaryStartsANewMap) {
   EXPECT_EQ(cuts, std::vector<int>{24});
   EXPECT_GT(new_map_at, 24);
   EXPECT_GE(poses_after, 14);
+}
+
+}  // namespace
+}  // namespace marrt
+
+namespace marrt {
+namespace {
+
+// SCal on rendered sequences: after a few dozen tracked frames the client gives a
+// metric reference; the map becomes metric (the trajectory needs no scale to match the ground
+// truth in metres from then on) and every later response says so.
+struct MetricRun {
+  bool applied = false;
+  std::string description;
+  int metric_frames = 0;
+  Trajectory estimate, ground_truth;
+};
+
+MetricRun RunWithScale(const std::function<ScaleReference(const synth::SyntheticSequence&, const synth::SynthFrame&)>& make,
+                       const std::string& scenario, int apply_at) {
+  synth::SynthOptions so;
+  so.scenario = scenario;
+  so.frames = 60;
+  so.seed = 3;
+  auto seq = synth::SyntheticSequence::Create(so);
+  EXPECT_TRUE(seq.ok()) << seq.status();
+  MetricRun run;
+  if (!seq.ok()) return run;
+  auto pipeline = TrackingPipeline::Create((*seq)->intrinsics(), PipelineOptions());
+  EXPECT_TRUE(pipeline.ok()) << pipeline.status();
+  const Trajectory truth = (*seq)->GroundTruth();
+  for (int i = 0; i < so.frames; ++i) {
+    auto frame = (*seq)->Render(i);
+    EXPECT_TRUE(frame.ok());
+    if (!frame.ok()) break;
+    cv::Mat gray;
+    cv::cvtColor(frame->image, gray, cv::COLOR_BGR2GRAY);
+    const FrameReport report = (*pipeline)->Process(gray, frame->timestamp_s);
+    if (i == apply_at) {
+      EXPECT_TRUE(report.has_pose) << report.note;
+      EXPECT_FALSE(report.scale_is_metric);
+      const TrackingPipeline::ScaleOutcome outcome = (*pipeline)->SetScaleReference(make(**seq, *frame));
+      EXPECT_TRUE(outcome.status.ok()) << outcome.status;
+      run.applied = outcome.applied;
+      run.description = outcome.scale.description;
+    }
+    if (i > apply_at && report.has_pose) {
+      run.metric_frames += report.scale_is_metric;
+      run.estimate.push_back({frame->timestamp_s, report.world_from_cam});
+      run.ground_truth.push_back(truth[i]);
+    }
+  }
+  return run;
+}
+
+void ExpectMetric(const MetricRun& run) {
+  ASSERT_TRUE(run.applied);
+  EXPECT_EQ(run.metric_frames, static_cast<int>(run.estimate.size()));
+  ASSERT_GE(run.estimate.size(), 20u);
+  auto report = eval::EvaluateTrajectory(run.ground_truth, run.estimate);
+  ASSERT_TRUE(report.ok()) << report.status();
+  // Metres in, metres out: the similarity that best aligns the trajectories has unit scale.
+  EXPECT_NEAR(report->sim3_scale, 1.0, 0.03) << run.description << "\n" << eval::ToJson(*report);
+  std::printf("%s -> sim3 scale %.4f, ATE SE(3) rmse %.4f m\n", run.description.c_str(), report->sim3_scale,
+              report->ate_se3.rmse);
+}
+
+TEST(TrackingPipeline, CameraHeightMakesTheMapMetric) {
+  ExpectMetric(RunWithScale(
+      [](const synth::SyntheticSequence&, const synth::SynthFrame& frame) {
+        return ScaleReference{CameraHeightReference{frame.world_from_cam.translation.z()}};  // floor at z = 0
+      },
+      "forward", 25));
+}
+
+TEST(TrackingPipeline, KnownDistanceMakesTheMapMetric) {
+  ExpectMetric(RunWithScale(
+      [](const synth::SyntheticSequence& seq, const synth::SynthFrame& frame) {
+        // Two pixels left and right of the centre; their true distance from the rendered scene.
+        const Eigen::Vector2d a(200, 300), b(440, 300);
+        const auto world_point = [&](const Eigen::Vector2d& px) {
+          const Eigen::Vector3d ray =
+              frame.world_from_cam.rotation * seq.intrinsics().PixelToNormalized(px).homogeneous();
+          const auto hit = seq.scene().RayCast(frame.world_from_cam.translation, ray);
+          EXPECT_TRUE(hit.has_value());
+          return Eigen::Vector3d(frame.world_from_cam.translation + (hit ? hit->t : 0.0) * ray);
+        };
+        return ScaleReference{KnownDistanceReference{a, b, (world_point(a) - world_point(b)).norm()}};
+      },
+      "handheld", 30));
+}
+
+TEST(TrackingPipeline, ScaleReferenceBeforeAnyMapWaitsForIt) {
+  synth::SynthOptions so;
+  so.frames = 2;
+  auto seq = synth::SyntheticSequence::Create(so);
+  ASSERT_TRUE(seq.ok());
+  auto pipeline = TrackingPipeline::Create((*seq)->intrinsics(), PipelineOptions());
+  ASSERT_TRUE(pipeline.ok());
+  const TrackingPipeline::ScaleOutcome height = (*pipeline)->SetScaleReference({CameraHeightReference{1.5}});
+  EXPECT_FALSE(height.applied);
+  EXPECT_TRUE(height.pending);
+  EXPECT_EQ(height.status.code(), absl::StatusCode::kFailedPrecondition);
+  const TrackingPipeline::ScaleOutcome known =
+      (*pipeline)->SetScaleReference({KnownDistanceReference{{10, 10}, {100, 100}, 1.0}});
+  EXPECT_FALSE(known.applied);
+  EXPECT_FALSE(known.pending);  // judged in the frame it was marked in, or not at all
+  const TrackingPipeline::ScaleOutcome bad = (*pipeline)->SetScaleReference({CameraHeightReference{0.0}});
+  EXPECT_EQ(bad.status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status.message().find("camera_height.height_m"), absl::string_view::npos);
 }
 
 }  // namespace

@@ -16,8 +16,10 @@
 #include "server/core/understand/estimators/essential_estimator.h"
 #include "server/core/understand/estimators/fundamental_estimator.h"
 #include "server/core/understand/estimators/homography_estimator.h"
+#include "server/core/understand/estimators/plane_estimator.h"
 #include "server/core/understand/estimators/residuals.h"
 #include "server/core/understand/hypothesis_generator.h"
+#include "server/core/understand/ransac.h"
 #include "server/core/understand/solvers/essential_matrix.h"
 #include "server/core/util/field_error.h"
 #include "tests/core/understand/synthetic_geometry.h"
@@ -191,6 +193,39 @@ TEST(AbsolutePoseEstimatorTest, EstimatesAndRefines) {
   EXPECT_LT(RotationAngleDeg(pose.rotation, s.cam_from_world.rotation), 0.1);
   EXPECT_LT((pose.translation - s.cam_from_world.translation).norm(), 0.02);
   EXPECT_FALSE(estimator.Refine(std::vector<int>{1, 2}, &pose));
+}
+
+TEST(PlaneEstimatorTest, RansacFindsTheDominantPlaneAmongOutliers) {
+  GeometryRng rng(61);
+  const Eigen::Vector3d normal = Eigen::Vector3d(0.2, -0.9, 0.3).normalized();
+  const double offset = 1.7;
+  const Eigen::Vector3d u = normal.unitOrthogonal(), v = normal.cross(u);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 200; ++i) {
+    points.push_back(-offset * normal + rng.Uniform(-3, 3) * u + rng.Uniform(-3, 3) * v + rng.Gaussian(0.005) * normal);
+  }
+  for (int i = 0; i < 150; ++i) points.emplace_back(rng.Uniform(-4, 4), rng.Uniform(-4, 4), rng.Uniform(-4, 4));
+  const PlaneEstimator estimator(points);
+  // Collinear samples give no plane.
+  points.push_back({0, 0, 0});
+  points.push_back({1, 1, 1});
+  points.push_back({2, 2, 2});
+  std::vector<Plane3d> models;
+  const PlaneEstimator with_line(points);
+  with_line.Estimate(std::vector<int>{350, 351, 352}, &models);
+  EXPECT_TRUE(models.empty());
+  RansacOptions options;
+  options.robust.evaluator.inlier_threshold = 0.02;
+  options.robust.seed = 5;
+  const auto report = Ransac<PlaneEstimator>(options).Estimate(estimator);
+  ASSERT_TRUE(report.ok()) << report.status();
+  ASSERT_TRUE(report->success);
+  Plane3d plane = report->model;
+  if (plane.normal.dot(normal) < 0) plane = {-plane.normal, -plane.offset};
+  EXPECT_LT(std::acos(std::min(1.0, plane.normal.dot(normal))) * 180 / M_PI, 0.5);
+  EXPECT_NEAR(plane.offset, offset, 0.01);
+  EXPECT_GE(report->inliers.size(), 195u);
+  EXPECT_LE(report->inliers.size(), 205u);
 }
 
 TEST(CorrespondenceCheckTest, NamesTheFieldOfBadInput) {
