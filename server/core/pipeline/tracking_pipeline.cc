@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "absl/strings/str_cat.h"
+#include "server/core/preprocess/disparity_estimator.h"
 #include "server/core/understand/triangulation.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/status_macros.h"
@@ -252,21 +253,27 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
     report->note = "reference frame lost its features; took a new one";
     return;
   }
-  std::vector<double> displacement;
-  displacement.reserve(tracks_.size());
-  for (const Track& tr : tracks_) displacement.push_back(cv::norm(tr.pixel - tr.ref_pixel));
-  const double median_px = Median(displacement);
-  if (median_px < options_.min_init_parallax_px) {
-    report->note = absl::StrCat("waiting for parallax: median displacement ", median_px, " px");
-    return;
-  }
-
-  TwoViewResult two_view;
   std::vector<cv::Point2f> ref_px(tracks_.size()), cur_px(tracks_.size());
   for (size_t i = 0; i < tracks_.size(); ++i) {
     ref_px[i] = tracks_[i].ref_pixel;
     cur_px[i] = tracks_[i].pixel;
   }
+  // DiEst (thesis 4.2.8), its feature form once tracking runs: is there parallax enough?
+  ParallaxDecision parallax;
+  {
+    ScopedStageTimer t(&report->timings, "diest");
+    const absl::StatusOr<FeatureDisplacement> displacement = MedianFeatureDisplacement(ref_px, cur_px);
+    DisparityEstimatorOptions diest;
+    diest.min_parallax_px = options_.min_init_parallax_px;
+    parallax = DecideParallax(displacement.ok() ? displacement->median_px : 0.0, diest);
+  }
+  if (!parallax.enough) {
+    report->note = absl::StrCat("waiting for parallax: median displacement ", parallax.disparity_px, " px < ",
+                                parallax.threshold_px, " px (DiEst)");
+    return;
+  }
+
+  TwoViewResult two_view;
   std::vector<Eigen::Vector2d> ref_xy, cur_xy;
   {
     ScopedStageTimer t(&report->timings, "init");

@@ -2,8 +2,10 @@
 // Understander), frame in, pose out. It composes the stages, each behind its own interface and
 // timed per frame:
 //   pyramid (ICon/IGraC: image pyramid with gradients) → feam (KLT, forward-backward checked)
-//   → init (two-view E + triangulation, while initialising) or pnp (robust PnP + LM refinement)
-//   → triangulate (new map points from tracks with enough parallax) → feex (new corners at keyframes).
+//   → diest (DiEst: median feature displacement from the reference frame, while initialising)
+//   → init (two-view E + triangulation, once DiEst sees parallax enough) or pnp (robust PnP + LM refinement)
+//   → triangulate (new map points from tracks with enough parallax) → feex (new corners at keyframes)
+//   → scal (SCal, while a metric reference waits: scale_calibrator.h).
 // Before them, the session's Pre-processor (frame_preprocessor.h) may deinterlace, equalise and
 // drop the frame (blurred, no motion); a shot boundary starts a new map (state NEW_MAP at its
 // initialisation). Every pose is in the world frame of the first initialised reference camera (OCoST), with the
