@@ -27,7 +27,7 @@ marrt_add_library(marrt_core_preprocess
 
 marrt_add_library(marrt_core_track
   SRCS core/track/feature_extractor.cc core/track/feature_matcher.cc
-  DEPS marrt_core_preprocess opencv_core opencv_imgproc opencv_video)
+  DEPS marrt_core_preprocess opencv_core opencv_imgproc opencv_video opencv_features2d)
 
 marrt_add_library(marrt_core_understand
   SRCS core/understand/triangulation.cc core/understand/relative_pose_refiner.cc core/understand/robust_estimation.cc core/understand/two_view_initializer.cc

@@ -20,8 +20,12 @@ absl::Status ApplyTrackerOptions(const v1::TrackerOptions& in, PipelineOptions* 
   if (in.has_min_init_parallax_px()) out->min_init_parallax_px = in.min_init_parallax_px();
   if (in.has_klt_window_px()) out->matcher.window_px = static_cast<int>(std::min<uint32_t>(in.klt_window_px(), 1u << 20));
   if (in.has_klt_levels()) out->matcher.levels = static_cast<int>(std::min<uint32_t>(in.klt_levels(), 1u << 20));
-  if (in.detector() != v1::FEATURE_DETECTOR_DEFAULT && in.detector() != v1::FEATURE_DETECTOR_SHI_TOMASI) {
-    return NotServed("open.options.tracker.detector", absl::StrCat("detector ", v1::FeatureDetector_Name(in.detector())));
+  switch (in.detector()) {
+    case v1::FEATURE_DETECTOR_DEFAULT: break;
+    case v1::FEATURE_DETECTOR_SHI_TOMASI: out->features.detector = FeatureDetector::kShiTomasi; break;
+    case v1::FEATURE_DETECTOR_FAST: out->features.detector = FeatureDetector::kFast; break;
+    case v1::FEATURE_DETECTOR_ORB: out->features.detector = FeatureDetector::kOrb; break;
+    default: return InvalidField("open.options.tracker.detector", absl::StrCat("unknown detector ", in.detector()));
   }
   return absl::OkStatus();
 }

@@ -31,6 +31,12 @@ marrt_add_test(tracking_pipeline_test
   DEPS marrt_core_pipeline marrt_synth marrt_eval
   LABELS unit TIMEOUT 300)
 
+# FeEx (Shi-Tomasi, FAST, ORB) and FeaM (KLT with forward-backward and ZMCC checks) on rendered frames.
+marrt_add_test(feature_tracking_test
+  SRCS track/feature_tracking_test.cc
+  DEPS marrt_core_track marrt_synth
+  LABELS unit TIMEOUT 60)
+
 # SCal: metric scale from a board, a known distance, the camera height (no rendering).
 marrt_add_test(scale_calibrator_test
   SRCS pipeline/scale_calibrator_test.cc

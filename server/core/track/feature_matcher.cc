@@ -1,9 +1,39 @@
 #include "server/core/track/feature_matcher.h"
 #include "server/core/util/field_error.h"
 
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
 namespace marrt {
+namespace {
+
+// Zero-mean normalised cross-correlation of the size×size patches (bilinear) centred on a in
+// `ia` and on b in `ib`; 0 for a flat patch.
+double Zncc(const cv::Mat& ia, cv::Point2f a, const cv::Mat& ib, cv::Point2f b, int size) {
+  cv::Mat pa, pb;
+  cv::getRectSubPix(ia, cv::Size(size, size), a, pa, CV_32F);
+  cv::getRectSubPix(ib, cv::Size(size, size), b, pb, CV_32F);
+  const double n = static_cast<double>(size) * size;
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  for (int y = 0; y < size; ++y) {
+    const float* ra = pa.ptr<float>(y);
+    const float* rb = pb.ptr<float>(y);
+    for (int x = 0; x < size; ++x) {
+      sa += ra[x];
+      sb += rb[x];
+      saa += ra[x] * ra[x];
+      sbb += rb[x] * rb[x];
+      sab += ra[x] * rb[x];
+    }
+  }
+  const double va = saa - sa * sa / n, vb = sbb - sb * sb / n;
+  if (!(va > 1e-6 && vb > 1e-6)) return 0.0;
+  return (sab - sa * sb / n) / std::sqrt(va * vb);
+}
+
+}  // namespace
 
 absl::Status FeatureMatcherOptions::Check() const {
   if (window_px < 5 || window_px > 101 || window_px % 2 == 0) {
@@ -13,6 +43,10 @@ absl::Status FeatureMatcherOptions::Check() const {
   if (max_iterations < 1) return InvalidField("klt", "max_iterations must be at least 1");
   if (!(epsilon > 0.0)) return InvalidField("klt", "epsilon must be positive");
   if (!(max_forward_backward_px > 0.0)) return InvalidField("klt", "max_forward_backward_px must be positive");
+  if (!(min_zncc >= -1.0 && min_zncc <= 1.0)) return InvalidField("klt.min_zncc", "must lie in [-1, 1]");
+  if (zncc_patch_px < 3 || zncc_patch_px > 31 || zncc_patch_px % 2 == 0) {
+    return InvalidField("klt.zncc_patch_px", "must be odd and in [3, 31]");
+  }
   return absl::OkStatus();
 }
 
@@ -37,7 +71,9 @@ void FeatureMatcher::Track(const ImagePyramid& prev, const ImagePyramid& cur, co
   cv::calcOpticalFlowPyrLK(prev.levels, cur.levels, prev_points, *cur_points, fwd_ok, err, win, options_.levels, term);
 
   std::vector<cv::Point2f> back = prev_points;
-  cv::calcOpticalFlowPyrLK(cur.levels, prev.levels, *cur_points, back, bwd_ok, err, win, options_.levels, term,
+  // The backward pass starts at the feature's own position (OPTFLOW_USE_INITIAL_FLOW): it checks
+  // that the match leads back there, it does not search, so the full-resolution level suffices.
+  cv::calcOpticalFlowPyrLK(cur.levels, prev.levels, *cur_points, back, bwd_ok, err, win, /*maxLevel=*/0, term,
                            cv::OPTFLOW_USE_INITIAL_FLOW);
 
   const double max_fb2 = options_.max_forward_backward_px * options_.max_forward_backward_px;
@@ -47,6 +83,9 @@ void FeatureMatcher::Track(const ImagePyramid& prev, const ImagePyramid& cur, co
     const cv::Point2f d = back[i] - prev_points[i];
     const bool inside = p.x >= 0.f && p.y >= 0.f && p.x <= w - 1.f && p.y <= h - 1.f;
     (*ok)[i] = fwd_ok[i] && bwd_ok[i] && inside && (d.x * d.x + d.y * d.y) <= max_fb2;
+    if ((*ok)[i] && options_.min_zncc > -1.0) {
+      (*ok)[i] = Zncc(prev.levels[0], prev_points[i], cur.levels[0], p, options_.zncc_patch_px) >= options_.min_zncc;
+    }
   }
 }
 
