@@ -68,7 +68,7 @@ absl::Status ApplyEstimatorOptions(const v1::EstimatorOptions& in, PipelineOptio
 
 absl::Status ApplyPreprocessOptions(const v1::PreprocessOptions& in, FramePreprocessorOptions* out) {
   const std::string p = "open.options.preprocess";
-  if (in.has_undistort_frames()) return NotServed(p + ".undistort_frames", "whole-frame undistortion (RaR)");
+  if (in.has_undistort_frames()) out->undistort_frames = in.undistort_frames();
   if (in.equalize_histogram() && in.clahe()) return InvalidField(p + ".clahe", "choose equalize_histogram or clahe, not both");
   if (in.equalize_histogram()) out->equalizer.method = EqualizationMethod::kGlobal;
   if (in.clahe()) out->equalizer.method = EqualizationMethod::kClahe;

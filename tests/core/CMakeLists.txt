@@ -119,3 +119,15 @@ marrt_add_test(rectifier_test
   SRCS camera/rectifier_test.cc
   DEPS marrt_core_camera opencv_imgcodecs
   LABELS unit TIMEOUT 30)
+
+# RaR per session: whole-frame undistortion in the Pre-processor, and tracking through a known
+# lens (rendered frames distorted with tests/synth/lens_distortion.h).
+marrt_add_test(frame_preprocessor_test
+  SRCS pipeline/frame_preprocessor_test.cc
+  DEPS marrt_core_pipeline marrt_synth opencv_calib3d
+  LABELS unit TIMEOUT 60)
+
+marrt_add_test(distorted_tracking_test
+  SRCS pipeline/distorted_tracking_test.cc
+  DEPS marrt_core_pipeline marrt_synth marrt_eval
+  LABELS unit TIMEOUT 300)

@@ -20,6 +20,7 @@
 
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/service/marrt_service.h"
+#include "tests/synth/lens_distortion.h"
 #include "tests/synth/synthetic_sequence.h"
 
 namespace marrt {
@@ -248,12 +249,35 @@ TEST_F(ServiceTest, FieldsNotServedAreRefusedAsUnimplemented) {
   st = OpenOnly(open);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
   EXPECT_THAT(st.error_message(), HasSubstr("open.options.estimator.sampler"));
+}
 
-  open = Open(f.camera());
+// RaR per session: frames of a distorted camera are undistorted whole before tracking.
+TEST_F(ServiceTest, UndistortFramesTracksADistortedCamera) {
+  synth::SynthOptions so;
+  so.frames = 24;
+  so.width = 400;  // rendered larger than the lens' 320x240 view so it covers every pixel
+  so.height = 300;
+  auto seq = synth::RenderDistortedSequence(so, 320, 240);
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  v1::TrackRequest open = Open(seq->camera);
+  for (double d : seq->camera.distortion) open.mutable_open()->mutable_camera()->add_distortion(d);
   open.mutable_open()->mutable_options()->mutable_preprocess()->set_undistort_frames(true);
-  st = OpenOnly(open);
-  EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_THAT(st.error_message(), HasSubstr("open.options.preprocess.undistort_frames"));
+  std::vector<v1::TrackRequest> frames;
+  for (size_t i = 0; i < seq->gray.size(); ++i) frames.push_back(RawFrame(seq->gray[i], seq->timestamps_s[i]));
+  grpc::Status status;
+  const auto r = RunLockstep(open, frames, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(r.size(), frames.size());
+  int with_pose = 0;
+  for (size_t i = 0; i < r.size(); ++i) {
+    EXPECT_FALSE(r[i].has_error()) << "frame " << i << ": " << r[i].error().message();
+    EXPECT_NE(r[i].state(), v1::TRACKING_STATE_REJECTED);
+    with_pose += r[i].has_pose();
+    int rar = 0;
+    for (const auto& t : r[i].timings()) rar += t.stage() == "rar";
+    EXPECT_EQ(rar, 1) << "frame " << i << " has no `rar` stage timing";
+  }
+  EXPECT_GE(with_pose, static_cast<int>(r.size()) - 8);
 }
 
 TEST_F(ServiceTest, EverySchemeAndSamplerTracks) {

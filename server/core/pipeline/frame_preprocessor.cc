@@ -12,12 +12,23 @@ absl::Status FramePreprocessorOptions::Check() const {
   return absl::OkStatus();
 }
 
-absl::StatusOr<FramePreprocessor> FramePreprocessor::Create(const FramePreprocessorOptions& options) {
+absl::StatusOr<FramePreprocessor> FramePreprocessor::Create(const FramePreprocessorOptions& options,
+                                                            const CameraIntrinsics& camera) {
   MARRT_RETURN_IF_ERROR(options.Check());
-  return FramePreprocessor(options);
+  MARRT_RETURN_IF_ERROR(camera.Check());
+  std::optional<FrameRectifier> rectifier;
+  // The maps are built here, once per session; Process() only remaps.
+  if (options.undistort_frames && camera.HasDistortion()) {
+    MARRT_ASSIGN_OR_RETURN(rectifier, FrameRectifier::Create(camera));
+  }
+  return FramePreprocessor(options, camera, std::move(rectifier));
 }
 
-FramePreprocessor::FramePreprocessor(const FramePreprocessorOptions& options) : options_(options) {
+FramePreprocessor::FramePreprocessor(const FramePreprocessorOptions& options, const CameraIntrinsics& camera,
+                                     std::optional<FrameRectifier> rectifier)
+    : options_(options),
+      output_camera_(rectifier ? rectifier->rectified_intrinsics() : camera),
+      rectifier_(std::move(rectifier)) {
   if (options_.equalizer.method != EqualizationMethod::kNone) equalizer_.emplace(options_.equalizer);
   if (options_.decimate) {
     decimator_.emplace(options_.decimator);
@@ -39,6 +50,11 @@ absl::StatusOr<PreprocessedFrame> FramePreprocessor::Process(const cv::Mat& gray
     ScopedStageTimer t(timings, "videin");
     MARRT_ASSIGN_OR_RETURN(DeinterlaceResult d, Deinterlace(out.gray, options_.deinterlacer));
     out.gray = std::move(d.image);
+  }
+  // After ViDein (fields are rows of the distorted frame), before everything that looks at pixels.
+  if (rectifier_) {
+    ScopedStageTimer t(timings, "rar");
+    MARRT_ASSIGN_OR_RETURN(out.gray, rectifier_->Undistort(out.gray));
   }
   if (equalizer_) {
     ScopedStageTimer t(timings, "hequal");

@@ -1,7 +1,9 @@
 // The Pre-processor stage of a session (thesis 4.2, composed): deinterlacing of interlaced frames
-// (ViDein), histogram equalisation (HEqual), and the keep-or-drop decision (FraDe: sharpness
-// from ShaCal, motion from DiEst, cuts from ShoBouD). Each part is switched on per session; each
-// is timed per frame. Complexity: O(w·h) per enabled part.
+// (ViDein), whole-frame undistortion (RaR, thesis 4.1.3, with camera/frame_rectifier.h: maps
+// built once per session), histogram equalisation (HEqual), and the keep-or-drop decision (FraDe:
+// sharpness from ShaCal, motion from DiEst, cuts from ShoBouD). Each part is switched on per
+// session; each is timed per frame (stages videin, rar, hequal, frade / shobou).
+// Complexity: O(w·h) per enabled part.
 #pragma once
 
 #include <optional>
@@ -10,6 +12,8 @@
 #include <opencv2/core.hpp>
 
 #include "absl/status/statusor.h"
+#include "server/core/camera/camera_intrinsics.h"
+#include "server/core/camera/frame_rectifier.h"
 #include "server/core/preprocess/deinterlacer.h"
 #include "server/core/preprocess/frame_decimator.h"
 #include "server/core/preprocess/histogram_equalizer.h"
@@ -19,6 +23,11 @@
 namespace marrt {
 
 struct FramePreprocessorOptions {
+  // RaR, whole-frame form: undistort every frame before the later stages, so tracking runs on
+  // pinhole images (output_camera() has no distortion). Off: the frames keep their distortion
+  // and the tracker undistorts only its feature points (O(n) instead of O(w·h)). A camera
+  // without distortion has nothing to undo: no stage runs.
+  bool undistort_frames = false;
   // Applied to frames flagged interlaced.
   DeinterlacerOptions deinterlacer;
   // kNone, kGlobal or kClahe.
@@ -47,17 +56,27 @@ struct PreprocessedFrame {
 
 class FramePreprocessor {
  public:
-  static absl::StatusOr<FramePreprocessor> Create(const FramePreprocessorOptions& options);
+  // `camera`: the session's camera, whose frames Process() receives.
+  static absl::StatusOr<FramePreprocessor> Create(const FramePreprocessorOptions& options,
+                                                  const CameraIntrinsics& camera);
 
-  // `gray`: CV_8UC1. Adds the stages it runs to `timings` (videin, hequal, frade / shobou).
+  // `gray`: CV_8UC1 of the camera's size. Adds the stages it runs to `timings` (videin, rar,
+  // hequal, frade / shobou).
   absl::StatusOr<PreprocessedFrame> Process(const cv::Mat& gray, bool interlaced, StageTimings* timings);
+
+  // The camera of the frames Process() returns: the session's camera, or its pinhole
+  // (zero-distortion, same K) version when the frames are undistorted whole.
+  const CameraIntrinsics& output_camera() const { return output_camera_; }
 
   void Reset();
 
  private:
-  explicit FramePreprocessor(const FramePreprocessorOptions& options);
+  FramePreprocessor(const FramePreprocessorOptions& options, const CameraIntrinsics& camera,
+                    std::optional<FrameRectifier> rectifier);
 
   FramePreprocessorOptions options_;
+  CameraIntrinsics output_camera_;
+  std::optional<FrameRectifier> rectifier_;  // set when undistorting a distorted camera's frames
   std::optional<HistogramEqualizer> equalizer_;
   std::optional<FrameDecimator> decimator_;
   std::optional<ShotBoundaryDetector> shot_detector_;

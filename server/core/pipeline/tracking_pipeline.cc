@@ -43,8 +43,10 @@ absl::StatusOr<std::unique_ptr<TrackingPipeline>> TrackingPipeline::Create(const
                                                                            const PipelineOptions& options) {
   MARRT_RETURN_IF_ERROR(intrinsics.Check());
   MARRT_RETURN_IF_ERROR(options.Check());
-  MARRT_ASSIGN_OR_RETURN(FramePreprocessor preprocessor, FramePreprocessor::Create(options.preprocess));
-  return std::unique_ptr<TrackingPipeline>(new TrackingPipeline(intrinsics, options, std::move(preprocessor)));
+  MARRT_ASSIGN_OR_RETURN(FramePreprocessor preprocessor, FramePreprocessor::Create(options.preprocess, intrinsics));
+  // The tracker sees the pre-processed frames' camera: pinhole when they were undistorted whole.
+  const CameraIntrinsics tracking_camera = preprocessor.output_camera();
+  return std::unique_ptr<TrackingPipeline>(new TrackingPipeline(tracking_camera, options, std::move(preprocessor)));
 }
 
 TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const PipelineOptions& options,

@@ -1,0 +1,193 @@
+// The session's Pre-processor (server/core/pipeline/frame_preprocessor.h), RaR part: with
+// undistort_frames a distorted frame comes out as cv::undistort makes it (maps built once per
+// session), the tracker is handed the pinhole camera, the stage is timed as `rar`, and it runs
+// after ViDein and before HEqual. Without it, or for a camera without distortion, frames pass
+// untouched. The distorted input is a rendered frame seen through a known barrel lens
+// (tests/synth/lens_distortion.h), so the undistorted frame can also be checked against the
+// pinhole rendering itself.
+#include "server/core/pipeline/frame_preprocessor.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "server/core/util/field_error.h"
+#include "tests/synth/lens_distortion.h"
+#include "tests/synth/synthetic_sequence.h"
+
+namespace marrt {
+namespace {
+
+std::vector<std::string> StageNames(const StageTimings& timings) {
+  std::vector<std::string> names;
+  for (const StageTiming& t : timings.entries()) names.push_back(t.stage);
+  return names;
+}
+
+double MeanAbsDiff(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat diff;
+  cv::absdiff(a, b, diff);
+  return cv::mean(diff)[0];
+}
+
+// One rendered 400x300 pinhole frame, and the same view through a 320x240 barrel lens.
+struct LensPair {
+  CameraIntrinsics lens;
+  cv::Mat pinhole_gray;    // 400x300, the renderer's camera
+  cv::Mat distorted_gray;  // 320x240, `lens`
+  cv::Rect lens_in_pinhole;  // where the lens camera's pinhole view lies in pinhole_gray (same f)
+};
+
+const LensPair& Pair() {
+  static const LensPair* pair = [] {
+    auto* p = new LensPair();
+    synth::SynthOptions so;
+    so.scenario = "handheld";
+    so.frames = 10;
+    so.width = 400;
+    so.height = 300;
+    auto seq = synth::SyntheticSequence::Create(so);
+    EXPECT_TRUE(seq.ok()) << seq.status();
+    if (!seq.ok()) return p;
+    auto frame = (*seq)->Render(3);
+    EXPECT_TRUE(frame.ok()) << frame.status();
+    if (!frame.ok()) return p;
+    p->lens = synth::BarrelLensCamera((*seq)->intrinsics(), 320, 240);
+    auto lens = synth::LensDistorter::Create((*seq)->intrinsics(), p->lens);
+    EXPECT_TRUE(lens.ok()) << lens.status();
+    if (!lens.ok()) return p;
+    cv::cvtColor(frame->image, p->pinhole_gray, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(lens->Apply(frame->image), p->distorted_gray, cv::COLOR_BGR2GRAY);
+    const int dx = static_cast<int>((*seq)->intrinsics().cx - p->lens.cx);
+    const int dy = static_cast<int>((*seq)->intrinsics().cy - p->lens.cy);
+    p->lens_in_pinhole = cv::Rect(dx, dy, 320, 240);
+    return p;
+  }();
+  return *pair;
+}
+
+// The lens camera's pinhole view cut from the rendering, shifted by (dx, dy) pixels (bilinear).
+cv::Mat PinholeView(const LensPair& p, double dx, double dy) {
+  const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, -(p.lens_in_pinhole.x + dx), 0, 1, -(p.lens_in_pinhole.y + dy));
+  cv::Mat view;
+  cv::warpAffine(p.pinhole_gray, view, shift, p.lens_in_pinhole.size(), cv::INTER_LINEAR);
+  return view;
+}
+
+FramePreprocessorOptions Undistorting() {
+  FramePreprocessorOptions options;
+  options.undistort_frames = true;
+  return options;
+}
+
+TEST(FramePreprocessor, UndistortedFrameEqualsCvUndistort) {
+  const LensPair& p = Pair();
+  ASSERT_FALSE(p.distorted_gray.empty());
+  auto pre = FramePreprocessor::Create(Undistorting(), p.lens);
+  ASSERT_TRUE(pre.ok()) << pre.status();
+  // The tracker gets the undistorted frames' camera: the same K, no distortion.
+  EXPECT_FALSE(pre->output_camera().HasDistortion());
+  EXPECT_EQ(pre->output_camera().fx, p.lens.fx);
+  EXPECT_EQ(pre->output_camera().cx, p.lens.cx);
+  EXPECT_EQ(pre->output_camera().width, p.lens.width);
+
+  cv::Mat reference;
+  cv::undistort(p.distorted_gray, reference, cv::Mat(p.lens.CvK()), p.lens.CvDistortion());
+  for (int round = 0; round < 2; ++round) {  // the maps are reused frame after frame
+    StageTimings timings;
+    auto out = pre->Process(p.distorted_gray, /*interlaced=*/false, &timings);
+    ASSERT_TRUE(out.ok()) << out.status();
+    ASSERT_EQ(out->gray.size(), p.distorted_gray.size());
+    ASSERT_EQ(out->gray.type(), CV_8UC1);
+    // Fixed-point maps interpolate with 1/32-pixel weights: a grey level or two apart at most.
+    const double vs_opencv = MeanAbsDiff(out->gray, reference);
+    EXPECT_LE(vs_opencv, 0.5);
+    double max_diff = 0.0;
+    cv::Mat diff;
+    cv::absdiff(out->gray, reference, diff);
+    cv::minMaxLoc(diff, nullptr, &max_diff);
+    EXPECT_LE(max_diff, 2.0);
+    EXPECT_EQ(StageNames(timings), std::vector<std::string>{"rar"});
+
+    // The round trip lands on the pinhole rendering: far closer than the distorted frame is (what
+    // is left is the blur of two bilinear resamplings of a fine texture), and aligned with it —
+    // the pinhole view shifted by half a pixel either way matches worse.
+    const cv::Rect inner(8, 8, 320 - 16, 240 - 16);
+    const cv::Mat pinhole_view = PinholeView(p, 0.0, 0.0);
+    const double undistorted_vs_truth = MeanAbsDiff(out->gray(inner), pinhole_view(inner));
+    const double distorted_vs_truth = MeanAbsDiff(p.distorted_gray(inner), pinhole_view(inner));
+    EXPECT_LT(undistorted_vs_truth, 0.35 * distorted_vs_truth);
+    for (const cv::Point2d shift : {cv::Point2d(0.5, 0), cv::Point2d(-0.5, 0), cv::Point2d(0, 0.5), cv::Point2d(0, -0.5)}) {
+      EXPECT_LT(undistorted_vs_truth, MeanAbsDiff(out->gray(inner), PinholeView(p, shift.x, shift.y)(inner)))
+          << "the undistorted frame is closer to the pinhole view shifted by " << shift;
+    }
+    if (round == 0) {
+      std::cout << "mean |ours - cv::undistort| " << vs_opencv << " (max " << max_diff << "), |undistorted - pinhole| "
+                << undistorted_vs_truth << ", |distorted - pinhole| " << distorted_vs_truth << " grey levels\n";
+    }
+  }
+}
+
+TEST(FramePreprocessor, WithoutUndistortFramesTheFrameKeepsItsDistortion) {
+  const LensPair& p = Pair();
+  ASSERT_FALSE(p.distorted_gray.empty());
+  auto pre = FramePreprocessor::Create(FramePreprocessorOptions(), p.lens);
+  ASSERT_TRUE(pre.ok()) << pre.status();
+  EXPECT_EQ(pre->output_camera().distortion, p.lens.distortion);
+  StageTimings timings;
+  auto out = pre->Process(p.distorted_gray, false, &timings);
+  ASSERT_TRUE(out.ok());
+  EXPECT_EQ(cv::norm(out->gray, p.distorted_gray, cv::NORM_INF), 0.0);
+  EXPECT_TRUE(timings.entries().empty());
+}
+
+TEST(FramePreprocessor, PinholeCameraHasNothingToUndistort) {
+  const LensPair& p = Pair();
+  ASSERT_FALSE(p.distorted_gray.empty());
+  CameraIntrinsics pinhole = p.lens;
+  pinhole.distortion = {0.0, 0.0, 0.0, 0.0};
+  auto pre = FramePreprocessor::Create(Undistorting(), pinhole);
+  ASSERT_TRUE(pre.ok()) << pre.status();
+  StageTimings timings;
+  auto out = pre->Process(p.distorted_gray, false, &timings);
+  ASSERT_TRUE(out.ok());
+  EXPECT_EQ(cv::norm(out->gray, p.distorted_gray, cv::NORM_INF), 0.0);
+  EXPECT_TRUE(timings.entries().empty());
+}
+
+TEST(FramePreprocessor, UndistortionRunsAfterDeinterlacingAndBeforeEqualisation) {
+  const LensPair& p = Pair();
+  ASSERT_FALSE(p.distorted_gray.empty());
+  FramePreprocessorOptions options = Undistorting();
+  options.equalizer.method = EqualizationMethod::kGlobal;
+  auto pre = FramePreprocessor::Create(options, p.lens);
+  ASSERT_TRUE(pre.ok()) << pre.status();
+  StageTimings timings;
+  ASSERT_TRUE(pre->Process(p.distorted_gray, /*interlaced=*/true, &timings).ok());
+  EXPECT_EQ(StageNames(timings), (std::vector<std::string>{"videin", "rar", "hequal"}));
+}
+
+TEST(FramePreprocessor, BadCameraAndWrongFrameSizeAreNamed) {
+  CameraIntrinsics bad = Pair().lens;
+  bad.distortion = {-0.2, std::nan(""), 0.0, 0.0};
+  auto refused = FramePreprocessor::Create(Undistorting(), bad);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(ErrorField(refused.status()), "camera.distortion[1]");
+
+  auto pre = FramePreprocessor::Create(Undistorting(), Pair().lens);
+  ASSERT_TRUE(pre.ok()) << pre.status();
+  StageTimings timings;
+  auto out = pre->Process(cv::Mat(120, 160, CV_8UC1, cv::Scalar(7)), false, &timings);
+  ASSERT_FALSE(out.ok());
+  EXPECT_EQ(ErrorField(out.status()), "image");
+  EXPECT_NE(std::string(out.status().message()).find("160x120"), std::string::npos) << out.status();
+}
+
+}  // namespace
+}  // namespace marrt
