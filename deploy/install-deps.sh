@@ -15,7 +15,9 @@ build_pkgs=(
   libopencv-dev libeigen3-dev libceres-dev libopengv-dev libgoogle-glog-dev libgflags-dev
   # headless rendering (Mesa surfaceless EGL + OpenGL ES)
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libgbm1
-  # ingest
+  # ingest (server Ingest and marrt-client --source URI). plugins-base: uridecodebin, videotestsrc,
+  # videoconvert; plugins-good: v4l2src, rtspsrc, souphttpsrc for http(s):// (libsoup comes with
+  # it as a hard dependency), jpegenc/jpegdec, avimux/avidemux used by the tests
   libgstreamer1.0-dev libgstreamer-plugins-base1.0-dev libgstrtspserver-1.0-dev
   gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-tools
   libturbojpeg0-dev libpng-dev

@@ -77,7 +77,8 @@ marrt_add_library(marrt_core_preprocess_modules
 
 # FraGra (thesis 4.2.1): GStreamer sources the server opens itself (v4l2src, rtspsrc,
 # uridecodebin, videotestsrc, a raw pipeline), with live-source settings and reconnects.
-pkg_check_modules(GST REQUIRED IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-video-1.0)
+# gio-2.0: only to name the cause of an http(s) source's failed connection (gst_source.cc).
+pkg_check_modules(GST REQUIRED IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-video-1.0 gio-2.0)
 marrt_add_library(marrt_ingest_gst
   SRCS ingest/source_uri.cc ingest/gst_runtime.cc ingest/gst_source.cc
   DEPS marrt_ingest PkgConfig::GST opencv_core opencv_imgproc absl::strings absl::synchronization glog::glog)

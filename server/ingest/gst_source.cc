@@ -1,5 +1,6 @@
 #include "server/ingest/gst_source.h"
 
+#include <gio/gio.h>
 #include <gst/app/gstappsink.h>
 #include <gst/gst.h>
 #include <gst/video/video.h>
@@ -78,6 +79,38 @@ absl::Status StatusOfErrorMessage(GstMessage* message) {
   g_error_free(error);
   g_free(debug);
   return status;
+}
+
+// Whether an ERROR message is GStreamer's generic "Internal data stream error" (a source whose
+// create() failed without posting its own error).
+bool IsGenericFlowError(GstMessage* message) {
+  GError* error = nullptr;
+  gst_message_parse_error(message, &error, nullptr);
+  const bool generic = error->domain == GST_STREAM_ERROR && error->code == GST_STREAM_ERROR_FAILED;
+  g_error_free(error);
+  return generic;
+}
+
+// souphttpsrc (GStreamer 1.22 with libsoup 3) reports a request that never got a response — a
+// refused connection, an unknown host — only as the generic stream error; the transport error
+// stays in its debug log. Connecting once more with GIO (what libsoup connects with; TCP only,
+// bounded) names the cause. When that connection works, the original error stands.
+absl::Status ExplainHttpFailure(const SourceUri& uri, const absl::Status& generic) {
+  GSocketClient* client = g_socket_client_new();
+  g_socket_client_set_timeout(client, 5);
+  const guint16 default_port = absl::StartsWith(uri.location, "https://") ? 443 : 80;
+  GError* error = nullptr;
+  GSocketConnection* connection =
+      g_socket_client_connect_to_uri(client, uri.location.c_str(), default_port, nullptr, &error);
+  absl::Status explained = generic;
+  if (connection == nullptr && error != nullptr) {
+    explained = absl::UnavailableError(
+        absl::StrCat("the HTTP server cannot be reached: ", error->message, " (GStreamer says: ", generic.message(), ")"));
+  }
+  if (error != nullptr) g_error_free(error);
+  if (connection != nullptr) g_object_unref(connection);
+  g_object_unref(client);
+  return explained;
 }
 
 // Frames larger than the limits are refused on their caps, before videoconvert touches a pixel.
@@ -326,6 +359,7 @@ struct GstFrameSource::Impl {
     if (error = guard.error(); !error.ok()) return Poll::kFatal;
     while (GstMessage* message = gst_bus_pop_filtered(pipeline->bus, GST_MESSAGE_ERROR)) {
       error = StatusOfErrorMessage(message);
+      if (uri.kind == SourceKind::kHttp && IsGenericFlowError(message)) error = ExplainHttpFailure(uri, error);
       gst_message_unref(message);
       return Poll::kRecoverable;
     }

@@ -65,7 +65,8 @@ class GstFrameSource {
  public:
   // Parses the URI, builds and starts the pipeline and waits for the first frame (or the end of
   // an empty file), up to first_frame_timeout_s. A source that cannot open is an error naming the
-  // URI and GStreamer's message; no reconnect is tried before the first frame.
+  // URI and GStreamer's message (for an http(s) server that cannot be reached, the connection
+  // error, which souphttpsrc does not report itself); no reconnect is tried before the first frame.
   static absl::StatusOr<std::unique_ptr<GstFrameSource>> Open(const std::string& uri, const SourceOptions& options);
 
   ~GstFrameSource();

@@ -1,3 +1,8 @@
+# Test support for the GStreamer source tests: the test clip and a bounded HTTP/1.1 server.
+marrt_add_library(marrt_ingest_testing
+  SRCS gst_test_media.cc loopback_http_server.cc
+  DEPS marrt_ingest_gst absl::strings absl::status absl::statusor absl::synchronization Threads::Threads)
+
 marrt_add_test(image_decoder_test
   SRCS image_decoder_test.cc
   DEPS marrt_ingest
@@ -6,5 +11,11 @@ marrt_add_test(image_decoder_test
 pkg_check_modules(GST_RTSP_SERVER REQUIRED IMPORTED_TARGET gstreamer-rtsp-server-1.0)
 marrt_add_test(gst_source_test
   SRCS gst_source_test.cc source_uri_test.cc
-  DEPS marrt_ingest_gst PkgConfig::GST_RTSP_SERVER
+  DEPS marrt_ingest_gst marrt_ingest_testing PkgConfig::GST_RTSP_SERVER
+  LABELS unit TIMEOUT 120)
+
+# http:// sources (souphttpsrc, gstreamer1.0-plugins-good) against the loopback HTTP server.
+marrt_add_test(http_source_test
+  SRCS http_source_test.cc
+  DEPS marrt_ingest_gst marrt_ingest_testing
   LABELS unit TIMEOUT 120)

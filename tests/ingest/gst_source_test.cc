@@ -19,6 +19,7 @@
 #include "absl/strings/str_cat.h"
 #include "server/core/util/field_error.h"
 #include "server/ingest/gst_runtime.h"
+#include "tests/ingest/gst_test_media.h"
 
 namespace marrt {
 namespace {
@@ -26,6 +27,7 @@ namespace {
 using ::testing::AnyOf;
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
+using testing::MakeTempDir;
 
 double SecondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
@@ -33,40 +35,6 @@ class GstSourceTest : public ::testing::Test {
  protected:
   void SetUp() override { ASSERT_TRUE(EnsureGstreamerInitialized().ok()); }
 };
-
-// Runs a pipeline to its end (bounded); the error message, or "" when it reached EOS.
-std::string RunToEos(const std::string& description, double timeout_s) {
-  GError* error = nullptr;
-  GstElement* pipeline = gst_parse_launch(description.c_str(), &error);
-  if (error != nullptr) {
-    std::string message = error->message;
-    g_error_free(error);
-    if (pipeline != nullptr) gst_object_unref(pipeline);
-    return message;
-  }
-  gst_element_set_state(pipeline, GST_STATE_PLAYING);
-  GstBus* bus = gst_element_get_bus(pipeline);
-  GstMessage* message = gst_bus_timed_pop_filtered(bus, static_cast<GstClockTime>(timeout_s * GST_SECOND),
-                                                   static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
-  std::string result = message == nullptr ? "timed out" : "";
-  if (message != nullptr && GST_MESSAGE_TYPE(message) == GST_MESSAGE_ERROR) {
-    GError* e = nullptr;
-    gst_message_parse_error(message, &e, nullptr);
-    result = e->message;
-    g_error_free(e);
-  }
-  if (message != nullptr) gst_message_unref(message);
-  gst_object_unref(bus);
-  gst_element_set_state(pipeline, GST_STATE_NULL);
-  gst_object_unref(pipeline);
-  return result;
-}
-
-std::filesystem::path MakeTempDir() {
-  std::string pattern = (std::filesystem::temp_directory_path() / "marrt_gst_XXXXXX").string();
-  const char* dir = mkdtemp(pattern.data());
-  return dir != nullptr ? std::filesystem::path(dir) : std::filesystem::path();
-}
 
 // An RTSP server on 127.0.0.1 serving a live 320x240 MJPEG test pattern at /test, with its own
 // GMainContext on its own thread.
@@ -236,12 +204,7 @@ TEST_F(GstSourceTest, EncodedFileIsReadFrameByFrameThenEnds) {
   const std::filesystem::path dir = MakeTempDir();
   ASSERT_FALSE(dir.empty());
   const std::filesystem::path file = dir / "bars.avi";
-  ASSERT_EQ(RunToEos(absl::StrCat("videotestsrc num-buffers=30 pattern=smpte ! "
-                                  "video/x-raw,width=320,height=240,framerate=30/1 ! jpegenc quality=95 ! avimux ! "
-                                  "filesink location=",
-                                  file.string()),
-                     20.0),
-            "");
+  ASSERT_EQ(testing::EncodeTestClip(file, 30, 320, 240), "");
   SourceOptions options;
   options.target = DecodeTarget::kBgr;
   absl::StatusOr<std::unique_ptr<GstFrameSource>> source =
