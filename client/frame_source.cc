@@ -11,6 +11,9 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "server/core/util/timing.h"
+#include "server/ingest/gst_source.h"
+#include "server/ingest/source_uri.h"
 #include "tests/synth/synthetic_sequence.h"
 
 namespace marrt::client {
@@ -70,6 +73,44 @@ class VideoFileSource final : public FrameSource {
   int index_ = 0;
 };
 
+// A GStreamer source opened by the server's ingest library; BGR frames with their capture times
+// (see CapturedFrame::timestamp_s).
+class GstCaptureSource final : public FrameSource {
+ public:
+  GstCaptureSource(std::unique_ptr<GstFrameSource> source, double timeout_s)
+      : source_(std::move(source)), timeout_s_(timeout_s) {}
+
+  absl::StatusOr<std::optional<SourceFrame>> Next() override {
+    const Stopwatch waited;
+    while (true) {
+      // Short slices: a live source that is reconnecting answers DeadlineExceeded meanwhile.
+      const double left = timeout_s_ - waited.ElapsedSeconds();
+      absl::StatusOr<std::optional<CapturedFrame>> captured = source_->Next(std::clamp(left, 0.0, 0.5));
+      if (!captured.ok()) {
+        if (!absl::IsDeadlineExceeded(captured.status())) return captured.status();  // names the URI
+        if (waited.ElapsedSeconds() < timeout_s_) continue;
+        return absl::DeadlineExceededError(
+            absl::StrCat("--source ", source_->uri().uri, ": no frame within ", timeout_s_, " s"));
+      }
+      if (!captured->has_value()) return std::optional<SourceFrame>();
+      SourceFrame frame;
+      frame.index = static_cast<int>((*captured)->index);
+      frame.timestamp_s = (*captured)->timestamp_s;
+      frame.image = std::move((*captured)->image);
+      return std::optional<SourceFrame>(std::move(frame));
+    }
+  }
+  int size_hint() const override { return 0; }
+  bool live() const override { return source_->stats().live; }
+  std::string description() const override {
+    return absl::StrCat("GStreamer ", source_->uri().uri, live() ? " (live: newest frame wins)" : "");
+  }
+
+ private:
+  std::unique_ptr<GstFrameSource> source_;
+  double timeout_s_;
+};
+
 class SyntheticSource final : public FrameSource {
  public:
   SyntheticSource(std::string scenario, std::unique_ptr<synth::SyntheticSequence> sequence)
@@ -111,6 +152,7 @@ class LimitedSource final : public FrameSource {
     const int n = inner_->size_hint();
     return n > 0 ? std::min(n, max_) : max_;
   }
+  bool live() const override { return inner_->live(); }
   std::string description() const override { return absl::StrCat(inner_->description(), ", first ", max_); }
   std::optional<CameraIntrinsics> intrinsics() const override { return inner_->intrinsics(); }
   std::optional<Trajectory> ground_truth() const override {
@@ -126,6 +168,18 @@ class LimitedSource final : public FrameSource {
 };
 
 absl::StatusOr<std::unique_ptr<FrameSource>> OpenUnlimited(const std::string& spec, const SourceOptions& options) {
+  if (HasSourceUriScheme(spec)) {
+    if (!(options.capture_timeout_s > 0.0 && options.capture_timeout_s <= 3600.0)) {
+      return absl::InvalidArgumentError("capture timeout must lie in (0, 3600] s");
+    }
+    marrt::SourceOptions capture;
+    capture.target = DecodeTarget::kBgr;
+    capture.first_frame_timeout_s = options.capture_timeout_s;
+    // Errors name the URI ("source 'v4l2:///dev/video9': ...").
+    absl::StatusOr<std::unique_ptr<GstFrameSource>> source = GstFrameSource::Open(spec, capture);
+    if (!source.ok()) return source.status();
+    return std::unique_ptr<FrameSource>(new GstCaptureSource(std::move(*source), options.capture_timeout_s));
+  }
   if (absl::StartsWith(spec, "synthetic:")) {
     synth::SynthOptions so;
     so.scenario = spec.substr(std::string("synthetic:").size());
@@ -159,8 +213,10 @@ absl::StatusOr<std::unique_ptr<FrameSource>> OpenUnlimited(const std::string& sp
     if (!capture->isOpened()) return absl::InvalidArgumentError(absl::StrCat("--source ", spec, ": cannot open as a video"));
     return std::unique_ptr<FrameSource>(new VideoFileSource(spec, std::move(capture)));
   }
-  return absl::NotFoundError(
-      absl::StrCat("--source ", spec, ": no such folder or file (or use synthetic:orbit|handheld|forward|rotation)"));
+  return absl::NotFoundError(absl::StrCat(
+      "--source ", spec,
+      ": no such folder or file (or use synthetic:orbit|handheld|forward|rotation, or a source URI: v4l2:///dev/videoN, "
+      "rtsp://..., file:///..., http(s)://..., testsrc:[k=v,...], gst:PIPELINE)"));
 }
 
 }  // namespace

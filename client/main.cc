@@ -1,6 +1,7 @@
-// marrt-client: the thin client. Captures frames (image folder, video file, or the built-in
-// synthetic scene), streams them to marrt-server over Track, prints progress, and saves what
-// comes back (see client/run_recorder.h for the files).
+// marrt-client: the thin client. Captures frames (image folder, video file, the built-in
+// synthetic scene, or a GStreamer source URI: camera, RTSP, file, HTTP, test pattern, pipeline),
+// streams them to marrt-server over Track, prints progress, and saves what comes back (see
+// client/run_recorder.h for the files).
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -27,7 +28,11 @@
 
 ABSL_FLAG(std::string, server, "127.0.0.1:50051", "marrt-server address HOST:PORT");
 ABSL_FLAG(std::string, source, "synthetic:orbit",
-          "a folder of images (sorted by name), a video file, or synthetic:orbit|handheld|forward|rotation");
+          "a folder of images (sorted by name), a video file, synthetic:orbit|handheld|forward|rotation, or a "
+          "GStreamer source URI captured here: v4l2:///dev/videoN, rtsp://..., file:///..., http(s)://..., "
+          "testsrc:[width=..,height=..,fps=..,pattern=..,num-buffers=..,live=..], gst:PIPELINE");
+ABSL_FLAG(double, capture_timeout, 10.0,
+          "GStreamer --source: seconds to wait for a frame (the first included) before giving up");
 ABSL_FLAG(std::string, calibration, "", "OpenCV YAML with camera_matrix and distortion_coefficients");
 ABSL_FLAG(std::string, intrinsics, "", "fx,fy,cx,cy (no distortion), instead of --calibration");
 ABSL_FLAG(double, fps, 30.0, "pacing, and timestamps index/fps for sources without times");
@@ -43,6 +48,8 @@ ABSL_FLAG(int, max_frames, 0, "stop after this many frames (0: all)");
 ABSL_FLAG(std::string, session, "", "session id to create (empty: the server picks one)");
 ABSL_FLAG(std::string, camera_id, "cam0", "this camera's id in the session");
 ABSL_FLAG(bool, features, false, "ask for the tracked 2-D features in every response");
+ABSL_FLAG(bool, undistort_frames, false,
+          "ask the server to undistort whole frames before tracking (RaR; needs a calibration with distortion)");
 ABSL_FLAG(bool, quiet, false, "no progress line");
 ABSL_FLAG(double, connect_timeout, 10.0, "seconds to wait for the server");
 ABSL_FLAG(std::string, board, "9x6", "calibrate: board size — inner corners (chessboard) or squares (ChArUco), CxR");
@@ -101,6 +108,7 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
   options.session_id = absl::GetFlag(FLAGS_session);
   options.camera_id = absl::GetFlag(FLAGS_camera_id);
   options.send_features = absl::GetFlag(FLAGS_features);
+  options.undistort_frames = absl::GetFlag(FLAGS_undistort_frames);
   options.connect_timeout_s = absl::GetFlag(FLAGS_connect_timeout);
   if (absl::Status st = options.Check(); !st.ok()) return st;
   return options;
@@ -188,6 +196,7 @@ int main(int argc, char** argv) {
       "marrt-client: stream a camera to marrt-server and save the poses.\n"
       "  marrt-client --server 127.0.0.1:50051 --source synthetic:orbit --out out/run\n"
       "  marrt-client --source DIR|VIDEO --calibration cam.yaml --out out/run\n"
+      "  marrt-client --source v4l2:///dev/video0 --calibration cam.yaml --max-frames 300 --out out/cam\n"
       "  marrt-client calibrate --source DIR|VIDEO --board 9x6 --square 0.025 --out cam.yaml");
   marrt::DashedFlags flags(argc, argv);
   const std::vector<char*> positional = absl::ParseCommandLine(flags.argc(), flags.argv());
@@ -214,6 +223,7 @@ int main(int argc, char** argv) {
   source_options.noise_sigma = absl::GetFlag(FLAGS_noise);
   source_options.fps = absl::GetFlag(FLAGS_fps);
   source_options.max_frames = absl::GetFlag(FLAGS_max_frames);
+  source_options.capture_timeout_s = absl::GetFlag(FLAGS_capture_timeout);
 
   if (!absl::GetFlag(FLAGS_ingest).empty()) return RunIngest(source_options.width, source_options.height);
 
@@ -254,7 +264,7 @@ int main(int argc, char** argv) {
   auto channel = marrt::client::ConnectToServer(absl::GetFlag(FLAGS_server), options->connect_timeout_s);
   if (!channel.ok()) return Fail(channel.status());
 
-  // Replays the frame read for the size, then the rest.
+  // Replays the frame read for the size, then the rest (live or not, as the source is).
   class Replay final : public marrt::client::FrameSource {
    public:
     Replay(std::optional<marrt::client::SourceFrame> first, marrt::client::FrameSource* rest)
@@ -264,6 +274,7 @@ int main(int argc, char** argv) {
       return rest_->Next();
     }
     int size_hint() const override { return rest_->size_hint(); }
+    bool live() const override { return rest_->live(); }
     std::string description() const override { return rest_->description(); }
 
    private:

@@ -67,6 +67,7 @@ v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIn
   model->set_cy(camera.cy);
   for (double d : camera.distortion) model->add_distortion(d);
   open->mutable_outputs()->set_features(options.send_features);
+  if (options.undistort_frames) open->mutable_options()->mutable_preprocess()->set_undistort_frames(true);
   return result;
 }
 
@@ -91,7 +92,22 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
     *open.mutable_open() = SessionOpenFor(options_, camera);
     if (!stream->Write(open)) return;
     const auto t0 = std::chrono::steady_clock::now();
+    // Waits for frame `sent`'s turn (the previous answer, or its slot at fps); false when the
+    // server ended the stream meanwhile.
+    auto wait_turn = [&](int sent) {
+      if (options_.max_rate) {
+        std::unique_lock<std::mutex> lock(mu);
+        answered_cv.wait(lock, [&] { return answered >= sent || reader_done; });
+        return !reader_done;
+      }
+      std::this_thread::sleep_until(t0 + std::chrono::duration<double>(sent / options_.fps));
+      return true;
+    };
+    // A live source is read after the wait, so the frame sent is the newest one (latest frame
+    // wins); a finite source before it, so decoding or rendering overlaps the wait.
+    const bool live = source->live();
     for (int sent = 0;; ++sent) {
+      if (live && !wait_turn(sent)) break;
       absl::StatusOr<std::optional<SourceFrame>> next = source->Next();
       if (!next.ok()) {
         source_status = next.status();
@@ -99,13 +115,7 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
       }
       if (!next->has_value()) break;
       SourceFrame& frame = **next;
-      if (options_.max_rate) {
-        std::unique_lock<std::mutex> lock(mu);
-        answered_cv.wait(lock, [&] { return answered >= sent || reader_done; });
-        if (reader_done) break;
-      } else {
-        std::this_thread::sleep_until(t0 + std::chrono::duration<double>(sent / options_.fps));
-      }
+      if (!live && !wait_turn(sent)) break;
       v1::TrackRequest request;
       v1::Frame* out = request.mutable_frame();
       out->set_timestamp_s(frame.timestamp_s.value_or(frame.index / options_.fps));

@@ -1,6 +1,7 @@
 // Drives one Track stream: opens the session, sends the source's frames (paced at --fps, or as
 // fast as the server answers with --max-rate), and hands every response to a callback as it
-// arrives. Writing runs on its own thread; responses are read on the caller's.
+// arrives. Writing runs on its own thread; responses are read on the caller's. A live source is
+// read only when its frame is due, so the newest frame goes out (latest frame wins).
 #pragma once
 
 #include <functional>
@@ -25,6 +26,8 @@ struct TrackClientOptions {
   std::string session_id;
   std::string camera_id = "cam0";
   bool send_features = false;
+  // Ask the server to undistort whole frames (open.options.preprocess.undistort_frames).
+  bool undistort_frames = false;
   double connect_timeout_s = 10.0;
   absl::Status Check() const;
 };

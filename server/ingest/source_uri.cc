@@ -58,6 +58,13 @@ absl::Status ParseTestPattern(const std::string& uri, absl::string_view params, 
 
 }  // namespace
 
+bool HasSourceUriScheme(absl::string_view spec) {
+  for (absl::string_view scheme : {"v4l2:", "rtsp:", "file:", "http:", "https:", "testsrc:", "gst:"}) {
+    if (absl::StartsWith(spec, scheme)) return true;
+  }
+  return false;
+}
+
 absl::StatusOr<SourceUri> ParseSourceUri(const std::string& uri) {
   SourceUri out;
   out.uri = uri;

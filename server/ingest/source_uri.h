@@ -14,6 +14,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 
 namespace marrt {
 
@@ -38,6 +39,11 @@ struct SourceUri {
   // Known from the scheme; a gst: pipeline is marked finite here and re-classified at start.
   bool live = false;
 };
+
+// Whether `spec` starts with one of the schemes above (v4l2:, rtsp:, file:, http:, https:,
+// testsrc:, gst:), however malformed the rest: for callers that also take plain paths
+// (marrt-client --source) to tell a source URI from a file name. ParseSourceUri judges the rest.
+bool HasSourceUriScheme(absl::string_view spec);
 
 // Parses and validates `uri`; every error names the URI. A file: URI must name an existing
 // regular file (NotFound otherwise); a v4l2: URI must name a path under /dev.

@@ -1,6 +1,7 @@
 // End to end over real gRPC, as a user runs it: marrt-server as a process on a free loopback
 // port, marrt-client streaming a rendered orbit to it, the trajectory checked against the
-// renderer's ground truth, health SERVING while up and NOT_SERVING on SIGTERM, exit code 0.
+// renderer's ground truth, health SERVING while up and NOT_SERVING on SIGTERM, exit code 0;
+// marrt-client capturing a GStreamer source itself (--source testsrc:...) and streaming it.
 #include <signal.h>
 #include <stdlib.h>
 
@@ -198,6 +199,44 @@ TEST_F(EndToEnd, ImageFolderWithCalibrationStreamsAndBadIntrinsicsAreReported) {
   std::ifstream log(dir_ + "/client_bad.log");
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("cx"), std::string::npos) << text;
+  EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING);
+}
+
+// The client captures through GStreamer itself (the server's ingest library, linked into the
+// client) and streams the frames over Track: a live test pattern, every frame answered.
+TEST_F(EndToEnd, ClientCapturesAGStreamerSourceAndStreamsIt) {
+  const std::string out = dir_ + "/testsrc";
+  const auto code = RunClient({"--source", "testsrc:width=320,height=240,fps=30,pattern=ball", "--intrinsics",
+                               "277,277,160,120", "--max-frames", "20", "--max-rate", "--out", out},
+                              120.0, "client_testsrc.log");
+  ASSERT_TRUE(code.has_value()) << "marrt-client timed out";
+  ASSERT_EQ(*code, 0) << "marrt-client failed; see " << dir_ << "/client_testsrc.log";
+  std::ifstream frames(out + "/frames.jsonl");
+  int lines = 0;
+  double last_t = -1.0;
+  for (std::string line; std::getline(frames, line);) {
+    ++lines;
+    EXPECT_NE(line.find("\"state\""), std::string::npos) << line;
+    EXPECT_EQ(line.find("REJECTED"), std::string::npos) << line;
+    const size_t at = line.find("\"timestamp_s\":");
+    ASSERT_NE(at, std::string::npos) << line;
+    const double t = std::stod(line.substr(at + 14));
+    EXPECT_GT(t, last_t) << "capture times increase";
+    last_t = t;
+  }
+  EXPECT_EQ(lines, 20);
+  std::ifstream log(dir_ + "/client_testsrc.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("GStreamer testsrc:"), std::string::npos) << text;
+
+  // A source that cannot open: a clear error naming it, a non-zero exit, the server unharmed.
+  const auto bad = RunClient({"--source", "v4l2:///dev/video99", "--intrinsics", "277,277,160,120"}, 60.0,
+                             "client_bad_source.log");
+  ASSERT_TRUE(bad.has_value());
+  EXPECT_NE(*bad, 0);
+  std::ifstream bad_log(dir_ + "/client_bad_source.log");
+  const std::string bad_text((std::istreambuf_iterator<char>(bad_log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(bad_text.find("/dev/video99"), std::string::npos) << bad_text;
   EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING);
 }
 

@@ -37,6 +37,16 @@ TEST(SourceUriTest, SchemesMapToKindsAndLiveness) {
   EXPECT_EQ(ParseSourceUri("gst:videotestsrc")->location, "videotestsrc");
 }
 
+TEST(SourceUriTest, SchemesAreToldFromPlainPaths) {
+  for (const char* uri : {"v4l2:///dev/video0", "rtsp://h/p", "file:///a.mp4", "http://h/a", "https://h/a", "testsrc:",
+                          "gst:videotestsrc", "v4l2:/dev/video0"}) {
+    EXPECT_TRUE(HasSourceUriScheme(uri)) << uri;
+  }
+  for (const char* path : {"/data/clip.mp4", "clip.mp4", "images/", "synthetic:orbit", "webcam:0", ""}) {
+    EXPECT_FALSE(HasSourceUriScheme(path)) << path;
+  }
+}
+
 TEST(SourceUriTest, UnknownSchemeIsRejectedNamingTheUri) {
   absl::StatusOr<SourceUri> uri = ParseSourceUri("ftp://host/file.avi");
   ASSERT_FALSE(uri.ok());
