@@ -26,7 +26,7 @@ marrt_add_library(marrt_core_preprocess
   DEPS marrt_core_util opencv_core opencv_imgproc)
 
 marrt_add_library(marrt_core_track
-  SRCS core/track/feature_extractor.cc core/track/feature_matcher.cc
+  SRCS core/track/feature_extractor.cc core/track/feature_matcher.cc core/track/orb_describer.cc
   DEPS marrt_core_preprocess opencv_core opencv_imgproc opencv_video opencv_features2d)
 
 marrt_add_library(marrt_core_understand
@@ -49,7 +49,7 @@ marrt_add_library(marrt_core_understand
 
 marrt_add_library(marrt_core_pipeline
   SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc
-       core/pipeline/scale_calibrator.cc
+       core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/relocalizer.cc
   DEPS marrt_core_understand marrt_core_preprocess_modules)
 
 # Ingest: decoders for client-pushed frames (and, with the FraGra issue, GStreamer sources).

@@ -285,6 +285,7 @@ v1::TrackingState ToProto(TrackingState state) {
     case TrackingState::kTracking: return v1::TRACKING_STATE_TRACKING;
     case TrackingState::kLost: return v1::TRACKING_STATE_LOST;
     case TrackingState::kNewMap: return v1::TRACKING_STATE_NEW_MAP;
+    case TrackingState::kRelocalized: return v1::TRACKING_STATE_RELOCALIZED;
     case TrackingState::kDropped: return v1::TRACKING_STATE_DROPPED;
   }
   return v1::TRACKING_STATE_UNSPECIFIED;

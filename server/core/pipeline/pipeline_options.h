@@ -8,6 +8,7 @@
 
 #include "absl/status/status.h"
 #include "server/core/pipeline/frame_preprocessor.h"
+#include "server/core/pipeline/relocalizer.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
@@ -33,6 +34,9 @@ struct PipelineOptions {
   // A keyframe (new features) is made when fewer tracks than this fraction of max_features remain
   // with a map point.
   double keyframe_tracked_ratio = 0.6;
+  // Keyframes the map keeps (the newest), and how a lost tracker finds its way back to them.
+  int max_keyframes = 40;
+  RelocalizerOptions relocalizer;
   // SCal: the session's metric reference (none: the map keeps the first baseline as its unit),
   // tried on every frame with a pose until the frame shows it.
   std::optional<ScaleReference> scale_reference;

@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <unordered_set>
 
 #include "absl/strings/str_cat.h"
 #include "server/core/preprocess/disparity_estimator.h"
+#include "server/core/track/orb_describer.h"
 #include "server/core/understand/triangulation.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/status_macros.h"
@@ -37,6 +39,7 @@ const char* TrackingStateName(TrackingState state) {
     case TrackingState::kTracking: return "TRACKING";
     case TrackingState::kLost: return "LOST";
     case TrackingState::kNewMap: return "NEW_MAP";
+    case TrackingState::kRelocalized: return "RELOCALIZED";
     case TrackingState::kDropped: return "DROPPED";
   }
   return "UNKNOWN";
@@ -74,6 +77,7 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
         o.robust.seed = options.seed;
         return o;
       }()),
+      keyframe_map_(options.max_keyframes),
       pending_scale_(options.scale_reference),
       standing_scale_(options.scale_reference) {}
 
@@ -93,6 +97,7 @@ void TrackingPipeline::ResetMap() {
   prev_pyramid_ = ImagePyramid();
   tracks_.clear();
   points_world_.clear();
+  keyframe_map_.Clear();
   keyframes_ = 0;
   // A new map has a new unit: metric again only when its reference holds on it.
   scale_is_metric_ = false;
@@ -132,7 +137,9 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
   prev_pyramid_ = std::move(pyramid);
 
   if (!initialized_) {
-    if (!have_reference_) {
+    if (after_loss_ && TryRelocalize(gray, &report)) {
+      // Back in the map.
+    } else if (!have_reference_) {
       StartReference(gray, &report);
     } else {
       TryInitialize(gray, &report);
@@ -209,6 +216,7 @@ void TrackingPipeline::RescaleMap(double metres_per_unit) {
   cam_from_world_.translation *= s;
   ref_from_world_.translation *= s;
   for (Track& tr : tracks_) tr.birth_cam_from_world.translation *= s;
+  keyframe_map_.Rescale(s);
   last_median_depth_ *= s;
   scale_is_metric_ = true;
 }
@@ -222,7 +230,7 @@ void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* r
   size_t kept = 0;
   for (size_t i = 0; i < tracks_.size(); ++i) {
     if (!ok[i]) {
-      if (tracks_[i].point_id != 0) points_world_.erase(tracks_[i].point_id);
+      if (tracks_[i].point_id != 0) ReleasePoint(tracks_[i].point_id);
       continue;
     }
     tracks_[kept] = tracks_[i];
@@ -235,7 +243,7 @@ void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* r
 
 void TrackingPipeline::StartReference(const cv::Mat& gray, FrameReport* report) {
   for (const Track& tr : tracks_) {
-    if (tr.point_id != 0) points_world_.erase(tr.point_id);
+    if (tr.point_id != 0) ReleasePoint(tr.point_id);
   }
   tracks_.clear();
   AddFeatures(gray, /*posed=*/false, report);
@@ -327,6 +335,7 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
   report->world_from_cam = cam_from_world_.Inverse();
   report->inliers = two_view.inliers;
   report->keyframe = true;
+  AddKeyframe(gray, report);
   AddFeatures(gray, /*posed=*/true, report);
 }
 
@@ -376,7 +385,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   size_t kept = 0;
   for (size_t i = 0; i < tracks_.size(); ++i) {
     if (drop[i]) {
-      points_world_.erase(tracks_[i].point_id);
+      ReleasePoint(tracks_[i].point_id);
       continue;
     }
     tracks_[kept++] = tracks_[i];
@@ -388,6 +397,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   int with_points = 0;
   for (const Track& tr : tracks_) with_points += tr.point_id != 0;
   if (with_points < options_.keyframe_tracked_ratio * options_.features.max_features) {
+    AddKeyframe(gray, report);
     AddFeatures(gray, /*posed=*/true, report);
     report->keyframe = true;
     ++keyframes_;
@@ -428,6 +438,75 @@ void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport*
     tr.birth_posed = posed;
     tracks_.push_back(tr);
   }
+}
+
+void TrackingPipeline::ReleasePoint(uint64_t point_id) {
+  if (!keyframe_map_.References(point_id)) points_world_.erase(point_id);
+}
+
+void TrackingPipeline::AddKeyframe(const cv::Mat& gray, FrameReport* report) {
+  ScopedStageTimer t(&report->timings, "orb");
+  std::vector<cv::Point2f> pixels;
+  std::vector<uint64_t> ids;
+  for (const Track& tr : tracks_) {
+    if (tr.point_id == 0) continue;
+    pixels.push_back(tr.pixel);
+    ids.push_back(tr.point_id);
+  }
+  std::vector<int> kept;
+  OrbFeatures described = DescribePoints(gray, pixels, &kept);
+  Keyframe keyframe;
+  keyframe.cam_from_world = cam_from_world_;
+  keyframe.pixels = std::move(described.points);
+  keyframe.descriptors = described.descriptors;
+  for (int k : kept) keyframe.point_ids.push_back(ids[k]);
+  // Points only the dropped oldest keyframe described, and no track follows, leave the map.
+  std::unordered_set<uint64_t> tracked;
+  for (const Track& tr : tracks_) tracked.insert(tr.point_id);
+  for (uint64_t released : keyframe_map_.Add(std::move(keyframe))) {
+    if (!tracked.count(released)) points_world_.erase(released);
+  }
+}
+
+bool TrackingPipeline::TryRelocalize(const cv::Mat& gray, FrameReport* report) {
+  if (keyframe_map_.empty()) return false;
+  Relocalization found;
+  {
+    ScopedStageTimer t(&report->timings, "reloc");
+    found = Relocalize(gray, keyframe_map_, points_world_, extractor_, rectifier_, pnp_, options_.relocalizer);
+  }
+  if (!found.success) {
+    report->note = found.reason;
+    return false;
+  }
+  // Resume tracking from the relocalised features; the re-initialisation under way is dropped.
+  for (const Track& tr : tracks_) {
+    if (tr.point_id != 0) ReleasePoint(tr.point_id);
+  }
+  tracks_.clear();
+  cam_from_world_ = found.cam_from_world;
+  std::vector<Eigen::Vector2d> xy;
+  rectifier_.ToNormalized(found.pixels, &xy);
+  for (size_t i = 0; i < found.pixels.size(); ++i) {
+    Track tr;
+    tr.pixel = tr.ref_pixel = found.pixels[i];
+    tr.birth_xy = xy[i];
+    tr.birth_cam_from_world = cam_from_world_;
+    tr.birth_posed = true;
+    tr.point_id = found.point_ids[i];
+    tracks_.push_back(tr);
+  }
+  initialized_ = true;
+  after_loss_ = false;
+  have_reference_ = false;
+  report->state = TrackingState::kRelocalized;
+  report->has_pose = true;
+  report->world_from_cam = cam_from_world_.Inverse();
+  report->inliers = static_cast<int>(found.pixels.size());
+  report->note = absl::StrCat("relocalised against keyframe ", found.keyframe_id, ": ", found.pixels.size(),
+                              " map points");
+  AddFeatures(gray, /*posed=*/true, report);
+  return true;
 }
 
 void TrackingPipeline::FillCounts(FrameReport* report) const {

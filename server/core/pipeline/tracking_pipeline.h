@@ -5,7 +5,11 @@
 //   → diest (DiEst: median feature displacement from the reference frame, while initialising)
 //   → init (two-view E + triangulation, once DiEst sees parallax enough) or pnp (robust PnP + LM refinement)
 //   → triangulate (new map points from tracks with enough parallax) → feex (new corners at keyframes)
-//   → scal (SCal, while a metric reference waits: scale_calibrator.h).
+//   → scal (SCal, while a metric reference waits: scale_calibrator.h); at keyframes, orb (the
+//   ORB descriptors of the tracked map points, kept in the keyframe map). After a loss every
+//   frame first tries reloc (relocalizer.h: ORB matches against the newest keyframes + PnP;
+//   state RELOCALIZED, map kept) and, while that fails, re-initialises a map chained to the last
+//   pose (NEW_MAP).
 // Before them, the session's Pre-processor (frame_preprocessor.h) may deinterlace, equalise and
 // drop the frame (blurred, no motion); a shot boundary starts a new map (state NEW_MAP at its
 // initialisation). Every pose is in the world frame of the first initialised reference camera (OCoST), with the
@@ -26,6 +30,7 @@
 #include "absl/status/statusor.h"
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/camera/point_rectifier.h"
+#include "server/core/pipeline/keyframe_map.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
@@ -41,6 +46,9 @@ enum class TrackingState {
   kInitializing,
   kTracking,
   kLost,
+  // Tracking came back after a loss by relocalisation against the map's keyframes (the map and
+  // its world frame kept).
+  kRelocalized,
   // A new map: after a loss, chained to the last known pose with the scale carried over from
   // the scene depth (approximate until relocalisation exists); after a shot boundary, a fresh
   // world frame.
@@ -123,6 +131,12 @@ class TrackingPipeline {
   void TriangulateNewPoints(FrameReport* report);
   void AddFeatures(const cv::Mat& gray, bool posed, FrameReport* report);
   void FillCounts(FrameReport* report) const;
+  // The map's side of a keyframe: the ORB descriptors of the map points tracked in this frame.
+  void AddKeyframe(const cv::Mat& gray, FrameReport* report);
+  // While lost: matches the frame against the keyframes; true (and tracking resumes) on success.
+  bool TryRelocalize(const cv::Mat& gray, FrameReport* report);
+  // Forgets a map point unless a keyframe still describes it (relocalisation needs it).
+  void ReleasePoint(uint64_t point_id);
   // Judges the pending reference on this frame (it has a pose) and applies it when it holds.
   void TryPendingScale(const cv::Mat& gray, FrameReport* report);
   absl::StatusOr<MetricScale> JudgeScale(const ScaleReference& reference, const cv::Mat& gray) const;
@@ -150,6 +164,7 @@ class TrackingPipeline {
   ImagePyramid prev_pyramid_;
   std::vector<Track> tracks_;
   std::unordered_map<uint64_t, Eigen::Vector3d> points_world_;
+  KeyframeMap keyframe_map_;
   uint64_t next_point_id_ = 1;
   int keyframes_ = 0;
 

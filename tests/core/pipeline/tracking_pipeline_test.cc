@@ -258,3 +258,56 @@ TEST(TrackingPipeline, ScaleReferenceBeforeAnyMapWaitsForIt) {
 
 }  // namespace
 }  // namespace marrt
+
+namespace marrt {
+namespace {
+
+// Loss and relocalisation: the lens is covered for five frames while the camera keeps moving;
+// when the scene is back, the tracker relocalises against its keyframes (ORB + PnP) in the same
+// world frame instead of starting a new map, and the whole trajectory still matches the truth
+// under one similarity.
+TEST(TrackingPipeline, RelocalisesAfterTheLensWasCovered) {
+  synth::SynthOptions so;
+  so.scenario = "orbit";
+  so.frames = 60;
+  auto seq = synth::SyntheticSequence::Create(so);
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  auto pipeline = TrackingPipeline::Create((*seq)->intrinsics(), PipelineOptions());
+  ASSERT_TRUE(pipeline.ok()) << pipeline.status();
+  const Trajectory truth = (*seq)->GroundTruth();
+  Trajectory estimate, matched_truth;
+  int relocalised_at = -1, lost = 0, new_maps = 0;
+  for (int i = 0; i < so.frames; ++i) {
+    cv::Mat gray;
+    if (i >= 30 && i < 35) {
+      gray = cv::Mat(so.height, so.width, CV_8UC1, cv::Scalar(3));  // covered
+    } else {
+      auto frame = (*seq)->Render(i);
+      ASSERT_TRUE(frame.ok());
+      cv::cvtColor(frame->image, gray, cv::COLOR_BGR2GRAY);
+    }
+    const FrameReport report = (*pipeline)->Process(gray, i / 30.0);
+    lost += report.state == TrackingState::kLost;
+    new_maps += report.state == TrackingState::kNewMap;
+    if (report.state == TrackingState::kRelocalized && relocalised_at < 0) relocalised_at = i;
+    if (i >= 30 && i < 35) {
+      EXPECT_FALSE(report.has_pose) << "a pose from a covered lens at frame " << i;
+    }
+    if (report.has_pose) {
+      estimate.push_back({i / 30.0, report.world_from_cam});
+      matched_truth.push_back({i / 30.0, truth[i].world_from_cam});
+    }
+  }
+  EXPECT_GE(lost, 5);
+  EXPECT_EQ(new_maps, 0);
+  ASSERT_GE(relocalised_at, 35);
+  EXPECT_LE(relocalised_at, 37);
+  auto report = eval::EvaluateTrajectory(matched_truth, estimate);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_LE(report->ate_sim3_percent_of_path, 1.0) << eval::ToJson(*report);
+  std::printf("relocalised at frame %d; ATE over the whole run %.3f %% of the path\n", relocalised_at,
+              report->ate_sim3_percent_of_path);
+}
+
+}  // namespace
+}  // namespace marrt

@@ -1,0 +1,49 @@
+#include "server/core/pipeline/keyframe_map.h"
+
+#include <unordered_set>
+
+namespace marrt {
+
+std::vector<uint64_t> KeyframeMap::Add(Keyframe keyframe) {
+  keyframe.id = next_id_++;
+  for (uint64_t p : keyframe.point_ids) ++references_[p];
+  keyframes_.push_back(std::move(keyframe));
+  std::vector<uint64_t> released;
+  while (static_cast<int>(keyframes_.size()) > max_keyframes_) {
+    for (uint64_t p : keyframes_.front().point_ids) {
+      auto it = references_.find(p);
+      if (it != references_.end() && --it->second == 0) {
+        references_.erase(it);
+        released.push_back(p);
+      }
+    }
+    keyframes_.pop_front();
+  }
+  return released;
+}
+
+std::vector<uint64_t> KeyframeMap::Covisible(uint64_t id, int min_shared) const {
+  std::unordered_set<uint64_t> points;
+  for (const Keyframe& k : keyframes_) {
+    if (k.id == id) points.insert(k.point_ids.begin(), k.point_ids.end());
+  }
+  std::vector<uint64_t> covisible;
+  for (const Keyframe& k : keyframes_) {
+    if (k.id == id) continue;
+    int shared = 0;
+    for (uint64_t p : k.point_ids) shared += points.count(p);
+    if (shared >= min_shared) covisible.push_back(k.id);
+  }
+  return covisible;
+}
+
+void KeyframeMap::Rescale(double s) {
+  for (Keyframe& k : keyframes_) k.cam_from_world.translation *= s;
+}
+
+void KeyframeMap::Clear() {
+  keyframes_.clear();
+  references_.clear();
+}
+
+}  // namespace marrt

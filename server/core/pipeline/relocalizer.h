@@ -1,0 +1,48 @@
+// Relocalisation (thesis 4.3.3 / 4.4.7: recovering from a tracking loss without resetting the
+// map): the lost frame's corners (found by the tracker's own FeEx, described by ORB) are matched
+// against the descriptors of the newest
+// keyframes (keyframe_map.h), and the matches whose map points still exist give 2-D–3-D
+// correspondences for the robust PnP (pnp_estimator.h: P3P in the session's scheme, LM
+// refinement). The keyframe whose matches give the most PnP inliers wins; its inliers become the
+// tracker's features again. Complexity: O(w·h) for the corners, O(n·m) per keyframe tried to
+// match n against m descriptors, plus the PnP.
+#pragma once
+
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "absl/status/status.h"
+#include "server/core/camera/point_rectifier.h"
+#include "server/core/pipeline/keyframe_map.h"
+#include "server/core/track/feature_extractor.h"
+#include "server/core/understand/pnp_estimator.h"
+
+namespace marrt {
+
+struct RelocalizerOptions {
+  int keyframes_tried = 8;   // the newest ones
+  int min_matches = 25;      // descriptor matches a keyframe needs before PnP is tried
+  int min_inliers = 20;      // PnP inliers to accept the pose
+  absl::Status Check() const;
+};
+
+struct Relocalization {
+  bool success = false;
+  std::string reason;
+  Rigid3d cam_from_world;
+  uint64_t keyframe_id = 0;
+  // The PnP inliers: where the frame sees each map point.
+  std::vector<cv::Point2f> pixels;
+  std::vector<uint64_t> point_ids;
+};
+
+Relocalization Relocalize(const cv::Mat& gray, const KeyframeMap& map,
+                          const std::unordered_map<uint64_t, Eigen::Vector3d>& points_world,
+                          const FeatureExtractor& extractor, const PointRectifier& rectifier, const PnpEstimator& pnp,
+                          const RelocalizerOptions& options);
+
+}  // namespace marrt
