@@ -37,6 +37,12 @@ marrt_add_test(feature_tracking_test
   DEPS marrt_core_track marrt_synth
   LABELS unit TIMEOUT 60)
 
+# Local bundle adjustment on a window with exact ground truth.
+marrt_add_test(local_bundle_adjuster_test
+  SRCS pipeline/local_bundle_adjuster_test.cc
+  DEPS marrt_core_pipeline
+  LABELS unit TIMEOUT 60)
+
 # SCal: metric scale from a board, a known distance, the camera height (no rendering).
 marrt_add_test(scale_calibrator_test
   SRCS pipeline/scale_calibrator_test.cc

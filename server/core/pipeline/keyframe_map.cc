@@ -37,6 +37,13 @@ std::vector<uint64_t> KeyframeMap::Covisible(uint64_t id, int min_shared) const 
   return covisible;
 }
 
+Keyframe* KeyframeMap::Find(uint64_t id) {
+  for (Keyframe& k : keyframes_) {
+    if (k.id == id) return &k;
+  }
+  return nullptr;
+}
+
 void KeyframeMap::Rescale(double s) {
   for (Keyframe& k : keyframes_) k.cam_from_world.translation *= s;
 }

@@ -12,6 +12,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 
 #include "server/core/util/rigid3.h"
@@ -23,6 +24,7 @@ struct Keyframe {
   Rigid3d cam_from_world;
   std::vector<uint64_t> point_ids;  // row i of `descriptors` describes point_ids[i]
   std::vector<cv::Point2f> pixels;  // where the keyframe saw them
+  std::vector<Eigen::Vector2d> xy;  // the same, normalised and undistorted (bundle adjustment)
   cv::Mat descriptors;              // ORB, CV_8U, 32 bytes a row
 };
 
@@ -34,6 +36,7 @@ class KeyframeMap {
   // more once the oldest beyond max_keyframes is dropped.
   std::vector<uint64_t> Add(Keyframe keyframe);
   const std::deque<Keyframe>& keyframes() const { return keyframes_; }
+  Keyframe* Find(uint64_t id);
   bool empty() const { return keyframes_.empty(); }
   // Whether some keyframe describes the point (the map must keep it).
   bool References(uint64_t point_id) const { return references_.count(point_id) > 0; }

@@ -8,6 +8,7 @@
 
 #include "absl/status/status.h"
 #include "server/core/pipeline/frame_preprocessor.h"
+#include "server/core/pipeline/local_bundle_adjuster.h"
 #include "server/core/pipeline/relocalizer.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
@@ -37,6 +38,8 @@ struct PipelineOptions {
   // Keyframes the map keeps (the newest), and how a lost tracker finds its way back to them.
   int max_keyframes = 40;
   RelocalizerOptions relocalizer;
+  // Local bundle adjustment over the newest keyframes, off the tracking thread.
+  LocalBundleAdjusterOptions bundle_adjustment;
   // SCal: the session's metric reference (none: the map keeps the first baseline as its unit),
   // tried on every frame with a pose until the frame shows it.
   std::optional<ScaleReference> scale_reference;

@@ -78,6 +78,9 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
         return o;
       }()),
       keyframe_map_(options.max_keyframes),
+      bundle_adjuster_(options.bundle_adjustment.enabled
+                           ? std::make_unique<LocalBundleAdjuster>(options.bundle_adjustment)
+                           : nullptr),
       pending_scale_(options.scale_reference),
       standing_scale_(options.scale_reference) {}
 
@@ -96,6 +99,7 @@ void TrackingPipeline::ResetMap() {
   last_median_depth_ = 0.0;
   prev_pyramid_ = ImagePyramid();
   tracks_.clear();
+  if (bundle_adjuster_) bundle_adjuster_->Cancel();
   points_world_.clear();
   keyframe_map_.Clear();
   keyframes_ = 0;
@@ -211,6 +215,7 @@ TrackingPipeline::ScaleOutcome TrackingPipeline::SetScaleReference(const ScaleRe
 }
 
 void TrackingPipeline::RescaleMap(double metres_per_unit) {
+  if (bundle_adjuster_) bundle_adjuster_->Cancel();  // its window is in the old unit
   const double s = metres_per_unit;
   for (auto& [id, x] : points_world_) x *= s;
   cam_from_world_.translation *= s;
@@ -336,7 +341,8 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
   report->inliers = two_view.inliers;
   report->keyframe = true;
   AddKeyframe(gray, report);
-  AddFeatures(gray, /*posed=*/true, report);
+  if (bundle_adjuster_) AdjustLocalBundle(report);
+  AddFeatures(gray, /*posed=*/true, report, keyframe_map_.keyframes().back().id);
 }
 
 void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
@@ -398,7 +404,8 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   for (const Track& tr : tracks_) with_points += tr.point_id != 0;
   if (with_points < options_.keyframe_tracked_ratio * options_.features.max_features) {
     AddKeyframe(gray, report);
-    AddFeatures(gray, /*posed=*/true, report);
+    if (bundle_adjuster_) AdjustLocalBundle(report);
+    AddFeatures(gray, /*posed=*/true, report, keyframe_map_.keyframes().back().id);
     report->keyframe = true;
     ++keyframes_;
   }
@@ -422,7 +429,7 @@ void TrackingPipeline::TriangulateNewPoints(FrameReport* report) {
   }
 }
 
-void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport* report) {
+void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport* report, uint64_t birth_keyframe) {
   ScopedStageTimer t(&report->timings, "feex");
   std::vector<cv::Point2f> existing(tracks_.size());
   for (size_t i = 0; i < tracks_.size(); ++i) existing[i] = tracks_[i].pixel;
@@ -436,6 +443,7 @@ void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport*
     tr.birth_xy = xy[i];
     tr.birth_cam_from_world = cam_from_world_;
     tr.birth_posed = posed;
+    tr.birth_keyframe = birth_keyframe;
     tracks_.push_back(tr);
   }
 }
@@ -457,6 +465,7 @@ void TrackingPipeline::AddKeyframe(const cv::Mat& gray, FrameReport* report) {
   OrbFeatures described = DescribePoints(gray, pixels, &kept);
   Keyframe keyframe;
   keyframe.cam_from_world = cam_from_world_;
+  rectifier_.ToNormalized(described.points, &keyframe.xy);
   keyframe.pixels = std::move(described.points);
   keyframe.descriptors = described.descriptors;
   for (int k : kept) keyframe.point_ids.push_back(ids[k]);
@@ -466,6 +475,60 @@ void TrackingPipeline::AddKeyframe(const cv::Mat& gray, FrameReport* report) {
   for (uint64_t released : keyframe_map_.Add(std::move(keyframe))) {
     if (!tracked.count(released)) points_world_.erase(released);
   }
+}
+
+void TrackingPipeline::AdjustLocalBundle(FrameReport* report) {
+  const Stopwatch wait;
+  std::optional<BundleResult> done = bundle_adjuster_->Collect();
+  report->timings.Add("ba_wait", wait.ElapsedMicros());
+  if (done) {
+    report->timings.Add("ba", done->micros);
+    if (done->usable) {
+      for (const auto& [id, x] : done->points_world) {
+        auto it = points_world_.find(id);
+        if (it != points_world_.end()) it->second = x;
+      }
+      std::unordered_map<uint64_t, const Rigid3d*> moved;
+      for (size_t k = 0; k < done->keyframe_ids.size(); ++k) {
+        if (Keyframe* keyframe = keyframe_map_.Find(done->keyframe_ids[k])) {
+          keyframe->cam_from_world = done->cam_from_world[k];
+          moved[keyframe->id] = &done->cam_from_world[k];
+        }
+      }
+      // Tracks born in an adjusted keyframe triangulate from its adjusted pose.
+      for (Track& tr : tracks_) {
+        const auto it = moved.find(tr.birth_keyframe);
+        if (it != moved.end()) tr.birth_cam_from_world = *it->second;
+      }
+    }
+  }
+  // The newest window: its keyframes, the map points they describe, their observations.
+  const std::deque<Keyframe>& keyframes = keyframe_map_.keyframes();
+  const LocalBundleAdjusterOptions& o = options_.bundle_adjustment;
+  if (static_cast<int>(keyframes.size()) <= o.fixed_keyframes) return;
+  const size_t first = keyframes.size() > static_cast<size_t>(o.window_keyframes) ? keyframes.size() - o.window_keyframes : 0;
+  BundleProblem problem;
+  problem.focal_px = focal_px_;
+  // Only points two or more of the window's keyframes observe: one view leaves a point free
+  // to slide along its ray.
+  std::unordered_map<uint64_t, int> views;
+  for (size_t k = first; k < keyframes.size(); ++k) {
+    for (uint64_t id : keyframes[k].point_ids) ++views[id];
+  }
+  for (size_t k = first; k < keyframes.size(); ++k) {
+    const Keyframe& keyframe = keyframes[k];
+    const int index = static_cast<int>(problem.keyframe_ids.size());
+    problem.keyframe_ids.push_back(keyframe.id);
+    problem.cam_from_world.push_back(keyframe.cam_from_world);
+    problem.fixed.push_back(index < o.fixed_keyframes);
+    for (size_t i = 0; i < keyframe.point_ids.size(); ++i) {
+      const auto point = points_world_.find(keyframe.point_ids[i]);
+      if (point == points_world_.end() || views[point->first] < 2) continue;
+      problem.points_world.emplace(point->first, point->second);
+      problem.observations.push_back({index, point->first, keyframe.xy[i]});
+    }
+  }
+  bundle_adjuster_->Submit(std::move(problem));
 }
 
 bool TrackingPipeline::TryRelocalize(const cv::Mat& gray, FrameReport* report) {

@@ -9,7 +9,9 @@
 //   ORB descriptors of the tracked map points, kept in the keyframe map). After a loss every
 //   frame first tries reloc (relocalizer.h: ORB matches against the newest keyframes + PnP;
 //   state RELOCALIZED, map kept) and, while that fails, re-initialises a map chained to the last
-//   pose (NEW_MAP).
+//   pose (NEW_MAP). Every keyframe also collects the previous local bundle adjustment (ba: its
+//   solve time on the adjuster's thread; ba_wait: the time this thread waited for it) and
+//   submits the newest window (local_bundle_adjuster.h).
 // Before them, the session's Pre-processor (frame_preprocessor.h) may deinterlace, equalise and
 // drop the frame (blurred, no motion); a shot boundary starts a new map (state NEW_MAP at its
 // initialisation). Every pose is in the world frame of the first initialised reference camera (OCoST), with the
@@ -31,6 +33,7 @@
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/camera/point_rectifier.h"
 #include "server/core/pipeline/keyframe_map.h"
+#include "server/core/pipeline/local_bundle_adjuster.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
@@ -118,6 +121,7 @@ class TrackingPipeline {
     Eigen::Vector2d birth_xy;        // normalised, in the frame the track was born in
     Rigid3d birth_cam_from_world;    // that frame's pose, once known
     bool birth_posed = false;
+    uint64_t birth_keyframe = 0;     // the keyframe it was born in (0: none), whose pose BA may move
     uint64_t point_id = 0;
   };
 
@@ -129,12 +133,15 @@ class TrackingPipeline {
   void TryInitialize(const cv::Mat& gray, FrameReport* report);
   void TrackPose(const cv::Mat& gray, FrameReport* report);
   void TriangulateNewPoints(FrameReport* report);
-  void AddFeatures(const cv::Mat& gray, bool posed, FrameReport* report);
+  // New features; `birth_keyframe` is the keyframe this frame just became (0: none).
+  void AddFeatures(const cv::Mat& gray, bool posed, FrameReport* report, uint64_t birth_keyframe = 0);
   void FillCounts(FrameReport* report) const;
   // The map's side of a keyframe: the ORB descriptors of the map points tracked in this frame.
   void AddKeyframe(const cv::Mat& gray, FrameReport* report);
   // While lost: matches the frame against the keyframes; true (and tracking resumes) on success.
   bool TryRelocalize(const cv::Mat& gray, FrameReport* report);
+  // Local BA: applies the finished window's result (waiting for it), then submits the newest window.
+  void AdjustLocalBundle(FrameReport* report);
   // Forgets a map point unless a keyframe still describes it (relocalisation needs it).
   void ReleasePoint(uint64_t point_id);
   // Judges the pending reference on this frame (it has a pose) and applies it when it holds.
@@ -165,6 +172,7 @@ class TrackingPipeline {
   std::vector<Track> tracks_;
   std::unordered_map<uint64_t, Eigen::Vector3d> points_world_;
   KeyframeMap keyframe_map_;
+  std::unique_ptr<LocalBundleAdjuster> bundle_adjuster_;  // null when disabled
   uint64_t next_point_id_ = 1;
   int keyframes_ = 0;
 

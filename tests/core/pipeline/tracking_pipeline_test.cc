@@ -3,6 +3,7 @@
 // Sim(3) alignment. No gRPC here: this is the core as the service runs it.
 #include "server/core/pipeline/tracking_pipeline.h"
 
+#include <chrono>
 #include <cstdio>
 #include <functional>
 

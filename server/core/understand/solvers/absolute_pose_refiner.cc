@@ -1,5 +1,6 @@
 #include "server/core/understand/solvers/absolute_pose_refiner.h"
 #include "server/core/understand/solvers/dense_pose_solve.h"
+#include "server/core/understand/solvers/reprojection_residual.h"
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -15,15 +16,7 @@ struct ReprojectionCost {
   template <typename T>
   bool operator()(const T* q_wxyz, const T* t, T* residual) const {
     const T x[3] = {T(point.x()), T(point.y()), T(point.z())};
-    T c[3];
-    ceres::UnitQuaternionRotatePoint(q_wxyz, x, c);
-    c[0] += t[0];
-    c[1] += t[1];
-    c[2] += t[2];
-    // Points that cross behind the camera during the iterations are not divided by ~0.
-    const T z = c[2] > T(1e-9) ? c[2] : T(1e-9);
-    residual[0] = c[0] / z - T(xy.x());
-    residual[1] = c[1] / z - T(xy.y());
+    ReprojectionResidual(q_wxyz, t, x, xy, residual);
     return true;
   }
 };

@@ -1,0 +1,99 @@
+// Local bundle adjustment (thesis 4.4.7 — the map's refinement; complexity 5.4: O(I·(K·P)) for I
+// Levenberg–Marquardt iterations over K keyframes and the P points they observe, with the Schur
+// complement eliminating the points): the newest keyframes' poses and the map points they
+// observe are refined together on every keyframe observation's reprojection error under a
+// robust (Cauchy) loss, with Ceres. The oldest keyframes of the window stay fixed: they hold the
+// gauge (position, orientation and, for a monocular map, scale).
+//
+// It runs off the tracking thread: LocalBundleAdjuster takes a snapshot of the window at a
+// keyframe and solves it on its own thread while tracking goes on; the pipeline collects the
+// result at the next keyframe (waiting for it if it is not done), so results are applied at
+// the same frame on every run.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+#include "server/core/util/rigid3.h"
+
+namespace marrt {
+
+struct LocalBundleAdjusterOptions {
+  // Off by default: on the rendered sequences it lowers the keyframes' reprojection error
+  // (0.36 → 0.2 px RMS) but the tracked trajectory gets no better — ATE 0.049 → 0.06–0.11 % of
+  // the path on orbit, 0.024 → 0.067 % on handheld, 0.030 → 0.055 % on forward (90 frames;
+  // docs/tracking.md). Until it helps, tracking does not run it.
+  bool enabled = false;
+  int window_keyframes = 6;  // the newest keyframes adjusted...
+  int fixed_keyframes = 2;   // ...of which the oldest this many stay fixed
+  double loss_scale_px = 1.5;
+  int max_iterations = 10;
+  absl::Status Check() const;
+};
+
+struct BundleObservation {
+  int keyframe = 0;  // index into BundleProblem::cam_from_world
+  uint64_t point_id = 0;
+  Eigen::Vector2d xy;  // normalised, undistorted
+};
+
+struct BundleProblem {
+  std::vector<uint64_t> keyframe_ids;
+  std::vector<Rigid3d> cam_from_world;
+  std::vector<bool> fixed;
+  std::unordered_map<uint64_t, Eigen::Vector3d> points_world;
+  std::vector<BundleObservation> observations;
+  double focal_px = 500.0;  // to state the loss and the errors in pixels
+};
+
+struct BundleResult {
+  bool usable = false;
+  std::vector<uint64_t> keyframe_ids;
+  std::vector<Rigid3d> cam_from_world;
+  std::unordered_map<uint64_t, Eigen::Vector3d> points_world;
+  double initial_rms_px = 0.0, final_rms_px = 0.0;
+  int iterations = 0;
+  int observations = 0;
+  int64_t micros = 0;
+};
+
+// Solves one window (the pipeline runs it through LocalBundleAdjuster).
+BundleResult AdjustBundle(const BundleProblem& problem, const LocalBundleAdjusterOptions& options);
+
+class LocalBundleAdjuster {
+ public:
+  explicit LocalBundleAdjuster(const LocalBundleAdjusterOptions& options);
+  ~LocalBundleAdjuster();
+  LocalBundleAdjuster(const LocalBundleAdjuster&) = delete;
+  LocalBundleAdjuster& operator=(const LocalBundleAdjuster&) = delete;
+
+  // Starts solving `problem` on the adjuster's thread. A job still running is waited for first
+  // and its result is dropped (call Collect before).
+  void Submit(BundleProblem problem);
+  // The result of the last submitted job, waiting for it if it is still running; nullopt when
+  // nothing was submitted since the last Collect.
+  std::optional<BundleResult> Collect();
+  // Drops any job (its result is discarded).
+  void Cancel();
+
+ private:
+  void Run();
+
+  LocalBundleAdjusterOptions options_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::optional<BundleProblem> job_;
+  std::optional<BundleResult> result_;
+  bool running_ = false, stop_ = false;
+  std::thread thread_;
+};
+
+}  // namespace marrt
