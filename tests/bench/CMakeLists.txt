@@ -7,9 +7,11 @@ foreach(cmd preemption solvers ransac tracking register)
   endif()
 endforeach()
 
-# OpenGV (Debian's libopengv-dev) and OpenCV are the baselines `marrt-bench solvers` times ours against.
+# OpenGV (Debian's libopengv-dev) and OpenCV are the baselines `marrt-bench solvers` times ours against;
+# `marrt-bench tracking` runs the whole pipeline on rendered sequences (marrt_synth) against the
+# OpenCV-only VO of marrt_eval_tracking.
 find_package(opengv REQUIRED)
 
 marrt_add_executable(marrt-bench
   SRCS bench_main.cc ${MARRT_BENCH_COMMAND_SRCS}
-  DEPS marrt_core_understand absl::strings absl::str_format opengv opencv_core opencv_imgproc opencv_calib3d)
+  DEPS marrt_core_understand marrt_eval_tracking marrt_eval marrt_synth absl::strings absl::str_format opengv opencv_core opencv_imgproc opencv_calib3d)
