@@ -238,8 +238,10 @@ void OpenCvVoBaseline::TryInitialize(const cv::Mat& gray, OpenCvVoFrame* frame) 
     cur_px[i] = tracks_[i].pixel;
     displacement[i] = cv::norm(cur_px[i] - ref_px[i]);
   }
-  if (Median(displacement) < options_.min_init_parallax_px) {
-    frame->note = "waiting for parallax";
+  const double median_displacement = Median(displacement);
+  if (median_displacement < options_.min_init_parallax_px) {
+    frame->note = absl::StrCat("waiting for parallax: median displacement ", median_displacement, " px < ",
+                               options_.min_init_parallax_px, " px");
     return;
   }
   bool initialised = false;

@@ -235,9 +235,12 @@ Spread PoseSpread(const Trajectory& poses) {
   return s;
 }
 
-std::vector<Outcome> RunVideoBoth(const std::string& path, const PipelineOptions& options, const std::string& suffix) {
+// Runs ours and, when `with_baseline`, the OpenCV baseline over the whole video.
+std::vector<Outcome> RunVideo(const std::string& path, const PipelineOptions& options, const std::string& suffix,
+                              bool with_baseline) {
   std::vector<Outcome> outcomes;
   for (bool ours : {true, false}) {
+    if (!ours && !with_baseline) continue;
     auto video = VideoSequence::Open(path);
     EXPECT_TRUE(video.ok()) << video.status();
     if (!video.ok()) return outcomes;
@@ -248,7 +251,9 @@ std::vector<Outcome> RunVideoBoth(const std::string& path, const PipelineOptions
         options));
     outcomes.back().tracker += suffix;
   }
-  PrintTable("vtest.avi (768x576, static camera, walking people; no ground truth)", {&outcomes[0], &outcomes[1]});
+  std::vector<const Outcome*> rows;
+  for (const Outcome& o : outcomes) rows.push_back(&o);
+  PrintTable("vtest.avi (768x576, static camera, walking people; no ground truth)", rows);
   for (const Outcome& o : outcomes) {
     PrintStateCounts(o);
     if (!o.run.estimate.empty()) {
@@ -265,7 +270,7 @@ std::vector<Outcome> RunVideoBoth(const std::string& path, const PipelineOptions
 TEST_F(RealData, StaticCameraNeverInitialisesFromWalkingPeople) {
   const std::string path = kData + "/video/vtest.avi";
   if (!fs::exists(path)) GTEST_SKIP() << "vtest.avi absent at " << path << " (see ../shared/data/README.md)";
-  const std::vector<Outcome> o = RunVideoBoth(path, PipelineOptions(), "");
+  const std::vector<Outcome> o = RunVideo(path, PipelineOptions(), "", /*with_baseline=*/true);
   ASSERT_EQ(o.size(), 2u);
   EXPECT_EQ(o[0].run.frames, 795);
   EXPECT_EQ(o[0].run.estimate.size(), 0u) << "a pose from a static camera";
@@ -273,14 +278,16 @@ TEST_F(RealData, StaticCameraNeverInitialisesFromWalkingPeople) {
 
 // With the parallax gate off (0 px) every frame goes to the two-view geometry. Measured: the
 // initialiser still refuses every frame (median parallax of the triangulated points < 1 deg:
-// the static background dominates), and so does the baseline.
+// the static background dominates). Ours only, to stay well under a minute on a loaded machine
+// (an attempt on every frame costs ~13 ms).
 TEST_F(RealData, StaticCameraWithoutTheParallaxGateStillNeverInitialises) {
   const std::string path = kData + "/video/vtest.avi";
   if (!fs::exists(path)) GTEST_SKIP() << "vtest.avi absent at " << path << " (see ../shared/data/README.md)";
   PipelineOptions no_gate;
   no_gate.min_init_parallax_px = 0.0;
-  const std::vector<Outcome> o = RunVideoBoth(path, no_gate, ", no parallax gate");
-  ASSERT_EQ(o.size(), 2u);
+  const std::vector<Outcome> o = RunVideo(path, no_gate, ", no parallax gate", /*with_baseline=*/false);
+  ASSERT_EQ(o.size(), 1u);
+  EXPECT_EQ(o[0].run.frames, 795);
   EXPECT_EQ(o[0].run.estimate.size(), 0u) << "a pose from a static camera";
 }
 
