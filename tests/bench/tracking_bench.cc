@@ -296,7 +296,7 @@ int RunTrackingBench(int argc, char** argv) {
     } else if (flag == "--json") {
       json_path = value;
     } else {
-      return Fail(absl::StrCat("unknown flag '", argv[i], "'"));
+      return Fail(absl::StrCat("unknown flag '", flag, "'"));
     }
   }
   if (absl::Status s = so.Check(); !s.ok()) return Fail(std::string(s.message()));

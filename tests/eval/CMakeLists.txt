@@ -55,4 +55,4 @@ marrt_add_test(opencv_vo_baseline_test
 marrt_add_test(real_data_test
   SRCS real_data_test.cc
   DEPS marrt_eval_data marrt_eval_tracking marrt_eval
-  LABELS realdata TIMEOUT 240)
+  LABELS realdata TIMEOUT 180)
