@@ -50,7 +50,7 @@ OpenCvVoOptions BaselineOptionsLike(const PipelineOptions& options) {
   o.min_init_correspondences = options.initializer.min_correspondences;
   o.essential_threshold_px = options.initializer.ransac_threshold_px;
   o.min_init_inliers = options.initializer.min_inliers;
-  o.min_init_median_parallax_deg = options.initializer.min_median_parallax_deg;
+  o.min_init_median_parallax_deg = options.initializer.min_parallax_deg;
   o.max_reprojection_px = options.initializer.max_reprojection_px;
   o.pnp_reprojection_px = options.pnp.reprojection_px;
   o.min_pnp_inliers = options.pnp.min_inliers;

@@ -333,8 +333,8 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
   keyframes_ += 2;
   report->state = after_loss_ || new_shot_ ? TrackingState::kNewMap : TrackingState::kTracking;
   new_shot_ = false;
-  report->note = absl::StrCat("initialised: ", two_view.inliers, " inliers, median parallax ",
-                              two_view.median_parallax_deg, " deg");
+  report->note = absl::StrCat("initialised: ", two_view.inliers, " inliers, parallax ",
+                              two_view.parallax_deg, " deg");
   after_loss_ = false;
   report->has_pose = true;
   report->world_from_cam = cam_from_world_.Inverse();

@@ -13,7 +13,7 @@ absl::Status TwoViewInitializerOptions::Check() const {
   if (!(ransac_threshold_px > 0.0)) return InvalidField("estimator.inlier_threshold_px", "must be positive");
   if (min_correspondences < 8) return InvalidField("initializer.min_correspondences", "must be at least 8");
   if (min_inliers < 8) return InvalidField("initializer.min_inliers", "must be at least 8");
-  if (!(min_median_parallax_deg > 0.0)) return InvalidField("initializer.min_median_parallax_deg", "must be positive");
+  if (!(min_parallax_deg > 0.0)) return InvalidField("initializer.min_parallax_deg", "must be positive");
   if (!(max_reprojection_px > 0.0)) return InvalidField("initializer.max_reprojection_px", "must be positive");
   return robust.Check();
 }
@@ -51,7 +51,7 @@ TwoViewResult TwoViewInitializer::Initialize(const std::vector<Eigen::Vector2d>&
   pose_options.noise_sigma = 0.5 * threshold;
   pose_options.min_inliers = options_.min_inliers;
   pose_options.max_reprojection = options_.max_reprojection_px / focal;
-  pose_options.min_median_parallax_deg = options_.min_median_parallax_deg;
+  pose_options.min_parallax_deg = options_.min_parallax_deg;
   const PoseEstimator pose_estimator(pose_options);
   absl::StatusOr<TwoViewPose> pose;
   if (e->success && h->success) {
@@ -71,7 +71,7 @@ TwoViewResult TwoViewInitializer::Initialize(const std::vector<Eigen::Vector2d>&
   result.cur_from_ref = pose->cur_from_ref;
   result.planar = pose->model == TwoViewModel::kHomography;
   result.inliers = static_cast<int>(pose->inliers.size());
-  result.median_parallax_deg = pose->median_parallax_deg;
+  result.parallax_deg = pose->parallax_deg;
   result.point_indices = std::move(pose->point_indices);
   result.points_ref = std::move(pose->points_ref);
   if (static_cast<int>(result.points_ref.size()) < options_.min_inliers) {

@@ -27,8 +27,8 @@ struct TwoViewInitializerOptions {
   double ransac_threshold_px = 1.0;
   int min_correspondences = 50;
   int min_inliers = 40;
-  // Median parallax angle of the triangulated points; below it the pair is degenerate.
-  double min_median_parallax_deg = 1.0;
+  // Parallax of the 50th best triangulated point (pose_estimator.h); below it the pair is degenerate.
+  double min_parallax_deg = 1.0;
   double max_reprojection_px = 2.0;
   // The 5-point solver gives ~4.7 essential matrices a sample, so M hypotheses are ~M/4.7
   // samples: 2000 keep an all-inlier sample likely at high outlier rates. Initialisation runs
@@ -47,7 +47,7 @@ struct TwoViewResult {
   Rigid3d cur_from_ref;
   bool planar = false;  // the homography won the model selection
   int inliers = 0;
-  double median_parallax_deg = 0.0;
+  double parallax_deg = 0.0;
   int64_t tests = 0;  // hypothesis × observation tests of both robust runs
   // For each triangulated correspondence: its index in the input and its position in the
   // reference camera frame.

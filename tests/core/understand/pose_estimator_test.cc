@@ -169,7 +169,7 @@ TEST(PoseEstimatorTest, RecoversTheMotionOfAGeneralScene) {
       EXPECT_LT(TranslationAngleDeg(pose->cur_from_ref.translation, s.cur_from_ref.translation), 3.0);
       EXPECT_NEAR(pose->cur_from_ref.translation.norm(), 1.0, 1e-12);
       EXPECT_GT(pose->points_ref.size(), 120u);  // ~85% of 200 are within 1 px at 0.5 px noise
-      EXPECT_GT(pose->median_parallax_deg, 1.0);
+      EXPECT_GT(pose->parallax_deg, 1.0);
     }
   }
 }

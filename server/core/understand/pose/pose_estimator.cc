@@ -155,8 +155,9 @@ absl::Status PoseEstimatorOptions::Check() const {
     return InvalidField("pose_estimator.off_plane_chance", "must lie in (0, 1)");
   }
   if (!(max_reprojection > 0.0)) return InvalidField("pose_estimator.max_reprojection", "must be positive");
-  if (!(min_median_parallax_deg >= 0.0)) {
-    return InvalidField("pose_estimator.min_median_parallax_deg", "must not be negative");
+  if (parallax_rank < 1) return InvalidField("pose_estimator.parallax_rank", "must be at least 1");
+  if (!(min_parallax_deg >= 0.0)) {
+    return InvalidField("pose_estimator.min_parallax_deg", "must not be negative");
   }
   return absl::OkStatus();
 }
@@ -319,12 +320,18 @@ absl::Status PoseEstimator::Triangulate(std::span<const Eigen::Vector2d> ref, st
     return Degenerate("correspondences", absl::StrCat("only ", triangulated, " of ", pose->inliers.size(),
                                                       " inliers triangulate in front of both cameras"));
   }
-  std::nth_element(parallax.begin(), parallax.begin() + parallax.size() / 2, parallax.end());
-  pose->median_parallax_deg = parallax[parallax.size() / 2];
-  if (pose->median_parallax_deg < options_.min_median_parallax_deg) {
-    return Degenerate("correspondences", absl::StrFormat("median parallax %.2f deg < %.2f deg (pure rotation or too "
-                                                         "small a baseline)",
-                                                         pose->median_parallax_deg, options_.min_median_parallax_deg));
+  // The parallax of the parallax_rank-th best point (the median when there are fewer than twice
+  // as many): enough well-triangulated points, however many far ones the scene also holds.
+  const size_t rank = std::min(static_cast<size_t>(options_.parallax_rank), parallax.size() / 2);
+  const size_t index = parallax.size() - 1 - rank;
+  std::nth_element(parallax.begin(), parallax.begin() + index, parallax.end());
+  pose->parallax_deg = parallax[index];
+  if (pose->parallax_deg < options_.min_parallax_deg) {
+    return Degenerate("correspondences",
+                      absl::StrFormat("parallax %.2f deg < %.2f deg at the %d-th best of %d triangulated points (pure "
+                                      "rotation or too small a baseline)",
+                                      pose->parallax_deg, options_.min_parallax_deg, static_cast<int>(rank) + 1,
+                                      static_cast<int>(parallax.size())));
   }
   return absl::OkStatus();
 }

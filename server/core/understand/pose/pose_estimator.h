@@ -57,9 +57,13 @@ struct PoseEstimatorOptions {
   // outliers, and a count of them that random correspondences reach with probability above
   // this is not taken as structure off the plane.
   double off_plane_chance = 1e-9;
-  // Triangulation checks on the inliers, and the median parallax below which the pair is refused.
+  // Triangulation checks on the inliers, and the parallax below which the pair is refused: that
+  // of the parallax_rank-th best triangulated point (ORB-SLAM's choice: 50 points seen under a
+  // degree or more make a map, however many distant ones the view also holds), or the median of
+  // fewer than 2·parallax_rank points.
   double max_reprojection = 2.0 / 500.0;
-  double min_median_parallax_deg = 1.0;
+  double min_parallax_deg = 1.0;
+  int parallax_rank = 50;
 
   absl::Status Check() const;
 };
@@ -76,7 +80,7 @@ struct TwoViewPose {
   std::vector<int> inliers;
   std::vector<int> point_indices;
   std::vector<Eigen::Vector3d> points_ref;
-  double median_parallax_deg = 0.0;
+  double parallax_deg = 0.0;
   // Model selection scores (0 when no selection ran).
   double gric_essential = 0.0;
   double gric_homography = 0.0;
