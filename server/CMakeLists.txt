@@ -26,8 +26,8 @@ marrt_add_library(marrt_core_preprocess
   DEPS marrt_core_util opencv_core opencv_imgproc)
 
 marrt_add_library(marrt_core_track
-  SRCS core/track/feature_extractor.cc core/track/feature_matcher.cc
-  DEPS marrt_core_preprocess opencv_core opencv_imgproc opencv_video opencv_features2d)
+  SRCS core/track/feature_extractor.cc core/track/feature_matcher.cc core/track/shi_tomasi.cc
+  DEPS marrt_core_preprocess marrt_core_preprocess_modules opencv_core opencv_imgproc opencv_video opencv_features2d)
 
 marrt_add_library(marrt_core_understand
   SRCS core/understand/triangulation.cc core/understand/relative_pose_refiner.cc core/understand/robust_estimation.cc core/understand/two_view_initializer.cc

@@ -37,6 +37,12 @@ marrt_add_test(feature_tracking_test
   DEPS marrt_core_track marrt_synth
   LABELS unit TIMEOUT 60)
 
+# FeEx's Shi-Tomasi on the frame's shared derivatives against cv::goodFeaturesToTrack, on rendered frames.
+marrt_add_test(shi_tomasi_test
+  SRCS track/shi_tomasi_test.cc
+  DEPS marrt_core_track marrt_synth
+  LABELS unit TIMEOUT 120)
+
 # SCal: metric scale from a board, a known distance, the camera height (no rendering).
 marrt_add_test(scale_calibrator_test
   SRCS pipeline/scale_calibrator_test.cc

@@ -9,6 +9,10 @@ absl::Status FramePreprocessorOptions::Check() const {
   MARRT_RETURN_IF_ERROR(PrefixField(equalizer.Check(), "preprocess.equalizer"));
   MARRT_RETURN_IF_ERROR(PrefixField(decimator.Check(), "preprocess.decimator"));
   MARRT_RETURN_IF_ERROR(PrefixField(shot_boundary.Check(), "preprocess.shot_boundary"));
+  MARRT_RETURN_IF_ERROR(PrefixField(derivatives.Check(), "preprocess.derivatives"));
+  if (derivatives.gradient.op != GradientOperator::kScharr) {
+    return InvalidField("preprocess.derivatives.gradient.op", "must be scharr: the KLT pyramid's level 0 uses them");
+  }
   return absl::OkStatus();
 }
 
@@ -61,9 +65,14 @@ absl::StatusOr<PreprocessedFrame> FramePreprocessor::Process(const cv::Mat& gray
     MARRT_ASSIGN_OR_RETURN(EqualizedImage e, equalizer_->Apply(out.gray));
     out.gray = std::move(e.image);
   }
+  // Once per frame, on the frame as every later stage sees it.
+  {
+    ScopedStageTimer t(timings, "igrac");
+    MARRT_ASSIGN_OR_RETURN(out.derivatives, ComputeFrameDerivatives(out.gray, options_.derivatives));
+  }
   if (decimator_) {
     ScopedStageTimer t(timings, "frade");
-    MARRT_ASSIGN_OR_RETURN(const FrameDecimationReport d, decimator_->Process(out.gray));
+    MARRT_ASSIGN_OR_RETURN(const FrameDecimationReport d, decimator_->Process(out.derivatives));
     out.note = d.text;
     out.shot_boundary = d.reason == FrameReason::kShotBoundary;
     if (d.reason == FrameReason::kBlurred) out.drop = DropCause::kBlurred;

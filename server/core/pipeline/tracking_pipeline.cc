@@ -123,10 +123,11 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
     new_shot_ = true;
   }
   const cv::Mat& gray = pre->gray;
+  frame_derivatives_ = std::move(pre->derivatives);  // this frame's, shared by the pyramid and FeEx
   ImagePyramid pyramid;
   {
     ScopedStageTimer t(&report.timings, "pyramid");
-    pyramid = matcher_.BuildPyramid(gray);
+    pyramid = matcher_.BuildPyramid(frame_derivatives_);
   }
   if (!prev_pyramid_.empty()) TrackFeatures(pyramid, &report);
   prev_pyramid_ = std::move(pyramid);
@@ -416,7 +417,8 @@ void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport*
   ScopedStageTimer t(&report->timings, "feex");
   std::vector<cv::Point2f> existing(tracks_.size());
   for (size_t i = 0; i < tracks_.size(); ++i) existing[i] = tracks_[i].pixel;
-  const std::vector<cv::Point2f> fresh = extractor_.Detect(gray, existing);
+  const std::vector<cv::Point2f> fresh =
+      frame_derivatives_.Of(gray) ? extractor_.Detect(frame_derivatives_, existing) : extractor_.Detect(gray, existing);
   std::vector<Eigen::Vector2d> xy;
   rectifier_.ToNormalized(fresh, &xy);
   for (size_t i = 0; i < fresh.size(); ++i) {

@@ -148,6 +148,7 @@ class TrackingPipeline {
   double last_median_depth_ = 0.0;
   Rigid3d cam_from_world_;   // pose of the last frame with a pose
   ImagePyramid prev_pyramid_;
+  FrameDerivatives frame_derivatives_;  // the current frame's (Pre-processor, stage igrac)
   std::vector<Track> tracks_;
   std::unordered_map<uint64_t, Eigen::Vector3d> points_world_;
   uint64_t next_point_id_ = 1;

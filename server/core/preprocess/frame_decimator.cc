@@ -15,6 +15,7 @@ namespace marrt {
 namespace {
 
 SharpnessOptions OnlyMeasure(SharpnessOptions options, SharpnessMeasure measure) {
+  options.gradient_energy = measure == SharpnessMeasure::kGradientEnergy;
   options.nister = measure == SharpnessMeasure::kNister;
   options.laplacian_variance = measure == SharpnessMeasure::kLaplacianVariance;
   options.fft_high_frequency = measure == SharpnessMeasure::kFftHighFrequency;
@@ -78,7 +79,13 @@ double FrameDecimator::MedianSharpness() const {
   return v[mid];
 }
 
-absl::StatusOr<FrameDecimationReport> FrameDecimator::Process(const cv::Mat& gray) {
+absl::StatusOr<FrameDecimationReport> FrameDecimator::Process(const cv::Mat& gray) { return Measure(gray, nullptr); }
+
+absl::StatusOr<FrameDecimationReport> FrameDecimator::Process(const FrameDerivatives& frame) {
+  return Measure(frame.gray, &frame);
+}
+
+absl::StatusOr<FrameDecimationReport> FrameDecimator::Measure(const cv::Mat& gray, const FrameDerivatives* frame) {
   if (absl::Status s = RequireGray8(gray, "image"); !s.ok()) return s;
   if (!last_kept_.empty() && gray.size() != last_kept_.size()) {
     return InvalidField("image", absl::StrCat("is ", gray.cols, "x", gray.rows, " but the stream's frames are ",
@@ -89,8 +96,8 @@ absl::StatusOr<FrameDecimationReport> FrameDecimator::Process(const cv::Mat& gra
   absl::StatusOr<ShotBoundaryReport> shot = shot_detector_.Process(gray);
   if (!shot.ok()) return shot.status();
   m.shot = *shot;
-  absl::StatusOr<SharpnessReport> sharpness =
-      MeasureSharpness(gray, OnlyMeasure(options_.sharpness, options_.sharpness_measure));
+  const SharpnessOptions only = OnlyMeasure(options_.sharpness, options_.sharpness_measure);
+  absl::StatusOr<SharpnessReport> sharpness = frame ? MeasureSharpness(*frame, only) : MeasureSharpness(gray, only);
   if (!sharpness.ok()) return sharpness.status();
   m.sharpness = sharpness->Value(options_.sharpness_measure);
   if (!last_kept_.empty() && !m.shot.cut) {

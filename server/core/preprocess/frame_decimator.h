@@ -10,7 +10,11 @@
 //                          view again: no new parallax);
 //   otherwise keep (kFirstFrame for the very first).
 // Disparity is measured against the last kept frame, so slow motion accumulates until it counts.
-// Complexity: t = k_FraDe + t_ShaCal + t_DiEst + t_ShoBouD (the decision itself is O(window)).
+// In the pipeline the decimator is handed the frame's shared derivatives (IGraC, computed once
+// per frame by the Pre-processor, stage `igrac`): the default sharpness, ShaCal's gradient energy,
+// is then their mean square and no derivative pass of its own.
+// Complexity: t = k_FraDe + t_ShaCal + t_DiEst + t_ShoBouD (the decision itself is O(window));
+// with shared derivatives t_ShaCal is one O(P) sum.
 #pragma once
 
 #include <cstdint>
@@ -22,6 +26,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "server/core/preprocess/disparity_estimator.h"
+#include "server/core/preprocess/gradient_calculator.h"
 #include "server/core/preprocess/sharpness.h"
 #include "server/core/preprocess/shot_boundary_detector.h"
 
@@ -40,7 +45,8 @@ enum class FrameReason {
 const char* FrameReasonName(FrameReason reason);  // "FIRST_FRAME", "BLURRED", ...
 
 struct FrameDecimatorOptions {
-  SharpnessMeasure sharpness_measure = SharpnessMeasure::kNister;
+  // Gradient energy: the one measure that reuses the frame's shared derivatives.
+  SharpnessMeasure sharpness_measure = SharpnessMeasure::kGradientEnergy;
   double blur_ratio = 0.5;    // (0, 1]
   int sharpness_window = 15;  // frames in the running median, >= 1
   int min_history = 3;        // frames needed before a frame may be judged blurred, in [1, window]
@@ -78,8 +84,14 @@ class FrameDecimator {
   explicit FrameDecimator(const FrameDecimatorOptions& options);
   static absl::StatusOr<FrameDecimator> Create(const FrameDecimatorOptions& options);
 
-  // Measures `gray` (CV_8UC1, the size of earlier frames) and decides.
+  // Measures `gray` (CV_8UC1, the size of earlier frames) and decides. Stand-alone: a
+  // gradient-based measure takes the derivatives itself.
   absl::StatusOr<FrameDecimationReport> Process(const cv::Mat& gray);
+
+  // The same for the frame `frame.gray` whose shared derivatives `frame` are: the gradient energy
+  // reads them (the other measures, DiEst and ShoBouD read the grey frame). The decision equals
+  // Process(frame.gray)'s for derivatives of FrameDerivativesOptions' defaults.
+  absl::StatusOr<FrameDecimationReport> Process(const FrameDerivatives& frame);
 
   // Decides from measurements taken elsewhere; `gray` becomes the last kept frame if kept
   // (may be empty when the caller measures disparity itself).
@@ -89,6 +101,8 @@ class FrameDecimator {
   const FrameDecimatorOptions& options() const { return options_; }
 
  private:
+  // `frame`: the shared derivatives of `gray`, or null to measure `gray` alone.
+  absl::StatusOr<FrameDecimationReport> Measure(const cv::Mat& gray, const FrameDerivatives* frame);
   double MedianSharpness() const;
 
   FrameDecimatorOptions options_;

@@ -1,10 +1,17 @@
 // Image Gradient Calculator (IGraC, thesis 4.2.6 / 5.2.6): horizontal and vertical derivatives
 // of a grey frame by the Sobel [SOBEL&FELDMAN 1968] or Scharr 3x3 operators (Scharr: better
-// rotational symmetry at the same cost), and FrameDerivatives: the smoothed frame (ICon) and its
-// gradients computed once per frame so the pyramid, the Feature Extractor and the Sharpness
-// Calculator share them instead of each recomputing.
-// Complexity: t = k_IGraC · W_IGraC · P, W_IGraC = 2 (one pass per direction), each a separable
-// 3-tap smoothing times a 3-tap difference.
+// rotational symmetry at the same cost), in two forms:
+//   ComputeGradients         two CV_32F planes, any aperture, for stand-alone use;
+//   ComputeFrameDerivatives  FrameDerivatives, the per-frame form the pipeline computes ONCE, right
+//                            after the frame is converted (Pre-processor stage `igrac`), and shares:
+//                            the KLT pyramid takes it as its level 0 (FeaM: bit-identical to what
+//                            cv::buildOpticalFlowPyramid computes), Shi-Tomasi builds its structure
+//                            tensor from it (FeEx), and ShaCal's gradient-energy measure averages it
+//                            (FraDe). Its layout is the one KLT reads: one CV_16SC2 image of (dx, dy)
+//                            pairs, reflected borders, inside a zero margin, so nothing is converted
+//                            or copied on the way; one fused pass computes both directions.
+// Complexity: t = k_IGraC · W_IGraC · P, W_IGraC = 2 (one derivative per direction), each a
+// separable 3-tap smoothing times a 3-tap difference (the fused pass shares the row sums).
 #pragma once
 
 #include <cstdint>
@@ -43,24 +50,47 @@ absl::StatusOr<ImageGradients> ComputeGradients(const cv::Mat& image, const Grad
 double GradientScale(const GradientOptions& options);
 
 struct FrameDerivativesOptions {
-  ConvolverOptions smoothing;  // applied before the gradients; kernel kNone to skip
-  GradientOptions gradient;
+  // ICon before the gradients; none by default: the tracker's KLT works on the frame itself (its
+  // level 0 is `smoothed`, the image the derivatives are of).
+  ConvolverOptions smoothing = [] {
+    ConvolverOptions o;
+    o.kernel = SmoothingKernel::kNone;
+    return o;
+  }();
+  // A 3x3 operator (Scharr, or Sobel with aperture 3). Scharr by default: KLT's solver expects
+  // Scharr's scale, so the pipeline can only share Scharr derivatives with the pyramid.
+  GradientOptions gradient = [] {
+    GradientOptions o;
+    o.op = GradientOperator::kScharr;
+    return o;
+  }();
+  // Zero pixels kept around `dxdy` in its buffer, on every side, in [0, 256]: KLT windows that
+  // overhang the frame read them (cv::buildOpticalFlowPyramid pads by the window size), so a
+  // margin of at least the KLT window lets the pyramid use the derivatives without a copy.
+  int margin_px = 0;
   absl::Status Check() const;  // fields prefixed "smoothing." / "gradient."
 };
 
-// Everything per-frame the later stages share. `gray` is the input (not copied), `smoothed`
-// the ICon output (same depth as gray), dx/dy the IGraC output of `smoothed`.
+// Everything per frame the later stages share.
 struct FrameDerivatives {
-  cv::Mat gray;
-  cv::Mat smoothed;
-  ImageGradients gradients;
+  cv::Mat gray;      // the input, CV_8UC1 (not copied)
+  cv::Mat smoothed;  // the ICon output, CV_8UC1; `gray` itself when the smoothing is kNone
+  // The IGraC output of `smoothed`: CV_16SC2, (dI/dx, dI/dy) per pixel, unnormalised (×
+  // GradientScale(gradient)), exact integers; image borders reflected (BORDER_REFLECT_101, as
+  // cv::buildOpticalFlowPyramid and cv::goodFeaturesToTrack do); a view into a buffer with
+  // `margin_px` zero pixels on every side.
+  cv::Mat dxdy;
+  GradientOptions gradient;
+  int margin_px = 0;
   int64_t smooth_micros = 0;
   int64_t gradient_micros = 0;
 
-  // Mean of (dx² + dy²) / scale² over the interior (borders excluded), in (grey levels/px)².
-  double MeanSquaredGradient(double scale) const;
+  // Whether these are the derivatives of `image` (the very same pixels), so a caller handed an
+  // image and this frame's derivatives can tell whether it may use them.
+  bool Of(const cv::Mat& image) const;
 };
 
+// `gray`: CV_8UC1, non-empty (InvalidField("image", ...) otherwise).
 absl::StatusOr<FrameDerivatives> ComputeFrameDerivatives(const cv::Mat& gray, const FrameDerivativesOptions& options);
 
 }  // namespace marrt

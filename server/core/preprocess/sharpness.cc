@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include <glog/logging.h>
 #include <opencv2/imgproc.hpp>
@@ -18,6 +19,7 @@ bool Usable(const cv::Mat& gray) { return !gray.empty() && gray.type() == CV_8UC
 
 const char* SharpnessMeasureName(SharpnessMeasure measure) {
   switch (measure) {
+    case SharpnessMeasure::kGradientEnergy: return "gradient_energy";
     case SharpnessMeasure::kNister: return "nister";
     case SharpnessMeasure::kLaplacianVariance: return "laplacian_variance";
     case SharpnessMeasure::kFftHighFrequency: return "fft_high_frequency";
@@ -37,11 +39,34 @@ absl::Status SharpnessOptions::Check() const {
 
 double SharpnessReport::Value(SharpnessMeasure measure) const {
   switch (measure) {
+    case SharpnessMeasure::kGradientEnergy: return gradient_energy;
     case SharpnessMeasure::kNister: return nister;
     case SharpnessMeasure::kLaplacianVariance: return laplacian_variance;
     case SharpnessMeasure::kFftHighFrequency: return fft_high_frequency;
   }
   return 0.0;
+}
+
+double GradientEnergy(const FrameDerivatives& frame) {
+  const cv::Mat& d = frame.dxdy;
+  CHECK(d.type() == CV_16SC2 && d.rows >= 3 && d.cols >= 3);
+  // Exact integer sums, one division at the end: the same value whoever computed the
+  // derivatives. A square is at most 4080² < 2^24, so 256 of them fit a uint32 (a chunk the
+  // compiler vectorises), and the chunks add up in a uint64.
+  constexpr int kChunk = 256;
+  const int begin = 2, end = 2 * (d.cols - 1);  // the interior's (dx, dy) values of a row
+  uint64_t sum = 0;
+  for (int y = 1; y < d.rows - 1; ++y) {
+    const int16_t* row = d.ptr<int16_t>(y);
+    for (int i = begin; i < end; i += kChunk) {
+      const int stop = std::min(end, i + kChunk);
+      uint32_t chunk = 0;
+      for (int j = i; j < stop; ++j) chunk += static_cast<uint32_t>(row[j] * row[j]);
+      sum += chunk;
+    }
+  }
+  const double s = GradientScale(frame.gradient);
+  return static_cast<double>(sum) / (static_cast<double>(d.rows - 2) * (d.cols - 2) * s * s);
 }
 
 double NisterSharpness(const cv::Mat& gray) {
@@ -94,10 +119,10 @@ double FftHighFrequencyFraction(const cv::Mat& gray, double cutoff_cycles_per_px
   return total > 0.0 ? high / total : 0.0;
 }
 
-absl::StatusOr<SharpnessReport> MeasureSharpness(const cv::Mat& gray, const SharpnessOptions& options) {
-  if (absl::Status s = options.Check(); !s.ok()) return s;
-  if (!Usable(gray)) return InvalidField("image", "must be a CV_8UC1 image of at least 3x3");
-  Stopwatch watch;
+namespace {
+
+// Every measure but the gradient energy, which the callers below add from their derivatives.
+SharpnessReport MeasureImage(const cv::Mat& gray, const SharpnessOptions& options) {
   SharpnessReport report;
   if (options.nister) report.nister = NisterSharpness(gray);
   if (options.laplacian_variance) report.laplacian_variance = LaplacianVariance(gray);
@@ -112,6 +137,33 @@ absl::StatusOr<SharpnessReport> MeasureSharpness(const cv::Mat& gray, const Shar
       report.fft_high_frequency = FftHighFrequencyFraction(gray, options.fft_cutoff_cycles_per_px);
     }
   }
+  return report;
+}
+
+}  // namespace
+
+absl::StatusOr<SharpnessReport> MeasureSharpness(const cv::Mat& gray, const SharpnessOptions& options) {
+  if (absl::Status s = options.Check(); !s.ok()) return s;
+  if (!Usable(gray)) return InvalidField("image", "must be a CV_8UC1 image of at least 3x3");
+  Stopwatch watch;
+  SharpnessReport report = MeasureImage(gray, options);
+  if (options.gradient_energy) {
+    absl::StatusOr<FrameDerivatives> frame = ComputeFrameDerivatives(gray, FrameDerivativesOptions{});
+    if (!frame.ok()) return frame.status();
+    report.gradient_energy = GradientEnergy(*frame);
+  }
+  report.micros = watch.ElapsedMicros();
+  return report;
+}
+
+absl::StatusOr<SharpnessReport> MeasureSharpness(const FrameDerivatives& frame, const SharpnessOptions& options) {
+  if (absl::Status s = options.Check(); !s.ok()) return s;
+  if (!Usable(frame.gray) || frame.dxdy.size() != frame.gray.size() || frame.dxdy.type() != CV_16SC2) {
+    return InvalidField("image", "must be a CV_8UC1 image of at least 3x3 with its CV_16SC2 derivatives");
+  }
+  Stopwatch watch;
+  SharpnessReport report = MeasureImage(frame.gray, options);
+  if (options.gradient_energy) report.gradient_energy = GradientEnergy(frame);
   report.micros = watch.ElapsedMicros();
   return report;
 }

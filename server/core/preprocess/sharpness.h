@@ -1,6 +1,12 @@
 // Sharpness Calculator (ShaCal, thesis 4.2.7 / 5.2.7): how sharp a grey frame is, so the Frame
 // Decimator can drop motion-blurred frames before they spoil feature extraction and matching.
-// Three measures, each larger for a sharper image:
+// Four measures, each larger for a sharper image:
+//   gradient energy        Nistér's form on IGraC's derivatives (the Tenengrad measure): mean over
+//                          the interior of (dx² + dy²) / s², the frame's 3x3 Scharr (or Sobel)
+//                          derivatives normalised by the operator's scale s to grey levels per
+//                          pixel, (grey levels)². It reads the frame's shared FrameDerivatives
+//                          (gradient_calculator.h), so in the pipeline it costs one O(P)
+//                          reduction and no derivative pass of its own: FraDe's default measure.
 //   Nistér [NISTÉR 2001]   mean over the interior of (I(x+1,y) − I(x,y))² + (I(x,y+1) − I(x,y))²,
 //                          the mean square of the finite-difference derivatives, (grey levels)².
 //   variance of Laplacian  variance of the 4-neighbour Laplacian (cv::Laplacian, ksize 1) over
@@ -14,7 +20,8 @@
 //                          r_c = fft_cutoff_cycles_per_px (default 1/8: detail finer than 8 px).
 // Complexity: t = k_ShaCal · (iw / ps) · ih; ps = 2 for the FFT measure (the real input's
 // spectrum is symmetric, half of it is computed; k_ShaCal holds the log factor of the FFT) and
-// ps = 1 for the two finite-difference measures.
+// ps = 1 for the finite-difference measures (the gradient energy from shared derivatives is
+// the sum alone: t_IGraC was paid once for the frame).
 #pragma once
 
 #include <cstdint>
@@ -23,14 +30,16 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "server/core/preprocess/gradient_calculator.h"
 
 namespace marrt {
 
-enum class SharpnessMeasure { kNister, kLaplacianVariance, kFftHighFrequency };
+enum class SharpnessMeasure { kGradientEnergy, kNister, kLaplacianVariance, kFftHighFrequency };
 
 const char* SharpnessMeasureName(SharpnessMeasure measure);
 
 struct SharpnessOptions {
+  bool gradient_energy = true;
   bool nister = true;
   bool laplacian_variance = true;
   bool fft_high_frequency = true;
@@ -44,6 +53,7 @@ struct SharpnessOptions {
 };
 
 struct SharpnessReport {
+  double gradient_energy = 0.0;     // 0 when not computed
   double nister = 0.0;              // 0 when not computed
   double laplacian_variance = 0.0;  // 0 when not computed
   double fft_high_frequency = 0.0;  // 0 when not computed
@@ -52,10 +62,17 @@ struct SharpnessReport {
   double Value(SharpnessMeasure measure) const;
 };
 
-// `gray`: CV_8UC1, at least 3x3 (InvalidField("image", ...) otherwise).
+// `gray`: CV_8UC1, at least 3x3 (InvalidField("image", ...) otherwise). Stand-alone: the gradient
+// energy takes the frame's derivatives itself (FrameDerivativesOptions' defaults: Scharr, no
+// smoothing, what the pipeline shares).
 absl::StatusOr<SharpnessReport> MeasureSharpness(const cv::Mat& gray, const SharpnessOptions& options);
 
+// The same from the frame's shared derivatives: the gradient energy averages `frame.dxdy`, the
+// other measures read `frame.gray`.
+absl::StatusOr<SharpnessReport> MeasureSharpness(const FrameDerivatives& frame, const SharpnessOptions& options);
+
 // The single measures (same preconditions, CHECKed).
+double GradientEnergy(const FrameDerivatives& frame);
 double NisterSharpness(const cv::Mat& gray);
 double LaplacianVariance(const cv::Mat& gray);
 double FftHighFrequencyFraction(const cv::Mat& gray, double cutoff_cycles_per_px);

@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include <glog/logging.h>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "server/core/track/shi_tomasi.h"
 #include "server/core/util/field_error.h"
 
 namespace marrt {
@@ -73,7 +75,8 @@ absl::Status FeatureExtractorOptions::Check() const {
     return InvalidField("tracker.min_feature_distance_px", "must lie in [1, 200]");
   }
   if (!(quality_level > 0.0 && quality_level < 1.0)) return InvalidField("features.quality_level", "must lie in (0, 1)");
-  if (block_size < 3) return InvalidField("features.block_size", "must be at least 3");
+  // At most 11: the structure tensor is summed exactly in int32 (shi_tomasi.h).
+  if (block_size < 3 || block_size > 11) return InvalidField("features.block_size", "must lie in [3, 11]");
   if (fast_threshold < 1 || fast_threshold > 254) return InvalidField("features.fast_threshold", "must lie in [1, 254]");
   if (min_fast_threshold < 1 || min_fast_threshold > fast_threshold) {
     return InvalidField("features.min_fast_threshold", "must lie in [1, fast_threshold]");
@@ -86,12 +89,14 @@ absl::Status FeatureExtractorOptions::Check() const {
   return absl::OkStatus();
 }
 
-std::vector<cv::Point2f> FeatureExtractor::Candidates(const cv::Mat& gray, const cv::Mat& mask) const {
-  const int wanted_candidates = std::min(4 * options_.max_features, 20000);
+std::vector<cv::Point2f> FeatureExtractor::Candidates(const FrameDerivatives& frame, const cv::Mat& mask) const {
+  const cv::Mat& gray = frame.gray;
   if (options_.detector == FeatureDetector::kShiTomasi) {
-    std::vector<cv::Point2f> corners;  // strongest first, already min_distance apart
-    cv::goodFeaturesToTrack(gray, corners, wanted_candidates, options_.quality_level, options_.min_distance_px, mask,
-                            options_.block_size);
+    std::vector<cv::Point2f> corners = SpacedOut(
+        ShiTomasiCorners(frame.dxdy, options_.block_size, options_.quality_level, mask), options_.min_distance_px,
+        gray.size());
+    const size_t wanted_candidates = static_cast<size_t>(std::min(4 * options_.max_features, 20000));
+    if (corners.size() > wanted_candidates) corners.resize(wanted_candidates);
     return corners;
   }
   std::vector<cv::KeyPoint> keypoints;
@@ -121,6 +126,15 @@ std::vector<cv::Point2f> FeatureExtractor::Candidates(const cv::Mat& gray, const
 }
 
 std::vector<cv::Point2f> FeatureExtractor::Detect(const cv::Mat& gray, const std::vector<cv::Point2f>& existing) const {
+  if (gray.empty() || static_cast<int>(existing.size()) >= options_.max_features) return {};
+  absl::StatusOr<FrameDerivatives> frame = ComputeFrameDerivatives(gray, FrameDerivativesOptions{});
+  CHECK(frame.ok()) << frame.status();
+  return Detect(*frame, existing);
+}
+
+std::vector<cv::Point2f> FeatureExtractor::Detect(const FrameDerivatives& frame,
+                                                  const std::vector<cv::Point2f>& existing) const {
+  const cv::Mat& gray = frame.gray;
   const int wanted = options_.max_features - static_cast<int>(existing.size());
   if (wanted <= 0 || gray.empty()) return {};
 
@@ -141,7 +155,7 @@ std::vector<cv::Point2f> FeatureExtractor::Detect(const cv::Mat& gray, const std
     cv::circle(mask, p, radius, cv::Scalar(0), cv::FILLED);
     ++per_cell[cell_of(p)];
   }
-  const std::vector<cv::Point2f> candidates = Candidates(gray, mask);
+  const std::vector<cv::Point2f> candidates = Candidates(frame, mask);
 
   // Candidates come strongest first; each cell takes up to its share, then leftovers fill the rest.
   const int share = std::max(1, (options_.max_features + cells - 1) / cells);

@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include <glog/logging.h>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -51,10 +52,49 @@ absl::Status FeatureMatcherOptions::Check() const {
 }
 
 ImagePyramid FeatureMatcher::BuildPyramid(const cv::Mat& gray) const {
+  FrameDerivativesOptions options;
+  options.margin_px = options_.window_px;
+  absl::StatusOr<FrameDerivatives> frame = ComputeFrameDerivatives(gray, options);
+  CHECK(frame.ok()) << frame.status();
+  return BuildPyramid(*frame);
+}
+
+ImagePyramid FeatureMatcher::BuildPyramid(const FrameDerivatives& frame) const {
+  CHECK(frame.gradient.op == GradientOperator::kScharr) << "KLT needs Scharr derivatives, got "
+                                                        << GradientOperatorName(frame.gradient.op);
+  const cv::Mat& image = frame.smoothed;
+  CHECK(image.type() == CV_8UC1 && frame.dxdy.type() == CV_16SC2 && frame.dxdy.size() == image.size());
+  const int w = options_.window_px;
+  const cv::Size win(w, w);
   ImagePyramid pyr;
-  cv::buildOpticalFlowPyramid(gray, pyr.levels, cv::Size(options_.window_px, options_.window_px), options_.levels,
-                              /*withDerivatives=*/true);
-  pyr.size = gray.size();
+  pyr.size = image.size();
+  // Level 0 as cv::buildOpticalFlowPyramid lays it out: the image inside a reflected border of
+  // the window's width, the derivatives inside a zero one.
+  cv::Mat padded;
+  cv::copyMakeBorder(image, padded, w, w, w, w, cv::BORDER_REFLECT_101);
+  pyr.levels.push_back(padded(cv::Rect(w, w, image.cols, image.rows)));
+  cv::Size whole;
+  cv::Point offset;
+  frame.dxdy.locateROI(whole, offset);
+  const bool margin_covers = frame.margin_px >= w && offset.x >= w && offset.y >= w &&
+                             whole.width - offset.x - image.cols >= w && whole.height - offset.y - image.rows >= w;
+  if (margin_covers) {
+    pyr.levels.push_back(frame.dxdy);
+  } else {
+    cv::Mat derivatives;
+    cv::copyMakeBorder(frame.dxdy, derivatives, w, w, w, w, cv::BORDER_CONSTANT | cv::BORDER_ISOLATED, cv::Scalar::all(0));
+    pyr.levels.push_back(derivatives(cv::Rect(w, w, image.cols, image.rows)));
+  }
+  // Levels 1..L: OpenCV's own builder from the half-size image down, with the same stop rule
+  // (a level no larger than the window is not made).
+  const cv::Size half((image.cols + 1) / 2, (image.rows + 1) / 2);
+  if (options_.levels > 0 && half.width > w && half.height > w) {
+    cv::Mat level1;
+    cv::pyrDown(pyr.levels[0], level1, half);
+    std::vector<cv::Mat> coarser;
+    cv::buildOpticalFlowPyramid(level1, coarser, win, options_.levels - 1, /*withDerivatives=*/true);
+    pyr.levels.insert(pyr.levels.end(), coarser.begin(), coarser.end());
+  }
   return pyr;
 }
 

@@ -4,9 +4,13 @@
 // patches around both ends (the thesis' ZMCC; KLT minimises a squared difference and can settle
 // on a patch that only resembles the original after a brightness change or an occlusion). The
 // pyramid of each frame is built once (ImagePyramid) and used for both directions and by the
-// next frame.
-// Complexity: O(n·L·I·W²) for n features, L levels, I iterations and a W×W window, plus O(n·P²)
-// for the P×P correlation patches.
+// next frame. Its level 0 derivative image is the frame's shared FrameDerivatives (IGraC, the
+// Pre-processor's stage `igrac`), not a gradient pass of its own: BuildPyramid(frame) only pads
+// the level-0 image and builds the coarser levels, and the result is bit-identical to
+// cv::buildOpticalFlowPyramid(withDerivatives = true) of the same image.
+// Complexity: building O(P) (level 0: a padded copy; levels 1..L: O(P/3) together); tracking
+// O(n·L·I·W²) for n features, L levels, I iterations and a W×W window, plus O(n·P²) for the P×P
+// correlation patches.
 #pragma once
 
 #include <vector>
@@ -14,6 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "absl/status/status.h"
+#include "server/core/preprocess/gradient_calculator.h"
 
 namespace marrt {
 
@@ -33,7 +38,9 @@ struct FeatureMatcherOptions {
   absl::Status Check() const;
 };
 
-// The image pyramid (with derivatives) the tracker works on.
+// The image pyramid (with derivatives) the tracker works on, in cv::buildOpticalFlowPyramid's
+// layout: levels[2k] the image of level k, levels[2k + 1] its CV_16SC2 Scharr derivatives, each a
+// view with window_px pixels of border (reflected image, zero derivatives) around it.
 struct ImagePyramid {
   std::vector<cv::Mat> levels;
   cv::Size size;
@@ -44,6 +51,12 @@ class FeatureMatcher {
  public:
   explicit FeatureMatcher(const FeatureMatcherOptions& options) : options_(options) {}
 
+  // From the frame's shared derivatives: level 0 is frame.smoothed with frame.dxdy (which must be
+  // Scharr's: the LK step assumes its scale; CHECKed). The derivatives are used in place when
+  // their zero margin covers the window (margin_px >= window_px), else copied into one that does.
+  ImagePyramid BuildPyramid(const FrameDerivatives& frame) const;
+
+  // Stand-alone: takes the derivatives of `gray` (CV_8UC1) first, with the window as margin.
   ImagePyramid BuildPyramid(const cv::Mat& gray) const;
 
   // Tracks `prev_points` from `prev` into `cur`. `ok[i]` says whether point i survived both checks.

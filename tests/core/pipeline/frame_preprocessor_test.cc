@@ -4,11 +4,16 @@
 // after ViDein and before HEqual. Without it, or for a camera without distortion, frames pass
 // untouched. The distorted input is a rendered frame seen through a known barrel lens
 // (tests/synth/lens_distortion.h), so the undistorted frame can also be checked against the
-// pinhole rendering itself.
+// pinhole rendering itself. The frame's derivatives (stage `igrac`) are computed once, on the
+// frame as the later stages see it (after ViDein, RaR and HEqual, before FraDe), equal a
+// stand-alone computation, and are what the decimator measures: its notes equal a stand-alone
+// decimator's on the same frames; in the whole pipeline every frame is differentiated exactly
+// once, before its pyramid is built.
 #include "server/core/pipeline/frame_preprocessor.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <string>
@@ -17,6 +22,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "server/core/pipeline/tracking_pipeline.h"
 #include "server/core/util/field_error.h"
 #include "tests/synth/lens_distortion.h"
 #include "tests/synth/synthetic_sequence.h"
@@ -113,7 +119,7 @@ TEST(FramePreprocessor, UndistortedFrameEqualsCvUndistort) {
     cv::absdiff(out->gray, reference, diff);
     cv::minMaxLoc(diff, nullptr, &max_diff);
     EXPECT_LE(max_diff, 2.0);
-    EXPECT_EQ(StageNames(timings), std::vector<std::string>{"rar"});
+    EXPECT_EQ(StageNames(timings), (std::vector<std::string>{"rar", "igrac"}));
 
     // The round trip lands on the pinhole rendering: far closer than the distorted frame is (what
     // is left is the blur of two bilinear resamplings of a fine texture), and aligned with it —
@@ -144,7 +150,7 @@ TEST(FramePreprocessor, WithoutUndistortFramesTheFrameKeepsItsDistortion) {
   auto out = pre->Process(p.distorted_gray, false, &timings);
   ASSERT_TRUE(out.ok());
   EXPECT_EQ(cv::norm(out->gray, p.distorted_gray, cv::NORM_INF), 0.0);
-  EXPECT_TRUE(timings.entries().empty());
+  EXPECT_EQ(StageNames(timings), std::vector<std::string>{"igrac"});
 }
 
 TEST(FramePreprocessor, PinholeCameraHasNothingToUndistort) {
@@ -158,7 +164,7 @@ TEST(FramePreprocessor, PinholeCameraHasNothingToUndistort) {
   auto out = pre->Process(p.distorted_gray, false, &timings);
   ASSERT_TRUE(out.ok());
   EXPECT_EQ(cv::norm(out->gray, p.distorted_gray, cv::NORM_INF), 0.0);
-  EXPECT_TRUE(timings.entries().empty());
+  EXPECT_EQ(StageNames(timings), std::vector<std::string>{"igrac"});
 }
 
 TEST(FramePreprocessor, UndistortionRunsAfterDeinterlacingAndBeforeEqualisation) {
@@ -170,7 +176,98 @@ TEST(FramePreprocessor, UndistortionRunsAfterDeinterlacingAndBeforeEqualisation)
   ASSERT_TRUE(pre.ok()) << pre.status();
   StageTimings timings;
   ASSERT_TRUE(pre->Process(p.distorted_gray, /*interlaced=*/true, &timings).ok());
-  EXPECT_EQ(StageNames(timings), (std::vector<std::string>{"videin", "rar", "hequal"}));
+  EXPECT_EQ(StageNames(timings), (std::vector<std::string>{"videin", "rar", "hequal", "igrac"}));
+}
+
+// Rendered handheld frames with a blurred copy and a repeated frame, for the decimator.
+std::vector<cv::Mat> DecimatorFrames() {
+  synth::SynthOptions so;
+  so.scenario = "handheld";
+  so.frames = 30;
+  so.width = 320;
+  so.height = 240;
+  auto seq = synth::SyntheticSequence::Create(so);
+  EXPECT_TRUE(seq.ok()) << seq.status();
+  std::vector<cv::Mat> frames;
+  if (!seq.ok()) return frames;
+  for (int i = 0; i < 6; ++i) {
+    auto frame = (*seq)->Render(i);
+    EXPECT_TRUE(frame.ok()) << frame.status();
+    if (!frame.ok()) return frames;
+    cv::Mat gray;
+    cv::cvtColor(frame->image, gray, cv::COLOR_BGR2GRAY);
+    frames.push_back(gray);
+  }
+  cv::Mat blurred;
+  cv::GaussianBlur(frames[4], blurred, cv::Size(0, 0), 4.0);
+  frames.insert(frames.begin() + 4, blurred);
+  frames.push_back(frames.back().clone());
+  return frames;
+}
+
+TEST(FramePreprocessor, DerivativesAreComputedOnceAndTheDecimatorMeasuresThem) {
+  const std::vector<cv::Mat> frames = DecimatorFrames();
+  ASSERT_EQ(frames.size(), 8u);
+  CameraIntrinsics camera = Pair().lens;
+  camera.distortion = {0.0, 0.0, 0.0, 0.0};
+  FramePreprocessorOptions options;
+  options.equalizer.method = EqualizationMethod::kGlobal;
+  options.decimate = true;
+  auto pre = FramePreprocessor::Create(options, camera);
+  ASSERT_TRUE(pre.ok()) << pre.status();
+  HistogramEqualizer equalizer(options.equalizer);
+  FrameDecimator stand_alone(options.decimator);
+  int dropped = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    StageTimings timings;
+    auto out = pre->Process(frames[i], false, &timings);
+    ASSERT_TRUE(out.ok()) << out.status();
+    EXPECT_EQ(StageNames(timings), (std::vector<std::string>{"hequal", "igrac", "frade"}));
+    // The derivatives are of the equalised frame the tracker gets, and are IGraC's own.
+    ASSERT_TRUE(out->derivatives.Of(out->gray));
+    auto expected = ComputeFrameDerivatives(out->gray, options.derivatives);
+    ASSERT_TRUE(expected.ok());
+    EXPECT_EQ(cv::norm(out->derivatives.dxdy.reshape(1), expected->dxdy.reshape(1), cv::NORM_INF), 0.0);
+    // The decimator measured them: the same numbers as a stand-alone one on the same frames.
+    auto equalized = equalizer.Apply(frames[i]);
+    ASSERT_TRUE(equalized.ok());
+    auto alone = stand_alone.Process(equalized->image);
+    ASSERT_TRUE(alone.ok());
+    EXPECT_EQ(out->note, alone->text) << "frame " << i;
+    EXPECT_EQ(out->drop != DropCause::kNone, !alone->kept()) << "frame " << i;
+    dropped += out->drop != DropCause::kNone;
+  }
+  EXPECT_EQ(dropped, 2) << "the blurred copy and the repeated frame";
+}
+
+TEST(FramePreprocessor, ThePipelineDifferentiatesEachFrameOnceBeforeItsPyramid) {
+  const std::vector<cv::Mat> frames = DecimatorFrames();
+  ASSERT_EQ(frames.size(), 8u);
+  CameraIntrinsics camera = Pair().lens;
+  camera.distortion = {0.0, 0.0, 0.0, 0.0};
+  auto pipeline = TrackingPipeline::Create(camera, PipelineOptions());
+  ASSERT_TRUE(pipeline.ok()) << pipeline.status();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const FrameReport report = (*pipeline)->Process(frames[i], i / 30.0);
+    const std::vector<std::string> names = StageNames(report.timings);
+    EXPECT_EQ(std::count(names.begin(), names.end(), "igrac"), 1) << "frame " << i;
+    const auto igrac = std::find(names.begin(), names.end(), "igrac");
+    const auto pyramid = std::find(names.begin(), names.end(), "pyramid");
+    ASSERT_NE(pyramid, names.end()) << "frame " << i;
+    EXPECT_LT(igrac, pyramid) << "frame " << i;
+    if (i == 0) {
+      EXPECT_GT(report.features, 100) << "Shi-Tomasi on the shared derivatives found the corners";
+    }
+  }
+}
+
+TEST(FramePreprocessor, DerivativeOptionsAreCheckedByName) {
+  FramePreprocessorOptions options;
+  options.derivatives.gradient.op = GradientOperator::kSobel;
+  EXPECT_EQ(ErrorField(options.Check()), "preprocess.derivatives.gradient.op");
+  options = FramePreprocessorOptions();
+  options.derivatives.margin_px = 1000;
+  EXPECT_EQ(ErrorField(options.Check()), "preprocess.derivatives.margin_px");
 }
 
 TEST(FramePreprocessor, BadCameraAndWrongFrameSizeAreNamed) {

@@ -1,6 +1,8 @@
 // FraDe: on a rendered handheld sequence it keeps the ordinary frames, drops a strongly blurred
 // copy as BLURRED and a repeated identical frame as NO_MOTION, and keeps the first frame of a
-// joined second scene as SHOT_BOUNDARY; options are checked by name (nested ones prefixed).
+// joined second scene as SHOT_BOUNDARY; handed each frame's shared derivatives (as in the
+// pipeline) it measures exactly the same sharpness and decides the same; options are checked by
+// name (nested ones prefixed).
 #include "server/core/preprocess/frame_decimator.h"
 
 #include <gmock/gmock.h>
@@ -18,41 +20,78 @@ using preprocess_test::RenderGray;
 using preprocess_test::RenderRequest;
 using ::testing::HasSubstr;
 
-TEST(FrameDecimatorTest, DropsBlurredAndRepeatedFramesKeepsOrdinaryAndReportsShotBoundary) {
-  RenderRequest handheld;
-  handheld.noise_sigma = 1.0;
-  const std::vector<cv::Mat> a = RenderGray(handheld, 0, 8);
-  RenderRequest other;
-  other.scenario = "forward";
-  other.frames = 60;
-  other.seed = 7;
-  const std::vector<cv::Mat> b = RenderGray(other, 0, 2);
-  ASSERT_EQ(a.size(), 8u);
-  ASSERT_EQ(b.size(), 2u);
-  cv::Mat blurred;
-  cv::GaussianBlur(a[5], blurred, cv::Size(0, 0), 4.0);
+struct Step {
+  cv::Mat image;
+  FrameReason expected;
+};
 
-  struct Step {
-    cv::Mat image;
-    FrameReason expected;
-  };
-  const std::vector<Step> steps{
-      {a[0], FrameReason::kFirstFrame},   {a[1], FrameReason::kOrdinary}, {a[2], FrameReason::kOrdinary},
-      {a[3], FrameReason::kOrdinary},     {a[4], FrameReason::kOrdinary}, {blurred, FrameReason::kBlurred},
-      {a[5], FrameReason::kOrdinary},     {a[5].clone(), FrameReason::kNoMotion},
-      {a[6], FrameReason::kOrdinary},     {a[7], FrameReason::kOrdinary}, {b[0], FrameReason::kShotBoundary},
-      {b[1], FrameReason::kOrdinary},
-  };
-  FrameDecimator decimator{FrameDecimatorOptions{}};
+// A rendered handheld sequence with a blurred copy, a repeated frame and a cut to another scene.
+const std::vector<Step>& Steps() {
+  static const std::vector<Step>* steps = [] {
+    auto* out = new std::vector<Step>;
+    RenderRequest handheld;
+    handheld.noise_sigma = 1.0;
+    const std::vector<cv::Mat> a = RenderGray(handheld, 0, 8);
+    RenderRequest other;
+    other.scenario = "forward";
+    other.frames = 60;
+    other.seed = 7;
+    const std::vector<cv::Mat> b = RenderGray(other, 0, 2);
+    EXPECT_EQ(a.size(), 8u);
+    EXPECT_EQ(b.size(), 2u);
+    if (a.size() != 8u || b.size() != 2u) return out;
+    cv::Mat blurred;
+    cv::GaussianBlur(a[5], blurred, cv::Size(0, 0), 4.0);
+    *out = {
+        {a[0], FrameReason::kFirstFrame},   {a[1], FrameReason::kOrdinary}, {a[2], FrameReason::kOrdinary},
+        {a[3], FrameReason::kOrdinary},     {a[4], FrameReason::kOrdinary}, {blurred, FrameReason::kBlurred},
+        {a[5], FrameReason::kOrdinary},     {a[5].clone(), FrameReason::kNoMotion},
+        {a[6], FrameReason::kOrdinary},     {a[7], FrameReason::kOrdinary}, {b[0], FrameReason::kShotBoundary},
+        {b[1], FrameReason::kOrdinary},
+    };
+    return out;
+  }();
+  return *steps;
+}
+
+TEST(FrameDecimatorTest, DropsBlurredAndRepeatedFramesKeepsOrdinaryAndReportsShotBoundary) {
+  const std::vector<Step>& steps = Steps();
+  ASSERT_EQ(steps.size(), 12u);
+  // The default measure (the gradient energy) and the finite-difference one it replaced.
+  for (SharpnessMeasure measure : {SharpnessMeasure::kGradientEnergy, SharpnessMeasure::kNister}) {
+    FrameDecimatorOptions options;
+    options.sharpness_measure = measure;
+    FrameDecimator decimator{options};
+    for (size_t i = 0; i < steps.size(); ++i) {
+      auto report = decimator.Process(steps[i].image);
+      ASSERT_TRUE(report.ok()) << report.status();
+      std::printf("step %2zu: %-4s %-13s %s (%lld us)\n", i, report->kept() ? "keep" : "drop",
+                  FrameReasonName(report->reason), report->text.c_str(), static_cast<long long>(report->micros));
+      EXPECT_EQ(report->reason, steps[i].expected) << SharpnessMeasureName(measure) << " step " << i << ": " << report->text;
+      const bool drop = steps[i].expected == FrameReason::kBlurred || steps[i].expected == FrameReason::kNoMotion;
+      EXPECT_EQ(report->kept(), !drop) << "step " << i;
+      EXPECT_FALSE(report->text.empty());
+    }
+  }
+}
+
+TEST(FrameDecimatorTest, SharedDerivativesGiveTheStandAloneSharpnessAndDecisions) {
+  const std::vector<Step>& steps = Steps();
+  ASSERT_EQ(steps.size(), 12u);
+  FrameDecimator stand_alone{FrameDecimatorOptions{}};
+  FrameDecimator shared{FrameDecimatorOptions{}};
+  FrameDerivativesOptions derivatives;
+  derivatives.margin_px = 31;  // as the Pre-processor keeps them
   for (size_t i = 0; i < steps.size(); ++i) {
-    auto report = decimator.Process(steps[i].image);
-    ASSERT_TRUE(report.ok()) << report.status();
-    std::printf("step %2zu: %-4s %-13s %s (%lld us)\n", i, report->kept() ? "keep" : "drop",
-                FrameReasonName(report->reason), report->text.c_str(), static_cast<long long>(report->micros));
-    EXPECT_EQ(report->reason, steps[i].expected) << "step " << i << ": " << report->text;
-    const bool drop = steps[i].expected == FrameReason::kBlurred || steps[i].expected == FrameReason::kNoMotion;
-    EXPECT_EQ(report->kept(), !drop) << "step " << i;
-    EXPECT_FALSE(report->text.empty());
+    auto frame = ComputeFrameDerivatives(steps[i].image, derivatives);
+    ASSERT_TRUE(frame.ok()) << frame.status();
+    auto a = stand_alone.Process(steps[i].image);
+    auto b = shared.Process(*frame);
+    ASSERT_TRUE(a.ok() && b.ok());
+    EXPECT_GT(a->measurements.sharpness, 0.0);
+    EXPECT_EQ(b->measurements.sharpness, a->measurements.sharpness) << "step " << i;
+    EXPECT_EQ(b->reason, a->reason) << "step " << i;
+    EXPECT_EQ(b->text, a->text) << "step " << i;
   }
 }
 

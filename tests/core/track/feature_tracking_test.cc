@@ -2,11 +2,21 @@
 // spreads the requested number of corners over the grid, min_distance apart and away from the
 // existing ones; KLT follows them into the next frame to where the ground truth puts them
 // (sub-pixel), and the forward-backward and ZMCC checks drop a track whose patch was replaced
-// (an occlusion) that KLT alone would have kept.
+// (an occlusion) that KLT alone would have kept. The pyramid built on a frame's shared
+// derivatives is bit-identical to cv::buildOpticalFlowPyramid's, borders included, and uses the
+// derivatives in place (its cost against OpenCV's builder is printed).
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <functional>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "absl/strings/str_cat.h"
 
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
@@ -98,6 +108,107 @@ INSTANTIATE_TEST_SUITE_P(Detectors, FeatureTracking,
                                               : p.param == FeatureDetector::kFast    ? "Fast"
                                                                                         : "Orb");
                          });
+
+// `level` widened by `border` pixels on every side (what KLT may read around it).
+cv::Mat WithBorder(const cv::Mat& level, int border) {
+  cv::Mat m = level;
+  m.adjustROI(border, border, border, border);
+  return m;
+}
+
+TEST(FeatureMatcher, PyramidOnSharedDerivativesIsOpenCvsBitForBit) {
+  const std::vector<cv::Mat> frames = RenderGray(RenderRequest{.scenario = "orbit", .width = 640, .height = 480}, 0, 1);
+  ASSERT_EQ(frames.size(), 1u);
+  const cv::Mat odd = frames[0](cv::Rect(5, 7, 333, 251)).clone();
+  const cv::Mat tiny = frames[0](cv::Rect(100, 100, 70, 50)).clone();  // stops after two levels for 15x15 windows
+  struct Case {
+    cv::Mat gray;
+    int window_px, levels;
+  };
+  for (const Case& c : {Case{frames[0], 15, 3}, Case{odd, 15, 3}, Case{tiny, 15, 3}, Case{frames[0], 21, 0},
+                        Case{odd, 41, 2}}) {
+    FeatureMatcherOptions options;
+    options.window_px = c.window_px;
+    options.levels = c.levels;
+    const FeatureMatcher matcher(options);
+    FrameDerivativesOptions derivative_options;
+    derivative_options.margin_px = 31;  // the Pre-processor's; smaller than a 41 px window: copied
+    auto frame = ComputeFrameDerivatives(c.gray, derivative_options);
+    ASSERT_TRUE(frame.ok()) << frame.status();
+    const ImagePyramid ours = matcher.BuildPyramid(*frame);
+    std::vector<cv::Mat> reference;
+    cv::buildOpticalFlowPyramid(c.gray, reference, cv::Size(c.window_px, c.window_px), c.levels, true);
+    const std::string what = absl::StrCat(c.gray.cols, "x", c.gray.rows, " window ", c.window_px, " levels ", c.levels);
+    ASSERT_EQ(ours.levels.size(), reference.size()) << what;
+    EXPECT_EQ(ours.size, c.gray.size());
+    for (size_t i = 0; i < reference.size(); ++i) {
+      ASSERT_EQ(ours.levels[i].type(), reference[i].type()) << what << " level " << i;
+      ASSERT_EQ(ours.levels[i].size(), reference[i].size()) << what << " level " << i;
+      EXPECT_EQ(cv::norm(WithBorder(ours.levels[i], c.window_px), WithBorder(reference[i], c.window_px), cv::NORM_INF),
+                0.0)
+          << what << " level " << i;
+    }
+    // The shared derivatives are the pyramid's own when their margin covers the window.
+    EXPECT_EQ(ours.levels[1].data == frame->dxdy.data, c.window_px <= 31) << what;
+  }
+  // Derivatives that lost their margin (a clone) are padded by a copy, not read beyond their end.
+  FrameDerivativesOptions derivative_options;
+  derivative_options.margin_px = 31;
+  auto cloned = ComputeFrameDerivatives(frames[0], derivative_options);
+  ASSERT_TRUE(cloned.ok());
+  cloned->dxdy = cloned->dxdy.clone();
+  const ImagePyramid padded = FeatureMatcher{FeatureMatcherOptions{}}.BuildPyramid(*cloned);
+  EXPECT_NE(padded.levels[1].data, cloned->dxdy.data);
+  std::vector<cv::Mat> expected;
+  cv::buildOpticalFlowPyramid(frames[0], expected, cv::Size(15, 15), 3, true);
+  EXPECT_EQ(cv::norm(WithBorder(padded.levels[1], 15), WithBorder(expected[1], 15), cv::NORM_INF), 0.0);
+  // The stand-alone form builds the same.
+  const FeatureMatcher matcher{FeatureMatcherOptions{}};
+  const ImagePyramid alone = matcher.BuildPyramid(frames[0]);
+  std::vector<cv::Mat> reference;
+  cv::buildOpticalFlowPyramid(frames[0], reference, cv::Size(15, 15), 3, true);
+  ASSERT_EQ(alone.levels.size(), reference.size());
+  for (size_t i = 0; i < reference.size(); ++i) {
+    EXPECT_EQ(cv::norm(WithBorder(alone.levels[i], 15), WithBorder(reference[i], 15), cv::NORM_INF), 0.0) << i;
+  }
+}
+
+double MedianMicros(const std::function<void()>& run, int repeats) {
+  std::vector<double> micros;
+  for (int i = 0; i < repeats; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    run();
+    micros.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::nth_element(micros.begin(), micros.begin() + repeats / 2, micros.end());
+  return micros[repeats / 2];
+}
+
+// Prints only (timings on a shared machine are no pass/fail criterion): what a 640x480 frame's
+// pyramid costs, OpenCV's builder against the shared derivatives (igrac) plus BuildPyramid on them.
+TEST(FeatureMatcher, PyramidTiming) {
+  const std::vector<cv::Mat> frames = RenderGray(RenderRequest{.scenario = "orbit", .width = 640, .height = 480}, 0, 1);
+  ASSERT_EQ(frames.size(), 1u);
+  const FeatureMatcher matcher{FeatureMatcherOptions{}};
+  FrameDerivativesOptions shared;
+  shared.margin_px = 31;  // the Pre-processor's
+  constexpr int kRepeats = 101;
+  size_t sink = 0;
+  const double opencv_us = MedianMicros(
+      [&] {
+        std::vector<cv::Mat> levels;
+        cv::buildOpticalFlowPyramid(frames[0], levels, cv::Size(15, 15), 3, true);
+        sink += levels.size();
+      },
+      kRepeats);
+  const double igrac_us = MedianMicros([&] { sink += ComputeFrameDerivatives(frames[0], shared)->dxdy.cols; }, kRepeats);
+  const FrameDerivatives frame = *ComputeFrameDerivatives(frames[0], shared);
+  const double pyramid_us = MedianMicros([&] { sink += matcher.BuildPyramid(frame).levels.size(); }, kRepeats);
+  std::printf("KLT pyramid, 640x480, 15x15 windows, 3 levels, median of %d: cv::buildOpticalFlowPyramid %.0f us; "
+              "shared derivatives (igrac) %.0f us + BuildPyramid on them (pyramid) %.0f us\n",
+              kRepeats, opencv_us, igrac_us, pyramid_us);
+  EXPECT_GT(sink, 0u);
+}
 
 TEST(FeatureExtractorOptions, CheckNamesTheBadField) {
   FeatureExtractorOptions o;
