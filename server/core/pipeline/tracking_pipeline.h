@@ -1,7 +1,8 @@
 // One session's monocular tracking pipeline (thesis chapter 4: Pre-processor → Tracker → Scene
 // Understander), frame in, pose out. It composes the stages, each behind its own interface and
 // timed per frame:
-//   pyramid (ICon/IGraC: image pyramid with gradients) → feam (KLT, forward-backward checked)
+//   pyramid (the KLT pyramid on the Pre-processor's shared ICon/IGraC derivatives, stage igrac)
+//   → feam (KLT, forward-backward and ZMCC checked)
 //   → diest (DiEst: median feature displacement from the reference frame, while initialising)
 //   → init (two-view E + triangulation, once DiEst sees parallax enough) or pnp (robust PnP + LM refinement)
 //   → triangulate (new map points from tracks with enough parallax) → feex (new corners at keyframes)
@@ -169,6 +170,7 @@ class TrackingPipeline {
   double last_median_depth_ = 0.0;
   Rigid3d cam_from_world_;   // pose of the last frame with a pose
   ImagePyramid prev_pyramid_;
+  FrameDerivatives frame_derivatives_;  // the current frame's (Pre-processor, stage igrac)
   std::vector<Track> tracks_;
   std::unordered_map<uint64_t, Eigen::Vector3d> points_world_;
   KeyframeMap keyframe_map_;
