@@ -37,6 +37,12 @@ marrt_add_test(feature_tracking_test
   DEPS marrt_core_track marrt_synth
   LABELS unit TIMEOUT 60)
 
+# The map's keyframes: retention, released points, covisibility.
+marrt_add_test(keyframe_map_test
+  SRCS pipeline/keyframe_map_test.cc
+  DEPS marrt_core_pipeline
+  LABELS unit TIMEOUT 30)
+
 # Local bundle adjustment on a window with exact ground truth.
 marrt_add_test(local_bundle_adjuster_test
   SRCS pipeline/local_bundle_adjuster_test.cc

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/core/median_timing.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -87,16 +89,7 @@ TEST(SharpnessTest, FlatImageScoresZeroAndKnownPatternScoresExactly) {
   EXPECT_GT(FftHighFrequencyFraction(stripes, 0.125), 0.9);  // all energy at 0.5 cycles/px
 }
 
-double MedianMicros(const std::function<void()>& run, int repeats) {
-  std::vector<double> micros;
-  for (int i = 0; i < repeats; ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    run();
-    micros.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
-  }
-  std::nth_element(micros.begin(), micros.begin() + repeats / 2, micros.end());
-  return micros[repeats / 2];
-}
+using testing_timing::MedianMicros;
 
 TEST(SharpnessTest, SharedDerivativesGiveTheStandAloneGradientEnergy) {
   const std::vector<cv::Mat> frames =

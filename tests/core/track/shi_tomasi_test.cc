@@ -18,6 +18,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "tests/core/median_timing.h"
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -170,16 +172,7 @@ TEST(ShiTomasi, StandAloneAndSharedDetectionAgree) {
   EXPECT_EQ(extractor.Detect(*frame, existing), extractor.Detect(Frames()[0], existing));
 }
 
-double MedianMicros(const std::function<void()>& run, int repeats) {
-  std::vector<double> micros;
-  for (int i = 0; i < repeats; ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    run();
-    micros.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
-  }
-  std::nth_element(micros.begin(), micros.begin() + repeats / 2, micros.end());
-  return micros[repeats / 2];
-}
+using testing_timing::MedianMicros;
 
 // Prints only: timings on a shared machine are no pass/fail criterion.
 TEST(ShiTomasi, TimingAgainstGoodFeaturesToTrack) {
