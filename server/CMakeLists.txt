@@ -47,11 +47,16 @@ marrt_add_library(marrt_core_understand
        core/understand/pose/model_selection.cc core/understand/pose/pose_estimator.cc
   DEPS marrt_core_track marrt_core_camera opencv_calib3d Ceres::ceres)
 
+# Register (thesis 4.5): DeEst, anchors, MoViC, Inserter.
+marrt_add_library(marrt_core_register
+  SRCS core/register/depth_estimator.cc
+  DEPS marrt_core_understand marrt_core_camera opencv_calib3d opencv_imgproc opencv_imgcodecs)
+
 marrt_add_library(marrt_core_pipeline
   SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc
        core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/relocalizer.cc
        core/pipeline/local_bundle_adjuster.cc
-  DEPS marrt_core_understand marrt_core_preprocess_modules)
+  DEPS marrt_core_understand marrt_core_register marrt_core_preprocess_modules)
 
 # Ingest: decoders for client-pushed frames (and, with the FraGra issue, GStreamer sources).
 marrt_add_library(marrt_ingest

@@ -161,3 +161,15 @@ marrt_add_test(distorted_tracking_test
   SRCS pipeline/distorted_tracking_test.cc
   DEPS marrt_core_pipeline marrt_synth marrt_eval
   LABELS unit TIMEOUT 300)
+
+# DeEst against the rendered scene's exact depth (renders with EGL).
+marrt_add_test(depth_estimator_test
+  SRCS register/depth_estimator_test.cc
+  DEPS marrt_core_register marrt_synth
+  LABELS unit TIMEOUT 120)
+
+# DeEst's matcher on the Middlebury stereo pairs in ../shared/data (skips when absent).
+marrt_add_test(depth_real_data_test
+  SRCS register/depth_real_data_test.cc
+  DEPS marrt_core_register
+  LABELS realdata TIMEOUT 60)

@@ -40,6 +40,18 @@ bool CameraIntrinsics::HasDistortion() const {
   return false;
 }
 
+CameraIntrinsics CameraIntrinsics::Resized(int new_width, int new_height) const {
+  const double sx = static_cast<double>(new_width) / width, sy = static_cast<double>(new_height) / height;
+  CameraIntrinsics out = *this;
+  out.width = new_width;
+  out.height = new_height;
+  out.fx = fx * sx;
+  out.fy = fy * sy;
+  out.cx = (cx + 0.5) * sx - 0.5;
+  out.cy = (cy + 0.5) * sy - 0.5;
+  return out;
+}
+
 Eigen::Matrix3d CameraIntrinsics::K() const {
   Eigen::Matrix3d k;
   k << fx, 0, cx, 0, fy, cy, 0, 0, 1;

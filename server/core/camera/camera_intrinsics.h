@@ -29,6 +29,10 @@ struct CameraIntrinsics {
   cv::Matx33d CvK() const;
   cv::Mat CvDistortion() const;
 
+  // The same camera for the image resized to `new_width` x `new_height` (pixel centres map onto
+  // pixel centres; distortion, in normalised coordinates, is unchanged).
+  CameraIntrinsics Resized(int new_width, int new_height) const;
+
   // Pixel -> normalised image plane (no distortion handling) and back.
   Eigen::Vector2d PixelToNormalized(const Eigen::Vector2d& px) const { return {(px.x() - cx) / fx, (px.y() - cy) / fy}; }
   Eigen::Vector2d NormalizedToPixel(const Eigen::Vector2d& xy) const { return {fx * xy.x() + cx, fy * xy.y() + cy}; }
