@@ -43,13 +43,14 @@ marrt_add_library(marrt_core_understand
        core/understand/estimators/correspondence_check.cc core/understand/estimators/essential_estimator.cc
        core/understand/estimators/fundamental_estimator.cc core/understand/estimators/homography_estimator.cc
        core/understand/estimators/absolute_pose_estimator.cc core/understand/estimators/plane_estimator.cc
+       core/understand/dominant_planes.cc
        core/understand/pose/essential_decomposition.cc core/understand/pose/homography_decomposition.cc
        core/understand/pose/model_selection.cc core/understand/pose/pose_estimator.cc
   DEPS marrt_core_track marrt_core_camera opencv_calib3d Ceres::ceres)
 
 # Register (thesis 4.5): DeEst, anchors, MoViC, Inserter.
 marrt_add_library(marrt_core_register
-  SRCS core/register/depth_estimator.cc
+  SRCS core/register/depth_estimator.cc core/register/depth_reprojector.cc core/register/anchor_placer.cc
   DEPS marrt_core_understand marrt_core_camera opencv_calib3d opencv_imgproc opencv_imgcodecs)
 
 marrt_add_library(marrt_core_pipeline

@@ -173,3 +173,9 @@ marrt_add_test(depth_real_data_test
   SRCS register/depth_real_data_test.cc
   DEPS marrt_core_register
   LABELS realdata TIMEOUT 60)
+
+# Anchors: plane and depth hits against exact geometry.
+marrt_add_test(anchor_placer_test
+  SRCS register/anchor_placer_test.cc
+  DEPS marrt_core_register
+  LABELS unit TIMEOUT 30)

@@ -33,6 +33,10 @@ struct CameraIntrinsics {
   // pixel centres; distortion, in normalised coordinates, is unchanged).
   CameraIntrinsics Resized(int new_width, int new_height) const;
 
+  // Normalised undistorted image coordinates -> the pixel they are seen at, lens distortion
+  // applied (OpenCV's radial-tangential / rational model, as cv::projectPoints).
+  Eigen::Vector2d ProjectNormalized(const Eigen::Vector2d& xy) const;
+
   // Pixel -> normalised image plane (no distortion handling) and back.
   Eigen::Vector2d PixelToNormalized(const Eigen::Vector2d& px) const { return {(px.x() - cx) / fx, (px.y() - cy) / fy}; }
   Eigen::Vector2d NormalizedToPixel(const Eigen::Vector2d& xy) const { return {fx * xy.x() + cx, fy * xy.y() + cy}; }

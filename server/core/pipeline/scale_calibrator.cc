@@ -11,8 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "server/core/camera/board_detector.h"
-#include "server/core/understand/estimators/plane_estimator.h"
-#include "server/core/understand/ransac.h"
+#include "server/core/understand/dominant_planes.h"
 #include "server/core/util/field_error.h"
 
 namespace marrt {
@@ -184,18 +183,6 @@ absl::StatusOr<MetricScale> FromKnownDistance(const KnownDistanceReference& know
   return scale;
 }
 
-// Whether the inliers spread in two directions: the second principal extent at least a tenth of
-// the first.
-bool SpreadInTwoDirections(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& inliers) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (int i : inliers) mean += points[i];
-  mean /= static_cast<double>(inliers.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (int i : inliers) scatter += (points[i] - mean) * (points[i] - mean).transpose();
-  const Eigen::Vector3d eigen = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();  // ascending
-  return eigen(1) >= 0.01 * eigen(2);  // extents are square roots: 1/10 of the first
-}
-
 absl::StatusOr<MetricScale> FromCameraHeight(const CameraHeightReference& height, const ScaleFrame& frame,
                                              const ScaleCalibratorOptions& options) {
   // In the camera frame: the camera centre is the origin and the image's up is −y.
@@ -221,35 +208,17 @@ absl::StatusOr<MetricScale> FromCameraHeight(const CameraHeightReference& height
     int support = 0;
   };
   std::vector<Candidate> up_planes;
-  std::vector<int> remaining(points.size());
-  for (size_t i = 0; i < points.size(); ++i) remaining[i] = static_cast<int>(i);
-  for (int round = 0; round < 6 && static_cast<int>(remaining.size()) >= options.min_ground_points; ++round) {
-    std::vector<Eigen::Vector3d> subset;
-    for (int i : remaining) subset.push_back(points[i]);
-    const PlaneEstimator estimator(subset);
-    RansacOptions ransac;
-    ransac.robust.evaluator.inlier_threshold = band;
-    ransac.robust.min_inliers = options.min_ground_points;
-    ransac.robust.seed = options.seed + round;
-    ransac.max_iterations = 500;
-    const absl::StatusOr<RobustReport<Plane3d>> report = Ransac<PlaneEstimator>(ransac).Estimate(estimator);
-    if (!report.ok() || !report->success) break;
-    Plane3d plane = report->model;
+  DominantPlaneOptions planes;
+  planes.inlier_band = band;
+  planes.min_points = options.min_ground_points;
+  planes.seed = options.seed;
+  for (const DominantPlane& found : FindDominantPlanes(points, planes)) {
+    Plane3d plane = found.plane;
     if (plane.offset < 0.0) plane = Plane3d{-plane.normal, -plane.offset};  // the camera on the positive side
     const double up = -plane.normal.y();  // the normal points from the plane to the camera
-    if (up >= min_up && SpreadInTwoDirections(subset, report->inliers)) {
-      up_planes.push_back({plane, static_cast<int>(report->inliers.size())});
+    if (up >= min_up && SpreadsInTwoDirections(points, found.inliers)) {
+      up_planes.push_back({plane, static_cast<int>(found.inliers.size())});
     }
-    std::vector<int> rest;
-    size_t k = 0;
-    for (size_t j = 0; j < remaining.size(); ++j) {
-      if (k < report->inliers.size() && report->inliers[k] == static_cast<int>(j)) {
-        ++k;
-      } else {
-        rest.push_back(remaining[j]);
-      }
-    }
-    remaining = std::move(rest);
   }
   int best_support = 0;
   for (const Candidate& c : up_planes) best_support = std::max(best_support, c.support);

@@ -187,6 +187,7 @@ absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, 
   out.intrinsics = work;
   out.baseline = baseline;
   out.depth = cv::Mat::zeros(size, CV_32F);
+  out.points = cv::Mat::zeros(size, CV_32FC3);
   std::vector<float> disparities;
   int valid = 0;
   for (int y = 0; y < size.height; ++y) {
@@ -199,9 +200,11 @@ absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, 
       if (d16 <= 0 || d16 < min_d16) continue;
       const double z_rect = 16.0 * f_b / d16;
       const Eigen::Vector3d x_rect(z_rect * (p.x - cx_rect) / f_rect, z_rect * (p.y - cy_rect) / f_rect, z_rect);
-      const double z = (key_from_rect * x_rect).z();
-      if (!(z > 0.0)) continue;
-      row[x] = static_cast<float>(z);
+      const Eigen::Vector3d x_key = key_from_rect * x_rect;
+      if (!(x_key.z() > 0.0)) continue;
+      row[x] = static_cast<float>(x_key.z());
+      out.points.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(x_key.x()), static_cast<float>(x_key.y()),
+                                                 static_cast<float>(x_key.z()));
       disparities.push_back(d16 / 16.0f);
       ++valid;
     }

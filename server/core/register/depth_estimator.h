@@ -51,6 +51,7 @@ struct DepthEstimatorOptions {
 // Depth in the key view at working size.
 struct KeyframeDepth {
   cv::Mat depth;                  // CV_32F, z in the key camera (pose units), 0 where unknown
+  cv::Mat points;                 // CV_32FC3, the 3-D point in the key camera behind each depth
   CameraIntrinsics intrinsics;    // of `depth` (the key camera scaled to the working size)
   double valid_fraction = 0.0;    // of the pixels with a depth
   double median_disparity_px = 0.0;

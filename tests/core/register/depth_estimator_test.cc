@@ -2,6 +2,7 @@
 // (so transposition and flipping are exercised), a pair taken from a camera path with rotation,
 // the refusal of a baseline along the optical axis, and bad input.
 #include "server/core/register/depth_estimator.h"
+#include "server/core/register/depth_reprojector.h"
 
 #include <algorithm>
 #include <cmath>
@@ -127,6 +128,28 @@ TEST_F(DepthEstimatorTest, MatchesRenderedDepthForAPairFromACameraPath) {
     // Block matching leaves the weakly textured pixels empty; SGBM fills them.
     EXPECT_GE(error.valid_fraction, std::string(matcher) == "sgbm" ? 0.60 : 0.30) << matcher;
   }
+}
+
+TEST_F(DepthEstimatorTest, ReprojectedDepthMatchesALaterViewsRenderedDepth) {
+  // The keyframe depth of frames 30/36 carried into frame 40's view (0.44 m on).
+  const Rigid3d world_from_key = KeyPose();
+  const Rigid3d world_from_other = synth::ScenarioWorldFromCam(synth::Scenario::kOrbit, *scene_, 1, 36, 120);
+  const Rigid3d world_from_later = synth::ScenarioWorldFromCam(synth::Scenario::kOrbit, *scene_, 1, 40, 120);
+  auto depth = DepthEstimator().Estimate(Gray(Render(world_from_key)), Gray(Render(world_from_other)),
+                                         world_from_other.Inverse() * world_from_key, *camera_);
+  ASSERT_TRUE(depth.ok()) << depth.status();
+  const synth::RenderedView later = Render(world_from_later);
+  KeyframeDepth carried;
+  carried.depth = ReprojectDepth(*depth, world_from_later.Inverse() * world_from_key, camera_->Resized(320, 240));
+  carried.valid_fraction = ValidDepthFraction(carried.depth);
+  const DepthError error = Compare(carried, later.depth_m);
+  std::printf("carried 0.44 m on: valid %.1f %%, median relative error %.2f %%\n", 100.0 * error.valid_fraction,
+              100.0 * error.median_relative_error);
+  EXPECT_GE(error.valid_fraction, 0.45);  // measured 51.8 %: the keyframe saw 63.5 %, frame 40 sees new parts
+  EXPECT_LE(error.median_relative_error, 0.05);
+  // Into its own view it is the keyframe's depth again.
+  const cv::Mat same = ReprojectDepth(*depth, Rigid3d(), depth->intrinsics);
+  EXPECT_NEAR(ValidDepthFraction(same), depth->valid_fraction, 0.02);
 }
 
 TEST_F(DepthEstimatorTest, DepthScalesWithThePoses) {

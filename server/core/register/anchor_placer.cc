@@ -1,0 +1,162 @@
+#include "server/core/register/anchor_placer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include <Eigen/Eigenvalues>
+
+#include "absl/strings/str_format.h"
+#include "server/core/understand/dominant_planes.h"
+#include "server/core/util/field_error.h"
+
+namespace marrt {
+namespace {
+
+// A frame whose z is `normal` and whose x is the camera's x axis projected onto the surface.
+Eigen::Matrix3d SurfaceAxes(Eigen::Vector3d normal_cam) {
+  if (normal_cam.z() > 0.0) normal_cam = -normal_cam;  // towards the camera (which looks along +z)
+  Eigen::Vector3d x = Eigen::Vector3d::UnitX() - normal_cam.x() * normal_cam;
+  if (x.norm() < 1e-6) x = Eigen::Vector3d::UnitY() - normal_cam.y() * normal_cam;
+  x.normalize();
+  Eigen::Matrix3d axes;
+  axes.col(0) = x;
+  axes.col(1) = normal_cam.cross(x);
+  axes.col(2) = normal_cam;
+  return axes;
+}
+
+struct DepthHit {
+  Eigen::Vector3d point_cam;
+  Eigen::Vector3d normal_cam;
+  int support = 0;
+};
+
+// The depth at the ray's pixel and the plane of the depth points around it.
+std::optional<DepthHit> HitDepth(const Eigen::Vector2d& ray_xy, const HitScene& scene, int window) {
+  if (scene.depth.empty()) return std::nullopt;
+  const Eigen::Vector2d px = scene.depth_camera.ProjectNormalized(ray_xy);
+  const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+  if (u < 0 || v < 0 || u >= scene.depth.cols || v >= scene.depth.rows) return std::nullopt;
+  const float z = scene.depth.at<float>(v, u);
+  if (!(z > 0.0f)) return std::nullopt;
+  // The window's points, back-projected through the pinhole of the depth map (the window is small,
+  // so distortion across it is negligible next to depth noise).
+  std::vector<Eigen::Vector3d> points;
+  const int h = window / 2;
+  for (int dv = -h; dv <= h; ++dv) {
+    for (int du = -h; du <= h; ++du) {
+      const int uu = u + du, vv = v + dv;
+      if (uu < 0 || vv < 0 || uu >= scene.depth.cols || vv >= scene.depth.rows) continue;
+      const float zz = scene.depth.at<float>(vv, uu);
+      if (!(zz > 0.0f)) continue;
+      const Eigen::Vector2d xy = scene.depth_camera.PixelToNormalized({uu, vv});
+      points.push_back(zz * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+    }
+  }
+  if (points.size() < 3) return std::nullopt;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) scatter += (p - mean) * (p - mean).transpose();
+  DepthHit hit;
+  hit.point_cam = z * Eigen::Vector3d(ray_xy.x(), ray_xy.y(), 1.0);
+  hit.normal_cam = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvectors().col(0);
+  hit.support = static_cast<int>(points.size());
+  return hit;
+}
+
+double Median(std::vector<double> v) {
+  auto mid = v.begin() + v.size() / 2;
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+}  // namespace
+
+absl::Status AnchorPlacerOptions::Check() const {
+  if (!(plane_band > 0.0)) return InvalidField("plane_band", "must be > 0");
+  if (!(support_radius > 0.0)) return InvalidField("support_radius", "must be > 0");
+  if (min_plane_points < 3) return InvalidField("min_plane_points", "must be >= 3");
+  if (min_support_points < 1) return InvalidField("min_support_points", "must be >= 1");
+  if (!(depth_agreement >= 0.0)) return InvalidField("depth_agreement", "must be >= 0");
+  if (depth_window < 3 || depth_window % 2 == 0) return InvalidField("depth_window", "must be odd and >= 3");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitScene& scene,
+                                      const AnchorPlacerOptions& options) {
+  if (!ray_xy.allFinite()) return InvalidField("pixel", "is not finite");
+  const Eigen::Vector3d ray = Eigen::Vector3d(ray_xy.x(), ray_xy.y(), 1.0).normalized();
+  const Rigid3d world_from_cam = scene.cam_from_world.Inverse();
+
+  // Plane hits, in the camera frame.
+  std::vector<Eigen::Vector3d> points_cam;
+  std::vector<double> depths;
+  for (const Eigen::Vector3d& x : scene.points_world) {
+    const Eigen::Vector3d p = scene.cam_from_world * x;
+    if (p.z() <= 0.0) continue;
+    points_cam.push_back(p);
+    depths.push_back(p.z());
+  }
+  std::optional<AnchorHit> plane_hit;
+  std::string plane_note = "no dominant plane among the map points in view";
+  if (static_cast<int>(points_cam.size()) >= options.min_plane_points) {
+    const double scale = Median(depths);
+    DominantPlaneOptions search;
+    search.inlier_band = options.plane_band * scale;
+    search.min_points = options.min_plane_points;
+    search.seed = options.seed;
+    const double radius = options.support_radius * scale;
+    for (const DominantPlane& found : FindDominantPlanes(points_cam, search)) {
+      if (!SpreadsInTwoDirections(points_cam, found.inliers)) continue;
+      const double denom = found.plane.normal.dot(ray);
+      if (std::abs(denom) < 1e-9) continue;
+      const double s = -found.plane.offset / denom;  // hit = s * ray
+      if (!(s > 0.0)) continue;
+      const Eigen::Vector3d hit = s * ray;
+      int support = 0;
+      for (int i : found.inliers) support += (points_cam[i] - hit).norm() <= radius ? 1 : 0;
+      if (support < options.min_support_points) {
+        plane_note = absl::StrFormat("the ray meets a plane of %zu map points where it has %d within %.3g (%d needed)",
+                                     found.inliers.size(), support, radius, options.min_support_points);
+        continue;
+      }
+      if (plane_hit && plane_hit->distance <= s) continue;
+      AnchorHit a;
+      a.distance = s;
+      a.support = static_cast<int>(found.inliers.size());
+      a.surface = "plane";
+      a.world_from_anchor = world_from_cam * Rigid3d(SurfaceAxes(found.plane.normal), hit);
+      a.note = absl::StrFormat("on a plane of %zu map points (%d around the hit), %.3g along the ray",
+                               found.inliers.size(), support, s);
+      plane_hit = a;
+    }
+  } else {
+    plane_note = absl::StrFormat("%zu map points in view, %d needed for a plane", points_cam.size(),
+                                 options.min_plane_points);
+  }
+
+  const std::optional<DepthHit> depth_hit = HitDepth(ray_xy, scene, options.depth_window);
+  if (depth_hit) {
+    const double s = depth_hit->point_cam.norm();
+    if (!plane_hit || s < plane_hit->distance * (1.0 - options.depth_agreement)) {
+      AnchorHit a;
+      a.distance = s;
+      a.support = depth_hit->support;
+      a.surface = "depth";
+      a.world_from_anchor = world_from_cam * Rigid3d(SurfaceAxes(depth_hit->normal_cam), depth_hit->point_cam);
+      a.note = plane_hit ? absl::StrFormat("on the depth surface, %.3g along the ray, in front of the plane hit at %.3g",
+                                           s, plane_hit->distance)
+                         : absl::StrFormat("on the depth surface, %.3g along the ray (%s)", s, plane_note);
+      return a;
+    }
+  }
+  if (plane_hit) return *plane_hit;
+  return absl::FailedPreconditionError(absl::StrFormat("nothing to place the anchor on: %s; %s", plane_note,
+                                                       scene.depth.empty() ? "no depth map yet"
+                                                                           : "no depth at that pixel"));
+}
+
+}  // namespace marrt

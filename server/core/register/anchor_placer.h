@@ -1,0 +1,67 @@
+// Register, anchors (thesis 4.5.2): where a client's tap lands in the world. The ray through the
+// tapped pixel is cut with the dominant planes of the map points in view (sequential RANSAC,
+// understand/dominant_planes.h) and with the frame's dense depth (DeEst, reprojected into the
+// frame); the anchor is placed at the hit and stays fixed in the world frame from then on.
+//
+// Choice: the nearest plane hit in front of the camera that has map points of its plane around it
+// (within `support_radius` of the hit) wins, unless the dense depth at the pixel says a surface lies
+// clearly in front of it (`depth_agreement`), in which case the depth point wins (a tap on a
+// box on the table lands on the box). With neither, the placement fails and says why.
+// Orientation: the anchor's z axis is the surface normal, pointing to the camera's side; its x
+// axis is the camera's x axis projected onto the surface (a model placed on a table faces the
+// user); y = z × x. On depth alone the normal is that of the local depth surface (a plane fit to
+// the depth points in a small window).
+//
+// Complexity: O(R·I·P) for the plane search over P map points in view, O(w²) for the depth window.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "server/core/camera/camera_intrinsics.h"
+#include "server/core/util/rigid3.h"
+
+namespace marrt {
+
+struct AnchorPlacerOptions {
+  // Plane inlier band and support radius, as fractions of the median depth of the points in view.
+  double plane_band = 0.01;
+  double support_radius = 0.15;
+  int min_plane_points = 12;     // a dominant plane needs this many map points
+  int min_support_points = 3;    // map points of the plane within the support radius of the hit
+  // The depth point wins when it lies closer than the plane hit by more than this fraction.
+  double depth_agreement = 0.05;
+  int depth_window = 7;          // odd: the window of depth pixels whose plane gives the normal
+  uint64_t seed = 1;
+
+  absl::Status Check() const;
+};
+
+// What a placement sees of one frame.
+struct HitScene {
+  Rigid3d cam_from_world;
+  std::vector<Eigen::Vector3d> points_world;  // map points in view
+  cv::Mat depth;                               // CV_32F z in this camera (0: unknown); may be empty
+  CameraIntrinsics depth_camera;               // the camera at the depth map's size
+};
+
+struct AnchorHit {
+  Rigid3d world_from_anchor;
+  double distance = 0.0;  // along the ray from the camera centre, in map units
+  int support = 0;        // plane map points (plane hit) or depth pixels (depth hit)
+  std::string surface;    // "plane" or "depth"
+  std::string note;       // the choice in words, for the response
+};
+
+// `ray_xy`: the tapped pixel in normalised undistorted coordinates of the frame's camera.
+// FailedPrecondition when nothing is hit (no plane with support there, no depth), with the reason.
+absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitScene& scene,
+                                      const AnchorPlacerOptions& options = {});
+
+}  // namespace marrt

@@ -1,0 +1,60 @@
+#include "server/core/register/depth_reprojector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace marrt {
+
+cv::Mat ReprojectDepth(const KeyframeDepth& key, const Rigid3d& cam_from_key, const CameraIntrinsics& camera) {
+  const float inf = std::numeric_limits<float>::infinity();
+  cv::Mat z_buffer(camera.height, camera.width, CV_32F, cv::Scalar(inf));
+  const Eigen::Matrix3f r = cam_from_key.RotationMatrix().cast<float>();
+  const Eigen::Vector3f t = cam_from_key.translation.cast<float>();
+  for (int y = 0; y < key.points.rows; ++y) {
+    const cv::Vec3f* row = key.points.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < key.points.cols; ++x) {
+      if (!(row[x][2] > 0.0f)) continue;
+      const Eigen::Vector3f p = r * Eigen::Vector3f(row[x][0], row[x][1], row[x][2]) + t;
+      if (!(p.z() > 0.0f)) continue;
+      const Eigen::Vector2d px = camera.ProjectNormalized(Eigen::Vector2d(p.x() / p.z(), p.y() / p.z()));
+      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+      if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
+      float& z = z_buffer.at<float>(v, u);
+      z = std::min(z, p.z());
+    }
+  }
+  cv::Mat depth(camera.height, camera.width, CV_32F, cv::Scalar(0.0f));
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      const float z = z_buffer.at<float>(v, u);
+      if (z < inf) {
+        depth.at<float>(v, u) = z;
+        continue;
+      }
+      // A hole: the nearest neighbour's depth when at least five of the eight have one.
+      int known = 0;
+      float nearest = inf;
+      for (int dv = -1; dv <= 1; ++dv) {
+        for (int du = -1; du <= 1; ++du) {
+          const int uu = u + du, vv = v + dv;
+          if ((du == 0 && dv == 0) || uu < 0 || vv < 0 || uu >= camera.width || vv >= camera.height) continue;
+          const float zn = z_buffer.at<float>(vv, uu);
+          if (zn < inf) {
+            ++known;
+            nearest = std::min(nearest, zn);
+          }
+        }
+      }
+      if (known >= 5) depth.at<float>(v, u) = nearest;
+    }
+  }
+  return depth;
+}
+
+double ValidDepthFraction(const cv::Mat& depth) {
+  if (depth.empty()) return 0.0;
+  return static_cast<double>(cv::countNonZero(depth > 0.0f)) / depth.total();
+}
+
+}  // namespace marrt
