@@ -51,12 +51,13 @@ marrt_add_library(marrt_core_understand
 # Register (thesis 4.5): DeEst, anchors, MoViC, Inserter.
 marrt_add_library(marrt_core_register
   SRCS core/register/depth_estimator.cc core/register/depth_reprojector.cc core/register/anchor_placer.cc
+       core/register/depth_codec.cc core/register/virtual_scene.cc
   DEPS marrt_core_understand marrt_core_camera opencv_calib3d opencv_imgproc opencv_imgcodecs)
 
 marrt_add_library(marrt_core_pipeline
   SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc
        core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/relocalizer.cc
-       core/pipeline/local_bundle_adjuster.cc
+       core/pipeline/local_bundle_adjuster.cc core/pipeline/depth_mapper.cc
   DEPS marrt_core_understand marrt_core_register marrt_core_preprocess_modules)
 
 # Ingest: decoders for client-pushed frames (and, with the FraGra issue, GStreamer sources).

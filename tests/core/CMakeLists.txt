@@ -179,3 +179,9 @@ marrt_add_test(anchor_placer_test
   SRCS register/anchor_placer_test.cc
   DEPS marrt_core_register
   LABELS unit TIMEOUT 30)
+
+# The session's depth keyframes with the tracker's poses on a rendered orbit (renders with EGL).
+marrt_add_test(depth_mapper_test
+  SRCS pipeline/depth_mapper_test.cc
+  DEPS marrt_core_pipeline marrt_synth
+  LABELS unit TIMEOUT 180)

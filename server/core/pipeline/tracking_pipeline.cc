@@ -84,6 +84,16 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
       pending_scale_(options.scale_reference),
       standing_scale_(options.scale_reference) {}
 
+std::vector<Eigen::Vector3d> TrackingPipeline::PointsInView() const {
+  std::vector<Eigen::Vector3d> points;
+  for (const Track& track : tracks_) {
+    if (track.point_id == 0) continue;
+    const auto it = points_world_.find(track.point_id);
+    if (it != points_world_.end()) points.push_back(it->second);
+  }
+  return points;
+}
+
 void TrackingPipeline::Reset() {
   preprocessor_.Reset();
   new_shot_ = false;
@@ -182,6 +192,7 @@ void TrackingPipeline::TryPendingScale(const cv::Mat& gray, FrameReport* report)
     return;
   }
   RescaleMap(scale->metres_per_unit);
+  report->map_rescaled_by = scale->metres_per_unit;
   report->world_from_cam = cam_from_world_.Inverse();
   report->scale_note = absl::StrCat("metric scale from the ", scale->description, ": 1 map unit was ",
                                     scale->metres_per_unit, " m");

@@ -85,6 +85,8 @@ struct FrameReport {
   int inliers = 0;
   int map_points = 0;
   int keyframes = 0;
+  // SCal rescaled the map on this frame: every length was multiplied by this (0: not rescaled).
+  double map_rescaled_by = 0.0;
   StageTimings timings;
   std::vector<TrackedFeature> tracks;
 };
@@ -114,6 +116,10 @@ class TrackingPipeline {
   ScaleOutcome SetScaleReference(const ScaleReference& reference);
 
   const CameraIntrinsics& intrinsics() const { return rectifier_.intrinsics(); }
+  // Normalised undistorted coordinates of a pixel of the session's frames.
+  Eigen::Vector2d PixelToNormalized(const cv::Point2f& pixel) const { return rectifier_.ToNormalized(pixel); }
+  // World positions of the map points tracked in the last frame (the Register's hit tests).
+  std::vector<Eigen::Vector3d> PointsInView() const;
 
  private:
   struct Track {

@@ -149,7 +149,7 @@ absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, 
   const cv::Mat r = ToCv(other_from_key.RotationMatrix());
   const cv::Mat tv = (cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z());
   try {
-    cv::stereoRectify(k, dist, k, dist, size, r, tv, r1, r2, p1, p2, q, cv::CALIB_ZERO_DISPARITY, 0.0, size);
+    cv::stereoRectify(k, dist, k, dist, size, r, tv, r1, r2, p1, p2, q, cv::CALIB_ZERO_DISPARITY, 1.0, size);
   } catch (const cv::Exception& e) {
     return absl::FailedPreconditionError(absl::StrCat("stereo rectification failed: ", e.what()));
   }
