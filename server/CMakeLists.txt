@@ -17,9 +17,16 @@ marrt_add_library(marrt_core_camera
 # Inserter (thesis 4.5.3) and by the synthetic scene renderer in tests/synth.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/register/egl_context.cc)
   marrt_add_library(marrt_core_egl
-    SRCS core/register/egl_context.cc
+    SRCS core/register/egl_context.cc core/register/gl_util.cc
     DEPS marrt_core_util PkgConfig::EGL PkgConfig::GLES)
 endif()
+
+# Register (thesis 4.5): MoViC (the OpenGL matrices of each model), meshes, and the Inserter
+# (EGL rendering with occlusion by the real depth, composited over the frame, JPEG encode).
+marrt_add_library(marrt_core_register
+  SRCS core/register/model_view.cc
+  DEPS marrt_core_egl marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_imgcodecs
+       absl::status absl::statusor absl::strings absl::flat_hash_map)
 
 marrt_add_library(marrt_core_preprocess
   SRCS core/preprocess/pixel_format.cc

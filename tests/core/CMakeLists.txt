@@ -161,3 +161,10 @@ marrt_add_test(distorted_tracking_test
   SRCS pipeline/distorted_tracking_test.cc
   DEPS marrt_core_pipeline marrt_synth marrt_eval
   LABELS unit TIMEOUT 300)
+
+# Register (thesis 4.5): MoViC's conventions, meshes, and the Inserter on a real EGL context
+# (Mesa's llvmpipe on CI: a missing context fails the test, it does not skip).
+marrt_add_test(model_view_test
+  SRCS register/model_view_test.cc
+  DEPS marrt_core_register
+  LABELS unit TIMEOUT 30)

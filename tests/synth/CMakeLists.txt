@@ -4,7 +4,7 @@
 marrt_add_library(marrt_synth
   SRCS procedural_texture.cc scene.cc scenario.cc gl_scene_renderer.cc image_degradation.cc lens_distortion.cc
        synthetic_sequence.cc sequence_writer.cc
-  DEPS marrt_core_egl marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
+  DEPS marrt_core_egl marrt_core_register marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
        absl::status absl::statusor absl::strings)
 
 marrt_add_executable(marrt-synth SRCS synth_main.cc DEPS marrt_synth)

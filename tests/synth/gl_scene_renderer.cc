@@ -5,11 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "server/core/register/gl_util.h"
+#include "server/core/register/model_view.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/status_macros.h"
 
@@ -73,100 +74,6 @@ void main() {
 }
 )";
 
-std::string Hex(unsigned v) {
-  char buf[16];
-  std::snprintf(buf, sizeof(buf), "0x%04X", v);
-  return buf;
-}
-
-absl::Status GlCheck(const char* what) {
-  const GLenum e = glGetError();
-  if (e == GL_NO_ERROR) return absl::OkStatus();
-  while (glGetError() != GL_NO_ERROR) {
-  }
-  return absl::InternalError(absl::StrCat("OpenGL error ", Hex(e), " in ", what));
-}
-
-absl::StatusOr<GLuint> CompileShader(GLenum type, const char* source, const char* name) {
-  const GLuint shader = glCreateShader(type);
-  glShaderSource(shader, 1, &source, nullptr);
-  glCompileShader(shader);
-  GLint ok = GL_FALSE;
-  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
-  if (ok != GL_TRUE) {
-    char log[2048] = {0};
-    glGetShaderInfoLog(shader, sizeof(log), nullptr, log);
-    glDeleteShader(shader);
-    return absl::InternalError(absl::StrCat("compiling ", name, ": ", log));
-  }
-  return shader;
-}
-
-absl::StatusOr<GLuint> LinkProgram(const char* vs_source, const char* fs_source, const char* name) {
-  MARRT_ASSIGN_OR_RETURN(const GLuint vs, CompileShader(GL_VERTEX_SHADER, vs_source, name));
-  auto fs = CompileShader(GL_FRAGMENT_SHADER, fs_source, name);
-  if (!fs.ok()) {
-    glDeleteShader(vs);
-    return fs.status();
-  }
-  const GLuint program = glCreateProgram();
-  glAttachShader(program, vs);
-  glAttachShader(program, *fs);
-  glLinkProgram(program);
-  glDeleteShader(vs);
-  glDeleteShader(*fs);
-  GLint ok = GL_FALSE;
-  glGetProgramiv(program, GL_LINK_STATUS, &ok);
-  if (ok != GL_TRUE) {
-    char log[2048] = {0};
-    glGetProgramInfoLog(program, sizeof(log), nullptr, log);
-    glDeleteProgram(program);
-    return absl::InternalError(absl::StrCat("linking ", name, ": ", log));
-  }
-  return program;
-}
-
-absl::Status FramebufferComplete(const char* name) {
-  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
-  if (status == GL_FRAMEBUFFER_COMPLETE) return absl::OkStatus();
-  return absl::FailedPreconditionError(absl::StrCat(name, " framebuffer incomplete: ", Hex(status)));
-}
-
-GLuint SingleLevelTexture(GLenum internal_format, int width, int height) {
-  GLuint tex = 0;
-  glGenTextures(1, &tex);
-  glBindTexture(GL_TEXTURE_2D, tex);
-  glTexStorage2D(GL_TEXTURE_2D, 1, internal_format, width, height);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-  return tex;
-}
-
-GLuint Renderbuffer(GLenum internal_format, int width, int height) {
-  GLuint rb = 0;
-  glGenRenderbuffers(1, &rb);
-  glBindRenderbuffer(GL_RENDERBUFFER, rb);
-  glRenderbufferStorage(GL_RENDERBUFFER, internal_format, width, height);
-  return rb;
-}
-
-// Camera (OpenCV axes) -> GL clip space, so that pixel coordinate u = fx x/z + cx (pixel centres
-// at integers) maps to GL window x = u + 0.5 in units of output pixels, for any supersampling
-// factor: x_ndc = 2 (u + 0.5) / W - 1, likewise y with v (image row 0 at GL's y = 0).
-Eigen::Matrix4d ClipFromCam(const CameraIntrinsics& k, double near_m, double far_m) {
-  Eigen::Matrix4d p = Eigen::Matrix4d::Zero();
-  p(0, 0) = 2.0 * k.fx / k.width;
-  p(0, 2) = 2.0 * (k.cx + 0.5) / k.width - 1.0;
-  p(1, 1) = 2.0 * k.fy / k.height;
-  p(1, 2) = 2.0 * (k.cy + 0.5) / k.height - 1.0;
-  p(2, 2) = (far_m + near_m) / (far_m - near_m);
-  p(2, 3) = -2.0 * far_m * near_m / (far_m - near_m);
-  p(3, 2) = 1.0;
-  return p;
-}
-
 }  // namespace
 
 absl::Status GlRenderOptions::Check() const {
@@ -212,8 +119,8 @@ absl::StatusOr<std::unique_ptr<GlSceneRenderer>> GlSceneRenderer::Create(const S
 }
 
 absl::Status GlSceneRenderer::InitPrograms() {
-  MARRT_ASSIGN_OR_RETURN(scene_program_, LinkProgram(kSceneVertexShader, kSceneFragmentShader, "scene shader"));
-  MARRT_ASSIGN_OR_RETURN(resolve_program_, LinkProgram(kResolveVertexShader, kResolveFragmentShader, "resolve shader"));
+  MARRT_ASSIGN_OR_RETURN(scene_program_, LinkGlProgram(kSceneVertexShader, kSceneFragmentShader, "scene shader"));
+  MARRT_ASSIGN_OR_RETURN(resolve_program_, LinkGlProgram(kResolveVertexShader, kResolveFragmentShader, "resolve shader"));
   glGenVertexArrays(1, &empty_vao_);
   return GlCheck("shader setup");
 }
@@ -233,25 +140,25 @@ absl::Status GlSceneRenderer::InitTargets() {
   }
   const GLenum draw_buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
 
-  hi_color_ = SingleLevelTexture(GL_RGBA8, hi_w, hi_h);
-  hi_depth_z_ = SingleLevelTexture(GL_R32F, hi_w, hi_h);
-  hi_depth_buffer_ = Renderbuffer(GL_DEPTH_COMPONENT32F, hi_w, hi_h);
+  hi_color_ = GlSingleLevelTexture(GL_RGBA8, hi_w, hi_h);
+  hi_depth_z_ = GlSingleLevelTexture(GL_R32F, hi_w, hi_h);
+  hi_depth_buffer_ = GlRenderbuffer(GL_DEPTH_COMPONENT32F, hi_w, hi_h);
   glGenFramebuffers(1, &hi_fbo_);
   glBindFramebuffer(GL_FRAMEBUFFER, hi_fbo_);
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, hi_color_, 0);
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, hi_depth_z_, 0);
   glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, hi_depth_buffer_);
   glDrawBuffers(2, draw_buffers);
-  MARRT_RETURN_IF_ERROR(FramebufferComplete("supersampled"));
+  MARRT_RETURN_IF_ERROR(GlFramebufferComplete("supersampled"));
 
-  lo_color_ = Renderbuffer(GL_RGBA8, camera_.width, camera_.height);
-  lo_depth_z_ = Renderbuffer(GL_R32F, camera_.width, camera_.height);
+  lo_color_ = GlRenderbuffer(GL_RGBA8, camera_.width, camera_.height);
+  lo_depth_z_ = GlRenderbuffer(GL_R32F, camera_.width, camera_.height);
   glGenFramebuffers(1, &lo_fbo_);
   glBindFramebuffer(GL_FRAMEBUFFER, lo_fbo_);
   glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, lo_color_);
   glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_RENDERBUFFER, lo_depth_z_);
   glDrawBuffers(2, draw_buffers);
-  MARRT_RETURN_IF_ERROR(FramebufferComplete("resolve"));
+  MARRT_RETURN_IF_ERROR(GlFramebufferComplete("resolve"));
   return GlCheck("render target setup");
 }
 
@@ -333,7 +240,7 @@ absl::StatusOr<RenderedView> GlSceneRenderer::Render(const Rigid3d& world_from_c
   MARRT_RETURN_IF_ERROR(context_->MakeCurrent());
   const int w = camera_.width, h = camera_.height, s = options_.supersample;
   const Eigen::Matrix4f cam_from_world = world_from_cam.Inverse().Matrix4().cast<float>();
-  const Eigen::Matrix4f clip_from_cam = ClipFromCam(camera_, options_.near_m, options_.far_m).cast<float>();
+  const Eigen::Matrix4f clip_from_cam = GlProjectionFromIntrinsics(camera_, options_.near_m, options_.far_m).cast<float>();
 
   // Pass 1: the scene at s x resolution, colour and camera z.
   glBindFramebuffer(GL_FRAMEBUFFER, hi_fbo_);
@@ -374,7 +281,7 @@ absl::StatusOr<RenderedView> GlSceneRenderer::Render(const Rigid3d& world_from_c
   glActiveTexture(GL_TEXTURE0);
   MARRT_RETURN_IF_ERROR(GlCheck("resolve pass"));
 
-  // Read back; row 0 of GL's framebuffer is image row 0 (see ClipFromCam).
+  // Read back; row 0 of GL's framebuffer is image row 0 (see server/core/register/model_view.h).
   cv::Mat rgba(h, w, CV_8UC4), z4(h, w, CV_32FC4);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadBuffer(GL_COLOR_ATTACHMENT0);

@@ -1,10 +1,10 @@
 // Rasterises a Scene (tests/synth/scene.h) with OpenGL ES 3 on a headless EglContext into an
 // anti-aliased BGR image and a metric depth map, for an exact pinhole camera.
 //
-// Projection: the clip matrix is built from K so that a camera point projecting to (u, v) =
-// (fx x/z + cx, fy y/z + cy) lands at OpenCV's continuous pixel coordinate (u, v), where pixel
-// (i, j)'s centre is at (i, j) (GL's window centres are at +0.5; the matrix absorbs that shift).
-// Image row 0 is the top row; no flip is needed anywhere because the matrix maps v to GL's y.
+// Projection: GlProjectionFromIntrinsics (server/core/register/model_view.h, its internal
+// convention): a camera point projecting to (u, v) = (fx x/z + cx, fy y/z + cy) lands at OpenCV's
+// continuous pixel coordinate (u, v), pixel (i, j)'s centre at (i, j). Image row 0 is the top
+// row; no flip is needed anywhere because the matrix maps v to GL's y.
 //
 // Anti-aliasing: supersampling by an odd factor S (default 3): the scene is drawn at S W x S H
 // with trilinear (and, where offered, 8x anisotropic) mipmapped textures, then a resolve pass
