@@ -168,3 +168,8 @@ marrt_add_test(model_view_test
   SRCS register/model_view_test.cc
   DEPS marrt_core_register
   LABELS unit TIMEOUT 30)
+
+marrt_add_test(mesh_test
+  SRCS register/mesh_test.cc
+  DEPS marrt_core_register
+  LABELS unit TIMEOUT 30)
