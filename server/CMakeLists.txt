@@ -24,7 +24,7 @@ endif()
 # Register (thesis 4.5): MoViC (the OpenGL matrices of each model), meshes, and the Inserter
 # (EGL rendering with occlusion by the real depth, composited over the frame, JPEG encode).
 marrt_add_library(marrt_core_register
-  SRCS core/register/model_view.cc core/register/mesh.cc
+  SRCS core/register/model_view.cc core/register/mesh.cc core/register/inserter.cc core/register/jpeg_encoder.cc
   DEPS marrt_core_egl marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_imgcodecs
        absl::status absl::statusor absl::strings absl::flat_hash_map)
 

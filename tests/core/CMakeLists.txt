@@ -173,3 +173,8 @@ marrt_add_test(mesh_test
   SRCS register/mesh_test.cc
   DEPS marrt_core_register
   LABELS unit TIMEOUT 30)
+
+marrt_add_test(inserter_test
+  SRCS register/inserter_test.cc
+  DEPS marrt_core_register marrt_synth
+  LABELS unit TIMEOUT 120)
