@@ -343,13 +343,17 @@ absl::StatusOr<cv::Mat> Inserter::Composite(const cv::Mat& bgr, const cv::Mat& r
   Stopwatch render;
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
   glViewport(0, 0, camera_.width, camera_.height);
+  // The whole target is cleared: llvmpipe (and tiled GPUs) clear a whole surface lazily, while a
+  // scissored clear writes every pixel. Drawing is scissored to the region (a safety net: the
+  // region bounds every fragment) and only the region is read back.
+  const GLfloat clear_color[4] = {0, 0, 0, 0};
+  const GLfloat clear_depth = 1.0f;
+  glDisable(GL_SCISSOR_TEST);
+  glClearBufferfv(GL_COLOR, 0, clear_color);
+  glClearBufferfv(GL_DEPTH, 0, &clear_depth);
   // Image row r is GL window row r (model_view.h, internal convention): no flips.
   glEnable(GL_SCISSOR_TEST);
   glScissor(region.x, region.y, region.width, region.height);
-  const GLfloat clear_color[4] = {0, 0, 0, 0};
-  const GLfloat clear_depth = 1.0f;
-  glClearBufferfv(GL_COLOR, 0, clear_color);
-  glClearBufferfv(GL_DEPTH, 0, &clear_depth);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
   glDisable(GL_CULL_FACE);
