@@ -15,6 +15,7 @@
 #include "server/core/register/jpeg_encoder.h"
 #include "server/core/register/model_view.h"
 #include "server/core/util/field_error.h"
+#include "tests/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {
@@ -234,6 +235,75 @@ TEST(InserterTest, RealDepthHidesWhatIsBehindIt) {
   const auto from_small = inserter->Composite(frame, small, draws, kNear, kFar);
   ASSERT_TRUE(from_small.ok()) << from_small.status();
   EXPECT_EQ(cv::norm(*from_small, *out, cv::NORM_INF), 0.0);
+}
+
+// Camera z where the ray through pixel centre (u, v) first enters the model's box [lo, hi]
+// (the ray's direction has z = 1 in the camera frame, so its parameter is camera z); NaN if it
+// misses.
+double RayBoxDepth(const CameraIntrinsics& k, const Eigen::Matrix4d& cam_from_model, const Eigen::Vector3d& lo,
+                   const Eigen::Vector3d& hi, int u, int v) {
+  const Eigen::Matrix4d model_from_cam = cam_from_model.inverse();
+  const Eigen::Vector3d origin = model_from_cam.topRightCorner<3, 1>();
+  const Eigen::Vector3d dir = model_from_cam.topLeftCorner<3, 3>() * Eigen::Vector3d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1);
+  double t0 = 0.0, t1 = INFINITY;
+  for (int a = 0; a < 3; ++a) {
+    const double ta = (lo[a] - origin[a]) / dir[a], tb = (hi[a] - origin[a]) / dir[a];
+    t0 = std::max(t0, std::min(ta, tb));
+    t1 = std::min(t1, std::max(ta, tb));
+  }
+  return t0 <= t1 ? t0 : std::nan("");
+}
+
+// A realistic case: a cube half sunk into the rendered room (tests/synth), occluded by the
+// room's exact depth map, against a ray cast of the cube at every pixel centre.
+TEST(InserterTest, RenderedRoomHidesTheSunkenHalfOfACube) {
+  synth::SynthOptions so;
+  so.width = 160;
+  so.height = 120;
+  so.frames = 1;
+  so.supersample = 1;
+  auto sequence = synth::SyntheticSequence::Create(so);
+  ASSERT_TRUE(sequence.ok()) << sequence.status();
+  auto frame = (*sequence)->Render(0);
+  ASSERT_TRUE(frame.ok()) << frame.status();
+  const CameraIntrinsics k = (*sequence)->intrinsics();
+  auto inserter = Inserter::Create(k);
+  ASSERT_TRUE(inserter.ok()) << inserter.status();
+  ASSERT_TRUE((*inserter)->AddModel("cube", MakeCube(1.0)).ok());
+
+  // Centred on the surface seen at the image centre, turned, a third of its depth wide.
+  const double d0 = frame->depth_m.at<float>(k.height / 2, k.width / 2);
+  ASSERT_GT(d0, 0.5);
+  const Rigid3d cam_from_cube(Eigen::Quaterniond(Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 1, 0.3).normalized())),
+                              Eigen::Vector3d((k.width / 2 - k.cx) * d0 / k.fx, (k.height / 2 - k.cy) * d0 / k.fy, d0));
+  const Eigen::Matrix4d pose = GlModelView(cam_from_cube, Rigid3d(), d0 / 3.0);
+  auto out = (*inserter)->Composite(frame->image, frame->depth_m, {{"cube", pose}}, kNear, kFar);
+  ASSERT_TRUE(out.ok()) << out.status();
+
+  const double factor = 1.0 + InserterOptions().occlusion_tolerance;
+  const Eigen::Vector3d lo = -0.5 * Eigen::Vector3d::Ones(), hi = 0.5 * Eigen::Vector3d::Ones();
+  int drawn = 0, hidden = 0, wrong = 0, judged = 0;
+  for (int v = 1; v + 1 < k.height; ++v) {
+    for (int u = 1; u + 1 < k.width; ++u) {
+      const double z = RayBoxDepth(k, pose, lo, hi, u, v);
+      const double real = frame->depth_m.at<float>(v, u);
+      // Skip the cube's silhouette and depths too close to the threshold to call.
+      bool edge = false;
+      for (const auto& [du, dv] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
+        edge = edge || std::isnan(RayBoxDepth(k, pose, lo, hi, u + du, v + dv)) != std::isnan(z);
+      }
+      if (edge || (!std::isnan(z) && std::abs(z - real * factor) < 0.01 * real)) continue;
+      const bool want = !std::isnan(z) && z <= real * factor;
+      const bool got = out->at<cv::Vec3b>(v, u) != frame->image.at<cv::Vec3b>(v, u);
+      ++judged;
+      wrong += want != got;
+      if (!std::isnan(z)) (want ? drawn : hidden)++;
+    }
+  }
+  EXPECT_GT(drawn, 300);
+  EXPECT_GT(hidden, 300);
+  // A drawn pixel can match the frame's colour by chance; nothing else may disagree.
+  EXPECT_LE(wrong, judged / 1000) << wrong << " of " << judged;
 }
 
 TEST(InserterTest, ScissoredRegionGivesTheSamePixelsAsTheWholeFrame) {
