@@ -5,8 +5,9 @@
 // rate.
 //
 // Per frame: the models' screen bounding box is found from their boxes' corners (O(models));
-// only that region is cleared, rasterised (Lambert shading of per-vertex colours under a fixed
-// light plus ambient, GL depth test among models), read back and blended, and only the matching
+// the models are rasterised into an RGBA8 + depth framebuffer of the frame's size (Lambert
+// shading of per-vertex colours under a fixed light plus ambient, GL depth test among models),
+// scissored to that region, and only the region is read back and blended; only the matching
 // part of the real depth map is uploaded (as an R32F texture, nearest-sampled when the map is
 // smaller than the frame). A fragment at camera depth z is discarded where the real depth d is
 // known (finite, > 0) and z > d (1 + occlusion_tolerance). Models are opaque; the frame shows
@@ -50,7 +51,7 @@ struct InserterOptions {
   double diffuse = 0.65;
   // Towards the light, camera frame (OpenCV axes): from above-left, behind the camera.
   Eigen::Vector3d light_direction_cam = Eigen::Vector3d(-0.3, -0.6, -0.75);
-  // Clear, rasterise and read back only the models' screen bounding box (same pixels, less work).
+  // Rasterise, read back and blend only the models' screen bounding box (same pixels, less work).
   bool scissor_to_models = true;
 
   absl::Status Check() const;
