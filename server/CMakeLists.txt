@@ -17,9 +17,18 @@ marrt_add_library(marrt_core_camera
 # Inserter (thesis 4.5.3) and by the synthetic scene renderer in tests/synth.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/register/egl_context.cc)
   marrt_add_library(marrt_core_egl
-    SRCS core/register/egl_context.cc
+    SRCS core/register/egl_context.cc core/register/gl_util.cc
     DEPS marrt_core_util PkgConfig::EGL PkgConfig::GLES)
 endif()
+
+# Register (thesis 4.5): MoViC (the OpenGL matrices of each model), meshes, and the Inserter
+# (EGL rendering with occlusion by the real depth, composited over the frame, JPEG encode).
+# The Inserter's side of the Register (thesis 4.5.3): MoViC's GL conventions, meshes, the EGL
+# renderer and JPEG encoding (used by the synthetic renderer too).
+marrt_add_library(marrt_core_render
+  SRCS core/register/model_view.cc core/register/mesh.cc core/register/inserter.cc core/register/jpeg_encoder.cc
+  DEPS marrt_core_egl marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_imgcodecs
+       absl::status absl::statusor absl::strings absl::flat_hash_map)
 
 marrt_add_library(marrt_core_preprocess
   SRCS core/preprocess/pixel_format.cc
@@ -48,11 +57,11 @@ marrt_add_library(marrt_core_understand
        core/understand/pose/model_selection.cc core/understand/pose/pose_estimator.cc
   DEPS marrt_core_track marrt_core_camera opencv_calib3d Ceres::ceres)
 
-# Register (thesis 4.5): DeEst, anchors, MoViC, Inserter.
+# Register (thesis 4.5): DeEst, anchors and the virtual scene, with the Inserter's side above.
 marrt_add_library(marrt_core_register
   SRCS core/register/depth_estimator.cc core/register/depth_reprojector.cc core/register/anchor_placer.cc
        core/register/depth_codec.cc core/register/virtual_scene.cc
-  DEPS marrt_core_understand marrt_core_camera opencv_calib3d opencv_imgproc opencv_imgcodecs)
+  DEPS marrt_core_render marrt_core_understand marrt_core_camera opencv_calib3d opencv_imgproc opencv_imgcodecs)
 
 marrt_add_library(marrt_core_pipeline
   SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc

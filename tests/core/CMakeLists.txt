@@ -185,3 +185,20 @@ marrt_add_test(depth_mapper_test
   SRCS pipeline/depth_mapper_test.cc
   DEPS marrt_core_pipeline marrt_synth
   LABELS unit TIMEOUT 180)
+
+# Register (thesis 4.5): MoViC's conventions, meshes, and the Inserter on a real EGL context
+# (Mesa's llvmpipe on CI: a missing context fails the test, it does not skip).
+marrt_add_test(model_view_test
+  SRCS register/model_view_test.cc
+  DEPS marrt_core_render
+  LABELS unit TIMEOUT 30)
+
+marrt_add_test(mesh_test
+  SRCS register/mesh_test.cc
+  DEPS marrt_core_render
+  LABELS unit TIMEOUT 30)
+
+marrt_add_test(inserter_test
+  SRCS register/inserter_test.cc
+  DEPS marrt_core_render marrt_synth
+  LABELS unit TIMEOUT 120)
