@@ -19,6 +19,7 @@
 #include "absl/flags/usage.h"
 #include "absl/strings/str_cat.h"
 #include "server/core/util/dashed_flags.h"
+#include "server/core/register/egl_context.h"
 #include "server/service/marrt_service.h"
 
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "HOST:PORT to listen on (port 0: pick a free port and print it)");
@@ -57,6 +58,14 @@ int main(int argc, char** argv) {
   if (absl::GetFlag(FLAGS_max_message_mb) < 1) {
     std::cerr << "marrt-server: --max-message-mb must be at least 1\n";
     return 2;
+  }
+
+  // The Inserter needs OpenGL ES 3 on a headless EGL display: say at start-up whether composited
+  // frames can be served (sessions that ask for them are refused when not).
+  if (absl::StatusOr<std::unique_ptr<marrt::EglContext>> egl = marrt::EglContext::Create(); egl.ok()) {
+    LOG(INFO) << "composited frames: OpenGL ES on " << (*egl)->Renderer() << " (EGL " << (*egl)->Platform() << ")";
+  } else {
+    LOG(WARNING) << "composited frames are refused: no OpenGL ES 3 context: " << egl.status().message();
   }
 
   grpc::EnableDefaultHealthCheckService(true);

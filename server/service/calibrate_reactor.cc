@@ -105,7 +105,7 @@ void CalibrateReactor::Run() {
       frame = std::exchange(pending_, std::nullopt);
     }
     const uint32_t index = frames_++;
-    absl::StatusOr<cv::Mat> gray = FrameToGray(*frame, context_->options.image_limits);
+    absl::StatusOr<cv::Mat> gray = FrameToImage(*frame, context_->options.image_limits, DecodeTarget::kGray);
     if (!gray.ok()) {
       context_->metrics.CountRejection(ErrorField(gray.status()));
       v1::RejectedView* rejected = result_->add_rejected();

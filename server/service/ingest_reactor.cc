@@ -71,16 +71,16 @@ void IngestReactor::RunSource(v1::IngestRequest request) {
   if (!source.ok()) {
     end = source.status();
   } else {
-    absl::StatusOr<std::unique_ptr<TrackingPipeline>> pipeline = TrackingPipeline::Create(config_.intrinsics, config_.pipeline);
-    if (!pipeline.ok()) {
-      end = pipeline.status();
+    absl::StatusOr<std::unique_ptr<SessionWorker>> worker =
+        SessionWorker::Create(config_, context_->options.image_limits, &context_->metrics, this);
+    if (!worker.ok()) {
+      end = worker.status();
     } else {
       {
         absl::MutexLock lock(&mu_);
         worker_drained_ = false;
       }
-      worker_ = std::make_unique<SessionWorker>(config_, std::move(*pipeline), context_->options.image_limits,
-                                                &context_->metrics, this);
+      worker_ = std::move(*worker);
       v1::TrackResponse started = SessionStartedResponse(config_);
       Send(std::move(started));
       LOG(INFO) << "ingest session " << config_.session_id << " reading " << request.source();

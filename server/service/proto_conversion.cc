@@ -2,7 +2,11 @@
 
 #include <cmath>
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
+#include "server/core/register/mesh.h"
+#include "server/core/register/virtual_scene.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/status_macros.h"
 #include "server/ingest/image_decoder.h"
@@ -89,7 +93,87 @@ absl::Status ApplyPreprocessOptions(const v1::PreprocessOptions& in, FramePrepro
   return absl::OkStatus();
 }
 
+absl::StatusOr<Mesh> MeshFromProto(const v1::VirtualModel& model, const std::string& field) {
+  switch (model.source_case()) {
+    case v1::VirtualModel::kPrimitive:
+      switch (model.primitive()) {
+        case v1::PRIMITIVE_AXES: return MakeAxes(1.0);
+        case v1::PRIMITIVE_CUBE: return MakeCube(1.0);
+        case v1::PRIMITIVE_GRID: return MakeGrid(1.0, 10);
+        default: return InvalidField(field + ".primitive", "must be AXES, CUBE or GRID");
+      }
+    case v1::VirtualModel::kMeshData: {
+      absl::StatusOr<Mesh> mesh = InvalidField(field + ".mesh_format", "must be OBJ or PLY for mesh_data");
+      if (model.mesh_format() == v1::MESH_FORMAT_OBJ) mesh = ParseObj(model.mesh_data());
+      if (model.mesh_format() == v1::MESH_FORMAT_PLY) mesh = ParsePly(model.mesh_data());
+      if (!mesh.ok() && ErrorField(mesh.status()).empty()) {
+        return InvalidField(field + ".mesh_data", std::string(mesh.status().message()));
+      }
+      if (!mesh.ok()) return PrefixField(mesh.status(), field);
+      return mesh;
+    }
+    default: return InvalidField(field + ".source", "give a `primitive` or `mesh_data`");
+  }
+}
+
+// Outputs, anchors and models: the Register's part of the open message.
+absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, SessionConfig* config) {
+  const v1::OutputSpec& outputs = open.outputs();
+  config->outputs.depth = outputs.depth().enabled();
+  config->outputs.depth_every = static_cast<int>(std::clamp<uint32_t>(outputs.depth().every_n_frames(), 1u, 1u << 20));
+  switch (outputs.depth_encoding()) {
+    case v1::DEPTH_ENCODING_PNG16_MM: config->outputs.depth_encoding = DepthEncoding::kPng16Mm; break;
+    case v1::DEPTH_ENCODING_FLOAT32_M: config->outputs.depth_encoding = DepthEncoding::kFloat32; break;
+    default: return InvalidField("open.outputs.depth_encoding", absl::StrCat("unknown encoding ", outputs.depth_encoding()));
+  }
+  config->outputs.composite = outputs.composite().enabled();
+  config->outputs.composite_every =
+      static_cast<int>(std::clamp<uint32_t>(outputs.composite().every_n_frames(), 1u, 1u << 20));
+  if (outputs.composite_jpeg_quality() > 100) {
+    return InvalidField("open.outputs.composite_jpeg_quality", "must be 1..100 (0: 90)");
+  }
+  if (outputs.composite_jpeg_quality() > 0) {
+    config->register_options.inserter.jpeg_quality = static_cast<int>(outputs.composite_jpeg_quality());
+  }
+  for (int i = 0; i < open.anchors_size(); ++i) {
+    const std::string field = absl::StrCat("open.anchors[", i, "]");
+    const v1::Anchor& anchor = open.anchors(i);
+    if (anchor.anchor_id().empty()) return InvalidField(field + ".anchor_id", "is empty");
+    MARRT_ASSIGN_OR_RETURN(const Rigid3d world_from_anchor, FromProto(anchor.world_from_anchor(), field + ".world_from_anchor"));
+    config->anchors.emplace_back(anchor.anchor_id(), world_from_anchor);
+  }
+  const int max_models = config->register_options.inserter.max_models;
+  if (open.models_size() > max_models) {
+    return InvalidField("open.models", absl::StrCat(open.models_size(), " models, at most ", max_models));
+  }
+  for (int i = 0; i < open.models_size(); ++i) {
+    const std::string field = absl::StrCat("open.models[", i, "]");
+    const v1::VirtualModel& model = open.models(i);
+    RegisterModel out;
+    out.placement.model_id = model.model_id();
+    out.placement.anchor_id = model.anchor_id();
+    out.placement.scale = model.scale() == 0.0 ? 1.0 : model.scale();
+    if (model.has_anchor_from_model()) {
+      MARRT_ASSIGN_OR_RETURN(out.placement.anchor_from_model,
+                             FromProto(model.anchor_from_model(), field + ".anchor_from_model"));
+    }
+    MARRT_ASSIGN_OR_RETURN(out.mesh, MeshFromProto(model, field));
+    config->models.push_back(std::move(out));
+  }
+  // Ids, anchor references and scales are judged where the scene is built.
+  VirtualScene scene;
+  for (size_t i = 0; i < config->anchors.size(); ++i) {
+    MARRT_RETURN_IF_ERROR(PrefixField(scene.SetAnchor(config->anchors[i].first, config->anchors[i].second),
+                                      absl::StrCat("open.anchors[", i, "]")));
+  }
+  for (size_t i = 0; i < config->models.size(); ++i) {
+    MARRT_RETURN_IF_ERROR(PrefixField(scene.AddModel(config->models[i].placement), absl::StrCat("open.models[", i, "]")));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
+
 
 absl::StatusOr<ScaleReference> ScaleReferenceFromProto(const v1::ScaleReference& in, const CameraIntrinsics& camera,
                                                        absl::string_view prefix) {
@@ -145,11 +229,8 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
     MARRT_RETURN_IF_ERROR(PrefixField(config.intrinsics.Check(), "open"));
   }
 
-  if (open.outputs().depth().enabled()) return NotServed("open.outputs.depth", "depth output (DeEst)");
-  if (open.outputs().composite().enabled()) return NotServed("open.outputs.composite", "composited frames (Inserter)");
   config.send_features = open.outputs().features();
-  if (open.models_size() > 0) return NotServed("open.models", "virtual model insertion (Register)");
-  if (open.anchors_size() > 0) return NotServed("open.anchors", "anchors (Register)");
+  MARRT_RETURN_IF_ERROR(ApplyRegisterRequest(open, &config));
 
   config.pipeline = defaults;
   MARRT_RETURN_IF_ERROR(ApplyTrackerOptions(open.options().tracker(), &config.pipeline));
@@ -230,16 +311,16 @@ absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camer
   }
 }
 
-absl::StatusOr<cv::Mat> FrameToGray(const v1::Frame& frame, const ImageLimits& limits) {
+absl::StatusOr<cv::Mat> FrameToImage(const v1::Frame& frame, const ImageLimits& limits, DecodeTarget target) {
   if (frame.image_case() == v1::Frame::kEncoded) {
     MARRT_ASSIGN_OR_RETURN(const ImageCodec codec, CodecFromProto(frame.encoded().encoding()));
     const std::string& data = frame.encoded().data();
-    return DecodeImage(codec, reinterpret_cast<const uint8_t*>(data.data()), data.size(), DecodeTarget::kGray, limits,
+    return DecodeImage(codec, reinterpret_cast<const uint8_t*>(data.data()), data.size(), target, limits,
                        "frame.encoded.data");
   }
   if (frame.image_case() == v1::Frame::kRaw) {
     MARRT_ASSIGN_OR_RETURN(const RawImageView view, RawView(frame.raw()));
-    return ConvertToGray(view, limits, "frame.raw");
+    return target == DecodeTarget::kGray ? ConvertToGray(view, limits, "frame.raw") : ConvertToBgr(view, limits, "frame.raw");
   }
   return InvalidField("frame.image", "holds neither `encoded` nor `raw` pixels");
 }
@@ -349,6 +430,38 @@ void FillResponse(const FrameReport& report, bool send_features, v1::TrackRespon
       out->set_v(f.pixel.y);
       out->set_point_id(f.point_id);
     }
+  }
+}
+
+void FillRegisterResponse(const RegisterReport& report, DepthEncoding encoding, bool metric,
+                          v1::TrackResponse* response) {
+  for (const ModelViewOutput& m : report.model_views) {
+    v1::ModelView* out = response->add_model_views();
+    out->set_model_id(m.model_id);
+    for (float v : m.model_view) out->add_model_view(v);
+    for (float v : m.projection) out->add_projection(v);
+  }
+  if (report.depth) {
+    v1::DepthMap* depth = response->mutable_depth();
+    depth->set_encoding(encoding == DepthEncoding::kFloat32 ? v1::DEPTH_ENCODING_FLOAT32_M
+                                                            : v1::DEPTH_ENCODING_PNG16_MM);
+    depth->set_width(static_cast<uint32_t>(report.depth_width));
+    depth->set_height(static_cast<uint32_t>(report.depth_height));
+    depth->set_data(*report.depth);
+    depth->set_metric(metric);
+  }
+  if (report.composite_jpeg) {
+    v1::EncodedImage* composite = response->mutable_composite();
+    composite->set_encoding(v1::IMAGE_ENCODING_JPEG);
+    composite->set_data(*report.composite_jpeg);
+  }
+  for (const StageTiming& t : report.timings.entries()) {
+    v1::StageTiming* out = response->add_timings();
+    out->set_stage(t.stage);
+    out->set_micros(t.micros);
+  }
+  if (!report.note.empty()) {
+    response->set_note(response->note().empty() ? report.note : absl::StrCat(response->note(), "; ", report.note));
   }
 }
 

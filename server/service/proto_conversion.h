@@ -12,10 +12,12 @@
 #include "absl/status/statusor.h"
 #include "marrt/v1/marrt.pb.h"
 #include "server/core/camera/camera_intrinsics.h"
+#include "server/core/pipeline/ar_register.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/pipeline/tracking_pipeline.h"
 #include "server/core/preprocess/pixel_format.h"
 #include "server/core/util/rigid3.h"
+#include "server/ingest/image_decoder.h"
 #include "server/service/calibration_store.h"
 
 namespace marrt {
@@ -26,6 +28,11 @@ struct SessionConfig {
   CameraIntrinsics intrinsics;
   PipelineOptions pipeline;
   bool send_features = false;
+  // The Register: what to send beyond the pose, and the virtual content.
+  RegisterOptions register_options;
+  RegisterOutputs outputs;
+  std::vector<std::pair<std::string, Rigid3d>> anchors;
+  std::vector<RegisterModel> models;
 };
 
 // Validates the open message and maps it onto the session's configuration, starting from the
@@ -43,8 +50,9 @@ absl::StatusOr<ScaleReference> ScaleReferenceFromProto(const v1::ScaleReference&
 // Cheap checks of a frame against the session (headers only, no decoding).
 absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const ImageLimits& limits);
 
-// Decodes or converts the frame's pixels to 8-bit grey (the heavy part; on the worker thread).
-absl::StatusOr<cv::Mat> FrameToGray(const v1::Frame& frame, const ImageLimits& limits);
+// Decodes or converts the frame's pixels to 8-bit grey or BGR (the heavy part; on the worker
+// thread).
+absl::StatusOr<cv::Mat> FrameToImage(const v1::Frame& frame, const ImageLimits& limits, DecodeTarget target);
 
 v1::Transform ToProto(const Rigid3d& transform);
 absl::StatusOr<Rigid3d> FromProto(const v1::Transform& transform, const std::string& field);
@@ -63,6 +71,8 @@ v1::TrackResponse FrameResponseHeader(const SessionConfig& config, uint64_t fram
 
 // Fills pose, state, counts, timings (and features if asked) of `response` from `report`.
 void FillResponse(const FrameReport& report, bool send_features, v1::TrackResponse* response);
+// Adds the Register's part: model views, depth map, composited frame, their timings and note.
+void FillRegisterResponse(const RegisterReport& report, DepthEncoding encoding, bool metric, v1::TrackResponse* response);
 
 // Sets state REJECTED and the error (code, field, message) from `status`.
 void FillFrameError(const absl::Status& status, v1::TrackResponse* response);

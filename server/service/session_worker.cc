@@ -2,14 +2,40 @@
 
 #include <utility>
 
+#include <opencv2/imgproc.hpp>
+
+#include "absl/strings/str_format.h"
+
 #include "server/core/util/field_error.h"
 #include "server/core/util/timing.h"
 
 namespace marrt {
 
-SessionWorker::SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline, ImageLimits limits,
-                             ServiceMetrics* metrics, ResponseSink* sink)
-    : config_(std::move(config)), pipeline_(std::move(pipeline)), limits_(limits), metrics_(metrics), sink_(sink) {
+absl::StatusOr<std::unique_ptr<SessionWorker>> SessionWorker::Create(SessionConfig config, ImageLimits limits,
+                                                                     ServiceMetrics* metrics, ResponseSink* sink) {
+  absl::StatusOr<std::unique_ptr<TrackingPipeline>> pipeline = TrackingPipeline::Create(config.intrinsics, config.pipeline);
+  if (!pipeline.ok()) return pipeline.status();
+  absl::StatusOr<std::unique_ptr<ArRegister>> ar_register =
+      ArRegister::Create(config.intrinsics, config.register_options, config.outputs, config.anchors, config.models);
+  if (!ar_register.ok()) {
+    if (absl::IsFailedPrecondition(ar_register.status())) {
+      return FieldError(absl::StatusCode::kFailedPrecondition, "open.outputs.composite", ar_register.status().message());
+    }
+    return PrefixField(ar_register.status(), "open");
+  }
+  return std::make_unique<SessionWorker>(std::move(config), std::move(*pipeline), std::move(*ar_register), limits,
+                                         metrics, sink);
+}
+
+SessionWorker::SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline,
+                             std::unique_ptr<ArRegister> ar_register, ImageLimits limits, ServiceMetrics* metrics,
+                             ResponseSink* sink)
+    : config_(std::move(config)),
+      pipeline_(std::move(pipeline)),
+      register_(std::move(ar_register)),
+      limits_(limits),
+      metrics_(metrics),
+      sink_(sink) {
   thread_ = std::thread([this] { Run(); });
 }
 
@@ -48,6 +74,11 @@ void SessionWorker::RequestScale(ScaleReference reference) {
   scale_requested_ = std::move(reference);
 }
 
+void SessionWorker::RequestAnchor(std::string anchor_id, double u, double v) {
+  absl::MutexLock lock(&mu_);
+  anchors_requested_.push_back({std::move(anchor_id), u, v});
+}
+
 void SessionWorker::Drain(bool discard_pending) {
   absl::MutexLock lock(&mu_);
   draining_ = true;
@@ -57,7 +88,22 @@ void SessionWorker::Drain(bool discard_pending) {
 v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
   v1::TrackResponse response = FrameResponseHeader(config_, frame.frame_index, frame.frame);
   Stopwatch decode_watch;
-  absl::StatusOr<cv::Mat> gray = FrameToGray(frame.frame, limits_);
+  // Composites need the frame in colour: decode once to BGR and take the grey from it.
+  cv::Mat bgr;
+  absl::StatusOr<cv::Mat> gray = absl::UnknownError("not decoded");
+  if (config_.outputs.composite) {
+    absl::StatusOr<cv::Mat> colour = FrameToImage(frame.frame, limits_, DecodeTarget::kBgr);
+    if (colour.ok()) {
+      bgr = *colour;
+      cv::Mat g;
+      cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+      gray = g;
+    } else {
+      gray = colour.status();
+    }
+  } else {
+    gray = FrameToImage(frame.frame, limits_, DecodeTarget::kGray);
+  }
   const int64_t decode_us = decode_watch.ElapsedMicros();
   if (!gray.ok()) {
     metrics_->frames_rejected++;
@@ -71,6 +117,10 @@ v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
   decode->set_stage("decode");
   decode->set_micros(decode_us);
   FillResponse(report, config_.send_features, &response);
+  if (report.state != TrackingState::kDropped) {
+    const RegisterReport registered = register_->Process(bgr, *gray, report, pipeline_->PointsInView());
+    FillRegisterResponse(registered, config_.outputs.depth_encoding, report.scale_is_metric, &response);
+  }
   return response;
 }
 
@@ -88,6 +138,7 @@ v1::TrackResponse SessionWorker::ApplyScale(const ScaleReference& reference) {
   set->set_applied(outcome.applied);
   set->set_pending(outcome.pending);
   if (outcome.applied) {
+    register_->Rescale(outcome.scale.metres_per_unit);
     set->set_metres_per_unit(outcome.scale.metres_per_unit);
     set->set_support(static_cast<uint32_t>(outcome.scale.support));
     set->set_note(outcome.scale.description);
@@ -97,31 +148,60 @@ v1::TrackResponse SessionWorker::ApplyScale(const ScaleReference& reference) {
   return response;
 }
 
+v1::TrackResponse SessionWorker::ApplyAnchor(const std::string& anchor_id, double u, double v) {
+  v1::TrackResponse response = SessionResponse(config_);
+  absl::StatusOr<AnchorHit> hit = absl::UnknownError("unset");
+  if (!(u >= 0.0 && v >= 0.0 && u < config_.intrinsics.width && v < config_.intrinsics.height)) {
+    hit = InvalidField("u", absl::StrFormat("(%g, %g) lies outside the %dx%d image", u, v, config_.intrinsics.width,
+                                            config_.intrinsics.height));
+  } else {
+    hit = register_->PlaceAnchor(
+        anchor_id, pipeline_->PixelToNormalized(cv::Point2f(static_cast<float>(u), static_cast<float>(v))));
+  }
+  if (!hit.ok()) {
+    const absl::Status status = PrefixField(hit.status(), "control.place_anchor");
+    metrics_->CountRejection(ErrorField(status));
+    FillFrameError(status, &response);
+    response.clear_state();
+    return response;
+  }
+  v1::AnchorPlaced* placed = response.mutable_control()->mutable_anchor_placed();
+  placed->set_anchor_id(anchor_id);
+  *placed->mutable_world_from_anchor() = ToProto(hit->world_from_anchor);
+  response.set_note(hit->note);
+  return response;
+}
+
 void SessionWorker::Run() {
   for (;;) {
     std::optional<PendingFrame> frame;
     bool reset = false, draining = false, discard = false;
     std::optional<ScaleReference> scale;
+    std::vector<AnchorRequest> anchors;
     {
       absl::MutexLock lock(&mu_);
       mu_.Await(absl::Condition(
           +[](SessionWorker* w) ABSL_EXCLUSIVE_LOCKS_REQUIRED(w->mu_) {
-            return !w->mailbox_.empty() || w->reset_requested_ || w->scale_requested_.has_value() || w->draining_;
+            return !w->mailbox_.empty() || w->reset_requested_ || w->scale_requested_.has_value() ||
+                   !w->anchors_requested_.empty() || w->draining_;
           },
           this));
       reset = std::exchange(reset_requested_, false);
       scale = std::exchange(scale_requested_, std::nullopt);
+      anchors.swap(anchors_requested_);
       frame = mailbox_.Take();
       draining = draining_;
       discard = discard_pending_;
     }
     if (reset) {
       pipeline_->Reset();
+      register_->Reset();
       v1::TrackResponse ack = SessionResponse(config_);
       ack.mutable_control()->mutable_reset();
       sink_->Send(std::move(ack));
     }
     if (scale) sink_->Send(ApplyScale(*scale));
+    for (const AnchorRequest& a : anchors) sink_->Send(ApplyAnchor(a.anchor_id, a.u, a.v));
     if (frame) {
       if (draining && discard) {
         v1::TrackResponse dropped = FrameResponseHeader(config_, frame->frame_index, frame->frame);

@@ -7,12 +7,15 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "marrt/v1/marrt.pb.h"
+#include "server/core/pipeline/ar_register.h"
 #include "server/core/pipeline/tracking_pipeline.h"
 #include "server/core/preprocess/pixel_format.h"
 #include "server/core/util/latest_mailbox.h"
@@ -37,8 +40,14 @@ struct PendingFrame {
 
 class SessionWorker {
  public:
-  SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline, ImageLimits limits,
-                ServiceMetrics* metrics, ResponseSink* sink);
+  // Builds the session's TrackingPipeline and Register from `config` and starts the thread.
+  // Errors: the pipeline's options, or FailedPrecondition "open.outputs.composite: ..." when
+  // composites are asked for and no OpenGL ES context can be had.
+  static absl::StatusOr<std::unique_ptr<SessionWorker>> Create(SessionConfig config, ImageLimits limits,
+                                                               ServiceMetrics* metrics, ResponseSink* sink);
+  SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline,
+                std::unique_ptr<ArRegister> ar_register, ImageLimits limits, ServiceMetrics* metrics,
+                ResponseSink* sink);
   ~SessionWorker();
   SessionWorker(const SessionWorker&) = delete;
   SessionWorker& operator=(const SessionWorker&) = delete;
@@ -58,6 +67,11 @@ class SessionWorker {
   // it cannot hold, an error naming the field under `control.set_scale`.
   void RequestScale(ScaleReference reference);
 
+  // Anchors: hit-tests the pixel on the last frame answered with a pose, on the worker thread and
+  // before the next frame; answered with ControlResult.anchor_placed or an error under
+  // `control.place_anchor`.
+  void RequestAnchor(std::string anchor_id, double u, double v);
+
   // Stops after the frame in progress. The waiting frame, if any, is processed first unless
   // `discard_pending`, in which case it is answered DROPPED (SHUTTING_DOWN). Then
   // sink->OnWorkerDrained() is called from the worker thread.
@@ -72,9 +86,11 @@ class SessionWorker {
   void Run();
   v1::TrackResponse Process(const PendingFrame& frame);
   v1::TrackResponse ApplyScale(const ScaleReference& reference);
+  v1::TrackResponse ApplyAnchor(const std::string& anchor_id, double u, double v);
 
   const SessionConfig config_;
   std::unique_ptr<TrackingPipeline> pipeline_;
+  std::unique_ptr<ArRegister> register_;
   const ImageLimits limits_;
   ServiceMetrics* const metrics_;
   ResponseSink* const sink_;
@@ -83,6 +99,11 @@ class SessionWorker {
   LatestMailbox<PendingFrame> mailbox_ ABSL_GUARDED_BY(mu_);
   bool reset_requested_ ABSL_GUARDED_BY(mu_) = false;
   std::optional<ScaleReference> scale_requested_ ABSL_GUARDED_BY(mu_);
+  struct AnchorRequest {
+    std::string anchor_id;
+    double u = 0.0, v = 0.0;
+  };
+  std::vector<AnchorRequest> anchors_requested_ ABSL_GUARDED_BY(mu_);
   bool draining_ ABSL_GUARDED_BY(mu_) = false;
   bool discard_pending_ ABSL_GUARDED_BY(mu_) = false;
   std::thread thread_;

@@ -1,5 +1,7 @@
 #include "server/service/track_reactor.h"
 
+#include <cmath>
+
 #include <utility>
 
 #include <glog/logging.h>
@@ -81,20 +83,20 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
               true);
     return;
   }
-  absl::StatusOr<std::unique_ptr<TrackingPipeline>> pipeline =
-      TrackingPipeline::Create(config->intrinsics, config->pipeline);
-  if (!pipeline.ok()) {
+  absl::StatusOr<std::unique_ptr<SessionWorker>> worker =
+      SessionWorker::Create(*config, context_->options.image_limits, &context_->metrics, this);
+  if (!worker.ok()) {
     context_->registry.Leave(config->session_id, config->camera_id);
     context_->metrics.streams_refused++;
-    EndStream(ToGrpcStatus(pipeline.status()), true);
+    context_->metrics.CountRejection(ErrorField(worker.status()));
+    EndStream(ToGrpcStatus(worker.status()), true);
     return;
   }
   opened_ = true;
   config_ = *config;
   context_->metrics.streams_opened++;
   worker_drained_ = false;
-  worker_ = std::make_unique<SessionWorker>(config_, std::move(*pipeline), context_->options.image_limits,
-                                            &context_->metrics, this);
+  worker_ = std::move(*worker);
   v1::TrackResponse started = SessionStartedResponse(config_);
   EnqueueLocked(std::move(started));
   LOG(INFO) << "session " << config_.session_id << " camera " << config_.camera_id << " opened ("
@@ -167,12 +169,21 @@ void TrackReactor::HandleControl(const v1::Control& control) {
       break;
     }
     case v1::Control::kPlaceAnchor: {
-      context_->metrics.CountRejection("control.place_anchor");
-      v1::TrackResponse error = SessionResponse(config_);
-      FillFrameError(UnimplementedField("control.place_anchor", "anchor hit tests are not served by this server yet"),
-                     &error);
-      error.clear_state();
-      EnqueueLocked(std::move(error));
+      const v1::PlaceAnchor& place = control.place_anchor();
+      absl::Status status = absl::OkStatus();
+      if (place.anchor_id().empty()) status = InvalidField("control.place_anchor.anchor_id", "is empty");
+      if (!std::isfinite(place.u()) || !std::isfinite(place.v())) {
+        status = InvalidField("control.place_anchor.u", "u and v must be finite pixel coordinates");
+      }
+      if (!status.ok()) {
+        context_->metrics.CountRejection(ErrorField(status));
+        v1::TrackResponse error = SessionResponse(config_);
+        FillFrameError(status, &error);
+        error.clear_state();
+        EnqueueLocked(std::move(error));
+        break;
+      }
+      worker_->RequestAnchor(place.anchor_id(), place.u(), place.v());
       break;
     }
     default: {

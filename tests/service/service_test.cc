@@ -40,6 +40,8 @@ class Frames {
   const cv::Mat& gray(int i) const { return gray_[i]; }
   int size() const { return static_cast<int>(gray_.size()); }
   const CameraIntrinsics& camera() const { return camera_; }
+  const Rigid3d& world_from_cam(int i) const { return ground_truth_[i].world_from_cam; }
+  const synth::Scene& scene() const { return scene_; }
 
  private:
   Frames() {
@@ -50,6 +52,8 @@ class Frames {
     auto seq = synth::SyntheticSequence::Create(so);
     EXPECT_TRUE(seq.ok()) << seq.status();
     camera_ = (*seq)->intrinsics();
+    ground_truth_ = (*seq)->GroundTruth();
+    scene_ = (*seq)->scene();
     for (int i = 0; i < so.frames; ++i) {
       auto f = (*seq)->Render(i);
       cv::Mat g;
@@ -59,6 +63,8 @@ class Frames {
   }
   CameraIntrinsics camera_;
   std::vector<cv::Mat> gray_;
+  Trajectory ground_truth_;
+  synth::Scene scene_;
 };
 
 class ServiceTest : public ::testing::Test {
@@ -240,14 +246,8 @@ TEST_F(ServiceTest, OpenIsValidatedFieldByField) {
 TEST_F(ServiceTest, FieldsNotServedAreRefusedAsUnimplemented) {
   const Frames& f = Frames::Get();
   v1::TrackRequest open = Open(f.camera());
-  open.mutable_open()->mutable_outputs()->mutable_composite()->set_enabled(true);
-  grpc::Status st = OpenOnly(open);
-  EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_THAT(st.error_message(), HasSubstr("open.outputs.composite"));
-
-  open = Open(f.camera());
   open.mutable_open()->mutable_options()->mutable_estimator()->set_sampler(v1::SAMPLER_WEIGHTED);
-  st = OpenOnly(open);
+  grpc::Status st = OpenOnly(open);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
   EXPECT_THAT(st.error_message(), HasSubstr("open.options.estimator.sampler"));
 }
@@ -625,8 +625,15 @@ TEST_F(ServiceTest, ResetAndCloseAreAcknowledged) {
   anchor.mutable_control()->mutable_place_anchor()->set_u(10);
   ASSERT_TRUE(stream->Write(anchor));
   ASSERT_TRUE(stream->Read(&r));
+  EXPECT_EQ(r.error().field(), "control.place_anchor.anchor_id");
+  EXPECT_EQ(r.error().code(), v1::ERROR_CODE_INVALID_ARGUMENT);
+  // Before any pose there is nothing to hit.
+  anchor.mutable_control()->mutable_place_anchor()->set_anchor_id("table");
+  ASSERT_TRUE(stream->Write(anchor));
+  ASSERT_TRUE(stream->Read(&r));
   EXPECT_EQ(r.error().field(), "control.place_anchor");
-  EXPECT_EQ(r.error().code(), v1::ERROR_CODE_UNIMPLEMENTED);
+  EXPECT_EQ(r.error().code(), v1::ERROR_CODE_FAILED_PRECONDITION);
+  EXPECT_THAT(r.error().message(), HasSubstr("no pose"));
   v1::TrackRequest close;
   close.mutable_control()->mutable_close();
   ASSERT_TRUE(stream->Write(close));
@@ -713,6 +720,234 @@ TEST_F(ServiceTest, SetScaleMakesTheMapMetricAndNamesBadFields) {
   while (stream->Read(&r)) {
   }
   EXPECT_TRUE(stream->Finish().ok());
+}
+
+namespace register_test {
+
+// The pixel where a model's origin lands, from the response's standard-OpenGL matrices
+// (viewport over the image, row 0 at the top).
+cv::Point2d ProjectOrigin(const v1::ModelView& m, int width, int height) {
+  Eigen::Matrix4d model_view, projection;
+  for (int c = 0; c < 4; ++c) {
+    for (int r = 0; r < 4; ++r) {
+      model_view(r, c) = m.model_view(4 * c + r);
+      projection(r, c) = m.projection(4 * c + r);
+    }
+  }
+  const Eigen::Vector4d clip = projection * model_view * Eigen::Vector4d(0, 0, 0, 1);
+  const double x_ndc = clip.x() / clip.w(), y_ndc = clip.y() / clip.w();
+  return {(x_ndc + 1.0) * 0.5 * width - 0.5, (1.0 - y_ndc) * 0.5 * height - 0.5};
+}
+
+}  // namespace register_test
+
+// The Register over gRPC: a tap places an anchor, the model on it comes back as model-view and
+// projection matrices that put it where it was tapped, depth maps arrive as 16-bit PNG of the
+// frame's view, and composited frames are JPEGs of the frame with the model drawn in.
+TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
+  const Frames& f = Frames::Get();
+  v1::TrackRequest open = Open(f.camera());
+  v1::OutputSpec* outputs = open.mutable_open()->mutable_outputs();
+  outputs->mutable_depth()->set_enabled(true);
+  outputs->mutable_composite()->set_enabled(true);
+  v1::VirtualModel* model = open.mutable_open()->add_models();
+  model->set_model_id("box");
+  model->set_primitive(v1::PRIMITIVE_CUBE);
+  model->set_anchor_id("tap");
+  model->set_scale(0.5);
+
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  auto stream = stub_->Track(&ctx);
+  v1::TrackResponse r;
+  ASSERT_TRUE(stream->Write(open));
+  ASSERT_TRUE(stream->Read(&r));
+  ASSERT_TRUE(r.has_started());
+  const cv::Point2d tap(0.5 * f.camera().width, 0.6 * f.camera().height);
+  bool placed = false;
+  int depth_maps = 0, composites = 0, model_views = 0;
+  Eigen::Vector3d tapped_world;  // ground truth: the surface point under the tap
+  int drawn = 0, hidden = 0;      // frames where the model is seen / hidden by the real scene
+  double cube_half_diagonal_m = 0.0;
+  Rigid3d last_world_from_cam;    // tracked, map units
+  std::vector<double> errors;
+  for (int i = 0; i < f.size(); ++i) {
+    ASSERT_TRUE(stream->Write(RawFrame(f.gray(i), i / 30.0)));
+    ASSERT_TRUE(stream->Read(&r));
+    ASSERT_EQ(r.frame_index(), static_cast<uint64_t>(i));
+    if (r.has_composite()) {
+      ++composites;
+      const std::string& jpeg = r.composite().data();
+      const cv::Mat image = cv::imdecode(cv::Mat(1, static_cast<int>(jpeg.size()), CV_8U, const_cast<char*>(jpeg.data())),
+                                         cv::IMREAD_COLOR);
+      ASSERT_EQ(image.cols, f.camera().width);
+      ASSERT_EQ(image.rows, f.camera().height);
+      if (r.model_views_size() == 1) {
+        // The cube is drawn around its origin where the tapped surface point is in view, and
+        // hidden where a real surface lies in front of it (ground truth by ray casting).
+        const cv::Point2d at = register_test::ProjectOrigin(r.model_views(0), image.cols, image.rows);
+        // The frames are grey and the cube's faces coloured (JPEG keeps grey within a few
+        // levels): the coloured pixels around its origin say where it was drawn.
+        const cv::Rect box(static_cast<int>(at.x) - 2, static_cast<int>(at.y) - 2, 5, 5);
+        const Eigen::Vector3d centre = f.world_from_cam(i).translation;
+        const double tapped_distance = (tapped_world - centre).norm();
+        int coloured = 0, behind = 0, coloured_behind = 0;
+        for (int y = box.y; y < box.y + box.height; ++y) {
+          for (int x = box.x; x < box.x + box.width; ++x) {
+            const cv::Vec3b p = image.at<cv::Vec3b>(y, x);
+            const bool colour = std::max({p[0], p[1], p[2]}) - std::min({p[0], p[1], p[2]}) > 30;
+            coloured += colour ? 1 : 0;
+            // Ground truth: a real surface in front of the whole cube along this pixel's ray and
+            // those 3 px around it (the pose and the depth edges are good to a pixel or two).
+            bool blocked = true;
+            for (const cv::Point d : {cv::Point(0, 0), cv::Point(3, 0), cv::Point(-3, 0), cv::Point(0, 3), cv::Point(0, -3)}) {
+              const Eigen::Vector2d xy = f.camera().PixelToNormalized({x + d.x, y + d.y});
+              const Eigen::Vector3d dir =
+                  f.world_from_cam(i).rotation * Eigen::Vector3d(xy.x(), xy.y(), 1.0).normalized();
+              const auto hit = f.scene().RayCast(centre, dir);
+              blocked = blocked && hit && hit->t < tapped_distance - 2.0 * cube_half_diagonal_m;
+            }
+            if (blocked) {
+              ++behind;
+              coloured_behind += colour ? 1 : 0;
+            }
+          }
+        }
+        const auto blocker = f.scene().RayCast(centre, tapped_world - centre);
+        ASSERT_TRUE(blocker.has_value());
+        if (blocker->t > 0.97 && behind == 0) {
+          EXPECT_GE(coloured, 15) << "frame " << i << ": nothing drawn at the model's origin " << at;
+          ++drawn;
+        }
+        if (behind >= 10) {
+          // Where a real surface lies in front of the whole cube the frame shows, bar holes in
+          // the estimated depth (up to a third of the pixels measured at occluding edges).
+          EXPECT_LE(coloured_behind, behind / 3) << "frame " << i << ": the model shows through a real surface at " << at
+                                                  << " (" << coloured_behind << " of " << behind << " pixels)";
+          ++hidden;
+        }
+        if (getenv("DUMP")) {
+          cv::Mat crop;
+          cv::resize(image(cv::Rect(static_cast<int>(at.x) - 30, static_cast<int>(at.y) - 30, 60, 60)), crop, {300, 300}, 0, 0,
+                     cv::INTER_NEAREST);
+          cv::imwrite("/tmp/composite_" + std::to_string(i) + ".png", crop);
+        }
+      }
+    }
+    if (r.has_depth()) {
+      ++depth_maps;
+      EXPECT_EQ(r.depth().encoding(), v1::DEPTH_ENCODING_PNG16_MM);
+      const std::string& png = r.depth().data();
+      const cv::Mat mm = cv::imdecode(cv::Mat(1, static_cast<int>(png.size()), CV_8U, const_cast<char*>(png.data())),
+                                      cv::IMREAD_UNCHANGED);
+      ASSERT_EQ(mm.type(), CV_16U);
+      EXPECT_EQ(mm.cols, static_cast<int>(r.depth().width()));
+      EXPECT_GT(cv::countNonZero(mm) / static_cast<double>(mm.total()), 0.3) << "frame " << i;
+      EXPECT_FALSE(r.depth().metric());
+      if (getenv("DUMP") && r.model_views_size() == 1) {
+        const cv::Point2d at = register_test::ProjectOrigin(r.model_views(0), f.camera().width, f.camera().height);
+        std::printf("frame %d depth around the origin:", i);
+        for (int dy = -4; dy <= 4; dy += 2) {
+          for (int dx = -4; dx <= 4; dx += 2) std::printf(" %5d", mm.at<uint16_t>(static_cast<int>(at.y) + dy, static_cast<int>(at.x) + dx));
+          std::printf(" |");
+        }
+        std::printf("\n");
+      }
+    }
+    if (r.model_views_size() > 0) {
+      ++model_views;
+      EXPECT_EQ(r.model_views(0).model_id(), "box");
+      EXPECT_EQ(r.model_views(0).model_view_size(), 16);
+      EXPECT_EQ(r.model_views(0).projection_size(), 16);
+      // The anchor stays on the surface point that was tapped: its ground-truth projection.
+      const cv::Point2d at = register_test::ProjectOrigin(r.model_views(0), f.camera().width, f.camera().height);
+      const Eigen::Vector3d p = f.world_from_cam(i).Inverse() * tapped_world;
+      const Eigen::Vector2d truth = f.camera().NormalizedToPixel(p.head<2>() / p.z());
+      errors.push_back(std::hypot(at.x - truth.x(), at.y - truth.y()));
+    }
+    if (r.has_pose()) {
+      const auto& q = r.world_from_cam().rotation();
+      const auto& t = r.world_from_cam().translation();
+      last_world_from_cam = Rigid3d(Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()), Eigen::Vector3d(t.x(), t.y(), t.z()));
+    }
+    if (!placed && r.has_pose() && depth_maps > 0) {
+      v1::TrackRequest place;
+      place.mutable_control()->mutable_place_anchor()->set_anchor_id("tap");
+      place.mutable_control()->mutable_place_anchor()->set_u(tap.x);
+      place.mutable_control()->mutable_place_anchor()->set_v(tap.y);
+      ASSERT_TRUE(stream->Write(place));
+      ASSERT_TRUE(stream->Read(&r));
+      ASSERT_TRUE(r.control().has_anchor_placed()) << r.error().field() << ": " << r.error().message();
+      EXPECT_EQ(r.control().anchor_placed().anchor_id(), "tap");
+      EXPECT_FALSE(r.note().empty());
+      std::printf("anchor placed at frame %d: %s\n", i, r.note().c_str());
+      placed = true;
+      const Rigid3d& world_from_cam = f.world_from_cam(i);
+      const Eigen::Vector2d ray = f.camera().PixelToNormalized({tap.x, tap.y});
+      const auto hit = f.scene().RayCast(world_from_cam.translation,
+                                         world_from_cam.rotation * Eigen::Vector3d(ray.x(), ray.y(), 1.0));
+      ASSERT_TRUE(hit.has_value());
+      tapped_world = world_from_cam.translation +
+                     hit->t * (world_from_cam.rotation * Eigen::Vector3d(ray.x(), ray.y(), 1.0));
+      // The map's unit in metres, from the tap's distance in both: the cube's size in metres.
+      const auto& a = r.control().anchor_placed().world_from_anchor().translation();
+      const double map_distance = (Eigen::Vector3d(a.x(), a.y(), a.z()) - last_world_from_cam.translation).norm();
+      cube_half_diagonal_m = 0.5 * 0.5 * std::sqrt(3.0) * (tapped_world - world_from_cam.translation).norm() / map_distance;
+    }
+  }
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+  EXPECT_TRUE(placed);
+  EXPECT_EQ(composites, f.size()) << "every frame is composited (without models before the tap)";
+  EXPECT_GE(depth_maps, 5);
+  EXPECT_GE(model_views, 5);
+  std::sort(errors.begin(), errors.end());
+  ASSERT_FALSE(errors.empty());
+  std::printf("anchor against ground truth over %zu frames: median %.2f px, max %.2f px\n", errors.size(),
+              errors[errors.size() / 2], errors.back());
+  EXPECT_LE(errors[errors.size() / 2], 2.0);
+  std::printf("model drawn in %d frames, hidden behind real surfaces in %d\n", drawn, hidden);
+  EXPECT_GE(drawn, 3);
+}
+
+TEST_F(ServiceTest, BadModelsAndAnchorsAreRefusedNamingTheField) {
+  const Frames& f = Frames::Get();
+  v1::TrackRequest open = Open(f.camera());
+  open.mutable_open()->add_models()->set_model_id("m");
+  grpc::Status st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.models[0].source"));
+
+  open = Open(f.camera());
+  v1::VirtualModel* m = open.mutable_open()->add_models();
+  m->set_model_id("m");
+  m->set_mesh_data("v 0 0 0\nf 1 2 3\n");
+  m->set_mesh_format(v1::MESH_FORMAT_OBJ);
+  st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.models[0]"));
+  EXPECT_THAT(st.error_message(), HasSubstr("out of range"));
+
+  open = Open(f.camera());
+  for (const char* id : {"a", "a"}) {
+    v1::VirtualModel* cube = open.mutable_open()->add_models();
+    cube->set_model_id(id);
+    cube->set_primitive(v1::PRIMITIVE_CUBE);
+  }
+  st = OpenOnly(open);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.models[1].model_id"));
+
+  open = Open(f.camera());
+  v1::Anchor* anchor = open.mutable_open()->add_anchors();
+  anchor->set_anchor_id("x");
+  anchor->mutable_world_from_anchor()->mutable_translation()->set_x(NAN);
+  st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.anchors[0].world_from_anchor"));
+
+  open = Open(f.camera());
+  open.mutable_open()->mutable_outputs()->set_composite_jpeg_quality(101);
+  EXPECT_THAT(OpenOnly(open).error_message(), HasSubstr("open.outputs.composite_jpeg_quality"));
 }
 
 }  // namespace

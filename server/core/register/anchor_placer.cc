@@ -141,14 +141,14 @@ absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitSc
   const std::optional<DepthHit> depth_hit = HitDepth(ray_xy, scene, options.depth_window);
   if (depth_hit) {
     const double s = depth_hit->point_cam.norm();
-    if (!plane_hit || s < plane_hit->distance * (1.0 - options.depth_agreement)) {
+    if (!plane_hit || std::abs(s - plane_hit->distance) > options.depth_agreement * plane_hit->distance) {
       AnchorHit a;
       a.distance = s;
       a.support = depth_hit->support;
       a.surface = "depth";
       a.world_from_anchor = world_from_cam * Rigid3d(SurfaceAxes(depth_hit->normal_cam), depth_hit->point_cam);
-      a.note = plane_hit ? absl::StrFormat("on the depth surface, %.3g along the ray, in front of the plane hit at %.3g",
-                                           s, plane_hit->distance)
+      a.note = plane_hit ? absl::StrFormat("on the depth surface, %.3g along the ray, off the plane hit at %.3g", s,
+                                           plane_hit->distance)
                          : absl::StrFormat("on the depth surface, %.3g along the ray (%s)", s, plane_note);
       return a;
     }

@@ -4,9 +4,10 @@
 // frame); the anchor is placed at the hit and stays fixed in the world frame from then on.
 //
 // Choice: the nearest plane hit in front of the camera that has map points of its plane around it
-// (within `support_radius` of the hit) wins, unless the dense depth at the pixel says a surface lies
-// clearly in front of it (`depth_agreement`), in which case the depth point wins (a tap on a
-// box on the table lands on the box). With neither, the placement fails and says why.
+// (within `support_radius` of the hit) wins where the dense depth at the pixel agrees with it
+// (within `depth_agreement`) or is unknown; where the depth disagrees, the depth point wins — it
+// measures that very pixel (a tap on a box on the table lands on the box; a plane fitted across
+// unrelated points does not catch the tap). With neither, the placement fails and says why.
 // Orientation: the anchor's z axis is the surface normal, pointing to the camera's side; its x
 // axis is the camera's x axis projected onto the surface (a model placed on a table faces the
 // user); y = z × x. On depth alone the normal is that of the local depth surface (a plane fit to
@@ -35,7 +36,7 @@ struct AnchorPlacerOptions {
   double support_radius = 0.15;
   int min_plane_points = 12;     // a dominant plane needs this many map points
   int min_support_points = 3;    // map points of the plane within the support radius of the hit
-  // The depth point wins when it lies closer than the plane hit by more than this fraction.
+  // The depth point wins when it lies off the plane hit by more than this fraction of its distance.
   double depth_agreement = 0.05;
   int depth_window = 7;          // odd: the window of depth pixels whose plane gives the normal
   uint64_t seed = 1;

@@ -21,9 +21,6 @@ absl::Status VirtualScene::AddModel(const VirtualModelPlacement& placement) {
   for (const VirtualModelPlacement& m : models_) {
     if (m.model_id == placement.model_id) return InvalidField("model_id", absl::StrCat("\"", m.model_id, "\" repeats"));
   }
-  if (!placement.anchor_id.empty() && anchors_.count(placement.anchor_id) == 0) {
-    return InvalidField("anchor_id", absl::StrCat("\"", placement.anchor_id, "\" is not an anchor of the session"));
-  }
   if (!(placement.scale > 0.0) || !std::isfinite(placement.scale)) {
     return InvalidField("scale", "must be positive and finite");
   }
@@ -44,7 +41,13 @@ absl::StatusOr<Eigen::Matrix4d> VirtualScene::WorldFromModel(const std::string& 
   for (const VirtualModelPlacement& m : models_) {
     if (m.model_id != model_id) continue;
     Rigid3d world_from_anchor;
-    if (!m.anchor_id.empty()) world_from_anchor = anchors_.at(m.anchor_id);
+    if (!m.anchor_id.empty()) {
+      const auto it = anchors_.find(m.anchor_id);
+      if (it == anchors_.end()) {
+        return absl::FailedPreconditionError(absl::StrCat("anchor \"", m.anchor_id, "\" is not placed yet"));
+      }
+      world_from_anchor = it->second;
+    }
     Eigen::Matrix4d scale = Eigen::Matrix4d::Identity();
     scale.topLeftCorner<3, 3>() *= m.scale;
     return (world_from_anchor * m.anchor_from_model).Matrix4() * scale;

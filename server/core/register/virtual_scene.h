@@ -28,12 +28,14 @@ class VirtualScene {
  public:
   // Adds or moves an anchor. InvalidArgument for an empty id or a non-finite transform.
   absl::Status SetAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor);
-  // InvalidArgument (field "model_id", "anchor_id", "scale") for a repeated or empty id, an
-  // unknown anchor or a scale that is not positive and finite.
+  // InvalidArgument (field "model_id", "scale", "anchor_from_model") for a repeated or empty id
+  // or a scale that is not positive and finite. The anchor may be placed later (a tap): until
+  // then the model is not drawn.
   absl::Status AddModel(const VirtualModelPlacement& placement);
 
   std::optional<Rigid3d> WorldFromAnchor(const std::string& anchor_id) const;
-  // The 4x4 world_from_model (scale included); NotFound for an unknown model.
+  // The 4x4 world_from_model (scale included); NotFound for an unknown model, FailedPrecondition
+  // while its anchor is not placed.
   absl::StatusOr<Eigen::Matrix4d> WorldFromModel(const std::string& model_id) const;
 
   const std::vector<VirtualModelPlacement>& models() const { return models_; }
