@@ -1,6 +1,7 @@
 // marrt-bench register: the time complexity of the Register module (thesis 4.5 / 5.5), one
 // section per part, each timed against a baseline in the same process on the same frames.
 //
+// Section "depth" (DeEst, 4.5.1): see RunDepthSection.
 // Section "insert" (Inserter, 4.5.3): per frame, render + composite + JPEG encode of a few
 // models (cube, axes, grid, in turn) over rendered room frames with their exact depth maps as
 // the real depth (so occlusion is on). Baseline: a plain OpenCV overlay of the same meshes:
@@ -16,7 +17,9 @@
 // OpenCV runs with cv::setNumThreads(1), as the JPEG encode does anyway.
 #include <cmath>
 #include <cstdio>
+#include <algorithm>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -29,6 +32,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "server/core/register/depth_estimator.h"
 #include "server/core/register/inserter.h"
 #include "server/core/register/jpeg_encoder.h"
 #include "server/core/register/mesh.h"
@@ -42,13 +46,15 @@ namespace marrt::bench {
 namespace {
 
 constexpr char kUsage[] =
-    "usage: marrt-bench register [--sections insert] [--size WxH] [--frames N] [--models M]\n"
+    "usage: marrt-bench register [--sections insert,depth] [--size WxH] [--frames N] [--models M]\n"
     "                            [--rendered R] [--quality Q] [--seed S]\n"
     "\n"
     "Sections (default: all):\n"
     "  insert   Inserter render + composite + JPEG per frame (real depth occlusion on) vs a plain\n"
     "           OpenCV overlay (projectPoints + fillConvexPoly) with the same JPEG encode; also\n"
     "           the Inserter without the bounding-box scissor. Goal: median <= 6 ms at 640x480.\n"
+    "  depth    DeEst per keyframe pair (320 wide) vs full-size OpenCV rectify + StereoSGBM, both\n"
+    "           judged against the rendered depth. Goal: median <= 15 ms per keyframe.\n"
     "\n"
     "  --size WxH      image size (default 640x480)\n"
     "  --frames N      timed frames per variant (default 200)\n"
@@ -64,7 +70,7 @@ constexpr char kUsage[] =
 constexpr double kGoalMedianMs = 6.0;
 
 struct BenchConfig {
-  std::vector<std::string> sections = {"insert"};
+  std::vector<std::string> sections = {"insert", "depth"};
   int width = 640, height = 480;
   int frames = 200;
   int models = 3;
@@ -260,14 +266,149 @@ int RunInsertSection(const BenchConfig& config) {
   return 0;
 }
 
+
 // ---------------------------------------------------------------------------------------------
-// The sections, in the order they run. DeEst (4.5.1) adds its own here.
+// Section "depth" (DeEst, 4.5.1): per keyframe pair of the rendered orbit, DeEst at its working
+// size (320 wide) against the baseline of full-size OpenCV: stereoRectify + remap + StereoSGBM on
+// the 640x480 pair with the disparity range scaled to match, same block and penalties; accuracy
+// of both against the rendered depth (median relative error over pixels with a depth).
+
+double MedianRelativeError(const cv::Mat& depth, const cv::Mat& truth_full, double* valid) {
+  cv::Mat truth;
+  cv::resize(truth_full, truth, depth.size(), 0, 0, cv::INTER_NEAREST);
+  std::vector<double> errors;
+  for (int y = 0; y < depth.rows; ++y) {
+    for (int x = 0; x < depth.cols; ++x) {
+      const float z = depth.at<float>(y, x), t = truth.at<float>(y, x);
+      if (z > 0.0f && t > 0.0f) errors.push_back(std::abs(z - t) / t);
+    }
+  }
+  *valid = static_cast<double>(errors.size()) / depth.total();
+  if (errors.empty()) return NAN;
+  std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
+  return errors[errors.size() / 2];
+}
+
+// Full-size OpenCV: rectify, SGBM with the disparity range of DeEst scaled to the full width,
+// depth Z = f B / d in the rectified key view (no map back: the baseline's timing only needs
+// the matcher's work; accuracy is judged in the rectified view, which is within the rotation of
+// a few degrees of the key view).
+cv::Mat OpenCvFullSgbm(const cv::Mat& key, const cv::Mat& other, const Rigid3d& other_from_key,
+                       const CameraIntrinsics& k, int disparities) {
+  const Eigen::Matrix3d r = other_from_key.RotationMatrix();
+  cv::Mat rm(3, 3, CV_64F), t = (cv::Mat_<double>(3, 1) << other_from_key.translation.x(),
+                                  other_from_key.translation.y(), other_from_key.translation.z());
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) rm.at<double>(i, j) = r(i, j);
+  }
+  cv::Mat r1, r2, p1, p2, q, m1x, m1y, m2x, m2y, a, b, d16;
+  const cv::Size size(k.width, k.height);
+  cv::stereoRectify(cv::Mat(k.CvK()), k.CvDistortion(), cv::Mat(k.CvK()), k.CvDistortion(), size, rm, t, r1, r2, p1, p2,
+                    q, cv::CALIB_ZERO_DISPARITY, 1.0, size);
+  cv::initUndistortRectifyMap(cv::Mat(k.CvK()), k.CvDistortion(), r1, p1, size, CV_32FC1, m1x, m1y);
+  cv::initUndistortRectifyMap(cv::Mat(k.CvK()), k.CvDistortion(), r2, p2, size, CV_32FC1, m2x, m2y);
+  cv::remap(key, a, m1x, m1y, cv::INTER_LINEAR);
+  cv::remap(other, b, m2x, m2y, cv::INTER_LINEAR);
+  const bool flip = p2.at<double>(0, 3) > 0.0;
+  if (flip) {
+    cv::flip(a, a, 1);
+    cv::flip(b, b, 1);
+  }
+  const int block = 5;
+  cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(0, disparities, block, 8 * block * block, 32 * block * block, 1,
+                                                        0, 10, 100, 2, cv::StereoSGBM::MODE_SGBM);
+  sgbm->compute(a, b, d16);
+  if (flip) cv::flip(d16, d16, 1);
+  const double fb = std::abs(p2.at<double>(0, 3));
+  cv::Mat depth(d16.size(), CV_32F, cv::Scalar(0));
+  for (int y = 0; y < d16.rows; ++y) {
+    for (int x = 0; x < d16.cols; ++x) {
+      const int16_t d = d16.at<int16_t>(y, x);
+      if (d > 16) depth.at<float>(y, x) = static_cast<float>(16.0 * fb / d);
+    }
+  }
+  return depth;
+}
+
+int RunDepthSection(const BenchConfig& config) {
+  synth::SynthOptions so;
+  so.width = config.width;
+  so.height = config.height;
+  so.frames = 120;
+  so.seed = config.seed;
+  auto sequence = synth::SyntheticSequence::Create(so);
+  if (!sequence.ok()) return Fail(absl::StrCat("synthetic sequence: ", sequence.status().message()));
+  const CameraIntrinsics k = (*sequence)->intrinsics();
+  // Pairs three frames apart along the orbit (~13 cm, the baseline DepthMapper picks there).
+  struct Pair {
+    cv::Mat key, other, truth;
+    Rigid3d other_from_key;
+  };
+  std::vector<Pair> pairs;
+  const int count = std::min(config.rendered, 16);
+  for (int p = 0; p < count; ++p) {
+    const int i = 10 + 6 * p;
+    auto a = (*sequence)->Render(i), b = (*sequence)->Render(i - 3);
+    if (!a.ok() || !b.ok()) return Fail("render failed");
+    Pair pair;
+    cv::cvtColor(a->image, pair.key, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(b->image, pair.other, cv::COLOR_BGR2GRAY);
+    pair.truth = a->depth_m;
+    pair.other_from_key = b->world_from_cam.Inverse() * a->world_from_cam;
+    pairs.push_back(std::move(pair));
+  }
+  const DepthEstimator estimator;
+  const int full_disparities = 16 * ((estimator.options().num_disparities * config.width /
+                                      std::max(1, estimator.options().working_width) + 15) / 16);
+  std::vector<double> ours_ms, cv_ms, ours_err, cv_err, ours_valid, cv_valid;
+  std::map<std::string, std::vector<double>> stages;
+  const int rounds = std::max(1, config.frames / static_cast<int>(pairs.size()) / 4);
+  for (int round = 0; round < rounds; ++round) {
+    for (const Pair& pair : pairs) {
+      Stopwatch w1;
+      absl::StatusOr<KeyframeDepth> ours = estimator.Estimate(pair.key, pair.other, pair.other_from_key, k);
+      ours_ms.push_back(w1.ElapsedSeconds() * 1e3);
+      if (!ours.ok()) return Fail(absl::StrCat("DeEst: ", ours.status().message()));
+      for (const StageTiming& t : ours->timings.entries()) stages[t.stage].push_back(t.micros / 1e3);
+      Stopwatch w2;
+      const cv::Mat full = OpenCvFullSgbm(pair.key, pair.other, pair.other_from_key, k, full_disparities);
+      cv_ms.push_back(w2.ElapsedSeconds() * 1e3);
+      if (round == 0) {
+        double valid = 0.0;
+        ours_err.push_back(100.0 * MedianRelativeError(ours->depth, pair.truth, &valid));
+        ours_valid.push_back(100.0 * valid);
+        cv_err.push_back(100.0 * MedianRelativeError(full, pair.truth, &valid));
+        cv_valid.push_back(100.0 * valid);
+      }
+    }
+  }
+  const eval::TimeSummary o = eval::Summarize(ours_ms), c = eval::Summarize(cv_ms);
+  std::printf("## depth: DeEst per keyframe pair, %dx%d frames, working width %d, %d disparities (%zu pairs x %d rounds)\n\n",
+              config.width, config.height, estimator.options().working_width, estimator.options().num_disparities,
+              pairs.size(), rounds);
+  std::printf("%s", kTimeHeader);
+  std::printf("%s", TimeRow("DeEst (320 wide, rectify + SGBM + back into the key view)", ours_ms).c_str());
+  std::printf("%s", TimeRow(absl::StrFormat("OpenCV full-size rectify + SGBM (%d disparities)", full_disparities), cv_ms).c_str());
+  std::printf("\nDeEst stages (median ms):");
+  for (const auto& [stage, ms] : stages) std::printf(" %s %.2f", stage.c_str(), eval::Summarize(ms).median);
+  std::printf("\nratio DeEst / OpenCV full size: %.2f (median)\n", o.median / c.median);
+  std::printf("accuracy vs rendered depth (median over pairs): DeEst %.2f %% error, %.1f %% valid; OpenCV full size "
+              "%.2f %% error, %.1f %% valid (in its rectified view)\n",
+              eval::Summarize(ours_err).median, eval::Summarize(ours_valid).median, eval::Summarize(cv_err).median,
+              eval::Summarize(cv_valid).median);
+  std::printf("goal: DeEst median <= 15 ms per keyframe at 320x240: %s (%.2f ms)\n\n", o.median <= 15.0 ? "met" : "NOT met",
+              o.median);
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The sections, in the order they run.
 
 struct Section {
   const char* name;
   int (*run)(const BenchConfig&);
 };
-constexpr Section kSections[] = {{"insert", RunInsertSection}};
+constexpr Section kSections[] = {{"insert", RunInsertSection}, {"depth", RunDepthSection}};
 
 int RunRegisterBench(int argc, char** argv) {
   BenchConfig config;

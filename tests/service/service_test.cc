@@ -826,12 +826,6 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
                                                   << " (" << coloured_behind << " of " << behind << " pixels)";
           ++hidden;
         }
-        if (getenv("DUMP")) {
-          cv::Mat crop;
-          cv::resize(image(cv::Rect(static_cast<int>(at.x) - 30, static_cast<int>(at.y) - 30, 60, 60)), crop, {300, 300}, 0, 0,
-                     cv::INTER_NEAREST);
-          cv::imwrite("/tmp/composite_" + std::to_string(i) + ".png", crop);
-        }
       }
     }
     if (r.has_depth()) {
@@ -844,15 +838,6 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
       EXPECT_EQ(mm.cols, static_cast<int>(r.depth().width()));
       EXPECT_GT(cv::countNonZero(mm) / static_cast<double>(mm.total()), 0.3) << "frame " << i;
       EXPECT_FALSE(r.depth().metric());
-      if (getenv("DUMP") && r.model_views_size() == 1) {
-        const cv::Point2d at = register_test::ProjectOrigin(r.model_views(0), f.camera().width, f.camera().height);
-        std::printf("frame %d depth around the origin:", i);
-        for (int dy = -4; dy <= 4; dy += 2) {
-          for (int dx = -4; dx <= 4; dx += 2) std::printf(" %5d", mm.at<uint16_t>(static_cast<int>(at.y) + dy, static_cast<int>(at.x) + dx));
-          std::printf(" |");
-        }
-        std::printf("\n");
-      }
     }
     if (r.model_views_size() > 0) {
       ++model_views;

@@ -63,7 +63,9 @@ struct PairOrientation {
 
 absl::Status DepthEstimatorOptions::Check() const {
   if (working_width < 0) return InvalidField("working_width", "must be >= 0 (0: full size)");
-  if (matcher != "sgbm" && matcher != "bm") return InvalidField("matcher", "must be sgbm or bm");
+  if (matcher != "sgbm_3way" && matcher != "sgbm" && matcher != "bm") {
+    return InvalidField("matcher", "must be sgbm_3way, sgbm or bm");
+  }
   if (num_disparities < 16 || num_disparities % 16 != 0) {
     return InvalidField("num_disparities", "must be a positive multiple of 16");
   }
@@ -93,11 +95,12 @@ cv::Mat DepthEstimator::MatchRectified(const cv::Mat& left_gray, const cv::Mat& 
   cv::copyMakeBorder(left_gray, left, 0, 0, pad, 0, cv::BORDER_CONSTANT, 0);
   cv::copyMakeBorder(right_gray, right, 0, 0, pad, 0, cv::BORDER_CONSTANT, 0);
   cv::Mat disparity16;
-  if (options_.matcher == "sgbm") {
+  if (options_.matcher != "bm") {
     const int channels = 1, b = options_.block_size;
     cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
         0, options_.num_disparities, b, 8 * channels * b * b, 32 * channels * b * b, options_.max_left_right_diff, 0,
-        options_.uniqueness_ratio, options_.speckle_window, options_.speckle_range, cv::StereoSGBM::MODE_SGBM);
+        options_.uniqueness_ratio, options_.speckle_window, options_.speckle_range,
+        options_.matcher == "sgbm" ? cv::StereoSGBM::MODE_SGBM : cv::StereoSGBM::MODE_SGBM_3WAY);
     sgbm->compute(left, right, disparity16);
   } else {
     cv::Ptr<cv::StereoBM> bm = cv::StereoBM::create(options_.num_disparities, options_.block_size);
@@ -130,6 +133,8 @@ absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, 
         options_.min_lateral_fraction));
   }
 
+  KeyframeDepth out;
+  Stopwatch watch;
   // Working size.
   cv::Mat key = key_gray, other = other_gray;
   CameraIntrinsics work = camera;
@@ -140,6 +145,8 @@ absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, 
     cv::resize(key_gray, key, cv::Size(w, h), 0, 0, cv::INTER_AREA);
     cv::resize(other_gray, other, cv::Size(w, h), 0, 0, cv::INTER_AREA);
   }
+  out.timings.Add("resize", watch.ElapsedMicros());
+  watch = Stopwatch();
   const cv::Size size(work.width, work.height);
   const cv::Mat k = cv::Mat(work.CvK());
   const cv::Mat dist = work.CvDistortion();
@@ -159,6 +166,8 @@ absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, 
   cv::remap(key, key_rect, map1x, map1y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
   cv::remap(other, other_rect, map2x, map2y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
 
+  out.timings.Add("rectify", watch.ElapsedMicros());
+  watch = Stopwatch();
   const double f_rect = p1.at<double>(0, 0);
   const double tx = p2.at<double>(0, 3), ty = p2.at<double>(1, 3);
   PairOrientation orientation;
@@ -169,21 +178,25 @@ absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, 
   const cv::Mat disparity_rect =
       orientation.Undo(MatchRectified(orientation.Apply(key_rect), orientation.Apply(other_rect)));
 
-  // Every key pixel's position in the rectified key view.
-  std::vector<cv::Point2f> pixels;
-  pixels.reserve(static_cast<size_t>(size.area()));
-  for (int y = 0; y < size.height; ++y) {
-    for (int x = 0; x < size.width; ++x) pixels.emplace_back(static_cast<float>(x), static_cast<float>(y));
+  out.timings.Add("match", watch.ElapsedMicros());
+  watch = Stopwatch();
+  // Every key pixel's ray (normalised, undistorted: the same for every pair of this camera, so
+  // computed once) and its position in the rectified key view.
+  if (rays_camera_.width != work.width || rays_camera_.fx != work.fx || rays_camera_.cx != work.cx ||
+      rays_camera_.distortion != work.distortion) {
+    std::vector<cv::Point2f> pixels;
+    pixels.reserve(static_cast<size_t>(size.area()));
+    for (int y = 0; y < size.height; ++y) {
+      for (int x = 0; x < size.width; ++x) pixels.emplace_back(static_cast<float>(x), static_cast<float>(y));
+    }
+    cv::undistortPoints(pixels, rays_, k, dist);
+    rays_camera_ = work;
   }
-  std::vector<cv::Point2f> rectified;
-  cv::undistortPoints(pixels, rectified, k, dist, r1, p1);
-
-  const Eigen::Matrix3d key_from_rect = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
-      r1.ptr<double>()).transpose();
+  const Eigen::Matrix3d rect_from_key = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r1.ptr<double>());
+  const Eigen::Matrix3d key_from_rect = rect_from_key.transpose();
   const double cx_rect = p1.at<double>(0, 2), cy_rect = p1.at<double>(1, 2);
   const double min_d16 = 16.0 * options_.min_disparity_px;
 
-  KeyframeDepth out;
   out.intrinsics = work;
   out.baseline = baseline;
   out.depth = cv::Mat::zeros(size, CV_32F);
@@ -193,7 +206,9 @@ absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, 
   for (int y = 0; y < size.height; ++y) {
     float* row = out.depth.ptr<float>(y);
     for (int x = 0; x < size.width; ++x) {
-      const cv::Point2f& p = rectified[static_cast<size_t>(y) * size.width + x];
+      const cv::Point2f& ray = rays_[static_cast<size_t>(y) * size.width + x];
+      const Eigen::Vector3d in_rect = rect_from_key * Eigen::Vector3d(ray.x, ray.y, 1.0);
+      const cv::Point2d p(f_rect * in_rect.x() / in_rect.z() + cx_rect, f_rect * in_rect.y() / in_rect.z() + cy_rect);
       const int u = static_cast<int>(std::lround(p.x)), v = static_cast<int>(std::lround(p.y));
       if (u < 0 || v < 0 || u >= size.width || v >= size.height) continue;
       const int16_t d16 = disparity_rect.at<int16_t>(v, u);
@@ -215,6 +230,7 @@ absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, 
     std::nth_element(disparities.begin(), mid, disparities.end());
     out.median_disparity_px = *mid;
   }
+  out.timings.Add("backmap", watch.ElapsedMicros());
   return out;
 }
 

@@ -15,10 +15,12 @@
 // Complexity: O(W·H·D) for the matcher at W x H working pixels and D disparities, plus O(W·H)
 // for resizing, rectification and the map back into the key view. At 320x240, D = 64: see
 // `marrt-bench register`.
-// Thread-compatible: one estimator per thread (it keeps its matcher).
+// Thread-compatible: one estimator per thread (it keeps the working pixels' rays of the last
+// camera).
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -26,13 +28,17 @@
 #include "absl/status/statusor.h"
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/util/rigid3.h"
+#include "server/core/util/timing.h"
 
 namespace marrt {
 
 struct DepthEstimatorOptions {
   // Images are resized to this width (height in proportion) before matching; 0: full size.
   int working_width = 320;
-  std::string matcher = "sgbm";  // sgbm | bm
+  // sgbm_3way: StereoSGBM over 3 directions (OpenCV's MODE_SGBM_3WAY, parallel); sgbm: over 5
+  // directions (MODE_SGBM, one thread); bm: StereoBM. On the rendered orbit 3-way matches 5-way's
+  // accuracy (2.1 % median error) in ~3/4 of its time (marrt-bench register --sections depth).
+  std::string matcher = "sgbm_3way";
   int num_disparities = 64;      // search range in working pixels; a multiple of 16
   int block_size = 5;            // odd; SGBM's block, BM's window (BM needs >= 5)
   int uniqueness_ratio = 10;     // percent margin of the best cost over the second best
@@ -56,6 +62,7 @@ struct KeyframeDepth {
   double valid_fraction = 0.0;    // of the pixels with a depth
   double median_disparity_px = 0.0;
   double baseline = 0.0;          // in pose units
+  StageTimings timings;           // resize, rectify (maps + remap), match, backmap
 };
 
 class DepthEstimator {
@@ -77,6 +84,9 @@ class DepthEstimator {
 
  private:
   DepthEstimatorOptions options_;
+  // Normalised undistorted rays of the working pixels, for the camera they were computed for.
+  mutable CameraIntrinsics rays_camera_;
+  mutable std::vector<cv::Point2f> rays_;
 };
 
 }  // namespace marrt

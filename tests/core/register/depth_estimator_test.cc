@@ -114,7 +114,7 @@ TEST_F(DepthEstimatorTest, MatchesRenderedDepthForAPairFromACameraPath) {
   const Rigid3d world_from_other = synth::ScenarioWorldFromCam(synth::Scenario::kOrbit, *scene_, 1, 36, 120);
   const synth::RenderedView key = Render(world_from_key);
   const synth::RenderedView other = Render(world_from_other);
-  for (const char* matcher : {"sgbm", "bm"}) {
+  for (const char* matcher : {"sgbm_3way", "sgbm", "bm"}) {
     DepthEstimatorOptions options;
     options.matcher = matcher;
     ASSERT_TRUE(options.Check().ok());
@@ -126,7 +126,7 @@ TEST_F(DepthEstimatorTest, MatchesRenderedDepthForAPairFromACameraPath) {
                 100.0 * error.median_relative_error);
     EXPECT_LE(error.median_relative_error, 0.05) << matcher;
     // Block matching leaves the weakly textured pixels empty; SGBM fills them.
-    EXPECT_GE(error.valid_fraction, std::string(matcher) == "sgbm" ? 0.60 : 0.30) << matcher;
+    EXPECT_GE(error.valid_fraction, std::string(matcher) == "bm" ? 0.30 : 0.60) << matcher;
   }
 }
 

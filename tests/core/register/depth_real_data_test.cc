@@ -66,16 +66,16 @@ TEST(DepthRealDataTest, MiddleburyBadPixelRate) {
   const Set sets[] = {{"tsukuba", "im3.png", "im4.png", "disp3.pgm", 16.0, 16, 0.10, 0.25},
                       {"venus", "im2.png", "im6.png", "disp2.pgm", 8.0, 32, 0.08, 0.25}};
   for (const Set& set : sets) {
-    for (const char* matcher : {"sgbm", "bm"}) {
+    for (const char* matcher : {"sgbm_3way", "sgbm", "bm"}) {
       DepthEstimatorOptions options;
       options.matcher = matcher;
       options.num_disparities = set.disparities;
-      options.block_size = std::string(matcher) == "sgbm" ? 5 : 9;
+      options.block_size = std::string(matcher) == "bm" ? 9 : 5;
       ASSERT_TRUE(options.Check().ok());
       const BadPixels b = Measure(set.name, set.left, set.right, set.truth, set.scale, options);
       std::printf("%-8s %-4s bad pixels (> 1 px or none) %.1f %% (no estimate %.1f %%)\n", set.name, matcher,
                   100.0 * b.bad, 100.0 * b.missing);
-      EXPECT_LE(b.bad, std::string(matcher) == "sgbm" ? set.sgbm_bound : set.bm_bound) << set.name << " " << matcher;
+      EXPECT_LE(b.bad, std::string(matcher) == "bm" ? set.bm_bound : set.sgbm_bound) << set.name << " " << matcher;
     }
   }
 }
