@@ -4,6 +4,7 @@
 // client/run_recorder.h for the files).
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -21,6 +22,7 @@
 #include "client/ingest_client.h"
 #include "client/progress_line.h"
 #include "client/run_recorder.h"
+#include "client/video_writer.h"
 #include "client/track_client.h"
 #include "server/core/camera/calibration_io.h"
 #include "server/core/util/dashed_flags.h"
@@ -65,6 +67,19 @@ ABSL_FLAG(double, scale_height, 0.0,
           "metric scale (SCal): the camera's height over the ground in view, metres (0: none)");
 ABSL_FLAG(std::string, scale_chessboard, "",
           "metric scale (SCal): a chessboard in view, CxR:SQUARE_M inner corners and square side, e.g. 8x6:0.03");
+ABSL_FLAG(bool, depth, false, "ask for depth maps (saved under --out as depth/NNNNNN.png, 16-bit)");
+ABSL_FLAG(bool, composite, false,
+          "ask for composited frames, the virtual models drawn in (saved under --out as composite/NNNNNN.jpg)");
+ABSL_FLAG(int, composite_quality, 0, "JPEG quality of composited frames 1..100 (0: the server's)");
+ABSL_FLAG(std::string, model, "",
+          "virtual models, comma-separated: cube, axes, grid or a .obj / .ply file; they hang on the anchor placed "
+          "by --tap");
+ABSL_FLAG(double, model_scale, 0.5, "size of the models, in map units (metres once the scale is metric)");
+ABSL_FLAG(std::string, tap, "",
+          "U,V: place the models' anchor where the ray through this pixel meets the scene, once tracking has a "
+          "pose (default with --model: the image centre)");
+ABSL_FLAG(std::string, composite_video, "",
+          "also write the composited frames to a video through GStreamer: .mp4 (H.264) or .avi (MJPEG as sent)");
 ABSL_FLAG(bool, check_health, false, "only ask the server's grpc.health.v1 service; exit 0 when SERVING");
 
 namespace {
@@ -136,6 +151,47 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
     chessboard->set_columns(columns);
     chessboard->set_rows(rows);
     chessboard->set_square_size_m(square);
+  }
+  options.depth = absl::GetFlag(FLAGS_depth);
+  options.composite = absl::GetFlag(FLAGS_composite) || !absl::GetFlag(FLAGS_composite_video).empty();
+  options.composite_jpeg_quality = absl::GetFlag(FLAGS_composite_quality);
+  const double model_scale = absl::GetFlag(FLAGS_model_scale);
+  if (!(model_scale > 0.0)) return absl::InvalidArgumentError("--model_scale must be positive");
+  int index = 0;
+  for (absl::string_view name : absl::StrSplit(absl::GetFlag(FLAGS_model), ',', absl::SkipEmpty())) {
+    marrt::v1::VirtualModel model;
+    model.set_model_id(absl::StrCat("model", index++, "_", std::string(name).substr(std::string(name).rfind('/') + 1)));
+    model.set_anchor_id("tap");
+    model.set_scale(model_scale);
+    if (name == "cube") {
+      model.set_primitive(marrt::v1::PRIMITIVE_CUBE);
+    } else if (name == "axes") {
+      model.set_primitive(marrt::v1::PRIMITIVE_AXES);
+    } else if (name == "grid") {
+      model.set_primitive(marrt::v1::PRIMITIVE_GRID);
+    } else if (absl::EndsWith(name, ".obj") || absl::EndsWith(name, ".ply")) {
+      std::ifstream file{std::string(name), std::ios::binary};
+      if (!file) return absl::InvalidArgumentError(absl::StrCat("--model: cannot read '", name, "'"));
+      std::stringstream data;
+      data << file.rdbuf();
+      model.set_mesh_data(data.str());
+      model.set_mesh_format(absl::EndsWith(name, ".obj") ? marrt::v1::MESH_FORMAT_OBJ : marrt::v1::MESH_FORMAT_PLY);
+    } else {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--model: '", name, "' is neither cube, axes, grid nor a .obj / .ply file"));
+    }
+    options.models.push_back(std::move(model));
+  }
+  const std::string tap = absl::GetFlag(FLAGS_tap);
+  if (!tap.empty()) {
+    double u = 0.0, v = 0.0;
+    char end = 0;
+    if (std::sscanf(tap.c_str(), "%lf,%lf%c", &u, &v, &end) != 2) {
+      return absl::InvalidArgumentError(absl::StrCat("--tap: expected U,V pixel coordinates, got '", tap, "'"));
+    }
+    options.tap = std::make_pair(u, v);
+  } else if (!options.models.empty()) {
+    options.tap = std::make_pair(-1.0, -1.0);  // the image centre, once the size is known
   }
   if (absl::Status st = options.Check(); !st.ok()) return st;
   return options;
@@ -281,6 +337,13 @@ int main(int argc, char** argv) {
 
   auto options = TrackOptionsFromFlags();
   if (!options.ok()) return Fail(options.status());
+  if (options->tap && options->tap->first < 0.0) options->tap = std::make_pair(0.5 * camera->width, 0.5 * camera->height);
+  std::unique_ptr<marrt::client::VideoWriter> video;
+  if (!absl::GetFlag(FLAGS_composite_video).empty()) {
+    auto writer = marrt::client::VideoWriter::Open(absl::GetFlag(FLAGS_composite_video), options->fps);
+    if (!writer.ok()) return Fail(writer.status());
+    video = std::move(*writer);
+  }
 
   auto recorder = marrt::client::RunRecorder::Create(absl::GetFlag(FLAGS_out));
   if (!recorder.ok()) return Fail(recorder.status());
@@ -317,11 +380,24 @@ int main(int argc, char** argv) {
   marrt::client::TrackClient client(*channel, *options);
   auto summary = client.Run(&replay, *camera, [&](const marrt::v1::TrackResponse& r) {
     if (absl::Status st = (*recorder)->Record(r); !st.ok() && record_status.ok()) record_status = st;
+    if (video && r.has_composite()) {
+      if (absl::Status st = video->Write(r.composite().data()); !st.ok() && record_status.ok()) record_status = st;
+    }
+    if (r.control().has_anchor_placed()) {
+      const auto& t = r.control().anchor_placed().world_from_anchor().translation();
+      std::fprintf(stderr, "\nmarrt-client: anchor placed at (%.3f, %.3f, %.3f): %s\n", t.x(), t.y(), t.z(), r.note().c_str());
+    } else if (r.has_error() && r.error().field().rfind("control.place_anchor", 0) == 0) {
+      std::fprintf(stderr, "\nmarrt-client: %s: %s\n", r.error().field().c_str(), r.error().message().c_str());
+    }
     progress.Update(r, (*recorder)->frame_responses());
   });
   progress.Done();
   if (!summary.ok()) return Fail(summary.status());
   if (!record_status.ok()) return Fail(record_status);
+  if (video) {
+    if (absl::Status st = video->Close(); !st.ok()) return Fail(st);
+    std::printf("wrote %s (%d frames)\n", absl::GetFlag(FLAGS_composite_video).c_str(), video->frames());
+  }
   if (absl::Status st = (*recorder)->Finish(summary->wall_s, summary->frames_sent); !st.ok()) return Fail(st);
   std::printf("session %s\n%s", summary->session_id.c_str(),
               (*recorder)->SummaryText(summary->wall_s, summary->frames_sent).c_str());

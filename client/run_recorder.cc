@@ -64,6 +64,26 @@ absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
       poses_ << FormatTumLine(pose) << '\n';
     }
   }
+  if (response.has_depth()) ++depth_maps_;
+  if (response.has_composite()) ++composites_;
+  if (!out_dir_.empty() && (response.has_depth() || response.has_composite())) {
+    auto save = [&](const std::string& folder, const std::string& ext, const std::string& data) -> absl::Status {
+      std::error_code ec;
+      std::filesystem::create_directories(out_dir_ + "/" + folder, ec);
+      const std::string path = absl::StrFormat("%s/%s/%06d.%s", out_dir_, folder, response.frame_index(), ext);
+      std::ofstream file(path, std::ios::binary);
+      file.write(data.data(), static_cast<std::streamsize>(data.size()));
+      if (!file) return absl::UnavailableError(absl::StrCat("cannot write ", path));
+      return absl::OkStatus();
+    };
+    if (response.has_depth()) {
+      const bool png = response.depth().encoding() == v1::DEPTH_ENCODING_PNG16_MM;
+      if (absl::Status st = save("depth", png ? "png" : "f32", response.depth().data()); !st.ok()) return st;
+    }
+    if (response.has_composite()) {
+      if (absl::Status st = save("composite", "jpg", response.composite().data()); !st.ok()) return st;
+    }
+  }
   if (frames_.is_open()) {
     v1::TrackResponse copy = response;
     copy.clear_composite();
@@ -93,6 +113,9 @@ std::string RunRecorder::SummaryText(double wall_s, int frames_sent) const {
   absl::StrAppend(&s, "states:");
   for (const auto& [state, n] : state_counts_) absl::StrAppend(&s, " ", state, "=", n);
   absl::StrAppend(&s, "\n");
+  if (depth_maps_ > 0 || composites_ > 0) {
+    absl::StrAppend(&s, absl::StrFormat("depth maps %d, composited frames %d\n", depth_maps_, composites_));
+  }
   absl::StrAppend(&s, absl::StrFormat("%-12s %8s %8s %8s %7s\n", "stage", "median", "p90", "max", "frames"));
   auto row = [&](const std::string& name, const std::vector<double>& v) {
     absl::StrAppend(&s, absl::StrFormat("%-12s %6.2fms %6.2fms %6.2fms %7d\n", name, Percentile(v, 0.5),

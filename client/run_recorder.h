@@ -1,6 +1,8 @@
 // Records a run's responses for the user: `poses.tum` (world_from_cam of every frame with a
 // pose), `frames.jsonl` (every frame response, all fields except images), `groundtruth.tum` when
-// the source has ground truth, and `summary.json`; plus the running counts behind the progress
+// the source has ground truth, and `summary.json`; the Register's images as they arrive:
+// `depth/NNNNNN.png` (16-bit, as sent) or `depth/NNNNNN.f32` (raw float32) and
+// `composite/NNNNNN.jpg`, NNNNNN the frame index; plus the running counts behind the progress
 // line and the end-of-run summary (states, frames per second, per-stage timing medians).
 #pragma once
 
@@ -27,6 +29,8 @@ class RunRecorder {
   absl::Status Finish(double wall_s, int frames_sent);
 
   int frame_responses() const { return frame_responses_; }
+  int depth_maps() const { return depth_maps_; }
+  int composites() const { return composites_; }
   int with_pose() const { return with_pose_; }
   const std::map<std::string, int>& state_counts() const { return state_counts_; }
   const v1::TrackResponse& last() const { return last_; }
@@ -42,6 +46,8 @@ class RunRecorder {
   std::ofstream frames_;
   int frame_responses_ = 0;
   int with_pose_ = 0;
+  int depth_maps_ = 0;
+  int composites_ = 0;
   std::optional<double> first_pose_time_;
   std::map<std::string, int> state_counts_;
   std::vector<std::string> stage_order_;

@@ -18,6 +18,9 @@ absl::Status TrackClientOptions::Check() const {
     return absl::InvalidArgumentError("--jpeg-quality must lie in [1, 100]");
   }
   if (!(connect_timeout_s > 0.0)) return absl::InvalidArgumentError("connect timeout must be positive");
+  if (composite_jpeg_quality < 0 || composite_jpeg_quality > 100) {
+    return absl::InvalidArgumentError("--composite-quality must lie in [1, 100]");
+  }
   return absl::OkStatus();
 }
 
@@ -69,6 +72,10 @@ v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIn
   open->mutable_outputs()->set_features(options.send_features);
   if (options.scale_reference) *open->mutable_scale_reference() = *options.scale_reference;
   if (options.undistort_frames) open->mutable_options()->mutable_preprocess()->set_undistort_frames(true);
+  open->mutable_outputs()->mutable_depth()->set_enabled(options.depth);
+  open->mutable_outputs()->mutable_composite()->set_enabled(options.composite);
+  open->mutable_outputs()->set_composite_jpeg_quality(static_cast<uint32_t>(options.composite_jpeg_quality));
+  for (const v1::VirtualModel& m : options.models) *open->add_models() = m;
   return result;
 }
 
@@ -86,6 +93,7 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
   std::condition_variable answered_cv;
   int answered = 0;        // frame responses received (guarded by mu)
   bool reader_done = false;  // guarded by mu
+  std::vector<v1::TrackRequest> controls;  // waiting for the writer (guarded by mu)
   absl::Status source_status;  // written by the writer thread only, read after join
 
   std::thread writer([&] {
@@ -117,6 +125,14 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
       if (!next->has_value()) break;
       SourceFrame& frame = **next;
       if (!live && !wait_turn(sent)) break;
+      std::vector<v1::TrackRequest> pending;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        pending.swap(controls);
+      }
+      bool written = true;
+      for (const v1::TrackRequest& control : pending) written = written && stream->Write(control);
+      if (!written) break;
       v1::TrackRequest request;
       v1::Frame* out = request.mutable_frame();
       out->set_timestamp_s(frame.timestamp_s.value_or(frame.index / options_.fps));
@@ -131,9 +147,31 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
     stream->WritesDone();
   });
 
+  // The tap: sent once a pose comes with a depth map (or after ten posed frames); a miss is
+  // retried ten posed frames later, three times at most.
+  int posed = 0, tap_tries = 0, tap_due = 0;
+  bool tap_placed = false, tap_in_flight = false;
   v1::TrackResponse response;
   while (stream->Read(&response)) {
     if (response.has_started()) summary.session_id = response.started().session_id();
+    if (options_.tap && !tap_placed) {
+      if (response.control().has_anchor_placed()) {
+        tap_placed = true;
+      } else if (tap_in_flight && response.has_error() && response.error().field().rfind("control.place_anchor", 0) == 0) {
+        tap_in_flight = false;
+        tap_due = posed + 10;
+      } else if (!tap_in_flight && tap_tries < 3 && response.has_pose() && ++posed >= tap_due &&
+                 (response.has_depth() || posed >= 10 || !options_.depth)) {
+        v1::TrackRequest place;
+        place.mutable_control()->mutable_place_anchor()->set_anchor_id("tap");
+        place.mutable_control()->mutable_place_anchor()->set_u(options_.tap->first);
+        place.mutable_control()->mutable_place_anchor()->set_v(options_.tap->second);
+        std::lock_guard<std::mutex> lock(mu);
+        controls.push_back(std::move(place));
+        tap_in_flight = true;
+        ++tap_tries;
+      }
+    }
     if (IsFrameResponse(response)) {
       std::lock_guard<std::mutex> lock(mu);
       ++answered;

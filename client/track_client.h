@@ -8,6 +8,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <grpcpp/grpcpp.h>
 
@@ -32,6 +34,14 @@ struct TrackClientOptions {
   double connect_timeout_s = 10.0;
   // SCal: a metric reference sent with the open message (unset: the map keeps its own unit).
   std::optional<v1::ScaleReference> scale_reference;
+  // The Register: depth maps and composited frames in the responses, virtual models, and a tap
+  // (pixel u, v) that places the anchor "tap" once the server has a pose and a depth map
+  // (or after ten posed frames without one); retried on the next posed frames if it misses.
+  bool depth = false;
+  bool composite = false;
+  int composite_jpeg_quality = 0;  // 0: the server's default
+  std::vector<v1::VirtualModel> models;
+  std::optional<std::pair<double, double>> tap;
   absl::Status Check() const;
 };
 

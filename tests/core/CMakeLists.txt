@@ -202,3 +202,9 @@ marrt_add_test(inserter_test
   SRCS register/inserter_test.cc
   DEPS marrt_core_render marrt_synth
   LABELS unit TIMEOUT 120)
+
+# Depth maps on the wire (PNG16 / float32).
+marrt_add_test(depth_codec_test
+  SRCS register/depth_codec_test.cc
+  DEPS marrt_core_register
+  LABELS unit TIMEOUT 30)

@@ -48,6 +48,7 @@ absl::StatusOr<std::unique_ptr<ArRegister>> ArRegister::Create(
   if (outputs.depth_every < 1) return InvalidField("outputs.depth.every_n_frames", "must be >= 1");
   if (outputs.composite_every < 1) return InvalidField("outputs.composite.every_n_frames", "must be >= 1");
   std::unique_ptr<ArRegister> reg(new ArRegister(camera, options, outputs));
+  reg->map_depth_ = outputs.depth || outputs.composite || !models.empty();
   for (size_t i = 0; i < anchors.size(); ++i) {
     if (absl::Status s = reg->scene_.SetAnchor(anchors[i].first, anchors[i].second); !s.ok()) {
       return PrefixField(s, absl::StrCat("anchors[", i, "]"));
@@ -110,12 +111,14 @@ RegisterReport ArRegister::Process(const cv::Mat& bgr, const cv::Mat& gray, cons
     points_in_view_ = points_in_view;
     const double median = MedianDepth(cam_from_world_, points_in_view);
     if (median > 0.0) median_depth_ = median;
-    std::string note;
-    const Stopwatch watch;
-    const int64_t waited = mapper_.AddFrame(gray, cam_from_world_, median, report.keyframe, &note);
-    out.timings.Add("deest", watch.ElapsedMicros());
-    if (waited > 0) out.timings.Add("deest_wait", waited);
-    out.note = note;
+    if (map_depth_) {
+      std::string note;
+      const Stopwatch watch;
+      const int64_t waited = mapper_.AddFrame(gray, cam_from_world_, median, report.keyframe, &note);
+      out.timings.Add("deest", watch.ElapsedMicros());
+      if (waited > 0) out.timings.Add("deest_wait", waited);
+      out.note = note;
+    }
   }
 
   const double near = options_.near_fraction * (median_depth_ > 0.0 ? median_depth_ : 1.0);

@@ -1,6 +1,7 @@
 // The session's Register (thesis 4.5, chapter 5.5): what turns the tracker's pose into
 // augmented reality, frame by frame, after the TrackingPipeline:
-//   deest        DeEst off the tracking thread (depth_mapper.h): a depth map per keyframe
+//   deest        DeEst off the tracking thread (depth_mapper.h): a depth map per keyframe (only in
+//                sessions that ask for depth or composites or carry models)
 //   depth        the newest keyframe depth carried into this frame's view
 //                (register/depth_reprojector.h), sent as PNG16 / float32 when asked
 //   movic        MoViC: per model world_from_model (anchor · model · scale), its model-view
@@ -118,6 +119,7 @@ class ArRegister {
   DepthMapper mapper_;
   VirtualScene scene_;
   std::unique_ptr<Inserter> inserter_;  // null unless composites are asked for
+  bool map_depth_ = false;  // DeEst runs only when depth, composites or models need it
 
   uint64_t frames_ = 0;
   bool posed_ = false;  // the last frame had a pose

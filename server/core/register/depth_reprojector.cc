@@ -11,14 +11,25 @@ cv::Mat ReprojectDepth(const KeyframeDepth& key, const Rigid3d& cam_from_key, co
   cv::Mat z_buffer(camera.height, camera.width, CV_32F, cv::Scalar(inf));
   const Eigen::Matrix3f r = cam_from_key.RotationMatrix().cast<float>();
   const Eigen::Vector3f t = cam_from_key.translation.cast<float>();
+  const bool distorted = camera.HasDistortion();
+  const float fx = static_cast<float>(camera.fx), fy = static_cast<float>(camera.fy);
+  const float cx = static_cast<float>(camera.cx), cy = static_cast<float>(camera.cy);
   for (int y = 0; y < key.points.rows; ++y) {
     const cv::Vec3f* row = key.points.ptr<cv::Vec3f>(y);
     for (int x = 0; x < key.points.cols; ++x) {
       if (!(row[x][2] > 0.0f)) continue;
       const Eigen::Vector3f p = r * Eigen::Vector3f(row[x][0], row[x][1], row[x][2]) + t;
       if (!(p.z() > 0.0f)) continue;
-      const Eigen::Vector2d px = camera.ProjectNormalized(Eigen::Vector2d(p.x() / p.z(), p.y() / p.z()));
-      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+      float pu, pv;
+      if (distorted) {
+        const Eigen::Vector2d px = camera.ProjectNormalized(Eigen::Vector2d(p.x() / p.z(), p.y() / p.z()));
+        pu = static_cast<float>(px.x());
+        pv = static_cast<float>(px.y());
+      } else {
+        pu = fx * p.x() / p.z() + cx;
+        pv = fy * p.y() / p.z() + cy;
+      }
+      const int u = static_cast<int>(std::floor(pu + 0.5f)), v = static_cast<int>(std::floor(pv + 0.5f));
       if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
       float& z = z_buffer.at<float>(v, u);
       z = std::min(z, p.z());

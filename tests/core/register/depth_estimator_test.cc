@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "server/core/util/field_error.h"
+#include "server/core/util/timing.h"
 #include "tests/synth/gl_scene_renderer.h"
 #include "tests/synth/scenario.h"
 #include "tests/synth/scene.h"
@@ -140,7 +141,9 @@ TEST_F(DepthEstimatorTest, ReprojectedDepthMatchesALaterViewsRenderedDepth) {
   ASSERT_TRUE(depth.ok()) << depth.status();
   const synth::RenderedView later = Render(world_from_later);
   KeyframeDepth carried;
+  const Stopwatch watch;
   carried.depth = ReprojectDepth(*depth, world_from_later.Inverse() * world_from_key, camera_->Resized(320, 240));
+  std::printf("reprojection took %.2f ms\n", watch.ElapsedSeconds() * 1e3);
   carried.valid_fraction = ValidDepthFraction(carried.depth);
   const DepthError error = Compare(carried, later.depth_m);
   std::printf("carried 0.44 m on: valid %.1f %%, median relative error %.2f %%\n", 100.0 * error.valid_fraction,
