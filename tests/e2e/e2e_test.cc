@@ -5,19 +5,27 @@
 #include <signal.h>
 #include <stdlib.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <set>
 #include <fstream>
 #include <thread>
 
+#include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
+#include <opencv2/imgcodecs.hpp>
 #include <gtest/gtest.h>
 
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "server/core/util/trajectory_io.h"
 #include "tests/e2e/child_process.h"
+#include "tests/eval/gl_matrices.h"
 #include "tests/eval/trajectory_metrics.h"
+#include "tests/synth/scenario.h"
+#include "tests/synth/scene.h"
+#include "tests/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {
@@ -128,6 +136,76 @@ TEST_F(EndToEnd, OrbitOverGrpcMatchesGroundTruthAndServerStopsCleanly) {
   ASSERT_TRUE(exit_code.has_value()) << "marrt-server did not exit after SIGTERM";
   EXPECT_EQ(*exit_code, 0);
   server_.reset();
+}
+
+// The demo's augmented reality end to end: marrt-client streams the rendered orbit with a cube
+// and axes to hang on a tap at the image centre, asks for depth maps and composited frames, and
+// saves them with a video. Every composited frame arrives; the model's origin, projected with
+// the model-view and projection matrices the server sent, stays on the surface point that was
+// tapped (ground truth: the rendered scene's ray cast through the tap, projected with the
+// rendered camera), within 2 px median.
+TEST_F(EndToEnd, DemoCompositesShowTheModelFixedOnItsAnchor) {
+  const std::string out = dir_ + "/ar";
+  const int frames = 60;
+  const auto code = RunClient({"--source", "synthetic:orbit", "--frames", std::to_string(frames), "--max-rate",
+                               "--model", "cube,axes", "--depth", "--composite-video", out + "/ar.avi", "--out", out},
+                              300.0, "client_ar.log");
+  ASSERT_TRUE(code.has_value()) << "marrt-client timed out";
+  ASSERT_EQ(*code, 0) << "marrt-client failed; see " << dir_ << "/client_ar.log";
+
+  int composites = 0, depth_maps = 0;
+  for (const auto& entry : fs::directory_iterator(out + "/composite")) composites += entry.path().extension() == ".jpg";
+  for (const auto& entry : fs::directory_iterator(out + "/depth")) depth_maps += entry.path().extension() == ".png";
+  EXPECT_EQ(composites, frames);
+  EXPECT_GE(depth_maps, frames / 2);
+  EXPECT_GT(fs::file_size(out + "/ar.avi"), 100000u);
+  const cv::Mat first = cv::imread(out + "/composite/000030.jpg");
+  EXPECT_EQ(first.cols, 640);
+  const cv::Mat depth = cv::imread(out + "/depth/000030.png", cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(depth.type(), CV_16U);
+
+  // The responses, and the ground truth of the same rendered sequence (the client's defaults).
+  std::vector<v1::TrackResponse> responses;
+  std::ifstream lines(out + "/frames.jsonl");
+  for (std::string line; std::getline(lines, line);) {
+    v1::TrackResponse r;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(line, &r).ok()) << line.substr(0, 200);
+    responses.push_back(r);
+  }
+  ASSERT_EQ(static_cast<int>(responses.size()), frames);
+  synth::SynthOptions so;
+  so.frames = frames;
+  const synth::Scene scene = synth::BuildSceneGeometry(so.seed);
+  const CameraIntrinsics camera = synth::SynthIntrinsics(so.width, so.height);
+  const synth::Scenario scenario = *synth::ParseScenario(so.scenario);
+  auto world_from_cam = [&](int i) { return synth::ScenarioWorldFromCam(scenario, scene, so.seed, i, frames); };
+
+  // The tap is answered before the first frame that carries the model; it was judged on the frame
+  // before that one.
+  int first_with_model = -1;
+  for (int i = 0; i < frames && first_with_model < 0; ++i) {
+    if (responses[i].model_views_size() > 0) first_with_model = i;
+  }
+  ASSERT_GT(first_with_model, 0) << "the anchor was never placed; see " << dir_ << "/client_ar.log";
+  const Rigid3d tap_cam = world_from_cam(first_with_model - 1);
+  const Eigen::Vector2d ray = camera.PixelToNormalized({0.5 * so.width, 0.5 * so.height});
+  const Eigen::Vector3d direction = tap_cam.rotation * Eigen::Vector3d(ray.x(), ray.y(), 1.0);
+  const auto hit = scene.RayCast(tap_cam.translation, direction);
+  ASSERT_TRUE(hit.has_value());
+  const Eigen::Vector3d tapped = tap_cam.translation + hit->t * direction;
+  std::vector<double> errors;
+  for (int i = first_with_model; i < frames; ++i) {
+    ASSERT_EQ(responses[i].model_views_size(), 2) << "frame " << i;
+    const cv::Point2d at = eval::ProjectModelOrigin(responses[i].model_views(0), so.width, so.height);
+    const Eigen::Vector3d p = world_from_cam(i).Inverse() * tapped;
+    const Eigen::Vector2d truth = camera.NormalizedToPixel(p.head<2>() / p.z());
+    errors.push_back(std::hypot(at.x - truth.x(), at.y - truth.y()));
+    if (getenv("MARRT_DEBUG")) std::printf("frame %d at (%.1f %.1f) truth (%.1f %.1f)\n", i, at.x, at.y, truth.x(), truth.y());
+  }
+  std::sort(errors.begin(), errors.end());
+  std::cout << "anchor against ground truth over " << errors.size() << " frames: median " << errors[errors.size() / 2]
+            << " px, max " << errors.back() << " px\n";
+  EXPECT_LE(errors[errors.size() / 2], 2.0);
 }
 
 TEST_F(EndToEnd, SigtermFinishesOpenStreamsAndExitsZero) {

@@ -21,6 +21,7 @@
 
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/service/marrt_service.h"
+#include "tests/eval/gl_matrices.h"
 #include "tests/synth/lens_distortion.h"
 #include "tests/synth/synthetic_sequence.h"
 
@@ -722,24 +723,6 @@ TEST_F(ServiceTest, SetScaleMakesTheMapMetricAndNamesBadFields) {
   EXPECT_TRUE(stream->Finish().ok());
 }
 
-namespace register_test {
-
-// The pixel where a model's origin lands, from the response's standard-OpenGL matrices
-// (viewport over the image, row 0 at the top).
-cv::Point2d ProjectOrigin(const v1::ModelView& m, int width, int height) {
-  Eigen::Matrix4d model_view, projection;
-  for (int c = 0; c < 4; ++c) {
-    for (int r = 0; r < 4; ++r) {
-      model_view(r, c) = m.model_view(4 * c + r);
-      projection(r, c) = m.projection(4 * c + r);
-    }
-  }
-  const Eigen::Vector4d clip = projection * model_view * Eigen::Vector4d(0, 0, 0, 1);
-  const double x_ndc = clip.x() / clip.w(), y_ndc = clip.y() / clip.w();
-  return {(x_ndc + 1.0) * 0.5 * width - 0.5, (1.0 - y_ndc) * 0.5 * height - 0.5};
-}
-
-}  // namespace register_test
 
 // The Register over gRPC: a tap places an anchor, the model on it comes back as model-view and
 // projection matrices that put it where it was tapped, depth maps arrive as 16-bit PNG of the
@@ -768,6 +751,10 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
   int depth_maps = 0, composites = 0, model_views = 0;
   Eigen::Vector3d tapped_world;  // ground truth: the surface point under the tap
   int drawn = 0, hidden = 0;      // frames where the model is seen / hidden by the real scene
+  // Pixels around the model's origin where ground truth has it in view / behind a real surface,
+  // and how many of them show the model. Judged over the run: at a real edge the estimated
+  // depth's edge lies a few pixels off, frame by frame.
+  int visible_pixels = 0, visible_coloured = 0, hidden_pixels = 0, hidden_coloured = 0;
   double cube_half_diagonal_m = 0.0;
   Rigid3d last_world_from_cam;    // tracked, map units
   std::vector<double> errors;
@@ -785,7 +772,7 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
       if (r.model_views_size() == 1) {
         // The cube is drawn around its origin where the tapped surface point is in view, and
         // hidden where a real surface lies in front of it (ground truth by ray casting).
-        const cv::Point2d at = register_test::ProjectOrigin(r.model_views(0), image.cols, image.rows);
+        const cv::Point2d at = eval::ProjectModelOrigin(r.model_views(0), image.cols, image.rows);
         // The frames are grey and the cube's faces coloured (JPEG keeps grey within a few
         // levels): the coloured pixels around its origin say where it was drawn.
         const cv::Rect box(static_cast<int>(at.x) - 2, static_cast<int>(at.y) - 2, 5, 5);
@@ -816,15 +803,14 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
         const auto blocker = f.scene().RayCast(centre, tapped_world - centre);
         ASSERT_TRUE(blocker.has_value());
         if (blocker->t > 0.97 && behind == 0) {
-          EXPECT_GE(coloured, 15) << "frame " << i << ": nothing drawn at the model's origin " << at;
           ++drawn;
+          visible_pixels += box.area();
+          visible_coloured += coloured;
         }
         if (behind >= 10) {
-          // Where a real surface lies in front of the whole cube the frame shows, bar holes in
-          // the estimated depth (up to a third of the pixels measured at occluding edges).
-          EXPECT_LE(coloured_behind, behind / 3) << "frame " << i << ": the model shows through a real surface at " << at
-                                                  << " (" << coloured_behind << " of " << behind << " pixels)";
           ++hidden;
+          hidden_pixels += behind;
+          hidden_coloured += coloured_behind;
         }
       }
     }
@@ -845,7 +831,7 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
       EXPECT_EQ(r.model_views(0).model_view_size(), 16);
       EXPECT_EQ(r.model_views(0).projection_size(), 16);
       // The anchor stays on the surface point that was tapped: its ground-truth projection.
-      const cv::Point2d at = register_test::ProjectOrigin(r.model_views(0), f.camera().width, f.camera().height);
+      const cv::Point2d at = eval::ProjectModelOrigin(r.model_views(0), f.camera().width, f.camera().height);
       const Eigen::Vector3d p = f.world_from_cam(i).Inverse() * tapped_world;
       const Eigen::Vector2d truth = f.camera().NormalizedToPixel(p.head<2>() / p.z());
       errors.push_back(std::hypot(at.x - truth.x(), at.y - truth.y()));
@@ -891,8 +877,12 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
   std::printf("anchor against ground truth over %zu frames: median %.2f px, max %.2f px\n", errors.size(),
               errors[errors.size() / 2], errors.back());
   EXPECT_LE(errors[errors.size() / 2], 2.0);
-  std::printf("model drawn in %d frames, hidden behind real surfaces in %d\n", drawn, hidden);
+  std::printf("model in view in %d frames (%d of %d pixels show it), behind real surfaces in %d (%d of %d show it)\n",
+              drawn, visible_coloured, visible_pixels, hidden, hidden_coloured, hidden_pixels);
   EXPECT_GE(drawn, 3);
+  EXPECT_GE(hidden, 3);
+  EXPECT_GE(visible_coloured, 0.8 * visible_pixels) << "the model is not drawn where it is in view";
+  EXPECT_LE(hidden_coloured, 0.25 * hidden_pixels) << "the model shows through real surfaces";
 }
 
 TEST_F(ServiceTest, BadModelsAndAnchorsAreRefusedNamingTheField) {

@@ -61,9 +61,16 @@ std::optional<DepthHit> HitDepth(const Eigen::Vector2d& ray_xy, const HitScene& 
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (const auto& p : points) scatter += (p - mean) * (p - mean).transpose();
   DepthHit hit;
-  hit.point_cam = z * Eigen::Vector3d(ray_xy.x(), ray_xy.y(), 1.0);
   hit.normal_cam = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvectors().col(0);
   hit.support = static_cast<int>(points.size());
+  // The ray cut with the window's plane: the window's depths average out the matcher's noise.
+  // Where the window straddles a depth edge the plane is meaningless; the pixel's own depth
+  // stands then.
+  const Eigen::Vector3d ray(ray_xy.x(), ray_xy.y(), 1.0);
+  const Eigen::Vector3d at_pixel = z * ray;
+  const double denom = hit.normal_cam.dot(ray);
+  const double s = std::abs(denom) > 1e-6 ? hit.normal_cam.dot(mean) / denom : 0.0;
+  hit.point_cam = (s > 0.0 && std::abs(s - z) <= 0.05 * z) ? s * ray : at_pixel;
   return hit;
 }
 

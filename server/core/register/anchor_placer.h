@@ -34,8 +34,8 @@ struct AnchorPlacerOptions {
   // Plane inlier band and support radius, as fractions of the median depth of the points in view.
   double plane_band = 0.01;
   double support_radius = 0.15;
-  int min_plane_points = 12;     // a dominant plane needs this many map points
-  int min_support_points = 3;    // map points of the plane within the support radius of the hit
+  int min_plane_points = 25;     // a dominant plane needs this many map points
+  int min_support_points = 5;    // map points of the plane within the support radius of the hit
   // The depth point wins when it lies off the plane hit by more than this fraction of its distance.
   double depth_agreement = 0.05;
   int depth_window = 7;          // odd: the window of depth pixels whose plane gives the normal

@@ -4,9 +4,12 @@
 #include <cmath>
 #include <limits>
 
+#include <opencv2/imgproc.hpp>
+
 namespace marrt {
 
-cv::Mat ReprojectDepth(const KeyframeDepth& key, const Rigid3d& cam_from_key, const CameraIntrinsics& camera) {
+cv::Mat ReprojectDepth(const KeyframeDepth& key, const Rigid3d& cam_from_key, const CameraIntrinsics& camera,
+                       int hole_radius_px) {
   const float inf = std::numeric_limits<float>::infinity();
   cv::Mat z_buffer(camera.height, camera.width, CV_32F, cv::Scalar(inf));
   const Eigen::Matrix3f r = cam_from_key.RotationMatrix().cast<float>();
@@ -35,30 +38,18 @@ cv::Mat ReprojectDepth(const KeyframeDepth& key, const Rigid3d& cam_from_key, co
       z = std::min(z, p.z());
     }
   }
+  // Holes (the forward mapping's gaps, and the matcher's gaps at occluding edges, where its
+  // left-right check fails) take the nearest surface around them within `hole_radius_px`: at an
+  // edge that is the occluder, so virtual content next to a real edge is hidden, not shown.
+  cv::Mat nearest;
+  const int side = 2 * std::max(0, hole_radius_px) + 1;
+  cv::erode(z_buffer, nearest, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(side, side)));
   cv::Mat depth(camera.height, camera.width, CV_32F, cv::Scalar(0.0f));
   for (int v = 0; v < camera.height; ++v) {
-    for (int u = 0; u < camera.width; ++u) {
-      const float z = z_buffer.at<float>(v, u);
-      if (z < inf) {
-        depth.at<float>(v, u) = z;
-        continue;
-      }
-      // A hole: the nearest neighbour's depth when at least five of the eight have one.
-      int known = 0;
-      float nearest = inf;
-      for (int dv = -1; dv <= 1; ++dv) {
-        for (int du = -1; du <= 1; ++du) {
-          const int uu = u + du, vv = v + dv;
-          if ((du == 0 && dv == 0) || uu < 0 || vv < 0 || uu >= camera.width || vv >= camera.height) continue;
-          const float zn = z_buffer.at<float>(vv, uu);
-          if (zn < inf) {
-            ++known;
-            nearest = std::min(nearest, zn);
-          }
-        }
-      }
-      if (known >= 5) depth.at<float>(v, u) = nearest;
-    }
+    const float* z = z_buffer.ptr<float>(v);
+    const float* n = nearest.ptr<float>(v);
+    float* out = depth.ptr<float>(v);
+    for (int u = 0; u < camera.width; ++u) out[u] = z[u] < inf ? z[u] : (n[u] < inf ? n[u] : 0.0f);
   }
   return depth;
 }

@@ -5,11 +5,13 @@
 //
 // Method: each key point with a depth is moved into the frame's camera and projected (lens
 // distortion applied) into a z-buffer of the requested size, nearest pixel, the nearest surface
-// winning; one-pixel holes left by the forward mapping (a closer or turned view spreads the points)
-// are filled with the nearest of their neighbours when most neighbours have a depth. Parts of the
-// frame the keyframe did not see stay unknown (0).
+// winning. Holes up to `hole_radius_px` from a depth — gaps of the forward mapping (a closer or
+// turned view spreads the points) and of the matcher at occluding edges — take the nearest
+// surface around them (a min filter), so that at a real edge the occluder wins and virtual
+// content beside it is hidden rather than shown. Parts of the frame the keyframe did not see
+// stay unknown (0).
 //
-// Complexity: O(Wk·Hk + W·H) for a Wk x Hk keyframe depth and a W x H output.
+// Complexity: O(Wk·Hk + W·H·r) for a Wk x Hk keyframe depth, a W x H output and radius r.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -22,7 +24,8 @@ namespace marrt {
 
 // CV_32F z in the frame's camera, of `camera`'s size (0: unknown). `cam_from_key`: the frame's
 // camera from the keyframe's camera; `camera`: the frame's camera at the output size.
-cv::Mat ReprojectDepth(const KeyframeDepth& key, const Rigid3d& cam_from_key, const CameraIntrinsics& camera);
+cv::Mat ReprojectDepth(const KeyframeDepth& key, const Rigid3d& cam_from_key, const CameraIntrinsics& camera,
+                       int hole_radius_px = 2);
 
 // The fraction of pixels with a depth.
 double ValidDepthFraction(const cv::Mat& depth);

@@ -150,9 +150,11 @@ TEST_F(DepthEstimatorTest, ReprojectedDepthMatchesALaterViewsRenderedDepth) {
               100.0 * error.median_relative_error);
   EXPECT_GE(error.valid_fraction, 0.45);  // measured 51.8 %: the keyframe saw 63.5 %, frame 40 sees new parts
   EXPECT_LE(error.median_relative_error, 0.05);
-  // Into its own view it is the keyframe's depth again.
+  // Into its own view it is the keyframe's depth again, its small holes filled.
   const cv::Mat same = ReprojectDepth(*depth, Rigid3d(), depth->intrinsics);
-  EXPECT_NEAR(ValidDepthFraction(same), depth->valid_fraction, 0.02);
+  EXPECT_GE(ValidDepthFraction(same), depth->valid_fraction);
+  const cv::Mat known = depth->depth > 0.0f;
+  EXPECT_LE(cv::norm(same, depth->depth, cv::NORM_INF, known), 1e-4);
 }
 
 TEST_F(DepthEstimatorTest, DepthScalesWithThePoses) {
