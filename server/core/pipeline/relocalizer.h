@@ -4,8 +4,10 @@
 // keyframes (keyframe_map.h), and the matches whose map points still exist give 2-D–3-D
 // correspondences for the robust PnP (pnp_estimator.h: P3P in the session's scheme, LM
 // refinement). The keyframe whose matches give the most PnP inliers wins; its inliers become the
-// tracker's features again. Complexity: O(w·h) for the corners, O(n·m) per keyframe tried to
-// match n against m descriptors, plus the PnP.
+// tracker's features again. The frame's description (DescribeFrame) is separate from the
+// matching, so one description serves every map a frame is tried against (map_archive.h).
+// Complexity: O(w·h) for the corners, O(n·m) per keyframe tried to match n against m
+// descriptors, plus the PnP.
 #pragma once
 
 #include <string>
@@ -19,6 +21,7 @@
 #include "server/core/camera/point_rectifier.h"
 #include "server/core/pipeline/keyframe_map.h"
 #include "server/core/track/feature_extractor.h"
+#include "server/core/track/orb_describer.h"
 #include "server/core/understand/pnp_estimator.h"
 
 namespace marrt {
@@ -27,6 +30,13 @@ struct RelocalizerOptions {
   int keyframes_tried = 8;   // the newest ones
   int min_matches = 25;      // descriptor matches a keyframe needs before PnP is tried
   int min_inliers = 20;      // PnP inliers to accept the pose
+  // PnP inliers / 2-D–3-D matches of the winning keyframe: random matches (another scene) give
+  // a low ratio even when a few of them happen to agree on a pose. 0: not checked.
+  double min_inlier_ratio = 0.0;
+  // One PnP on the matches of all the tried keyframes pooled (each frame corner and each map
+  // point used once, by the nearest descriptor) instead of one per keyframe: more matches
+  // when the frame sees the scene from between or beyond the keyframes.
+  bool pool_keyframes = false;
   absl::Status Check() const;
 };
 
@@ -34,12 +44,21 @@ struct Relocalization {
   bool success = false;
   std::string reason;
   Rigid3d cam_from_world;
-  uint64_t keyframe_id = 0;
+  uint64_t keyframe_id = 0;  // the winning keyframe (pooled: the one most of the matches came from)
+  int matches = 0;           // the winning 2-D–3-D matches (the PnP's input)
   // The PnP inliers: where the frame sees each map point.
   std::vector<cv::Point2f> pixels;
   std::vector<uint64_t> point_ids;
 };
 
+// The frame's corners found as the keyframes' were (the tracker's detector), ORB-described.
+OrbFeatures DescribeFrame(const cv::Mat& gray, const FeatureExtractor& extractor);
+
+Relocalization Relocalize(const OrbFeatures& frame, const KeyframeMap& map,
+                          const std::unordered_map<uint64_t, Eigen::Vector3d>& points_world,
+                          const PointRectifier& rectifier, const PnpEstimator& pnp, const RelocalizerOptions& options);
+
+// DescribeFrame, then Relocalize.
 Relocalization Relocalize(const cv::Mat& gray, const KeyframeMap& map,
                           const std::unordered_map<uint64_t, Eigen::Vector3d>& points_world,
                           const FeatureExtractor& extractor, const PointRectifier& rectifier, const PnpEstimator& pnp,
