@@ -49,7 +49,7 @@ marrt_add_library(marrt_core_understand
 
 marrt_add_library(marrt_core_pipeline
   SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc
-       core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/relocalizer.cc
+       core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/map_archive.cc core/pipeline/relocalizer.cc
        core/pipeline/local_bundle_adjuster.cc
   DEPS marrt_core_understand marrt_core_preprocess_modules)
 

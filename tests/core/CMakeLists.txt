@@ -161,3 +161,10 @@ marrt_add_test(distorted_tracking_test
   SRCS pipeline/distorted_tracking_test.cc
   DEPS marrt_core_pipeline marrt_synth marrt_eval
   LABELS unit TIMEOUT 300)
+
+# Shot boundaries with archived maps: a cut to another scene starts a new map, a cut back
+# relocalises into the first one (renders with EGL at 320x240; ~20 s).
+marrt_add_test(cut_relocalization_test
+  SRCS pipeline/cut_relocalization_test.cc
+  DEPS marrt_core_pipeline marrt_synth marrt_eval
+  LABELS unit TIMEOUT 120)

@@ -26,6 +26,7 @@ absl::Status PipelineOptions::Check() const {
   }
   if (max_keyframes < 2) return InvalidField("max_keyframes", "must be at least 2");
   MARRT_RETURN_IF_ERROR(relocalizer.Check());
+  MARRT_RETURN_IF_ERROR(map_archive.Check());
   MARRT_RETURN_IF_ERROR(bundle_adjustment.Check());
   return scale.Check();
 }

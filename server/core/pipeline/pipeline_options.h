@@ -9,6 +9,7 @@
 #include "absl/status/status.h"
 #include "server/core/pipeline/frame_preprocessor.h"
 #include "server/core/pipeline/local_bundle_adjuster.h"
+#include "server/core/pipeline/map_archive.h"
 #include "server/core/pipeline/relocalizer.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
@@ -38,6 +39,9 @@ struct PipelineOptions {
   // Keyframes the map keeps (the newest), and how a lost tracker finds its way back to them.
   int max_keyframes = 40;
   RelocalizerOptions relocalizer;
+  // The maps left at shot boundaries, and how a frame relocalises into one when its scene
+  // returns (map_archive.h).
+  MapArchiveOptions map_archive;
   // Local bundle adjustment over the newest keyframes, off the tracking thread.
   LocalBundleAdjusterOptions bundle_adjustment;
   // SCal: the session's metric reference (none: the map keeps the first baseline as its unit),

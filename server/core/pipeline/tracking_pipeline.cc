@@ -78,6 +78,7 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
         return o;
       }()),
       keyframe_map_(options.max_keyframes),
+      archive_(options.map_archive),
       bundle_adjuster_(options.bundle_adjustment.enabled
                            ? std::make_unique<LocalBundleAdjuster>(options.bundle_adjustment)
                            : nullptr),
@@ -87,6 +88,8 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
 void TrackingPipeline::Reset() {
   preprocessor_.Reset();
   new_shot_ = false;
+  archive_.Clear();
+  frames_since_archive_try_ = 0;
   ResetMap();
 }
 
@@ -128,6 +131,7 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
   }
   if (pre->shot_boundary) {
     report.shot_boundary = true;
+    ArchiveCurrentMap();
     ResetMap();
     new_shot_ = true;
   }
@@ -141,7 +145,9 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
   if (!prev_pyramid_.empty()) TrackFeatures(pyramid, &report);
   prev_pyramid_ = std::move(pyramid);
 
-  if (!initialized_) {
+  if (TryArchivedMaps(gray, report.shot_boundary, &report)) {
+    // Back in a map from before a cut.
+  } else if (!initialized_) {
     if (after_loss_ && TryRelocalize(gray, &report)) {
       // Back in the map.
     } else if (!have_reference_) {
@@ -544,7 +550,13 @@ bool TrackingPipeline::TryRelocalize(const cv::Mat& gray, FrameReport* report) {
     report->note = found.reason;
     return false;
   }
-  // Resume tracking from the relocalised features; the re-initialisation under way is dropped.
+  ResumeAt(found, gray, report);
+  report->note = absl::StrCat("relocalised against keyframe ", found.keyframe_id, ": ", found.pixels.size(),
+                              " map points");
+  return true;
+}
+
+void TrackingPipeline::ResumeAt(const Relocalization& found, const cv::Mat& gray, FrameReport* report) {
   for (const Track& tr : tracks_) {
     if (tr.point_id != 0) ReleasePoint(tr.point_id);
   }
@@ -568,9 +580,54 @@ bool TrackingPipeline::TryRelocalize(const cv::Mat& gray, FrameReport* report) {
   report->has_pose = true;
   report->world_from_cam = cam_from_world_.Inverse();
   report->inliers = static_cast<int>(found.pixels.size());
-  report->note = absl::StrCat("relocalised against keyframe ", found.keyframe_id, ": ", found.pixels.size(),
-                              " map points");
   AddFeatures(gray, /*posed=*/true, report);
+}
+
+void TrackingPipeline::ArchiveCurrentMap() {
+  if (bundle_adjuster_) bundle_adjuster_->Cancel();  // its window is in this map
+  ArchivedMap map;
+  // Only the points a keyframe describes: nothing else could be matched against later.
+  for (auto& [id, x] : points_world_) {
+    if (keyframe_map_.References(id)) map.points_world.emplace(id, x);
+  }
+  map.keyframe_map = std::move(keyframe_map_);
+  map.scale_is_metric = scale_is_metric_;
+  map.keyframes = keyframes_;
+  archive_.Add(std::move(map));
+  keyframe_map_ = KeyframeMap(options_.max_keyframes);
+  points_world_.clear();
+  tracks_.clear();
+  keyframes_ = 0;
+}
+
+bool TrackingPipeline::TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, FrameReport* report) {
+  if (archive_.empty()) return false;
+  // Untracked frames always try (they have nothing else); tracked ones every every_frames-th.
+  const bool due = shot_boundary || !initialized_ || ++frames_since_archive_try_ >= options_.map_archive.every_frames;
+  if (!due) return false;
+  frames_since_archive_try_ = 0;
+  ArchiveRelocalization found;
+  {
+    ScopedStageTimer t(&report->timings, "reloc_archive");
+    found = archive_.Relocalize(DescribeFrame(gray, extractor_), rectifier_, pnp_);
+  }
+  if (found.index < 0) return false;  // the frame's own stages say what it is
+  // The archived map becomes current; the one it replaces (if it has keyframes) is archived.
+  ArchivedMap map = archive_.Take(found.index);
+  const uint64_t map_id = map.id;
+  ArchiveCurrentMap();
+  keyframe_map_ = std::move(map.keyframe_map);
+  points_world_ = std::move(map.points_world);
+  keyframes_ = map.keyframes;
+  scale_is_metric_ = map.scale_is_metric;
+  pending_scale_ = scale_is_metric_ ? std::nullopt : standing_scale_;
+  new_shot_ = false;
+  ref_from_world_ = Rigid3d();
+  last_median_depth_ = 0.0;
+  ResumeAt(found.relocalization, gray, report);
+  report->note = absl::StrCat("relocalised into the map before the cut (archived map ", map_id, ", keyframe ",
+                              found.relocalization.keyframe_id, "): ", found.relocalization.pixels.size(), " of ",
+                              found.relocalization.matches, " matched map points");
   return true;
 }
 

@@ -14,9 +14,14 @@
 //   solve time on the adjuster's thread; ba_wait: the time this thread waited for it) and
 //   submits the newest window (local_bundle_adjuster.h).
 // Before them, the session's Pre-processor (frame_preprocessor.h) may deinterlace, equalise and
-// drop the frame (blurred, no motion); a shot boundary starts a new map (state NEW_MAP at its
-// initialisation). Every pose is in the world frame of the first initialised reference camera (OCoST), with the
-// first baseline of length 1 unless a metric reference says otherwise.
+// drop the frame (blurred, no motion); a shot boundary archives the map (map_archive.h) and
+// starts a new one in a fresh world frame (state NEW_MAP at its initialisation). While maps are
+// archived, a frame first tries reloc_archive (at a shot boundary, on every frame without a map
+// pose, on every `map_archive.every_frames`-th tracked frame): relocalising into an archived map; on success the session carries on in that
+// map and its world frame (state RELOCALIZED, "relocalised into the map before the cut"), and
+// the map it leaves is archived in turn. Every pose is in the world frame of the current map's
+// first initialised reference camera (OCoST), with the first baseline of length 1 unless a
+// metric reference says otherwise.
 //
 // Not thread-safe: a session runs its pipeline on one worker thread.
 #pragma once
@@ -35,6 +40,7 @@
 #include "server/core/camera/point_rectifier.h"
 #include "server/core/pipeline/keyframe_map.h"
 #include "server/core/pipeline/local_bundle_adjuster.h"
+#include "server/core/pipeline/map_archive.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
@@ -51,7 +57,8 @@ enum class TrackingState {
   kTracking,
   kLost,
   // Tracking came back after a loss by relocalisation against the map's keyframes (the map and
-  // its world frame kept).
+  // its world frame kept), or a frame relocalised into a map archived at a shot boundary (that
+  // map and its world frame current again).
   kRelocalized,
   // A new map: after a loss, chained to the last known pose with the scale carried over from
   // the scene depth (approximate until relocalisation exists); after a shot boundary, a fresh
@@ -98,7 +105,8 @@ class TrackingPipeline {
   // frames are deinterlaced first.
   FrameReport Process(const cv::Mat& gray, double timestamp_s, bool interlaced = false);
 
-  // Drops the map; the next frame starts initialisation from scratch in a fresh world frame.
+  // Drops the map and the archived ones; the next frame starts initialisation from scratch in a
+  // fresh world frame.
   void Reset();
 
   // SCal (scale_calibrator.h): judges `reference` on the last frame with a pose and, when it
@@ -141,6 +149,16 @@ class TrackingPipeline {
   void AddKeyframe(const cv::Mat& gray, FrameReport* report);
   // While lost: matches the frame against the keyframes; true (and tracking resumes) on success.
   bool TryRelocalize(const cv::Mat& gray, FrameReport* report);
+  // Tracking resumes at a relocalised frame: its PnP inliers become the tracks (with their map
+  // points), plus fresh corners; the initialisation under way, if any, is dropped.
+  void ResumeAt(const Relocalization& found, const cv::Mat& gray, FrameReport* report);
+  // When due (at a shot boundary, on frames without a map pose, every map_archive.every_frames-th
+  // tracked frame): matches the frame against the archived maps; true when it relocalised into
+  // one, which is then the current map.
+  bool TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, FrameReport* report);
+  // Moves the current map (keyframes, the points they describe, its scale flag) into the
+  // archive; the pipeline is left without keyframes, points or tracks.
+  void ArchiveCurrentMap();
   // Local BA: applies the finished window's result (waiting for it), then submits the newest window.
   void AdjustLocalBundle(FrameReport* report);
   // Forgets a map point unless a keyframe still describes it (relocalisation needs it).
@@ -174,6 +192,8 @@ class TrackingPipeline {
   std::vector<Track> tracks_;
   std::unordered_map<uint64_t, Eigen::Vector3d> points_world_;
   KeyframeMap keyframe_map_;
+  MapArchive archive_;
+  int frames_since_archive_try_ = 0;
   std::unique_ptr<LocalBundleAdjuster> bundle_adjuster_;  // null when disabled
   uint64_t next_point_id_ = 1;
   int keyframes_ = 0;
