@@ -266,7 +266,7 @@ std::vector<Outcome> RunVideo(const std::string& path, const PipelineOptions& op
 }
 
 // Measured: neither tracker initialises (the median feature displacement from the reference
-// frame stays below DiEst's 12 px: the people are a minority of the features).
+// frame stays below DiEst's gate: the people are a minority of the features).
 TEST_F(RealData, StaticCameraNeverInitialisesFromWalkingPeople) {
   const std::string path = kData + "/video/vtest.avi";
   if (!fs::exists(path)) GTEST_SKIP() << "vtest.avi absent at " << path << " (see ../shared/data/README.md)";

@@ -27,7 +27,14 @@ struct PipelineOptions {
   PnpOptions pnp;
 
   // Median feature displacement from the reference frame before initialisation is tried (DiEst).
-  double min_init_parallax_px = 12.0;
+  // A cheap gate: what refuses a degenerate pair is the initialiser's own parallax check
+  // (TwoViewInitializerOptions::min_parallax_deg). Measured with marrt-bench tracking, 640x480,
+  // 120 frames, against 12 px: orbit initialises at frame 3 instead of 4, forward at 13 instead
+  // of 17, handheld at 7 either way (the 1 degree check holds it back); KITTI and Castle
+  // unchanged. 6 px would make it frame 2 and 7 for orbit and forward, but orbit's ATE rises
+  // (0.03 -> 0.05 %) and, with the map it builds, the covered-lens run of tracking_pipeline_test
+  // finds only 15-17 PnP inliers when it relocalises (20 needed) and starts a new map instead.
+  double min_init_parallax_px = 8.0;
   // If the reference frame keeps fewer than this fraction of its features, a new reference is taken.
   double min_init_track_ratio = 0.5;
   // A new map point is triangulated once its two views see it under at least this angle.
