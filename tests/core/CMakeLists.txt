@@ -208,3 +208,10 @@ marrt_add_test(depth_codec_test
   SRCS register/depth_codec_test.cc
   DEPS marrt_core_register
   LABELS unit TIMEOUT 30)
+
+# Shot boundaries with archived maps: a cut to another scene starts a new map, a cut back
+# relocalises into the first one (renders with EGL at 320x240; ~20 s).
+marrt_add_test(cut_relocalization_test
+  SRCS pipeline/cut_relocalization_test.cc
+  DEPS marrt_core_pipeline marrt_synth marrt_eval
+  LABELS unit TIMEOUT 120)
