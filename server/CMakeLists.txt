@@ -65,15 +65,9 @@ marrt_add_library(marrt_core_register
 
 marrt_add_library(marrt_core_pipeline
   SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc
-<<<<<<< HEAD
-       core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/relocalizer.cc
+       core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/map_archive.cc core/pipeline/relocalizer.cc
        core/pipeline/local_bundle_adjuster.cc core/pipeline/depth_mapper.cc core/pipeline/ar_register.cc
   DEPS marrt_core_understand marrt_core_register marrt_core_preprocess_modules)
-=======
-       core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/map_archive.cc core/pipeline/relocalizer.cc
-       core/pipeline/local_bundle_adjuster.cc
-  DEPS marrt_core_understand marrt_core_preprocess_modules)
->>>>>>> cut
 
 # Ingest: decoders for client-pushed frames (and, with the FraGra issue, GStreamer sources).
 marrt_add_library(marrt_ingest
