@@ -200,7 +200,6 @@ TEST_F(EndToEnd, DemoCompositesShowTheModelFixedOnItsAnchor) {
     const Eigen::Vector3d p = world_from_cam(i).Inverse() * tapped;
     const Eigen::Vector2d truth = camera.NormalizedToPixel(p.head<2>() / p.z());
     errors.push_back(std::hypot(at.x - truth.x(), at.y - truth.y()));
-    if (getenv("MARRT_DEBUG")) std::printf("frame %d at (%.1f %.1f) truth (%.1f %.1f)\n", i, at.x, at.y, truth.x(), truth.y());
   }
   std::sort(errors.begin(), errors.end());
   std::cout << "anchor against ground truth over " << errors.size() << " frames: median " << errors[errors.size() / 2]

@@ -9,22 +9,6 @@
 #include "server/core/util/field_error.h"
 
 namespace marrt {
-namespace {
-
-double MedianDepth(const Rigid3d& cam_from_world, const std::vector<Eigen::Vector3d>& points_world) {
-  std::vector<double> depths;
-  depths.reserve(points_world.size());
-  for (const Eigen::Vector3d& x : points_world) {
-    const double z = (cam_from_world * x).z();
-    if (z > 0.0) depths.push_back(z);
-  }
-  if (depths.empty()) return 0.0;
-  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
-  return depths[depths.size() / 2];
-}
-
-}  // namespace
-
 absl::Status RegisterOptions::Check() const {
   if (absl::Status s = depth.Check(); !s.ok()) return PrefixField(s, "depth");
   if (absl::Status s = anchors.Check(); !s.ok()) return PrefixField(s, "anchors");
@@ -114,7 +98,7 @@ RegisterReport ArRegister::Process(const cv::Mat& bgr, const cv::Mat& gray, cons
     if (map_depth_) {
       std::string note;
       const Stopwatch watch;
-      const int64_t waited = mapper_.AddFrame(gray, cam_from_world_, median, report.keyframe, &note);
+      const int64_t waited = mapper_.AddFrame(gray, cam_from_world_, points_in_view, report.keyframe, &note);
       out.timings.Add("deest", watch.ElapsedMicros());
       if (waited > 0) out.timings.Add("deest_wait", waited);
       out.note = note;

@@ -1,12 +1,26 @@
 #include "server/core/pipeline/depth_mapper.h"
 
+#include <algorithm>
 #include <cmath>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/timing.h"
 
 namespace marrt {
+
+double MedianDepth(const Rigid3d& cam_from_world, const std::vector<Eigen::Vector3d>& points_world) {
+  std::vector<double> depths;
+  depths.reserve(points_world.size());
+  for (const Eigen::Vector3d& x : points_world) {
+    const double z = (cam_from_world * x).z();
+    if (z > 0.0) depths.push_back(z);
+  }
+  if (depths.empty()) return 0.0;
+  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+  return depths[depths.size() / 2];
+}
 
 absl::Status DepthMapperOptions::Check() const {
   if (absl::Status s = estimator.Check(); !s.ok()) return PrefixField(s, "estimator");
@@ -17,6 +31,8 @@ absl::Status DepthMapperOptions::Check() const {
   if (history_frames < 1) return InvalidField("history_frames", "must be >= 1");
   if (every_n_keyframes < 1) return InvalidField("every_n_keyframes", "must be >= 1");
   if (collect_after_frames < 1) return InvalidField("collect_after_frames", "must be >= 1");
+  if (!(max_map_disagreement > 0.0)) return InvalidField("max_map_disagreement", "must be > 0");
+  if (min_check_points < 1) return InvalidField("min_check_points", "must be >= 1");
   return absl::OkStatus();
 }
 
@@ -53,6 +69,8 @@ void DepthMapper::Run() {
     absl::StatusOr<DepthKeyframe> result = absl::UnknownError("unset");
     if (!depth.ok()) {
       result = depth.status();
+    } else if (absl::Status agree = CheckAgainstMap(*depth, job.points_key); !agree.ok()) {
+      result = agree;
     } else {
       DepthKeyframe key;
       key.depth = std::move(*depth);
@@ -105,7 +123,28 @@ std::optional<DepthMapper::Job> DepthMapper::PickPair(const cv::Mat& gray, const
   return job;
 }
 
-int64_t DepthMapper::Collect() {
+absl::Status DepthMapper::CheckAgainstMap(const KeyframeDepth& depth, const std::vector<Eigen::Vector3d>& points_key) const {
+  std::vector<double> differences;
+  for (const Eigen::Vector3d& p : points_key) {
+    if (!(p.z() > 0.0)) continue;
+    const Eigen::Vector2d px = depth.intrinsics.ProjectNormalized(p.head<2>() / p.z());
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 0 || v < 0 || u >= depth.depth.cols || v >= depth.depth.rows) continue;
+    const float z = depth.depth.at<float>(v, u);
+    if (z > 0.0f) differences.push_back(std::abs(z - p.z()) / p.z());
+  }
+  if (static_cast<int>(differences.size()) < options_.min_check_points) return absl::OkStatus();  // nothing to judge by
+  std::nth_element(differences.begin(), differences.begin() + differences.size() / 2, differences.end());
+  const double median = differences[differences.size() / 2];
+  if (median > options_.max_map_disagreement) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "its depths disagree with %zu map points by %.1f %% (median; %.1f %% allowed)", differences.size(),
+        100.0 * median, 100.0 * options_.max_map_disagreement));
+  }
+  return absl::OkStatus();
+}
+
+int64_t DepthMapper::Collect(std::string* note) {
   const Stopwatch watch;
   absl::StatusOr<DepthKeyframe> result = absl::UnknownError("no result");
   {
@@ -128,16 +167,19 @@ int64_t DepthMapper::Collect() {
     }
     latest_ = std::make_shared<const DepthKeyframe>(std::move(*result));
     ++jobs_done_;
+  } else {
+    *note = absl::StrCat("a keyframe's depth map was dropped: ", result.status().message());
   }
   collect_scale_ = 1.0;
   return watch.ElapsedMicros();
 }
 
-int64_t DepthMapper::AddFrame(const cv::Mat& gray, const Rigid3d& cam_from_world, double median_depth, bool keyframe,
-                              std::string* note) {
+int64_t DepthMapper::AddFrame(const cv::Mat& gray, const Rigid3d& cam_from_world,
+                              const std::vector<Eigen::Vector3d>& points_world, bool keyframe, std::string* note) {
   ++frames_;
   int64_t waited_us = 0;
-  if (collect_at_ && frames_ >= *collect_at_) waited_us = Collect();
+  if (collect_at_ && frames_ >= *collect_at_) waited_us = Collect(note);
+  const double median_depth = keyframe ? MedianDepth(cam_from_world, points_world) : 0.0;
   if (keyframe) {
     ++keyframes_;
     if (collect_at_) {
@@ -147,6 +189,7 @@ int64_t DepthMapper::AddFrame(const cv::Mat& gray, const Rigid3d& cam_from_world
         *note = "no depth for this keyframe: the scene depth is unknown";
       } else if (std::optional<Job> job = PickPair(gray.clone(), cam_from_world, median_depth, note)) {
         *note = job->note;
+        for (const Eigen::Vector3d& x : points_world) job->points_key.push_back(cam_from_world * x);
         // A rescale before collection multiplies the result and its pose (collect_scale_).
         absl::MutexLock lock(&mu_);
         job_ = std::move(*job);
@@ -160,7 +203,8 @@ int64_t DepthMapper::AddFrame(const cv::Mat& gray, const Rigid3d& cam_from_world
 }
 
 void DepthMapper::Clear() {
-  if (collect_at_) Collect();  // let the job in flight finish; its result is dropped below
+  std::string ignored;
+  if (collect_at_) Collect(&ignored);  // let the job in flight finish; its result is dropped below
   history_.clear();
   latest_.reset();
 }

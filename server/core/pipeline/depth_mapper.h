@@ -19,6 +19,9 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include <opencv2/core.hpp>
 
@@ -41,6 +44,11 @@ struct DepthMapperOptions {
   int history_frames = 45;        // posed frames kept as candidate second views
   int every_n_keyframes = 1;      // depth for every n-th keyframe
   int collect_after_frames = 2;   // see the header comment
+  // A depth map is dropped when its depths disagree with the keyframe's map points (triangulated
+  // over many views) by more than this median relative difference, over at least
+  // `min_check_points` of them: a pair with a poor relative pose rectifies badly.
+  double max_map_disagreement = 0.03;
+  int min_check_points = 20;
 
   absl::Status Check() const;
 };
@@ -54,6 +62,9 @@ struct DepthKeyframe {
   std::string note;        // the pair, in words
 };
 
+// The median z of `points_world` in front of the camera (0: none).
+double MedianDepth(const Rigid3d& cam_from_world, const std::vector<Eigen::Vector3d>& points_world);
+
 class DepthMapper {
  public:
   DepthMapper(const CameraIntrinsics& camera, const DepthMapperOptions& options);
@@ -61,11 +72,12 @@ class DepthMapper {
   DepthMapper(const DepthMapper&) = delete;
   DepthMapper& operator=(const DepthMapper&) = delete;
 
-  // One posed frame. `median_depth`: of the map points it sees (0: unknown, no job). Returns the
-  // time the tracking thread waited for a job collected now (microseconds) and sets `note` when
-  // a keyframe had no depth job, saying why.
-  int64_t AddFrame(const cv::Mat& gray, const Rigid3d& cam_from_world, double median_depth, bool keyframe,
-                   std::string* note);
+  // One posed frame and the map points it sees (world frame). Returns the time the tracking
+  // thread waited for a job collected now (microseconds) and sets `note` to what happened to
+  // depth on this frame: the pair a keyframe's job uses, why a keyframe has none, or why a
+  // finished depth map was dropped.
+  int64_t AddFrame(const cv::Mat& gray, const Rigid3d& cam_from_world, const std::vector<Eigen::Vector3d>& points_world,
+                   bool keyframe, std::string* note);
 
   // The newest collected depth keyframe, or null.
   std::shared_ptr<const DepthKeyframe> Latest() const { return latest_; }
@@ -85,15 +97,18 @@ class DepthMapper {
   struct Job {
     cv::Mat key_gray, other_gray;
     Rigid3d key_cam_from_world, other_from_key;
+    std::vector<Eigen::Vector3d> points_key;  // the keyframe's map points, in its camera
     uint64_t frame = 0;
     std::string note;
   };
 
   void Run();
   // Waits for the job in flight and makes its depth the latest (when it succeeded).
-  int64_t Collect();
+  int64_t Collect(std::string* note);
   std::optional<Job> PickPair(const cv::Mat& gray, const Rigid3d& cam_from_world, double median_depth,
                               std::string* note) const;
+  // OK, or why the depth map disagrees with the map points behind it.
+  absl::Status CheckAgainstMap(const KeyframeDepth& depth, const std::vector<Eigen::Vector3d>& points_key) const;
 
   const CameraIntrinsics camera_;
   const DepthMapperOptions options_;

@@ -89,6 +89,8 @@ absl::Status AnchorPlacerOptions::Check() const {
   if (min_support_points < 1) return InvalidField("min_support_points", "must be >= 1");
   if (!(depth_agreement >= 0.0)) return InvalidField("depth_agreement", "must be >= 0");
   if (depth_window < 3 || depth_window % 2 == 0) return InvalidField("depth_window", "must be odd and >= 3");
+  if (!(sparse_radius_px > 0.0)) return InvalidField("sparse_radius_px", "must be > 0");
+  if (min_sparse_points < 1) return InvalidField("min_sparse_points", "must be >= 1");
   return absl::OkStatus();
 }
 
@@ -145,7 +147,25 @@ absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitSc
                                  options.min_plane_points);
   }
 
-  const std::optional<DepthHit> depth_hit = HitDepth(ray_xy, scene, options.depth_window);
+  std::optional<DepthHit> depth_hit = HitDepth(ray_xy, scene, options.depth_window);
+  std::string sparse_note;
+  if (depth_hit) {
+    // The map points seen next to the tap (triangulated over many views) check the dense depth,
+    // which a matcher can get locally wrong: where they disagree, their median distance holds.
+    const double radius = options.sparse_radius_px / scene.depth_camera.fx;
+    std::vector<double> along;
+    for (const Eigen::Vector3d& p : points_cam) {
+      if ((p.head<2>() / p.z() - ray_xy).norm() <= radius) along.push_back(p.dot(ray));
+    }
+    if (static_cast<int>(along.size()) >= options.min_sparse_points) {
+      const double sparse = Median(along), dense = depth_hit->point_cam.norm();
+      if (std::abs(dense - sparse) > options.depth_agreement * sparse) {
+        depth_hit->point_cam = sparse * ray;
+        sparse_note = absl::StrFormat(", from %zu map points beside the tap (the dense depth said %.3g)", along.size(),
+                                      dense);
+      }
+    }
+  }
   if (depth_hit) {
     const double s = depth_hit->point_cam.norm();
     if (!plane_hit || std::abs(s - plane_hit->distance) > options.depth_agreement * plane_hit->distance) {
@@ -154,9 +174,9 @@ absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitSc
       a.support = depth_hit->support;
       a.surface = "depth";
       a.world_from_anchor = world_from_cam * Rigid3d(SurfaceAxes(depth_hit->normal_cam), depth_hit->point_cam);
-      a.note = plane_hit ? absl::StrFormat("on the depth surface, %.3g along the ray, off the plane hit at %.3g", s,
-                                           plane_hit->distance)
-                         : absl::StrFormat("on the depth surface, %.3g along the ray (%s)", s, plane_note);
+      a.note = plane_hit ? absl::StrFormat("on the depth surface, %.3g along the ray%s, off the plane hit at %.3g", s,
+                                           sparse_note, plane_hit->distance)
+                         : absl::StrFormat("on the depth surface, %.3g along the ray%s (%s)", s, sparse_note, plane_note);
       return a;
     }
   }

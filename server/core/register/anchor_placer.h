@@ -11,7 +11,8 @@
 // Orientation: the anchor's z axis is the surface normal, pointing to the camera's side; its x
 // axis is the camera's x axis projected onto the surface (a model placed on a table faces the
 // user); y = z × x. On depth alone the normal is that of the local depth surface (a plane fit to
-// the depth points in a small window).
+// the depth points in a small window), and the distance is checked against the map points seen
+// beside the tap (the matcher can be locally wrong; points triangulated over many views are not).
 //
 // Complexity: O(R·I·P) for the plane search over P map points in view, O(w²) for the depth window.
 #pragma once
@@ -39,6 +40,11 @@ struct AnchorPlacerOptions {
   // The depth point wins when it lies off the plane hit by more than this fraction of its distance.
   double depth_agreement = 0.05;
   int depth_window = 7;          // odd: the window of depth pixels whose plane gives the normal
+  // Map points within this many depth-map pixels of the tap check the dense depth there; with
+  // at least `min_sparse_points` of them, their median distance replaces a dense depth that is
+  // off by more than `depth_agreement`.
+  double sparse_radius_px = 12.0;
+  int min_sparse_points = 3;
   uint64_t seed = 1;
 
   absl::Status Check() const;

@@ -62,11 +62,9 @@ std::map<int, std::shared_ptr<const DepthKeyframe>> RunMapper(const Frames& fram
     const FrameReport report = (*pipeline)->Process(frames.gray[i], i / 30.0);
     if (!report.has_pose) continue;
     const Rigid3d cam_from_world = report.world_from_cam.Inverse();
-    std::vector<double> depths;
-    for (const Eigen::Vector3d& x : (*pipeline)->PointsInView()) depths.push_back((cam_from_world * x).z());
     std::string note;
     fed.push_back(static_cast<int>(i));
-    mapper.AddFrame(frames.gray[i], cam_from_world, Median(depths), report.keyframe, &note);
+    mapper.AddFrame(frames.gray[i], cam_from_world, (*pipeline)->PointsInView(), report.keyframe, &note);
     if (auto latest = mapper.Latest()) out[fed[latest->frame - 1]] = latest;
   }
   return out;
