@@ -86,6 +86,16 @@ TEST(AnchorPlacerTest, DenseDepthInFrontOfThePlaneWins) {
   scene.depth_camera = Camera().Resized(320, 240);
   scene.depth = cv::Mat::zeros(240, 320, CV_32F);
   scene.depth(cv::Rect(100, 60, 120, 120)).setTo(2.0f);
+  // The board hides the map points behind it.
+  std::vector<Eigen::Vector3d> seen;
+  for (const Eigen::Vector3d& x : scene.points_world) {
+    const Eigen::Vector3d p = scene.cam_from_world * x;
+    const Eigen::Vector2d px = scene.depth_camera.NormalizedToPixel(p.head<2>() / p.z());
+    if (!cv::Rect(100, 60, 120, 120).contains(cv::Point(static_cast<int>(px.x()), static_cast<int>(px.y())))) {
+      seen.push_back(x);
+    }
+  }
+  scene.points_world = seen;
   auto hit = PlaceAnchor(Eigen::Vector2d(0.0, 0.0), scene);
   ASSERT_TRUE(hit.ok()) << hit.status();
   EXPECT_EQ(hit->surface, "depth");
@@ -100,6 +110,24 @@ TEST(AnchorPlacerTest, DenseDepthInFrontOfThePlaneWins) {
   ASSERT_TRUE(hit.ok()) << hit.status();
   EXPECT_EQ(hit->surface, "plane");
   EXPECT_LT((hit->world_from_anchor.translation - floor_point).norm(), 0.01);
+}
+
+TEST(AnchorPlacerTest, MapPointsBesideTheTapOverruleAWrongDenseDepth) {
+  // The dense depth says 2.5 m where the floor's map points, all around the tap, say otherwise.
+  HitScene scene;
+  scene.cam_from_world = WorldFromCam().Inverse();
+  scene.points_world = MapPoints(5);
+  scene.depth_camera = Camera().Resized(320, 240);
+  scene.depth = cv::Mat(240, 320, CV_32F, cv::Scalar(2.5f));
+  const Eigen::Vector3d floor_point(0.2, -0.6, 0.0);
+  const Eigen::Vector2d ray = RayTo(scene.cam_from_world, floor_point);
+  // Map points on the floor right beside the tap.
+  for (double dx : {-0.02, 0.02}) {
+    for (double dy : {-0.02, 0.02}) scene.points_world.emplace_back(floor_point.x() + dx, floor_point.y() + dy, 0.0);
+  }
+  auto hit = PlaceAnchor(ray, scene);
+  ASSERT_TRUE(hit.ok()) << hit.status();
+  EXPECT_LT((hit->world_from_anchor.translation - floor_point).norm(), 0.02) << hit->note;
 }
 
 TEST(AnchorPlacerTest, SaysWhyWhenNothingIsHit) {
