@@ -24,7 +24,10 @@ done
 address=$(sed -n 's/.*listening on //p' "$out/server.out")
 echo "demo: marrt-server on $address (log: $log)"
 
-"$bin/marrt-client" --server "$address" --source synthetic:orbit --out "$out" "$@" | tee "$out/client.txt"
+# A cube and axes hang on the surface under the image centre; the composited frames (the
+# models drawn in, hidden behind real surfaces) go to composite/ and ar.avi, depth maps to depth/.
+"$bin/marrt-client" --server "$address" --source synthetic:orbit --out "$out" --model cube,axes --depth \
+  --composite-video "$out/ar.avi" "$@" | tee "$out/client.txt"
 
 echo
 echo "== accuracy against ground truth (marrt-eval, Sim(3)-aligned) =="
@@ -38,4 +41,5 @@ kill -TERM $server_pid
 wait $server_pid
 trap - EXIT
 echo
-echo "demo: server stopped cleanly; results in $out (poses.tum, frames.jsonl, groundtruth.tum, summary.json, accuracy.json)"
+echo "demo: server stopped cleanly; results in $out (poses.tum, frames.jsonl, groundtruth.tum, summary.json, accuracy.json,"
+echo "  composite/NNNNNN.jpg and ar.avi: the frames with the virtual cube and axes; depth/NNNNNN.png: depth maps)"
