@@ -9,6 +9,9 @@
 #include <memory>
 #include <string>
 
+#include <opencv2/highgui.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
@@ -80,6 +83,7 @@ ABSL_FLAG(std::string, tap, "",
           "pose (default with --model: the image centre)");
 ABSL_FLAG(std::string, composite_video, "",
           "also write the composited frames to a video through GStreamer: .mp4 (H.264) or .avi (MJPEG as sent)");
+ABSL_FLAG(bool, show, false, "show the composited frames in a window as they arrive (needs a display; implies --composite)");
 ABSL_FLAG(bool, check_health, false, "only ask the server's grpc.health.v1 service; exit 0 when SERVING");
 
 namespace {
@@ -153,7 +157,11 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
     chessboard->set_square_size_m(square);
   }
   options.depth = absl::GetFlag(FLAGS_depth);
-  options.composite = absl::GetFlag(FLAGS_composite) || !absl::GetFlag(FLAGS_composite_video).empty();
+  options.composite = absl::GetFlag(FLAGS_composite) || !absl::GetFlag(FLAGS_composite_video).empty() ||
+                      absl::GetFlag(FLAGS_show);
+  if (absl::GetFlag(FLAGS_show) && getenv("DISPLAY") == nullptr && getenv("WAYLAND_DISPLAY") == nullptr) {
+    return absl::InvalidArgumentError("--show needs a display: neither DISPLAY nor WAYLAND_DISPLAY is set");
+  }
   options.composite_jpeg_quality = absl::GetFlag(FLAGS_composite_quality);
   const double model_scale = absl::GetFlag(FLAGS_model_scale);
   if (!(model_scale > 0.0)) return absl::InvalidArgumentError("--model_scale must be positive");
@@ -382,6 +390,15 @@ int main(int argc, char** argv) {
     if (absl::Status st = (*recorder)->Record(r); !st.ok() && record_status.ok()) record_status = st;
     if (video && r.has_composite()) {
       if (absl::Status st = video->Write(r.composite().data()); !st.ok() && record_status.ok()) record_status = st;
+    }
+    if (absl::GetFlag(FLAGS_show) && r.has_composite()) {
+      const std::string& jpeg = r.composite().data();
+      const cv::Mat image = cv::imdecode(
+          cv::Mat(1, static_cast<int>(jpeg.size()), CV_8U, const_cast<char*>(jpeg.data())), cv::IMREAD_COLOR);
+      if (!image.empty()) {
+        cv::imshow("marrt", image);
+        cv::waitKey(1);
+      }
     }
     if (r.control().has_anchor_placed()) {
       const auto& t = r.control().anchor_placed().world_from_anchor().translation();

@@ -20,6 +20,8 @@ build_pkgs=(
   # it as a hard dependency), jpegenc/jpegdec, avimux/avidemux used by the tests
   libgstreamer1.0-dev libgstreamer-plugins-base1.0-dev libgstrtspserver-1.0-dev
   gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-tools
+  # plugins-bad: openh264enc for marrt-client --composite-video FILE.mp4
+  gstreamer1.0-plugins-bad
   libturbojpeg0-dev libpng-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev python3
@@ -32,7 +34,8 @@ runtime_pkgs=(
   libopencv-calib3d406 libopencv-features2d406 libopencv-videoio406 libopencv-contrib406
   libceres3 libegl1 libgles2 libegl-mesa0 libgl1-mesa-dri libgbm1
   libgstreamer1.0-0 libgstreamer-plugins-base1.0-0 libgstrtspserver-1.0-0
-  gstreamer1.0-plugins-base gstreamer1.0-plugins-good libturbojpeg0 libpng16-16
+  gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-bad libturbojpeg0 libpng16-16
+  libopencv-highgui406
   libopengv1 libgoogle-glog0v6 libabsl20220623
 )
 

@@ -116,8 +116,31 @@ absl::StatusOr<Mesh> MeshFromProto(const v1::VirtualModel& model, const std::str
   }
 }
 
+absl::Status ApplyDepthOptions(const v1::DepthOptions& in, DepthMapperOptions* out) {
+  if (in.has_working_width()) {
+    out->estimator.working_width = static_cast<int>(std::min<uint32_t>(in.working_width(), 1u << 16));
+  }
+  if (in.has_every_n_keyframes()) {
+    out->every_n_keyframes = static_cast<int>(std::min<uint32_t>(in.every_n_keyframes(), 1u << 20));
+  }
+  if (in.has_num_disparities()) {
+    out->estimator.num_disparities = static_cast<int>(std::min<uint32_t>(in.num_disparities(), 1u << 12));
+  }
+  switch (in.matcher()) {
+    case v1::DEPTH_MATCHER_DEFAULT: break;
+    case v1::DEPTH_MATCHER_SGBM_3WAY: out->estimator.matcher = "sgbm_3way"; break;
+    case v1::DEPTH_MATCHER_SGBM: out->estimator.matcher = "sgbm"; break;
+    case v1::DEPTH_MATCHER_BM: out->estimator.matcher = "bm"; break;
+    default: return InvalidField("open.options.depth.matcher", absl::StrCat("unknown matcher ", in.matcher()));
+  }
+  // The wire's fields carry the estimator's names (working_width, num_disparities, matcher).
+  MARRT_RETURN_IF_ERROR(PrefixField(out->estimator.Check(), "open.options.depth"));
+  return PrefixField(out->Check(), "open.options.depth");
+}
+
 // Outputs, anchors and models: the Register's part of the open message.
 absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, SessionConfig* config) {
+  MARRT_RETURN_IF_ERROR(ApplyDepthOptions(open.options().depth(), &config->register_options.depth));
   const v1::OutputSpec& outputs = open.outputs();
   config->outputs.depth = outputs.depth().enabled();
   config->outputs.depth_every = static_cast<int>(std::clamp<uint32_t>(outputs.depth().every_n_frames(), 1u, 1u << 20));

@@ -924,6 +924,12 @@ TEST_F(ServiceTest, BadModelsAndAnchorsAreRefusedNamingTheField) {
   EXPECT_THAT(st.error_message(), HasSubstr("open.anchors[0].world_from_anchor"));
 
   open = Open(f.camera());
+  open.mutable_open()->mutable_options()->mutable_depth()->set_num_disparities(40);
+  st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.options.depth.num_disparities"));
+
+  open = Open(f.camera());
   open.mutable_open()->mutable_outputs()->set_composite_jpeg_quality(101);
   EXPECT_THAT(OpenOnly(open).error_message(), HasSubstr("open.outputs.composite_jpeg_quality"));
 }
