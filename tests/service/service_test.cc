@@ -934,5 +934,24 @@ TEST_F(ServiceTest, BadModelsAndAnchorsAreRefusedNamingTheField) {
   EXPECT_THAT(OpenOnly(open).error_message(), HasSubstr("open.outputs.composite_jpeg_quality"));
 }
 
+// Without an OpenGL ES context (here: an EGL platform that does not exist) a session that asks
+// for composited frames is refused naming the output; one that does not ask is served.
+TEST_F(ServiceTest, CompositesAreRefusedWhenEglCannotStart) {
+  const Frames& f = Frames::Get();
+  setenv("MARRT_EGL_PLATFORM", "none", 1);
+  v1::TrackRequest open = Open(f.camera());
+  open.mutable_open()->mutable_outputs()->mutable_composite()->set_enabled(true);
+  const grpc::Status refused = OpenOnly(open);
+  open.mutable_open()->mutable_outputs()->mutable_composite()->set_enabled(false);
+  open.mutable_open()->mutable_outputs()->mutable_depth()->set_enabled(true);
+  const grpc::Status served = OpenOnly(open);
+  unsetenv("MARRT_EGL_PLATFORM");
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_THAT(refused.error_message(), HasSubstr("open.outputs.composite"));
+  EXPECT_THAT(refused.error_message(), HasSubstr("MARRT_EGL_PLATFORM"));
+  EXPECT_TRUE(served.ok()) << served.error_message();
+  EXPECT_GE(service_->metrics().streams_refused.load(), 1);
+}
+
 }  // namespace
 }  // namespace marrt
