@@ -58,6 +58,7 @@ IngestReactor::IngestReactor(ServiceContext* context, const v1::IngestRequest& r
   admitted_ = true;
   config_ = *config;
   config_.session_id = admission->session_id;
+  shared_map_ = admission->shared_map;
   context_->metrics.streams_opened++;
   source_done_ = false;
   source_thread_ = std::thread([this, request] { RunSource(request); });
@@ -72,7 +73,7 @@ void IngestReactor::RunSource(v1::IngestRequest request) {
     end = source.status();
   } else {
     absl::StatusOr<std::unique_ptr<SessionWorker>> worker =
-        SessionWorker::Create(config_, context_->options.image_limits, &context_->metrics, this);
+        SessionWorker::Create(config_, context_->options.image_limits, &context_->metrics, this, shared_map_);
     if (!worker.ok()) {
       end = worker.status();
     } else {

@@ -43,6 +43,7 @@ class IngestReactor final : public grpc::ServerWriteReactor<v1::TrackResponse>, 
 
   ServiceContext* const context_;
   SessionConfig config_;
+  std::shared_ptr<SharedMap> shared_map_;  // cameras that join this session over Track share its map
   bool admitted_ = false;
   std::atomic<bool> stop_{false};
   std::thread source_thread_;

@@ -402,12 +402,12 @@ v1::TrackResponse SessionResponse(const SessionConfig& config) {
   return response;
 }
 
-v1::TrackResponse SessionStartedResponse(const SessionConfig& config) {
+v1::TrackResponse SessionStartedResponse(const SessionConfig& config, bool created) {
   v1::TrackResponse response = SessionResponse(config);
   v1::SessionStarted* started = response.mutable_started();
   started->set_session_id(config.session_id);
   started->set_camera_id(config.camera_id);
-  started->set_created(true);
+  started->set_created(created);
   started->set_server_version(MARRT_VERSION);
   return response;
 }

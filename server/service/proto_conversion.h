@@ -64,8 +64,9 @@ v1::TrackingState ToProto(TrackingState state);
 
 // A response addressed to the session's camera (session and camera ids set).
 v1::TrackResponse SessionResponse(const SessionConfig& config);
-// The first response of a stream: the session (created by this stream) and the server version.
-v1::TrackResponse SessionStartedResponse(const SessionConfig& config);
+// The first response of a stream: the session (created by this stream, or joined) and the
+// server version.
+v1::TrackResponse SessionStartedResponse(const SessionConfig& config, bool created = true);
 // The same, answering frame `frame_index`: its timestamp and client sequence echoed.
 v1::TrackResponse FrameResponseHeader(const SessionConfig& config, uint64_t frame_index, const v1::Frame& frame);
 

@@ -4,12 +4,14 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <set>
 #include <string>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
+#include "server/core/pipeline/shared_map.h"
 
 namespace marrt {
 
@@ -20,6 +22,8 @@ class SessionRegistry {
   struct Admission {
     std::string session_id;
     bool created = false;
+    // The session's map as joining cameras see it (pipeline/shared_map.h).
+    std::shared_ptr<SharedMap> shared_map;
   };
 
   // Admits camera `camera_id` into `session_id` (empty: a fresh id). Errors: RESOURCE_EXHAUSTED
@@ -37,7 +41,11 @@ class SessionRegistry {
  private:
   const int max_sessions_;
   mutable absl::Mutex mu_;
-  std::map<std::string, std::set<std::string>> cameras_ ABSL_GUARDED_BY(mu_);
+  struct Session {
+    std::set<std::string> cameras;
+    std::shared_ptr<SharedMap> shared_map = std::make_shared<SharedMap>();
+  };
+  std::map<std::string, Session> sessions_ ABSL_GUARDED_BY(mu_);
   uint64_t next_id_ ABSL_GUARDED_BY(mu_) = 1;
 };
 

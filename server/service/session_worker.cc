@@ -12,7 +12,8 @@
 namespace marrt {
 
 absl::StatusOr<std::unique_ptr<SessionWorker>> SessionWorker::Create(SessionConfig config, ImageLimits limits,
-                                                                     ServiceMetrics* metrics, ResponseSink* sink) {
+                                                                     ServiceMetrics* metrics, ResponseSink* sink,
+                                                                     std::shared_ptr<SharedMap> shared_map, bool joins) {
   absl::StatusOr<std::unique_ptr<TrackingPipeline>> pipeline = TrackingPipeline::Create(config.intrinsics, config.pipeline);
   if (!pipeline.ok()) return pipeline.status();
   absl::StatusOr<std::unique_ptr<ArRegister>> ar_register =
@@ -24,24 +25,56 @@ absl::StatusOr<std::unique_ptr<SessionWorker>> SessionWorker::Create(SessionConf
     return PrefixField(ar_register.status(), "open");
   }
   return std::make_unique<SessionWorker>(std::move(config), std::move(*pipeline), std::move(*ar_register), limits,
-                                         metrics, sink);
+                                         metrics, sink, std::move(shared_map), joins);
 }
 
 SessionWorker::SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline,
                              std::unique_ptr<ArRegister> ar_register, ImageLimits limits, ServiceMetrics* metrics,
-                             ResponseSink* sink)
+                             ResponseSink* sink, std::shared_ptr<SharedMap> shared_map, bool joins)
     : config_(std::move(config)),
       pipeline_(std::move(pipeline)),
       register_(std::move(ar_register)),
+      shared_map_(std::move(shared_map)),
+      waiting_to_join_(joins && shared_map_ != nullptr),
       limits_(limits),
       metrics_(metrics),
       sink_(sink) {
+  if (waiting_to_join_) {
+    shared_map_->SetWaiting(true);
+    pipeline_->ExpectSharedMap();
+  }
   thread_ = std::thread([this] { Run(); });
+}
+
+void SessionWorker::JoinBeforeFrame() {
+  if (!waiting_to_join_) return;
+  if (std::shared_ptr<const ArchivedMap> map = shared_map_->Newer(&shared_version_)) pipeline_->JoinSharedMap(*map);
+}
+
+void SessionWorker::ShareAfterFrame(const FrameReport& report) {
+  if (shared_map_ == nullptr) return;
+  if (waiting_to_join_) {
+    if (report.has_pose && !pipeline_->joining()) {
+      waiting_to_join_ = false;  // joined: from now on in the session's world frame
+      shared_map_->SetWaiting(false);
+    }
+    return;
+  }
+  // A camera that has its own map (the creator, or a joiner that has joined) shares it with
+  // cameras that wait: after keyframes, and at least every 30 frames.
+  ++frames_since_shared_;
+  if (report.has_pose && shared_map_->Wanted() && (report.keyframe || frames_since_shared_ >= 30)) {
+    if (std::shared_ptr<const ArchivedMap> map = pipeline_->SnapshotMap()) {
+      shared_map_->Publish(std::move(map));
+      frames_since_shared_ = 0;
+    }
+  }
 }
 
 SessionWorker::~SessionWorker() {
   Drain(/*discard_pending=*/true);
   Join();
+  if (waiting_to_join_) shared_map_->SetWaiting(false);
 }
 
 void SessionWorker::Join() {
@@ -111,7 +144,9 @@ v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
     FillFrameError(gray.status(), &response);
     return response;
   }
+  JoinBeforeFrame();
   FrameReport report = pipeline_->Process(*gray, frame.frame.timestamp_s(), frame.frame.interlaced());
+  ShareAfterFrame(report);
   metrics_->frames_processed++;
   v1::StageTiming* decode = response.add_timings();
   decode->set_stage("decode");

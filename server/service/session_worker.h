@@ -16,6 +16,7 @@
 #include "absl/time/time.h"
 #include "marrt/v1/marrt.pb.h"
 #include "server/core/pipeline/ar_register.h"
+#include "server/core/pipeline/shared_map.h"
 #include "server/core/pipeline/tracking_pipeline.h"
 #include "server/core/preprocess/pixel_format.h"
 #include "server/core/util/latest_mailbox.h"
@@ -43,11 +44,15 @@ class SessionWorker {
   // Builds the session's TrackingPipeline and Register from `config` and starts the thread.
   // Errors: the pipeline's options, or FailedPrecondition "open.outputs.composite: ..." when
   // composites are asked for and no OpenGL ES context can be had.
+  // `shared_map`: the session's (SessionRegistry); the camera that created the session publishes
+  // its map there while another waits to join, a camera that `joins` relocalises into it.
   static absl::StatusOr<std::unique_ptr<SessionWorker>> Create(SessionConfig config, ImageLimits limits,
-                                                               ServiceMetrics* metrics, ResponseSink* sink);
+                                                               ServiceMetrics* metrics, ResponseSink* sink,
+                                                               std::shared_ptr<SharedMap> shared_map = nullptr,
+                                                               bool joins = false);
   SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline,
                 std::unique_ptr<ArRegister> ar_register, ImageLimits limits, ServiceMetrics* metrics,
-                ResponseSink* sink);
+                ResponseSink* sink, std::shared_ptr<SharedMap> shared_map, bool joins);
   ~SessionWorker();
   SessionWorker(const SessionWorker&) = delete;
   SessionWorker& operator=(const SessionWorker&) = delete;
@@ -85,12 +90,20 @@ class SessionWorker {
  private:
   void Run();
   v1::TrackResponse Process(const PendingFrame& frame);
+  // Several cameras: a joiner takes the newest snapshot before each frame until it has joined;
+  // the creator publishes after keyframes while someone waits.
+  void JoinBeforeFrame();
+  void ShareAfterFrame(const FrameReport& report);
   v1::TrackResponse ApplyScale(const ScaleReference& reference);
   v1::TrackResponse ApplyAnchor(const std::string& anchor_id, double u, double v);
 
   const SessionConfig config_;
   std::unique_ptr<TrackingPipeline> pipeline_;
   std::unique_ptr<ArRegister> register_;
+  std::shared_ptr<SharedMap> shared_map_;  // null: a camera alone
+  bool waiting_to_join_ = false;
+  uint64_t shared_version_ = 0;
+  int frames_since_shared_ = 0;
   const ImageLimits limits_;
   ServiceMetrics* const metrics_;
   ResponseSink* const sink_;

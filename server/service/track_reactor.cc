@@ -73,18 +73,9 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
     return;
   }
   config->session_id = admission->session_id;
-  if (!admission->created) {
-    // A second camera in a session needs relocalisation against the shared map.
-    context_->registry.Leave(config->session_id, config->camera_id);
-    context_->metrics.streams_refused++;
-    EndStream(ToGrpcStatus(UnimplementedField(
-                  "open.session_id", absl::StrCat("joining session '", config->session_id,
-                                                  "' with a second camera is not served by this server yet"))),
-              true);
-    return;
-  }
   absl::StatusOr<std::unique_ptr<SessionWorker>> worker =
-      SessionWorker::Create(*config, context_->options.image_limits, &context_->metrics, this);
+      SessionWorker::Create(*config, context_->options.image_limits, &context_->metrics, this, admission->shared_map,
+                            /*joins=*/!admission->created);
   if (!worker.ok()) {
     context_->registry.Leave(config->session_id, config->camera_id);
     context_->metrics.streams_refused++;
@@ -97,7 +88,7 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
   context_->metrics.streams_opened++;
   worker_drained_ = false;
   worker_ = std::move(*worker);
-  v1::TrackResponse started = SessionStartedResponse(config_);
+  v1::TrackResponse started = SessionStartedResponse(config_, admission->created);
   EnqueueLocked(std::move(started));
   LOG(INFO) << "session " << config_.session_id << " camera " << config_.camera_id << " opened ("
             << config_.intrinsics.width << "x" << config_.intrinsics.height << ")";

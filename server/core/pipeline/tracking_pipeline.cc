@@ -100,6 +100,7 @@ void TrackingPipeline::Reset() {
   new_shot_ = false;
   archive_.Clear();
   frames_since_archive_try_ = 0;
+  joining_ = false;
   ResetMap();
 }
 
@@ -156,7 +157,10 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
   prev_pyramid_ = std::move(pyramid);
 
   if (TryArchivedMaps(gray, report.shot_boundary, &report)) {
-    // Back in a map from before a cut.
+    // Back in a map from before a cut, or joined another camera's.
+  } else if (joining_) {
+    report.state = TrackingState::kInitializing;
+    report.note = "joining the session's map: waiting for a view it knows";
   } else if (!initialized_) {
     if (after_loss_ && TryRelocalize(gray, &report)) {
       // Back in the map.
@@ -629,6 +633,8 @@ bool TrackingPipeline::TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, 
   ArchiveCurrentMap();
   keyframe_map_ = std::move(map.keyframe_map);
   points_world_ = std::move(map.points_world);
+  // Another camera's map numbers its points itself: new points here must not reuse its ids.
+  for (const auto& [id, x] : points_world_) next_point_id_ = std::max(next_point_id_, id + 1);
   keyframes_ = map.keyframes;
   scale_is_metric_ = map.scale_is_metric;
   pending_scale_ = scale_is_metric_ ? std::nullopt : standing_scale_;
@@ -636,10 +642,30 @@ bool TrackingPipeline::TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, 
   ref_from_world_ = Rigid3d();
   last_median_depth_ = 0.0;
   ResumeAt(found.relocalization, gray, report);
-  report->note = absl::StrCat("relocalised into the map before the cut (archived map ", map_id, ", keyframe ",
-                              found.relocalization.keyframe_id, "): ", found.relocalization.pixels.size(), " of ",
-                              found.relocalization.matches, " matched map points");
+  report->note = absl::StrCat(joining_ ? "joined the session's map" : "relocalised into the map before the cut",
+                              " (archived map ", map_id, ", keyframe ", found.relocalization.keyframe_id, "): ",
+                              found.relocalization.pixels.size(), " of ", found.relocalization.matches,
+                              " matched map points");
+  joining_ = false;
   return true;
+}
+
+std::shared_ptr<const ArchivedMap> TrackingPipeline::SnapshotMap() const {
+  if (keyframe_map_.empty()) return nullptr;
+  auto map = std::make_shared<ArchivedMap>();
+  for (const auto& [id, x] : points_world_) {
+    if (keyframe_map_.References(id)) map->points_world.emplace(id, x);
+  }
+  map->keyframe_map = keyframe_map_;
+  map->scale_is_metric = scale_is_metric_;
+  map->keyframes = keyframes_;
+  return map;
+}
+
+void TrackingPipeline::JoinSharedMap(const ArchivedMap& map) {
+  if (!joining_) return;  // joined already, or never asked to
+  archive_.Clear();
+  archive_.Add(map);
 }
 
 void TrackingPipeline::FillCounts(FrameReport* report) const {

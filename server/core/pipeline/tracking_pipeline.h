@@ -129,6 +129,19 @@ class TrackingPipeline {
   // World positions of the map points tracked in the last frame (the Register's hit tests).
   std::vector<Eigen::Vector3d> PointsInView() const;
 
+  // Several cameras in one session (shared_map.h). The current map as another camera can join
+  // it (its keyframes with their descriptors and the points they describe); null before the
+  // first keyframe.
+  std::shared_ptr<const ArchivedMap> SnapshotMap() const;
+  // Join `map` (another camera's snapshot; a newer one replaces the older): until a frame
+  // relocalises into it, no map of this camera's own is started (state INITIALIZING, the note
+  // says it waits); then every pose is in that map's world frame (state RELOCALIZED once).
+  void JoinSharedMap(const ArchivedMap& map);
+  // A camera that joins a session: no map of its own is started while it waits for the first
+  // snapshot (JoinSharedMap) and for a view the snapshot knows.
+  void ExpectSharedMap() { joining_ = true; }
+  bool joining() const { return joining_; }
+
  private:
   struct Track {
     cv::Point2f pixel;               // in the current frame
@@ -200,6 +213,7 @@ class TrackingPipeline {
   KeyframeMap keyframe_map_;
   MapArchive archive_;
   int frames_since_archive_try_ = 0;
+  bool joining_ = false;  // waiting to relocalise into another camera's map (JoinSharedMap)
   std::unique_ptr<LocalBundleAdjuster> bundle_adjuster_;  // null when disabled
   uint64_t next_point_id_ = 1;
   int keyframes_ = 0;
