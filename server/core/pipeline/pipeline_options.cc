@@ -21,6 +21,7 @@ absl::Status PipelineOptions::Check() const {
   if (!(max_triangulation_reprojection_px > 0.0)) {
     return InvalidField("max_triangulation_reprojection_px", "must be positive");
   }
+  if (!(keyframe_baseline_ratio >= 0.0)) return InvalidField("keyframe_baseline_ratio", "must be >= 0 (0: off)");
   if (!(keyframe_tracked_ratio > 0.0 && keyframe_tracked_ratio <= 1.0)) {
     return InvalidField("keyframe_tracked_ratio", "must lie in (0, 1]");
   }

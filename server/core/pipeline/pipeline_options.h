@@ -41,8 +41,14 @@ struct PipelineOptions {
   double min_triangulation_parallax_deg = 2.0;
   double max_triangulation_reprojection_px = 2.0;
   // A keyframe (new features) is made when fewer tracks than this fraction of max_features remain
-  // with a map point.
+  // with a map point, or when the camera has moved from the last keyframe by more than
+  // `keyframe_baseline_ratio` of the scene's median depth (parallax enough for new points, and a
+  // view relocalisation and joining cameras can recognise; 0: tracked ratio only). Measured with
+  // marrt-bench tracking: at 0.2 it never fires before the tracked ratio on the rendered
+  // sequences, KITTI or Castle (figures unchanged); at 0.1 it fires and the orbit's ATE rose from
+  // 0.03 % to 0.09 % of the path, forward's from 0.02 % to 0.04 %.
   double keyframe_tracked_ratio = 0.6;
+  double keyframe_baseline_ratio = 0.2;
   // Keyframes the map keeps (the newest), and how a lost tracker finds its way back to them.
   int max_keyframes = 40;
   RelocalizerOptions relocalizer;

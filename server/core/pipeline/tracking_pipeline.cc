@@ -424,7 +424,16 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
 
   int with_points = 0;
   for (const Track& tr : tracks_) with_points += tr.point_id != 0;
-  if (with_points < options_.keyframe_tracked_ratio * options_.features.max_features) {
+  bool moved_on = false;
+  if (options_.keyframe_baseline_ratio > 0.0 && !keyframe_map_.empty()) {
+    const Rigid3d& key = keyframe_map_.keyframes().back().cam_from_world;
+    const double baseline = (cam_from_world_.Inverse().translation - key.Inverse().translation).norm();
+    std::vector<double> depths;
+    depths.reserve(points.size());
+    for (const Eigen::Vector3d& x : points) depths.push_back((cam_from_world_ * x).z());
+    moved_on = !depths.empty() && baseline > options_.keyframe_baseline_ratio * Median(depths);
+  }
+  if (moved_on || with_points < options_.keyframe_tracked_ratio * options_.features.max_features) {
     AddKeyframe(gray, report);
     if (bundle_adjuster_) AdjustLocalBundle(report);
     AddFeatures(gray, /*posed=*/true, report, keyframe_map_.keyframes().back().id);
