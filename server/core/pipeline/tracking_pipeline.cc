@@ -433,7 +433,10 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
     for (const Eigen::Vector3d& x : points) depths.push_back((cam_from_world_ * x).z());
     moved_on = !depths.empty() && baseline > options_.keyframe_baseline_ratio * Median(depths);
   }
-  if (moved_on || with_points < options_.keyframe_tracked_ratio * options_.features.max_features) {
+  // A keyframe brings new corners: while the tracks still fill nearly all of max_features there
+  // is no room for them, and the keyframe would only cost FeEx and ORB time.
+  const bool room = tracks_.size() < 0.9 * options_.features.max_features;
+  if (moved_on || (room && with_points < options_.keyframe_tracked_ratio * options_.features.max_features)) {
     AddKeyframe(gray, report);
     if (bundle_adjuster_) AdjustLocalBundle(report);
     AddFeatures(gray, /*posed=*/true, report, keyframe_map_.keyframes().back().id);
