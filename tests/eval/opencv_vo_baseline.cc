@@ -12,15 +12,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "server/core/util/status_macros.h"
+#include "server/core/util/median.h"
 
 namespace marrt::eval {
 namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 double RayAngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   const double c = std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0);

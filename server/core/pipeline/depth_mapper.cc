@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "server/core/util/field_error.h"
+#include "server/core/util/median.h"
 #include "server/core/util/timing.h"
 
 namespace marrt {
@@ -17,9 +18,7 @@ double MedianDepth(const Rigid3d& cam_from_world, const std::vector<Eigen::Vecto
     const double z = (cam_from_world * x).z();
     if (z > 0.0) depths.push_back(z);
   }
-  if (depths.empty()) return 0.0;
-  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
-  return depths[depths.size() / 2];
+  return Median(std::move(depths));
 }
 
 absl::Status DepthMapperOptions::Check() const {
@@ -133,12 +132,12 @@ absl::Status DepthMapper::CheckAgainstMap(const KeyframeDepth& depth, const std:
     const float z = depth.depth.at<float>(v, u);
     if (z > 0.0f) differences.push_back(std::abs(z - p.z()) / p.z());
   }
-  if (static_cast<int>(differences.size()) < options_.min_check_points) return absl::OkStatus();  // nothing to judge by
-  std::nth_element(differences.begin(), differences.begin() + differences.size() / 2, differences.end());
-  const double median = differences[differences.size() / 2];
+  const size_t checked = differences.size();
+  if (static_cast<int>(checked) < options_.min_check_points) return absl::OkStatus();  // nothing to judge by
+  const double median = Median(std::move(differences));
   if (median > options_.max_map_disagreement) {
     return absl::FailedPreconditionError(absl::StrFormat(
-        "its depths disagree with %zu map points by %.1f %% (median; %.1f %% allowed)", differences.size(),
+        "its depths disagree with %zu map points by %.1f %% (median; %.1f %% allowed)", checked,
         100.0 * median, 100.0 * options_.max_map_disagreement));
   }
   return absl::OkStatus();

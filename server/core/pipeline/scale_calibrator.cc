@@ -1,4 +1,5 @@
 #include "server/core/pipeline/scale_calibrator.h"
+#include "server/core/util/median.h"
 
 #include <algorithm>
 #include <cmath>
@@ -19,12 +20,6 @@ namespace {
 
 absl::Status NotInView(absl::string_view field, absl::string_view message) {
   return FieldError(absl::StatusCode::kFailedPrecondition, field, message);
-}
-
-double Median(std::vector<double> v) {
-  const size_t k = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
 }
 
 // Median absolute deviation relative to the median.

@@ -1,4 +1,5 @@
 #include "server/core/pipeline/tracking_pipeline.h"
+#include "server/core/util/median.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,12 +15,6 @@
 
 namespace marrt {
 namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 // Angle between the viewing rays of two observations, degrees: a cheap bound on the parallax a
 // triangulation would get, used to skip hopeless candidates.

@@ -1,4 +1,5 @@
 #include "server/core/register/anchor_placer.h"
+#include "server/core/util/median.h"
 
 #include <algorithm>
 #include <cmath>
@@ -72,12 +73,6 @@ std::optional<DepthHit> HitDepth(const Eigen::Vector2d& ray_xy, const HitScene& 
   const double s = std::abs(denom) > 1e-6 ? hit.normal_cam.dot(mean) / denom : 0.0;
   hit.point_cam = (s > 0.0 && std::abs(s - z) <= 0.05 * z) ? s * ray : at_pixel;
   return hit;
-}
-
-double Median(std::vector<double> v) {
-  auto mid = v.begin() + v.size() / 2;
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
 }
 
 }  // namespace

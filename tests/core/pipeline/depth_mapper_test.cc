@@ -2,6 +2,7 @@
 // the mapper produces matches the rendered depth of that frame (after the map's unknown scale is
 // fitted), and two runs give identical depth maps (collection is frame-counted, not timed).
 #include "server/core/pipeline/depth_mapper.h"
+#include "server/core/util/median.h"
 
 #include <algorithm>
 #include <cmath>
@@ -17,12 +18,6 @@
 
 namespace marrt {
 namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 struct Frames {
   std::vector<cv::Mat> gray, true_depth;
