@@ -25,6 +25,12 @@ std::string StateName(v1::TrackingState s) {
   return name.rfind(prefix, 0) == 0 ? name.substr(prefix.size()) : name;
 }
 
+Rigid3d FromProto(const v1::Transform& transform) {
+  const auto& q = transform.rotation();
+  const auto& t = transform.translation();
+  return Rigid3d(Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()), Eigen::Vector3d(t.x(), t.y(), t.z()));
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<RunRecorder>> RunRecorder::Create(const std::string& out_dir) {
@@ -33,10 +39,8 @@ absl::StatusOr<std::unique_ptr<RunRecorder>> RunRecorder::Create(const std::stri
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) return absl::UnavailableError(absl::StrCat("--out ", out_dir, ": ", ec.message()));
-  r->poses_.open(out_dir + "/poses.tum");
   r->frames_.open(out_dir + "/frames.jsonl");
-  if (!r->poses_ || !r->frames_) return absl::UnavailableError(absl::StrCat("--out ", out_dir, ": cannot write files"));
-  r->poses_ << "# timestamp tx ty tz qx qy qz qw (world_from_cam)\n";
+  if (!r->frames_) return absl::UnavailableError(absl::StrCat("--out ", out_dir, ": cannot write files"));
   return r;
 }
 
@@ -56,13 +60,11 @@ absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
   if (response.has_pose()) {
     ++with_pose_;
     if (!first_pose_time_) first_pose_time_ = response.timestamp_s();
-    if (poses_.is_open()) {
-      const auto& q = response.world_from_cam().rotation();
-      const auto& t = response.world_from_cam().translation();
-      StampedPose pose{response.timestamp_s(),
-                       Rigid3d(Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()), Eigen::Vector3d(t.x(), t.y(), t.z()))};
-      poses_ << FormatTumLine(pose) << '\n';
-    }
+    poses_[response.frame_index()] = {response.timestamp_s(), FromProto(response.world_from_cam())};
+  }
+  for (const v1::RevisedPose& revised : response.revised_poses()) {
+    poses_[revised.frame_index()] = {revised.timestamp_s(), FromProto(revised.world_from_cam())};
+    revised_frames_[revised.frame_index()] = true;
   }
   if (response.has_depth()) ++depth_maps_;
   if (response.has_composite()) ++composites_;
@@ -128,11 +130,17 @@ std::string RunRecorder::SummaryText(double wall_s, int frames_sent) const {
 
 absl::Status RunRecorder::Finish(double wall_s, int frames_sent) {
   if (out_dir_.empty()) return absl::OkStatus();
-  poses_.close();
   frames_.close();
+  {
+    std::ofstream poses(out_dir_ + "/poses.tum");
+    poses << "# timestamp tx ty tz qx qy qz qw (world_from_cam; the newest pose of each frame)\n";
+    for (const auto& [frame_index, pose] : poses_) poses << FormatTumLine(pose) << '\n';
+    if (!poses) return absl::UnavailableError(absl::StrCat("cannot write ", out_dir_, "/poses.tum"));
+  }
   std::ofstream out(out_dir_ + "/summary.json");
   out << "{\"frames_sent\": " << frames_sent << ", \"frame_responses\": " << frame_responses_
-      << ", \"with_pose\": " << with_pose_ << ", \"wall_s\": " << wall_s
+      << ", \"with_pose\": " << with_pose_ << ", \"revised_poses\": " << revised_frames_.size()
+      << ", \"with_any_pose\": " << poses_.size() << ", \"wall_s\": " << wall_s
       << ", \"fps\": " << (wall_s > 0 ? frame_responses_ / wall_s : 0.0);
   if (first_pose_time_) out << ", \"first_pose_timestamp_s\": " << *first_pose_time_;
   out << ", \"states\": {";

@@ -1,5 +1,6 @@
 // Records a run's responses for the user: `poses.tum` (world_from_cam of every frame with a
-// pose), `frames.jsonl` (every frame response, all fields except images), `groundtruth.tum` when
+// pose: the newest one, so a revised pose sent once the map initialised replaces the live one or
+// poses a frame that had none; written at the end of the run), `frames.jsonl` (every frame response, all fields except images), `groundtruth.tum` when
 // the source has ground truth, and `summary.json`; the Register's images as they arrive:
 // `depth/NNNNNN.png` (16-bit, as sent) or `depth/NNNNNN.f32` (raw float32) and
 // `composite/NNNNNN.jpg`, NNNNNN the frame index; plus the running counts behind the progress
@@ -31,7 +32,8 @@ class RunRecorder {
   int frame_responses() const { return frame_responses_; }
   int depth_maps() const { return depth_maps_; }
   int composites() const { return composites_; }
-  int with_pose() const { return with_pose_; }
+  int with_pose() const { return with_pose_; }  // live
+  int revised() const { return static_cast<int>(revised_frames_.size()); }
   const std::map<std::string, int>& state_counts() const { return state_counts_; }
   const v1::TrackResponse& last() const { return last_; }
 
@@ -42,8 +44,9 @@ class RunRecorder {
   explicit RunRecorder(std::string out_dir) : out_dir_(std::move(out_dir)) {}
 
   std::string out_dir_;
-  std::ofstream poses_;
   std::ofstream frames_;
+  std::map<uint64_t, StampedPose> poses_;  // by frame index: the newest pose of each frame
+  std::map<uint64_t, bool> revised_frames_;
   int frame_responses_ = 0;
   int with_pose_ = 0;
   int depth_maps_ = 0;

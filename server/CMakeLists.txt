@@ -40,7 +40,7 @@ marrt_add_library(marrt_core_track
 
 marrt_add_library(marrt_core_understand
   SRCS core/understand/triangulation.cc core/understand/relative_pose_refiner.cc core/understand/robust_estimation.cc core/understand/two_view_initializer.cc
-       core/understand/pnp_estimator.cc
+       core/understand/pnp_estimator.cc core/understand/pure_rotation_estimator.cc
        core/understand/randomizer.cc core/understand/sampler.cc core/understand/valen_sampler.cc
        core/understand/hypothesis_evaluator.cc core/understand/robust_options.cc core/understand/robust_report.cc
        core/understand/preemption_schedule.cc core/understand/preemption_table.cc
@@ -52,6 +52,7 @@ marrt_add_library(marrt_core_understand
        core/understand/estimators/correspondence_check.cc core/understand/estimators/essential_estimator.cc
        core/understand/estimators/fundamental_estimator.cc core/understand/estimators/homography_estimator.cc
        core/understand/estimators/absolute_pose_estimator.cc core/understand/estimators/plane_estimator.cc
+       core/understand/estimators/rotation_estimator.cc
        core/understand/dominant_planes.cc
        core/understand/pose/essential_decomposition.cc core/understand/pose/homography_decomposition.cc
        core/understand/pose/model_selection.cc core/understand/pose/pose_estimator.cc
@@ -65,7 +66,7 @@ marrt_add_library(marrt_core_register
 
 marrt_add_library(marrt_core_pipeline
   SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc
-       core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/map_archive.cc core/pipeline/relocalizer.cc
+       core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/map_point_culler.cc core/pipeline/map_archive.cc core/pipeline/relocalizer.cc
        core/pipeline/local_bundle_adjuster.cc core/pipeline/depth_mapper.cc core/pipeline/ar_register.cc
   DEPS marrt_core_understand marrt_core_register marrt_core_preprocess_modules)
 

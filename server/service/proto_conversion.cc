@@ -391,6 +391,7 @@ v1::TrackingState ToProto(TrackingState state) {
     case TrackingState::kNewMap: return v1::TRACKING_STATE_NEW_MAP;
     case TrackingState::kRelocalized: return v1::TRACKING_STATE_RELOCALIZED;
     case TrackingState::kDropped: return v1::TRACKING_STATE_DROPPED;
+    case TrackingState::kRotationOnly: return v1::TRACKING_STATE_ROTATION_ONLY;
   }
   return v1::TRACKING_STATE_UNSPECIFIED;
 }

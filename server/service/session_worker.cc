@@ -1,5 +1,6 @@
 #include "server/service/session_worker.h"
 
+#include <algorithm>
 #include <utility>
 
 #include <opencv2/imgproc.hpp>
@@ -146,17 +147,33 @@ v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
   }
   JoinBeforeFrame();
   FrameReport report = pipeline_->Process(*gray, frame.frame.timestamp_s(), frame.frame.interlaced());
+  seen_frames_.push_back({report.sequence, frame.frame_index, frame.frame.client_sequence(), frame.frame.timestamp_s()});
+  if (seen_frames_.size() > kSeenFrames) seen_frames_.pop_front();
   ShareAfterFrame(report);
   metrics_->frames_processed++;
   v1::StageTiming* decode = response.add_timings();
   decode->set_stage("decode");
   decode->set_micros(decode_us);
   FillResponse(report, config_.send_features, &response);
+  AddRevisedPoses(report, &response);
   if (report.state != TrackingState::kDropped) {
     const RegisterReport registered = register_->Process(bgr, *gray, report, pipeline_->PointsInView());
     FillRegisterResponse(registered, config_.outputs.depth_encoding, report.scale_is_metric, &response);
   }
   return response;
+}
+
+void SessionWorker::AddRevisedPoses(const FrameReport& report, v1::TrackResponse* response) const {
+  for (const RevisedPose& revised : report.revised_poses) {
+    const auto seen = std::lower_bound(seen_frames_.begin(), seen_frames_.end(), revised.sequence,
+                                       [](const SeenFrame& f, uint64_t sequence) { return f.sequence < sequence; });
+    if (seen == seen_frames_.end() || seen->sequence != revised.sequence) continue;  // older than remembered
+    v1::RevisedPose* out = response->add_revised_poses();
+    out->set_frame_index(seen->frame_index);
+    out->set_timestamp_s(seen->timestamp_s);
+    out->set_client_sequence(seen->client_sequence);
+    *out->mutable_world_from_cam() = ToProto(revised.world_from_cam);
+  }
 }
 
 v1::TrackResponse SessionWorker::ApplyScale(const ScaleReference& reference) {

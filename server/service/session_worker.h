@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <optional>
 #include <string>
@@ -96,6 +97,9 @@ class SessionWorker {
   void ShareAfterFrame(const FrameReport& report);
   v1::TrackResponse ApplyScale(const ScaleReference& reference);
   v1::TrackResponse ApplyAnchor(const std::string& anchor_id, double u, double v);
+  // The pipeline's revised poses, named by the stream's frame index (the frames the pipeline saw
+  // recently are remembered by their FrameReport::sequence).
+  void AddRevisedPoses(const FrameReport& report, v1::TrackResponse* response) const;
 
   const SessionConfig config_;
   std::unique_ptr<TrackingPipeline> pipeline_;
@@ -104,6 +108,12 @@ class SessionWorker {
   bool waiting_to_join_ = false;
   uint64_t shared_version_ = 0;
   int frames_since_shared_ = 0;
+  struct SeenFrame {
+    uint64_t sequence = 0, frame_index = 0, client_sequence = 0;
+    double timestamp_s = 0.0;
+  };
+  std::deque<SeenFrame> seen_frames_;  // the newest kSeenFrames, oldest first
+  static constexpr size_t kSeenFrames = 256;
   const ImageLimits limits_;
   ServiceMetrics* const metrics_;
   ResponseSink* const sink_;

@@ -42,7 +42,7 @@ namespace {
 constexpr char kUsage[] =
     "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation] [--frames N]\n"
     "                            [--size WxH] [--seed S] [--noise SIGMA] [--repeats K] [--per-frame]\n"
-    "                            [--json FILE]\n"
+    "                            [--ba] [--json FILE]\n"
     "\n"
     "Per-frame time of the whole pipeline core, pre-processing to pose (TrackingPipeline::Process\n"
     "with default options), on a rendered sequence with exact ground truth, and on the same grey\n"
@@ -71,6 +71,7 @@ constexpr char kUsage[] =
     "  --noise SIGMA   additive Gaussian pixel noise of the rendering, grey levels (default 0)\n"
     "  --repeats K     runs of each tracker over the frames (default 3)\n"
     "  --per-frame     also print every frame: state, time, tracked features, pose inliers, note\n"
+    "  --ba            with local bundle adjustment (off by default in the pipeline)\n"
     "  --json FILE     also write the results as JSON\n"
     "  --help          this text\n"
     "\n"
@@ -141,18 +142,22 @@ std::string FirstPose(const eval::TrackerRun& run) {
 
 std::string MainTable(const TrackerFigures& ours, const TrackerFigures& cv) {
   std::string s =
-      "| tracker | frames with pose | first pose | tracked fraction | ATE Sim(3) RMSE m | ATE % of path | "
-      "median ms | p90 ms | p99 ms | max ms | mean ms |\n"
-      "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+      "| tracker | frames with pose (live + revised) | first pose | tracked fraction | ATE Sim(3) RMSE m | "
+      "ATE % of path | orientation RMSE / max deg | median ms | p90 ms | p99 ms | max ms | mean ms |\n"
+      "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const TrackerFigures* f : {&ours, &cv}) {
-    absl::StrAppend(&s, absl::StrFormat("| %s | %d / %d | %s | %.3f | %s | %s | %s | %s | %s | %s | %s |\n", f->name,
-                                        f->frames_with_pose, f->run.frames, FirstPose(f->run),
+    const int live = static_cast<int>(f->run.live_estimate.size());
+    absl::StrAppend(&s, absl::StrFormat("| %s | %d / %d (%d + %d) | %s | %.3f | %s | %s | %s / %s | %s | %s | %s | %s | %s |\n",
+                                        f->name, f->frames_with_pose, f->run.frames, live,
+                                        f->frames_with_pose - live, FirstPose(f->run),
                                         f->accuracy.tracked_fraction, Num(f->accuracy.ate_sim3.rmse, 4),
-                                        Num(f->accuracy.ate_sim3_percent_of_path, 2), Num(f->time.median, 2),
+                                        Num(f->accuracy.ate_sim3_percent_of_path, 2),
+                                        Num(f->accuracy.ate_rotation_deg.rmse, 3), Num(f->accuracy.ate_rotation_deg.max, 3),
+                                        Num(f->time.median, 2),
                                         Num(f->time.p90, 2), Num(f->time.p99, 2), Num(f->time.max, 2),
                                         Num(f->time.mean, 2)));
   }
-  absl::StrAppend(&s, absl::StrFormat("| ratio ours / OpenCV | | | | | | %s | %s | %s | %s | %s |\n",
+  absl::StrAppend(&s, absl::StrFormat("| ratio ours / OpenCV | | | | | | | %s | %s | %s | %s | %s |\n",
                                       Num(ours.time.median / cv.time.median, 2), Num(ours.time.p90 / cv.time.p90, 2),
                                       Num(ours.time.p99 / cv.time.p99, 2), Num(ours.time.max / cv.time.max, 2),
                                       Num(ours.time.mean / cv.time.mean, 2)));
@@ -243,10 +248,11 @@ std::string TrackerJson(const TrackerFigures& f) {
                                              JsonNum(st.ms.max), i + 1 < f.stage_summary.size() ? ", " : ""));
   }
   return absl::StrFormat(
-      "{\"name\": \"%s\", \"frames\": %d, \"frames_with_pose\": %d, \"first_pose_index\": %d, "
+      "{\"name\": \"%s\", \"frames\": %d, \"frames_with_pose\": %d, \"frames_with_live_pose\": %d, "
+      "\"first_pose_index\": %d, "
       "\"repeats_agree\": %s, \"median_ms\": %s, \"p90_ms\": %s, \"p99_ms\": %s, \"max_ms\": %s, \"mean_ms\": %s, "
       "\"stages\": [%s], \"accuracy\": %s}",
-      f.name, f.run.frames, f.frames_with_pose, f.run.first_pose_index, f.repeats_agree ? "true" : "false",
+      f.name, f.run.frames, f.frames_with_pose, static_cast<int>(f.run.live_estimate.size()), f.run.first_pose_index, f.repeats_agree ? "true" : "false",
       JsonNum(f.time.median), JsonNum(f.time.p90), JsonNum(f.time.p99), JsonNum(f.time.max), JsonNum(f.time.mean),
       stages, eval::ToJson(f.accuracy));
 }
@@ -254,7 +260,7 @@ std::string TrackerJson(const TrackerFigures& f) {
 int RunTrackingBench(int argc, char** argv) {
   synth::SynthOptions so;
   int repeats = 3;
-  bool per_frame = false;
+  bool per_frame = false, bundle_adjustment = false;
   std::string json_path;
   for (int i = 1; i < argc; ++i) {
     std::string flag = argv[i], value;
@@ -270,6 +276,10 @@ int RunTrackingBench(int argc, char** argv) {
     }
     if (flag == "--per-frame" && !inline_value) {
       per_frame = true;
+      continue;
+    }
+    if (flag == "--ba" && !inline_value) {
+      bundle_adjustment = true;
       continue;
     }
     if (!inline_value) {
@@ -330,6 +340,7 @@ int RunTrackingBench(int argc, char** argv) {
   const CameraIntrinsics& camera = (*seq)->intrinsics();
   PipelineOptions pipeline_options;
   pipeline_options.seed = so.seed;
+  pipeline_options.bundle_adjustment.enabled = bundle_adjustment;
   const eval::OpenCvVoOptions baseline_options = eval::BaselineOptionsLike(pipeline_options);
   const eval::FrameFunction frame_fn = [&](int i) -> absl::StatusOr<cv::Mat> { return frames[i]; };
   const std::function<double(int)> stamp_fn = [&](int i) { return stamps[i]; };

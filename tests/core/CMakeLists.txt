@@ -20,6 +20,12 @@ marrt_add_test(understand_test
   DEPS marrt_core_understand
   LABELS unit TIMEOUT 60)
 
+# The pure-rotation estimator and its robust facade (the tracker's ROTATION_ONLY poses).
+marrt_add_test(rotation_estimator_test
+  SRCS understand/rotation_estimator_test.cc
+  DEPS marrt_core_understand
+  LABELS unit TIMEOUT 30)
+
 marrt_add_test(latest_mailbox_test
   SRCS util/latest_mailbox_test.cc
   DEPS marrt_core_util
@@ -40,6 +46,11 @@ marrt_add_test(feature_tracking_test
 # The map's keyframes: retention, released points, covisibility.
 marrt_add_test(keyframe_map_test
   SRCS pipeline/keyframe_map_test.cc
+  DEPS marrt_core_pipeline
+  LABELS unit TIMEOUT 30)
+
+marrt_add_test(map_point_culler_test
+  SRCS pipeline/map_point_culler_test.cc
   DEPS marrt_core_pipeline
   LABELS unit TIMEOUT 30)
 
@@ -159,7 +170,7 @@ marrt_add_test(frame_preprocessor_test
 
 marrt_add_test(distorted_tracking_test
   SRCS pipeline/distorted_tracking_test.cc
-  DEPS marrt_core_pipeline marrt_synth marrt_eval
+  DEPS marrt_core_pipeline marrt_synth marrt_eval_tracking marrt_eval
   LABELS unit TIMEOUT 300)
 
 # DeEst against the rendered scene's exact depth (renders with EGL).

@@ -105,7 +105,8 @@ TEST_F(EndToEnd, OrbitOverGrpcMatchesGroundTruthAndServerStopsCleanly) {
   ASSERT_TRUE(report.ok()) << report.status();
   std::cout << "orbit over gRPC: " << eval::ToJson(*report) << "\n";
   EXPECT_EQ(report->gt_frames, 120);
-  EXPECT_GE(report->tracked_fraction, 0.90);
+  // Every frame: the first ones ROTATION_ONLY or revised once the map initialised.
+  EXPECT_GE(report->tracked_fraction, 0.98);
   EXPECT_LE(report->ate_sim3_percent_of_path, 2.0);
 
   std::ifstream frames(out + "/frames.jsonl");

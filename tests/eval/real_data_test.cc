@@ -107,14 +107,17 @@ void PrintTable(const std::string& set, const std::vector<const Outcome*>& outco
 // the frame it happens (NaN without ground truth).
 std::vector<double> RelativeRotationErrorsDeg(const Outcome& o, const Trajectory& ground_truth) {
   std::vector<double> err(o.run.frames, std::nan(""));
-  if (ground_truth.empty() || o.run.first_pose_index < 0) return err;
-  const Rigid3d& gt_first = ground_truth[o.run.first_pose_index].world_from_cam;
-  const Rigid3d& est_first = o.run.estimate.front().world_from_cam;
-  size_t k = 0;
+  int first = -1;
+  for (int i = 0; i < o.run.frames && first < 0; ++i) {
+    if (o.run.poses[i]) first = i;
+  }
+  if (ground_truth.empty() || first < 0) return err;
+  const Rigid3d& gt_first = ground_truth[first].world_from_cam;
+  const Rigid3d& est_first = *o.run.poses[first];
   for (int i = 0; i < o.run.frames; ++i) {
-    if (!o.run.has_pose[i]) continue;
+    if (!o.run.poses[i]) continue;
     const Eigen::Quaterniond gt = gt_first.rotation.conjugate() * ground_truth[i].world_from_cam.rotation;
-    const Eigen::Quaterniond est = est_first.rotation.conjugate() * o.run.estimate[k++].world_from_cam.rotation;
+    const Eigen::Quaterniond est = est_first.rotation.conjugate() * o.run.poses[i]->rotation;
     err[i] = RotationAngleDeg(gt, est);
   }
   return err;
@@ -170,9 +173,9 @@ class RealData : public ::testing::Test {
 // ---------------------------------------------------------------------------------------------
 
 // KITTI: a car at ~1.2 m a frame on a straight road, 1226x370. Measured (docs/tracking.md):
-// ours 50 of 51 frames from frame 1, ATE 0.09 % of the 60 m path, rotation within 1.4 deg of the
-// truth relative to the first posed frame; the baseline loses track at frame 29 and re-initialises
-// (2.9 %).
+// ours 51 of 51 frames (frame 0 posed ROTATION_ONLY live, revised in the map at frame 1), ATE
+// 0.10 % of the 60 m path, rotation within 1.5 deg of the truth relative to the first posed
+// frame; the baseline loses track at frame 29 and re-initialises (2.9 %).
 TEST_F(RealData, KittiIsTrackedAccurately) {
   const std::string dir = kData + "/kitti_seq1";
   if (!fs::exists(dir)) GTEST_SKIP() << "KITTI sample absent at " << dir << " (see ../shared/data/README.md)";
@@ -187,15 +190,16 @@ TEST_F(RealData, KittiIsTrackedAccurately) {
 
   ASSERT_GE(ours.run.first_pose_index, 0) << "never initialised";
   EXPECT_LE(ours.run.first_pose_index, 3);
-  EXPECT_GE(ours.accuracy.tracked_fraction, 0.9) << ToJson(ours.accuracy);
+  EXPECT_GE(ours.accuracy.tracked_fraction, 0.98) << ToJson(ours.accuracy);
   EXPECT_LE(ours.accuracy.ate_sim3_percent_of_path, 0.5) << ToJson(ours.accuracy);
   EXPECT_LE(MaxFinite(RelativeRotationErrorsDeg(ours, seq->ground_truth)), 4.0);
 }
 
 // ViSP Castle-simu: rendered, weakly textured (two boxes and a ramp on a flat grey ground: ~70
-// corners), ~1.2 cm and 1.3 deg a frame, 640x480. Measured: ours waits until frame 10 (the
-// initialiser refuses frames 5-9: median parallax < 1 deg, then too few homography inliers),
-// then tracks every frame, ATE 0.76 % of the 0.49 m path, rotation within 2.9 deg; the baseline
+// corners), ~1.2 cm and 1.3 deg a frame, 640x480. Measured: ours poses frames 0-2 ROTATION_ONLY,
+// has no pose live for frames 3-8 (the initialiser refuses them: parallax < 1 deg, then an
+// ambiguous homography), initialises at frame 9 and revises frames 0-8 in the map: 40 of 40
+// frames, ATE 0.33 % of the 0.49 m path, rotation within 0.8 deg; the baseline
 // initialises at frame 5 from a wrong relative pose (translation direction 28 deg off) and
 // flips by ~160 deg at frame 11 (ATE 34 %).
 TEST_F(RealData, VispCastleIsTrackedOnceInitialised) {
@@ -214,13 +218,14 @@ TEST_F(RealData, VispCastleIsTrackedOnceInitialised) {
   EXPECT_LE(ours.run.first_pose_index, 14);
   // Once initialised, no frame is lost.
   EXPECT_EQ(static_cast<int>(ours.run.estimate.size()), ours.run.frames - ours.run.first_pose_index);
-  EXPECT_GE(ours.accuracy.tracked_fraction, 0.65) << ToJson(ours.accuracy);
-  EXPECT_LE(ours.accuracy.ate_sim3_percent_of_path, 2.0) << ToJson(ours.accuracy);
-  EXPECT_LE(MaxFinite(RelativeRotationErrorsDeg(ours, seq->ground_truth)), 6.0);
+  EXPECT_GE(ours.accuracy.tracked_fraction, 0.95) << ToJson(ours.accuracy);
+  EXPECT_LE(ours.accuracy.ate_sim3_percent_of_path, 1.0) << ToJson(ours.accuracy);
+  EXPECT_LE(MaxFinite(RelativeRotationErrorsDeg(ours, seq->ground_truth)), 3.0);
 }
 
-// vtest.avi: the camera does not move; people walk through the view. Any pose would claim a
-// baseline that does not exist, so the bound on drift is: no pose at all.
+// vtest.avi: the camera does not move; people walk through the view. A map would claim a
+// baseline that does not exist: no frame may leave ROTATION_ONLY, and the orientations reported
+// (the camera's own, with the position held) may not drift.
 // How far reported poses spread from the first one, in the map's own unit and in degrees.
 struct Spread {
   double max_translation = 0.0, max_rotation_deg = 0.0;
@@ -266,25 +271,35 @@ std::vector<Outcome> RunVideo(const std::string& path, const PipelineOptions& op
 }
 
 // Measured: neither tracker initialises (the median feature displacement from the reference
-// frame stays below DiEst's gate: the people are a minority of the features).
+// frame stays below DiEst's gate: the people are a minority of the features); ours reports all
+// 795 frames ROTATION_ONLY, spread 0 units and 0.01 deg from the first.
 TEST_F(RealData, StaticCameraNeverInitialisesFromWalkingPeople) {
   const std::string path = kData + "/video/vtest.avi";
   if (!fs::exists(path)) GTEST_SKIP() << "vtest.avi absent at " << path << " (see ../shared/data/README.md)";
   const std::vector<Outcome> o = RunVideo(path, PipelineOptions(), "", /*with_baseline=*/true);
   ASSERT_EQ(o.size(), 2u);
   EXPECT_EQ(o[0].run.frames, 795);
-  EXPECT_EQ(o[0].run.estimate.size(), 0u) << "a pose from a static camera";
+  for (int i = 0; i < o[0].run.frames; ++i) {
+    ASSERT_TRUE(o[0].run.states[i] == "ROTATION_ONLY" || o[0].run.states[i] == "INITIALIZING")
+        << "frame " << i << ": " << o[0].run.states[i] << " from a static camera (" << o[0].run.notes[i] << ")";
+  }
+  EXPECT_GE(o[0].run.estimate.size(), 780u) << "the orientation of a camera that does not move is known";
+  const Spread spread = PoseSpread(o[0].run.estimate);
+  EXPECT_EQ(spread.max_translation, 0.0);
+  EXPECT_LE(spread.max_rotation_deg, 0.2);
+  EXPECT_EQ(o[1].run.estimate.size(), 0u) << "the OpenCV baseline initialised from a static camera";
 }
 
-// With the parallax gate off (0 px) every frame goes to the two-view geometry. Measured: the
-// initialiser still refuses every frame (median parallax of the triangulated points < 1 deg:
-// the static background dominates). Ours only, to stay well under a minute on a loaded machine
-// (an attempt on every frame costs ~13 ms).
+// With both parallax gates off (DiEst at 0 px, no rotation-only model) every frame goes to the
+// two-view geometry. Measured: the initialiser still refuses every frame (median parallax of the
+// triangulated points < 1 deg: the static background dominates). Ours only, to stay well under a
+// minute on a loaded machine (an attempt on every frame costs ~13 ms).
 TEST_F(RealData, StaticCameraWithoutTheParallaxGateStillNeverInitialises) {
   const std::string path = kData + "/video/vtest.avi";
   if (!fs::exists(path)) GTEST_SKIP() << "vtest.avi absent at " << path << " (see ../shared/data/README.md)";
   PipelineOptions no_gate;
   no_gate.min_init_parallax_px = 0.0;
+  no_gate.rotation_only_poses = false;
   const std::vector<Outcome> o = RunVideo(path, no_gate, ", no parallax gate", /*with_baseline=*/false);
   ASSERT_EQ(o.size(), 1u);
   EXPECT_EQ(o[0].run.frames, 795);

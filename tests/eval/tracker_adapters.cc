@@ -14,6 +14,9 @@ TrackFunction TrackWith(TrackingPipeline* pipeline) {
     out.tracked = report.tracked;
     out.inliers = report.inliers;
     out.map_points = report.map_points;
+    for (const RevisedPose& r : report.revised_poses) {
+      out.revised.push_back({static_cast<int>(report.sequence - r.sequence), r.world_from_cam});
+    }
     return out;
   };
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 
@@ -12,6 +13,9 @@ namespace marrt::eval {
 absl::StatusOr<TrackerRun> RunTracker(const TrackFunction& track, const FrameFunction& frame,
                                       const std::function<double(int)>& timestamp, int max_frames) {
   TrackerRun run;
+  std::vector<std::optional<Rigid3d>> newest;  // per frame
+  std::vector<double> times;
+  std::vector<bool> revised;
   for (int i = 0; i < max_frames; ++i) {
     absl::StatusOr<cv::Mat> gray = frame(i);
     if (!gray.ok()) {
@@ -30,14 +34,29 @@ absl::StatusOr<TrackerRun> RunTracker(const TrackFunction& track, const FrameFun
     run.stage_timings.push_back(std::move(out.timings));
     run.states.push_back(std::move(out.state));
     run.notes.push_back(std::move(out.note));
+    times.push_back(t);
+    newest.emplace_back();
+    revised.push_back(false);
     if (out.has_pose) {
-      run.estimate.push_back({t, out.world_from_cam});
+      newest.back() = out.world_from_cam;
+      run.live_estimate.push_back({t, out.world_from_cam});
       if (run.first_pose_index < 0) {
         run.first_pose_index = i;
         run.first_pose_time_s = t;
       }
     }
+    for (const TrackedFrame::Revision& r : out.revised) {
+      const int k = i - r.frames_back;
+      if (r.frames_back <= 0 || k < 0) continue;
+      newest[k] = r.world_from_cam;
+      revised[k] = true;
+    }
   }
+  for (size_t k = 0; k < newest.size(); ++k) {
+    if (newest[k]) run.estimate.push_back({times[k], *newest[k]});
+    run.revised_frames += revised[k];
+  }
+  run.poses = std::move(newest);
   return run;
 }
 

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,12 @@ struct TrackedFrame {
   int tracked = 0;     // features carried over from the previous frame
   int inliers = 0;     // of the pose (initialisation or PnP)
   int map_points = 0;  // after this frame
+  // Earlier frames posed anew on this frame: how many frames before this one, and the pose.
+  struct Revision {
+    int frames_back = 0;
+    Rigid3d world_from_cam;
+  };
+  std::vector<Revision> revised;
 };
 
 using TrackFunction = std::function<TrackedFrame(const cv::Mat& gray, double timestamp_s)>;
@@ -37,7 +44,13 @@ using FrameFunction = std::function<absl::StatusOr<cv::Mat>(int index)>;
 
 struct TrackerRun {
   int frames = 0;
-  Trajectory estimate;  // world_from_cam of every frame with a pose, at its timestamp
+  // world_from_cam of every frame with a pose, at its timestamp: the newest pose of each frame
+  // (a revision replaces the live pose, or poses a frame that had none live) ...
+  Trajectory estimate;
+  // ... and only the poses reported live, on the frame itself.
+  Trajectory live_estimate;
+  int revised_frames = 0;  // frames whose pose a later frame revised
+  std::vector<std::optional<Rigid3d>> poses;  // per frame: its newest pose, as in `estimate`
   std::vector<double> frame_ms;             // wall time of each tracker call
   std::vector<StageTimings> stage_timings;  // per frame
   std::vector<bool> has_pose;               // per frame

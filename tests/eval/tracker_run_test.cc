@@ -81,6 +81,42 @@ TEST(RunTracker, RecordsPosesFromTheFirstPoseOnAndStopsAtOutOfRange) {
   EXPECT_EQ(run->stage_timings[4].entries().at(0).micros, 5);
 }
 
+// A tracker that poses frames 0 and 1 only once frame 3 initialises its map, and revises frame 2's
+// live pose: the trajectory holds the newest pose of each frame, the live one only what was sent.
+TEST(RunTracker, RevisedPosesReplaceOrAddToTheLiveOnes) {
+  const TrackFunction track = [](const cv::Mat& gray, double) {
+    const int i = gray.at<unsigned char>(0, 0);
+    TrackedFrame f;
+    f.has_pose = i >= 2;
+    f.world_from_cam.translation.x() = i;
+    if (i == 3) {
+      for (int back = 1; back <= 3; ++back) {
+        Rigid3d revised;
+        revised.translation.x() = 10 + i - back;
+        f.revised.push_back({back, revised});
+      }
+    }
+    return f;
+  };
+  const FrameFunction frame = [](int i) -> absl::StatusOr<cv::Mat> {
+    if (i >= 5) return absl::OutOfRangeError("end");
+    return cv::Mat(4, 4, CV_8UC1, cv::Scalar(i));
+  };
+  auto run = RunTracker(track, frame, [](int i) { return 0.1 * i; }, 100);
+  ASSERT_TRUE(run.ok()) << run.status();
+  ASSERT_EQ(run->live_estimate.size(), 3u);
+  ASSERT_EQ(run->estimate.size(), 5u);
+  EXPECT_EQ(run->revised_frames, 3);
+  const double expected_x[] = {10, 11, 12, 3, 4};
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_DOUBLE_EQ(run->estimate[i].timestamp_s, 0.1 * i);
+    EXPECT_DOUBLE_EQ(run->estimate[i].world_from_cam.translation.x(), expected_x[i]) << i;
+    ASSERT_TRUE(run->poses[i].has_value());
+  }
+  EXPECT_DOUBLE_EQ(run->live_estimate[0].world_from_cam.translation.x(), 2.0);
+  EXPECT_EQ(run->first_pose_index, 2) << "the first live pose";
+}
+
 TEST(RunTracker, PassesOnAFrameError) {
   const TrackFunction track = [](const cv::Mat&, double) { return TrackedFrame(); };
   const FrameFunction frame = [](int i) -> absl::StatusOr<cv::Mat> {

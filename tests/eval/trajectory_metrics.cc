@@ -6,6 +6,9 @@
 #include <numeric>
 #include <vector>
 
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "tests/eval/alignment.h"
@@ -162,6 +165,25 @@ absl::StatusOr<TrajectoryReport> EvaluateTrajectory(const Trajectory& gt_in, con
     }
   }
 
+  if (!matches->empty()) {
+    // gt_from_est rotation: the projection onto SO(3) of the sum of R_gt · R_estᵀ.
+    Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+    for (const TimeMatch& m : *matches) {
+      sum += gt[m.gt_index].world_from_cam.rotation.toRotationMatrix() *
+             est[m.est_index].world_from_cam.rotation.toRotationMatrix().transpose();
+    }
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+    d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0 ? -1.0 : 1.0;
+    const Eigen::Quaterniond gt_from_est(Eigen::Matrix3d(svd.matrixU() * d * svd.matrixV().transpose()));
+    std::vector<double> errors;
+    for (const TimeMatch& m : *matches) {
+      errors.push_back(RotationAngleDeg(gt[m.gt_index].world_from_cam.rotation,
+                                        gt_from_est * est[m.est_index].world_from_cam.rotation));
+    }
+    report.ate_rotation_deg = Stats(std::move(errors));
+  }
+
   // RPE between ground-truth frames i and i + delta when both are matched, so that a stretch
   // without tracking never turns into one long relative step.
   std::vector<long> est_of_gt(gt.size(), -1);
@@ -221,6 +243,8 @@ std::string ToJson(const TrajectoryReport& r) {
   number("sim3_scale", r.sim3_scale);
   number("path_length", r.path_length);
   number("ate_sim3_percent_of_path", r.ate_sim3_percent_of_path);
+  number("ate_rotation_rmse_deg", r.ate_rotation_deg.rmse);
+  number("ate_rotation_max_deg", r.ate_rotation_deg.max);
   integer("rpe_delta", r.rpe_delta);
   integer("rpe_pairs", r.rpe_pairs);
   number("rpe_translation_rmse", r.rpe_translation_rmse);

@@ -44,6 +44,11 @@ struct TrajectoryReport {
   double path_length = 0.0;                                      // of the whole ground truth
   double ate_sim3_percent_of_path = std::numeric_limits<double>::quiet_NaN();
 
+  // Orientation error after the one rotation that best aligns the estimated orientations to the
+  // ground truth's (chordal L2 mean), degrees: what measures a camera that only turns, whose
+  // centres do not move and leave the ATE above undefined.
+  ErrorStats ate_rotation_deg;
+
   int rpe_delta = 1;
   int rpe_pairs = 0;
   double rpe_translation_rmse = std::numeric_limits<double>::quiet_NaN();  // est scaled by sim3_scale

@@ -166,14 +166,31 @@ TEST_F(ServiceTest, GoodFramesAreTracked) {
   EXPECT_TRUE(status.ok()) << status.error_message();
   ASSERT_EQ(responses.size(), frames.size());
   int with_pose = 0;
+  std::vector<bool> posed(responses.size(), false);
+  int revised_in = -1;  // the response that carried revised poses
   for (size_t i = 0; i < responses.size(); ++i) {
     EXPECT_EQ(responses[i].frame_index(), i);
     with_pose += responses[i].has_pose();
+    posed[i] = posed[i] || responses[i].has_pose();
     if (responses[i].has_pose()) {
       EXPECT_EQ(responses[i].view_matrix_size(), 16);
       EXPECT_GT(responses[i].timings_size(), 2);
     }
+    for (const v1::RevisedPose& revised : responses[i].revised_poses()) {
+      ASSERT_LT(revised.frame_index(), i) << "a revision names a frame not yet answered";
+      EXPECT_EQ(revised.timestamp_s(), responses[revised.frame_index()].timestamp_s());
+      posed[revised.frame_index()] = true;
+      revised_in = static_cast<int>(i);
+    }
   }
+  // The first frame is the world origin, its orientation known before any map.
+  EXPECT_EQ(responses[0].state(), v1::TRACKING_STATE_ROTATION_ONLY);
+  EXPECT_TRUE(responses[0].has_pose());
+  EXPECT_EQ(responses[0].world_from_cam().translation().x(), 0.0);
+  // The frames before the map are revised in it, in the response of the frame that initialised.
+  ASSERT_GT(revised_in, 0) << "no revised poses";
+  EXPECT_EQ(responses[revised_in].state(), v1::TRACKING_STATE_TRACKING);
+  EXPECT_EQ(std::count(posed.begin(), posed.end(), true), f.size()) << "a frame got no pose, live or revised";
   EXPECT_GE(with_pose, f.size() - 8);
   EXPECT_EQ(service_->metrics().frames_processed.load(), f.size());
 }

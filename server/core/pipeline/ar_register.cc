@@ -95,7 +95,8 @@ RegisterReport ArRegister::Process(const cv::Mat& bgr, const cv::Mat& gray, cons
     points_in_view_ = points_in_view;
     const double median = MedianDepth(cam_from_world_, points_in_view);
     if (median > 0.0) median_depth_ = median;
-    if (map_depth_) {
+    // A ROTATION_ONLY pose holds the position: no baseline a depth map could be computed over.
+    if (map_depth_ && report.state != TrackingState::kRotationOnly) {
       std::string note;
       const Stopwatch watch;
       const int64_t waited = mapper_.AddFrame(gray, cam_from_world_, points_in_view, report.keyframe, &note);

@@ -1,5 +1,6 @@
 #include "server/core/pipeline/keyframe_map.h"
 
+#include <algorithm>
 #include <unordered_set>
 
 namespace marrt {
@@ -42,6 +43,28 @@ Keyframe* KeyframeMap::Find(uint64_t id) {
     if (k.id == id) return &k;
   }
   return nullptr;
+}
+
+void KeyframeMap::Forget(const std::vector<uint64_t>& point_ids) {
+  const std::unordered_set<uint64_t> forget(point_ids.begin(), point_ids.end());
+  for (Keyframe& k : keyframes_) {
+    if (std::none_of(k.point_ids.begin(), k.point_ids.end(), [&](uint64_t id) { return forget.count(id) > 0; })) continue;
+    size_t kept = 0;
+    cv::Mat descriptors;
+    for (size_t i = 0; i < k.point_ids.size(); ++i) {
+      if (forget.count(k.point_ids[i])) continue;
+      k.point_ids[kept] = k.point_ids[i];
+      k.pixels[kept] = k.pixels[i];
+      k.xy[kept] = k.xy[i];
+      descriptors.push_back(k.descriptors.row(static_cast<int>(i)));
+      ++kept;
+    }
+    k.point_ids.resize(kept);
+    k.pixels.resize(kept);
+    k.xy.resize(kept);
+    k.descriptors = kept > 0 ? descriptors : cv::Mat(0, k.descriptors.cols, k.descriptors.type());
+  }
+  for (uint64_t id : forget) references_.erase(id);
 }
 
 void KeyframeMap::Rescale(double s) {

@@ -42,6 +42,8 @@ class KeyframeMap {
   bool References(uint64_t point_id) const { return references_.count(point_id) > 0; }
   // Keyframe ids sharing at least `min_shared` points with the keyframe `id`.
   std::vector<uint64_t> Covisible(uint64_t id, int min_shared) const;
+  // Removes the points from every keyframe that describes them (culled map points).
+  void Forget(const std::vector<uint64_t>& point_ids);
   // Multiplies the keyframes' positions by `s` (the map's unit changed).
   void Rescale(double s);
   void Clear();

@@ -17,6 +17,8 @@ absl::Status PipelineOptions::Check() const {
   if (!(min_init_track_ratio > 0.0 && min_init_track_ratio < 1.0)) {
     return InvalidField("min_init_track_ratio", "must lie in (0, 1)");
   }
+  MARRT_RETURN_IF_ERROR(rotation_only.Check());
+  if (max_backfill_frames < 0) return InvalidField("max_backfill_frames", "must be >= 0 (0: none)");
   if (!(min_triangulation_parallax_deg > 0.0)) return InvalidField("min_triangulation_parallax_deg", "must be positive");
   if (!(max_triangulation_reprojection_px > 0.0)) {
     return InvalidField("max_triangulation_reprojection_px", "must be positive");
@@ -26,6 +28,7 @@ absl::Status PipelineOptions::Check() const {
     return InvalidField("keyframe_tracked_ratio", "must lie in (0, 1]");
   }
   if (max_keyframes < 2) return InvalidField("max_keyframes", "must be at least 2");
+  MARRT_RETURN_IF_ERROR(culling.Check());
   MARRT_RETURN_IF_ERROR(relocalizer.Check());
   MARRT_RETURN_IF_ERROR(map_archive.Check());
   MARRT_RETURN_IF_ERROR(bundle_adjustment.Check());

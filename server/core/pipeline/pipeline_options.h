@@ -10,11 +10,13 @@
 #include "server/core/pipeline/frame_preprocessor.h"
 #include "server/core/pipeline/local_bundle_adjuster.h"
 #include "server/core/pipeline/map_archive.h"
+#include "server/core/pipeline/map_point_culler.h"
 #include "server/core/pipeline/relocalizer.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
 #include "server/core/understand/pnp_estimator.h"
+#include "server/core/understand/pure_rotation_estimator.h"
 #include "server/core/understand/two_view_initializer.h"
 
 namespace marrt {
@@ -37,6 +39,18 @@ struct PipelineOptions {
   double min_init_parallax_px = 8.0;
   // If the reference frame keeps fewer than this fraction of its features, a new reference is taken.
   double min_init_track_ratio = 0.5;
+  // Before a map exists, a frame whose tracks a pure rotation from the reference explains is
+  // reported ROTATION_ONLY: its orientation, its position held at the reference's (exact for a
+  // camera that only turns; content drawn with it shows no parallax error). Its parallax (the
+  // rotation-compensated displacements) also gates initialisation: the two-view initialiser is
+  // not run while it cannot pass its own parallax check. A new reference taken during rotation
+  // carries the orientation on. Off: such frames have no pose and DiEst alone gates.
+  bool rotation_only_poses = true;
+  PureRotationOptions rotation_only;
+  // When a map initialises, the frames since its reference frame (at most this many) get their
+  // poses in the new map by PnP on their stored tracks, reported once as revised poses
+  // (FrameReport::revised_poses). 0: none.
+  int max_backfill_frames = 60;
   // A new map point is triangulated once its two views see it under at least this angle.
   double min_triangulation_parallax_deg = 2.0;
   double max_triangulation_reprojection_px = 2.0;
@@ -49,6 +63,8 @@ struct PipelineOptions {
   // 0.03 % to 0.09 % of the path, forward's from 0.02 % to 0.04 %.
   double keyframe_tracked_ratio = 0.6;
   double keyframe_baseline_ratio = 0.2;
+  // Culling of the points keyframes describe, at every keyframe (map_point_culler.h).
+  MapPointCullerOptions culling;
   // Keyframes the map keeps (the newest), and how a lost tracker finds its way back to them.
   int max_keyframes = 40;
   RelocalizerOptions relocalizer;

@@ -3,12 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <optional>
 #include <unordered_set>
 
 #include "absl/strings/str_cat.h"
 #include "server/core/preprocess/disparity_estimator.h"
 #include "server/core/track/orb_describer.h"
+#include "server/core/understand/pose/pose_estimator.h"
 #include "server/core/understand/triangulation.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/status_macros.h"
@@ -36,6 +38,7 @@ const char* TrackingStateName(TrackingState state) {
     case TrackingState::kNewMap: return "NEW_MAP";
     case TrackingState::kRelocalized: return "RELOCALIZED";
     case TrackingState::kDropped: return "DROPPED";
+    case TrackingState::kRotationOnly: return "ROTATION_ONLY";
   }
   return "UNKNOWN";
 }
@@ -69,6 +72,11 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
       }()),
       pnp_([&] {
         PnpOptions o = options.pnp;
+        o.robust.seed = options.seed;
+        return o;
+      }()),
+      rotation_([&] {
+        PureRotationOptions o = options.rotation_only;
         o.robust.seed = options.seed;
         return o;
       }()),
@@ -110,8 +118,12 @@ void TrackingPipeline::ResetMap() {
   tracks_.clear();
   if (bundle_adjuster_) bundle_adjuster_->Cancel();
   points_world_.clear();
+  rejections_.clear();
   keyframe_map_.Clear();
   keyframes_ = 0;
+  window_.clear();
+  reference_posed_ = true;
+  world_posed_ = false;
   // A new map has a new unit: metric again only when its reference holds on it.
   scale_is_metric_ = false;
   pending_scale_ = standing_scale_;
@@ -120,6 +132,7 @@ void TrackingPipeline::ResetMap() {
 
 FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s*/, bool interlaced) {
   FrameReport report;
+  report.sequence = sequence_++;
   absl::StatusOr<PreprocessedFrame> pre = preprocessor_.Process(input, interlaced, &report.timings);
   if (!pre.ok()) {
     // The service validated the frame; a failure here is a bug, reported as a lost frame.
@@ -167,7 +180,8 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
   } else {
     TrackPose(gray, &report);
   }
-  if (report.has_pose) {
+  if (report.has_pose) world_posed_ = true;
+  if (report.has_pose && initialized_) {
     last_posed_gray_ = gray;
     if (pending_scale_) TryPendingScale(gray, &report);
   }
@@ -272,24 +286,116 @@ void TrackingPipeline::StartReference(const cv::Mat& gray, FrameReport* report) 
   for (Track& tr : tracks_) tr.ref_pixel = tr.pixel;
   reference_features_ = static_cast<int>(tracks_.size());
   have_reference_ = reference_features_ >= options_.initializer.min_correspondences;
+  window_.clear();
+  if (have_reference_) RecordWindowFrame(report->sequence);
   report->state = after_loss_ ? TrackingState::kLost : TrackingState::kInitializing;
   report->note = have_reference_ ? "reference frame taken; waiting for parallax"
                                  : absl::StrCat("only ", reference_features_, " features on the reference frame");
+  // The first reference of a world frame is that frame's origin: its pose is known.
+  if (!world_posed_ && !after_loss_) reference_posed_ = true;
+  if (have_reference_ && RotationOnlyAllowed()) {
+    report->state = TrackingState::kRotationOnly;
+    report->has_pose = true;
+    report->world_from_cam = ref_from_world_.Inverse();
+    cam_from_world_ = ref_from_world_;
+  }
+}
+
+bool TrackingPipeline::RotationOnlyAllowed() const {
+  return options_.rotation_only_poses && !after_loss_ && reference_posed_;
+}
+
+void TrackingPipeline::RecordWindowFrame(uint64_t sequence) {
+  if (options_.max_backfill_frames == 0) return;
+  WindowFrame frame;
+  frame.sequence = sequence;
+  frame.pixels.reserve(tracks_.size());
+  for (const Track& tr : tracks_) frame.pixels.emplace_back(tr.track_id, tr.pixel);
+  window_.push_back(std::move(frame));
+  while (static_cast<int>(window_.size()) > options_.max_backfill_frames) window_.pop_front();
+}
+
+void TrackingPipeline::ReviseWindowPoses(FrameReport* report) {
+  ScopedStageTimer t(&report->timings, "revise");
+  std::unordered_map<uint64_t, uint64_t> point_of_track;
+  for (const Track& tr : tracks_) {
+    if (tr.point_id != 0) point_of_track.emplace(tr.track_id, tr.point_id);
+  }
+  for (const WindowFrame& frame : window_) {
+    if (frame.sequence == report->sequence) continue;  // this frame's pose is the live one
+    std::vector<Eigen::Vector3d> points;
+    std::vector<cv::Point2f> pixels;
+    for (const auto& [track_id, pixel] : frame.pixels) {
+      const auto it = point_of_track.find(track_id);
+      if (it == point_of_track.end()) continue;
+      points.push_back(points_world_.at(it->second));
+      pixels.push_back(pixel);
+    }
+    std::vector<Eigen::Vector2d> xy;
+    rectifier_.ToNormalized(pixels, &xy);
+    const PnpResult pnp = pnp_.Estimate(points, xy, rectifier_.intrinsics());
+    if (pnp.success) report->revised_poses.push_back({frame.sequence, pnp.cam_from_world.Inverse()});
+  }
+  window_.clear();
 }
 
 void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
   report->state = after_loss_ ? TrackingState::kLost : TrackingState::kInitializing;
-  if (static_cast<int>(tracks_.size()) < options_.initializer.min_correspondences ||
-      tracks_.size() < options_.min_init_track_ratio * reference_features_) {
-    StartReference(gray, report);
-    report->note = "reference frame lost its features; took a new one";
-    return;
-  }
   std::vector<cv::Point2f> ref_px(tracks_.size()), cur_px(tracks_.size());
   for (size_t i = 0; i < tracks_.size(); ++i) {
     ref_px[i] = tracks_[i].ref_pixel;
     cur_px[i] = tracks_[i].pixel;
   }
+  std::vector<Eigen::Vector2d> ref_xy, cur_xy;
+  rectifier_.ToNormalized(ref_px, &ref_xy);
+  rectifier_.ToNormalized(cur_px, &cur_xy);
+
+  // ROTATION_ONLY: does a pure rotation from the reference explain the tracks?
+  std::optional<Rigid3d> rotation_pose;  // this frame's cam_from_world, position held
+  int rotation_inliers = 0;
+  double rotation_parallax_px = 0.0;  // as the initialiser judges parallax: its rank-th best point
+  std::string rotation_reason;
+  if (RotationOnlyAllowed()) {
+    ScopedStageTimer t(&report->timings, "rotation");
+    const PureRotationResult rotation = rotation_.Estimate(ref_xy, cur_xy, rectifier_.intrinsics());
+    if (rotation.success) {
+      rotation_pose = Rigid3d(rotation.cur_from_ref, Eigen::Vector3d::Zero()) * ref_from_world_;
+      rotation_inliers = static_cast<int>(rotation.inliers.size());
+      std::vector<double> parallax = rotation.parallax_px;
+      const size_t rank = std::min<size_t>(PoseEstimatorOptions().parallax_rank, parallax.size() / 2);
+      if (rank > 0) {
+        std::nth_element(parallax.begin(), parallax.begin() + (rank - 1), parallax.end(), std::greater<>());
+        rotation_parallax_px = parallax[rank - 1];
+      }
+    } else {
+      rotation_reason = rotation.reason;
+    }
+  }
+  const auto report_rotation = [&] {
+    if (!rotation_pose) return;
+    cam_from_world_ = *rotation_pose;
+    report->state = TrackingState::kRotationOnly;
+    report->has_pose = true;
+    report->world_from_cam = rotation_pose->Inverse();
+    report->inliers = rotation_inliers;
+  };
+
+  if (static_cast<int>(tracks_.size()) < options_.initializer.min_correspondences ||
+      tracks_.size() < options_.min_init_track_ratio * reference_features_) {
+    if (rotation_pose) {
+      ref_from_world_ = *rotation_pose;  // the new reference carries the orientation on
+    } else if (RotationOnlyAllowed() && world_posed_) {
+      // The orientation chain breaks: the next map gets a fresh world frame (NEW_MAP).
+      reference_posed_ = false;
+      ref_from_world_ = Rigid3d();
+      new_shot_ = true;
+    }
+    StartReference(gray, report);
+    report->note = rotation_pose ? "rotation only: the reference frame lost its features; took a new one"
+                                 : "reference frame lost its features; took a new one";
+    return;
+  }
+  RecordWindowFrame(report->sequence);
   // DiEst (thesis 4.2.8), its feature form once tracking runs: is there parallax enough?
   ParallaxDecision parallax;
   {
@@ -299,22 +405,35 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
     diest.min_parallax_px = options_.min_init_parallax_px;
     parallax = DecideParallax(displacement.ok() ? displacement->median_px : 0.0, diest);
   }
+  const std::string rotation_note =
+      rotation_pose ? absl::StrCat("rotation only (", rotation_inliers, " of ", tracks_.size(), " tracks); ")
+      : rotation_reason.empty() ? std::string()
+                                : absl::StrCat(rotation_reason, "; ");
   if (!parallax.enough) {
-    report->note = absl::StrCat("waiting for parallax: median displacement ", parallax.disparity_px, " px < ",
-                                parallax.threshold_px, " px (DiEst)");
+    report->note = absl::StrCat(rotation_note, "waiting for parallax: median displacement ", parallax.disparity_px,
+                                " px < ", parallax.threshold_px, " px (DiEst)");
+    report_rotation();
+    return;
+  }
+  // The initialiser refuses a pair whose rank-th best point has less parallax than
+  // min_parallax_deg; while the rotation-compensated displacements are far below that, it is
+  // not run (half the bound: a rotation fit absorbs some of a small translation's parallax).
+  const double needed_px = 0.5 * focal_px_ * std::tan(options_.initializer.min_parallax_deg * M_PI / 180.0);
+  if (rotation_pose && rotation_parallax_px < needed_px) {
+    report->note = absl::StrCat(rotation_note, "waiting for parallax: ", rotation_parallax_px,
+                                " px after the rotation < ", needed_px, " px");
+    report_rotation();
     return;
   }
 
   TwoViewResult two_view;
-  std::vector<Eigen::Vector2d> ref_xy, cur_xy;
   {
     ScopedStageTimer t(&report->timings, "init");
-    rectifier_.ToNormalized(ref_px, &ref_xy);
-    rectifier_.ToNormalized(cur_px, &cur_xy);
     two_view = initializer_.Initialize(ref_xy, cur_xy, rectifier_.intrinsics());
   }
   if (!two_view.success) {
-    report->note = absl::StrCat("initialisation refused: ", two_view.reason);
+    report->note = absl::StrCat(rotation_note, "initialisation refused: ", two_view.reason);
+    report_rotation();
     return;
   }
 
@@ -357,6 +476,7 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
   report->world_from_cam = cam_from_world_.Inverse();
   report->inliers = two_view.inliers;
   report->keyframe = true;
+  ReviseWindowPoses(report);
   AddKeyframe(gray, report);
   if (bundle_adjuster_) AdjustLocalBundle(report);
   AddFeatures(gray, /*posed=*/true, report, keyframe_map_.keyframes().back().id);
@@ -408,6 +528,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   size_t kept = 0;
   for (size_t i = 0; i < tracks_.size(); ++i) {
     if (drop[i]) {
+      if (keyframe_map_.References(tracks_[i].point_id)) ++rejections_[tracks_[i].point_id];
       ReleasePoint(tracks_[i].point_id);
       continue;
     }
@@ -433,6 +554,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   const bool room = tracks_.size() < 0.9 * options_.features.max_features;
   if (moved_on || (room && with_points < options_.keyframe_tracked_ratio * options_.features.max_features)) {
     AddKeyframe(gray, report);
+    CullPoints(report);
     if (bundle_adjuster_) AdjustLocalBundle(report);
     AddFeatures(gray, /*posed=*/true, report, keyframe_map_.keyframes().back().id);
     report->keyframe = true;
@@ -474,12 +596,32 @@ void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport*
     tr.birth_cam_from_world = cam_from_world_;
     tr.birth_posed = posed;
     tr.birth_keyframe = birth_keyframe;
+    tr.track_id = next_track_id_++;
     tracks_.push_back(tr);
   }
 }
 
 void TrackingPipeline::ReleasePoint(uint64_t point_id) {
-  if (!keyframe_map_.References(point_id)) points_world_.erase(point_id);
+  if (!keyframe_map_.References(point_id)) {
+    points_world_.erase(point_id);
+    rejections_.erase(point_id);
+  }
+}
+
+void TrackingPipeline::CullPoints(FrameReport* report) {
+  ScopedStageTimer t(&report->timings, "cull");
+  const CullDecision bad = FindBadPoints(keyframe_map_, points_world_, rejections_, focal_px_, options_.culling);
+  if (bad.points.empty()) return;
+  keyframe_map_.Forget(bad.points);
+  const std::unordered_set<uint64_t> culled(bad.points.begin(), bad.points.end());
+  for (Track& tr : tracks_) {
+    if (culled.count(tr.point_id)) tr.point_id = 0;  // the track may triangulate afresh
+  }
+  for (uint64_t id : bad.points) {
+    points_world_.erase(id);
+    rejections_.erase(id);
+  }
+  report->culled_points = static_cast<int>(bad.points.size());
 }
 
 void TrackingPipeline::AddKeyframe(const cv::Mat& gray, FrameReport* report) {
@@ -503,7 +645,10 @@ void TrackingPipeline::AddKeyframe(const cv::Mat& gray, FrameReport* report) {
   std::unordered_set<uint64_t> tracked;
   for (const Track& tr : tracks_) tracked.insert(tr.point_id);
   for (uint64_t released : keyframe_map_.Add(std::move(keyframe))) {
-    if (!tracked.count(released)) points_world_.erase(released);
+    if (!tracked.count(released)) {
+      points_world_.erase(released);
+      rejections_.erase(released);
+    }
   }
 }
 
@@ -593,6 +738,7 @@ void TrackingPipeline::ResumeAt(const Relocalization& found, const cv::Mat& gray
     tr.birth_cam_from_world = cam_from_world_;
     tr.birth_posed = true;
     tr.point_id = found.point_ids[i];
+    tr.track_id = next_track_id_++;
     tracks_.push_back(tr);
   }
   initialized_ = true;
@@ -618,6 +764,7 @@ void TrackingPipeline::ArchiveCurrentMap() {
   archive_.Add(std::move(map));
   keyframe_map_ = KeyframeMap(options_.max_keyframes);
   points_world_.clear();
+  rejections_.clear();
   tracks_.clear();
   keyframes_ = 0;
 }

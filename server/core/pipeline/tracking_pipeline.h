@@ -7,7 +7,8 @@
 //   → init (two-view E + triangulation, once DiEst sees parallax enough) or pnp (robust PnP + LM refinement)
 //   → triangulate (new map points from tracks with enough parallax) → feex (new corners at keyframes)
 //   → scal (SCal, while a metric reference waits: scale_calibrator.h); at keyframes, orb (the
-//   ORB descriptors of the tracked map points, kept in the keyframe map). After a loss every
+//   ORB descriptors of the tracked map points, kept in the keyframe map) and cull (map points
+//   the keyframes disagree with, or PnP kept rejecting, leave the map: map_point_culler.h). After a loss every
 //   frame first tries reloc (relocalizer.h: ORB matches against the newest keyframes + PnP;
 //   state RELOCALIZED, map kept) and, while that fails, re-initialises a map chained to the last
 //   pose (NEW_MAP). Every keyframe also collects the previous local bundle adjustment (ba: its
@@ -27,6 +28,8 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
+#include <utility>
 #include <memory>
 #include <string>
 #include <unordered_map>
@@ -46,6 +49,7 @@
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
 #include "server/core/understand/pnp_estimator.h"
+#include "server/core/understand/pure_rotation_estimator.h"
 #include "server/core/understand/two_view_initializer.h"
 #include "server/core/util/rigid3.h"
 #include "server/core/util/timing.h"
@@ -66,6 +70,10 @@ enum class TrackingState {
   kNewMap,
   // The Pre-processor dropped the frame (see FrameReport::drop).
   kDropped,
+  // No map yet, and a pure rotation from the reference frame explains the tracks: the pose is
+  // the frame's orientation with the position held at the reference's (exact while the camera
+  // only turns). No map points: anchors and depth wait for the map.
+  kRotationOnly,
 };
 
 const char* TrackingStateName(TrackingState state);
@@ -75,8 +83,18 @@ struct TrackedFeature {
   uint64_t point_id = 0;  // 0: no map point yet
 };
 
+// A better pose for an earlier frame, found later: when a map initialises, the frames since its
+// reference frame are posed in it by PnP on their stored tracks.
+struct RevisedPose {
+  uint64_t sequence = 0;  // FrameReport::sequence of that frame
+  Rigid3d world_from_cam;
+};
+
 // What the pipeline decided for one frame, and how long each stage took.
 struct FrameReport {
+  // This frame's number among the frames the pipeline was given since it was created (dropped
+  // ones count); what revised poses refer to.
+  uint64_t sequence = 0;
   TrackingState state = TrackingState::kInitializing;
   DropCause drop = DropCause::kNone;
   bool shot_boundary = false;
@@ -92,10 +110,13 @@ struct FrameReport {
   int inliers = 0;
   int map_points = 0;
   int keyframes = 0;
+  int culled_points = 0;  // map points culled on this frame (map_point_culler.h)
   // SCal rescaled the map on this frame: every length was multiplied by this (0: not rescaled).
   double map_rescaled_by = 0.0;
   StageTimings timings;
   std::vector<TrackedFeature> tracks;
+  // Earlier frames posed anew on this frame (in the current world frame), oldest first.
+  std::vector<RevisedPose> revised_poses;
 };
 
 class TrackingPipeline {
@@ -151,6 +172,12 @@ class TrackingPipeline {
     bool birth_posed = false;
     uint64_t birth_keyframe = 0;     // the keyframe it was born in (0: none), whose pose BA may move
     uint64_t point_id = 0;
+    uint64_t track_id = 0;           // unique in the pipeline's life
+  };
+  // A frame since the initialisation reference, kept for the revised poses: its tracks' pixels.
+  struct WindowFrame {
+    uint64_t sequence = 0;
+    std::vector<std::pair<uint64_t, cv::Point2f>> pixels;  // (track_id, pixel)
   };
 
   TrackingPipeline(const CameraIntrinsics& intrinsics, const PipelineOptions& options, FramePreprocessor preprocessor);
@@ -159,6 +186,13 @@ class TrackingPipeline {
   void TrackFeatures(const ImagePyramid& pyramid, FrameReport* report);
   void StartReference(const cv::Mat& gray, FrameReport* report);
   void TryInitialize(const cv::Mat& gray, FrameReport* report);
+  // ROTATION_ONLY poses are reported: before the first map of a world frame (not after a loss),
+  // while the reference frame's orientation is known.
+  bool RotationOnlyAllowed() const;
+  // Keeps this frame's tracks for the revised poses (at most max_backfill_frames frames).
+  void RecordWindowFrame(uint64_t sequence);
+  // The map just initialised: the window's frames posed in it (PnP on their stored tracks).
+  void ReviseWindowPoses(FrameReport* report);
   void TrackPose(const cv::Mat& gray, FrameReport* report);
   void TriangulateNewPoints(FrameReport* report);
   // New features; `birth_keyframe` is the keyframe this frame just became (0: none).
@@ -182,6 +216,8 @@ class TrackingPipeline {
   void AdjustLocalBundle(FrameReport* report);
   // Forgets a map point unless a keyframe still describes it (relocalisation needs it).
   void ReleasePoint(uint64_t point_id);
+  // At a keyframe: removes the points the keyframes disagree with (map_point_culler.h).
+  void CullPoints(FrameReport* report);
   // Judges the pending reference on this frame (it has a pose) and applies it when it holds.
   void TryPendingScale(const cv::Mat& gray, FrameReport* report);
   absl::StatusOr<MetricScale> JudgeScale(const ScaleReference& reference, const cv::Mat& gray) const;
@@ -197,6 +233,7 @@ class TrackingPipeline {
   FeatureMatcher matcher_;
   TwoViewInitializer initializer_;
   PnpEstimator pnp_;
+  PureRotationEstimator rotation_;
 
   bool initialized_ = false;
   bool have_reference_ = false;
@@ -210,12 +247,20 @@ class TrackingPipeline {
   FrameDerivatives frame_derivatives_;  // the current frame's (Pre-processor, stage igrac)
   std::vector<Track> tracks_;
   std::unordered_map<uint64_t, Eigen::Vector3d> points_world_;
+  std::unordered_map<uint64_t, int> rejections_;  // PnP rejections of points a keyframe describes
   KeyframeMap keyframe_map_;
   MapArchive archive_;
   int frames_since_archive_try_ = 0;
   bool joining_ = false;  // waiting to relocalise into another camera's map (JoinSharedMap)
   std::unique_ptr<LocalBundleAdjuster> bundle_adjuster_;  // null when disabled
   uint64_t next_point_id_ = 1;
+  uint64_t next_track_id_ = 1;
+  uint64_t sequence_ = 0;  // the next frame's FrameReport::sequence
+  std::deque<WindowFrame> window_;
+  // The reference frame's pose in the world frame is known (ref_from_world_), and whether any
+  // pose has been reported in the current world frame.
+  bool reference_posed_ = true;
+  bool world_posed_ = false;
   int keyframes_ = 0;
 
   // SCal state: the reference waiting for a view, the one re-armed for every new map, and the

@@ -80,6 +80,12 @@ std::vector<FrameOutcome> RunShots(const std::vector<Shot>& shots, int archive_e
         std::printf("%3zu shot %zu %-12s%s inliers %3d %s\n", out.size(), s, TrackingStateName(report.state),
                     report.shot_boundary ? " CUT" : "", report.inliers, report.note.c_str());
       }
+      // Frames posed anew once a map initialised (the pipeline counts frames from 0 as `out` does).
+      for (const RevisedPose& revised : report.revised_poses) {
+        FrameOutcome& earlier = out.at(revised.sequence);
+        earlier.has_pose = true;
+        earlier.world_from_cam = revised.world_from_cam;
+      }
       out.push_back(o);
     }
   }

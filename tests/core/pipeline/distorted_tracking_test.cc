@@ -9,6 +9,8 @@
 #include <string>
 
 #include "server/core/pipeline/tracking_pipeline.h"
+#include "tests/eval/tracker_adapters.h"
+#include "tests/eval/tracker_run.h"
 #include "tests/eval/trajectory_metrics.h"
 #include "tests/synth/lens_distortion.h"
 
@@ -29,8 +31,9 @@ const synth::DistortedSequence& Orbit() {
   return *sequence;
 }
 
-// At 320x240 the first frames wait for parallax (about 7 of the 60); every later one has a pose.
-constexpr double kMinTrackedFraction = 0.85;
+// At 320x240 the first frames wait for parallax (about 7 of the 60) and get their poses revised
+// once the map initialises; every later one has a pose.
+constexpr double kMinTrackedFraction = 0.95;
 
 struct TrackedRun {
   eval::TrajectoryReport report;
@@ -49,21 +52,28 @@ TrackedRun Track(const CameraIntrinsics& camera, bool undistort_frames) {
   if (!pipeline.ok()) return run;
   EXPECT_EQ((*pipeline)->intrinsics().HasDistortion(), camera.HasDistortion() && !undistort_frames)
       << "the tracker must see the camera of the frames it is given";
-  Trajectory estimate;
-  for (size_t i = 0; i < seq.gray.size(); ++i) {
-    const FrameReport report = (*pipeline)->Process(seq.gray[i], seq.timestamps_s[i]);
-    for (const StageTiming& t : report.timings.entries()) {
+  auto tracked = eval::RunTracker(
+      eval::TrackWith(pipeline->get()),
+      [&](int i) -> absl::StatusOr<cv::Mat> {
+        if (i >= static_cast<int>(seq.gray.size())) return absl::OutOfRangeError("end");
+        return seq.gray[i];
+      },
+      [&](int i) { return seq.timestamps_s[i]; }, static_cast<int>(seq.gray.size()));
+  EXPECT_TRUE(tracked.ok()) << tracked.status();
+  if (!tracked.ok()) return run;
+  bool mapped = false;
+  for (int i = 0; i < tracked->frames; ++i) {
+    for (const StageTiming& t : tracked->stage_timings[i].entries()) {
       if (t.stage == "rar") {
         run.rar_micros += t.micros;
         ++run.rar_frames;
       }
     }
-    if (report.has_pose) {
-      estimate.push_back({seq.timestamps_s[i], report.world_from_cam});
-    } else if (!estimate.empty()) {
-      ++run.lost_after_init;
-    }
+    if (tracked->has_pose[i] && tracked->states[i] != "ROTATION_ONLY") mapped = true;
+    if (mapped && !tracked->has_pose[i]) ++run.lost_after_init;
   }
+  // The newest pose of each frame: those before the map are revised in it.
+  const Trajectory& estimate = tracked->estimate;
   auto report = eval::EvaluateTrajectory(seq.ground_truth, estimate);
   EXPECT_TRUE(report.ok()) << report.status();
   if (report.ok()) run.report = *report;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <functional>
+#include <optional>
 
 #include <gtest/gtest.h>
 
@@ -18,16 +19,24 @@ namespace marrt {
 namespace {
 
 struct RunResult {
-  Trajectory estimate;
+  Trajectory estimate;       // the newest pose of each frame: live, or revised once the map exists
+  Trajectory live_estimate;  // the poses reported on the frames themselves
   Trajectory ground_truth;
   int first_pose_index = -1;
+  int map_from = -1;  // the first frame with a map pose (not ROTATION_ONLY)
+  std::vector<std::string> states;
+  int culled_points = 0;
 };
 
-RunResult RunScenario(const std::string& scenario, int frames, uint64_t seed) {
+RunResult RunScenario(const std::string& scenario, int frames, uint64_t seed, double noise_sigma = 0.0,
+                      int width = 640, int height = 480) {
   synth::SynthOptions so;
   so.scenario = scenario;
   so.frames = frames;
   so.seed = seed;
+  so.noise_sigma = noise_sigma;
+  so.width = width;
+  so.height = height;
   auto seq = synth::SyntheticSequence::Create(so);
   EXPECT_TRUE(seq.ok()) << seq.status();
   RunResult result;
@@ -35,6 +44,7 @@ RunResult RunScenario(const std::string& scenario, int frames, uint64_t seed) {
   auto pipeline = TrackingPipeline::Create((*seq)->intrinsics(), PipelineOptions());
   EXPECT_TRUE(pipeline.ok()) << pipeline.status();
   result.ground_truth = (*seq)->GroundTruth();
+  std::vector<std::optional<Rigid3d>> newest(frames);
   for (int i = 0; i < (*seq)->num_frames(); ++i) {
     auto frame = (*seq)->Render(i);
     EXPECT_TRUE(frame.ok()) << frame.status();
@@ -42,31 +52,76 @@ RunResult RunScenario(const std::string& scenario, int frames, uint64_t seed) {
     cv::Mat gray;
     cv::cvtColor(frame->image, gray, cv::COLOR_BGR2GRAY);
     const FrameReport report = (*pipeline)->Process(gray, frame->timestamp_s);
+    EXPECT_EQ(report.sequence, static_cast<uint64_t>(i));
+    result.states.push_back(TrackingStateName(report.state));
+    result.culled_points += report.culled_points;
     if (report.has_pose) {
       if (result.first_pose_index < 0) result.first_pose_index = i;
-      result.estimate.push_back({frame->timestamp_s, report.world_from_cam});
-    } else if (result.first_pose_index >= 0) {
+      if (result.map_from < 0 && report.state != TrackingState::kRotationOnly) result.map_from = i;
+      result.live_estimate.push_back({frame->timestamp_s, report.world_from_cam});
+      newest[i] = report.world_from_cam;
+    } else if (result.map_from >= 0) {
       ADD_FAILURE() << "frame " << i << " lost after initialisation: " << TrackingStateName(report.state) << " "
                     << report.note;
     }
+    for (const RevisedPose& revised : report.revised_poses) {
+      EXPECT_LT(revised.sequence, report.sequence);
+      if (revised.sequence < report.sequence) newest[revised.sequence] = revised.world_from_cam;
+    }
+  }
+  for (size_t i = 0; i < newest.size() && i < result.ground_truth.size(); ++i) {
+    if (newest[i]) result.estimate.push_back({result.ground_truth[i].timestamp_s, *newest[i]});
   }
   return result;
 }
 
 TEST(TrackingPipeline, OrbitIsTrackedAccurately) {
   const RunResult r = RunScenario("orbit", 90, 1);
-  ASSERT_GE(r.first_pose_index, 0) << "never initialised";
-  EXPECT_LE(r.first_pose_index, 8);
+  ASSERT_GE(r.map_from, 0) << "never initialised";
+  EXPECT_LE(r.map_from, 8);
   auto report = eval::EvaluateTrajectory(r.ground_truth, r.estimate);
   ASSERT_TRUE(report.ok()) << report.status();
   EXPECT_GE(report->tracked_fraction, 0.9);
   EXPECT_LE(report->ate_sim3_percent_of_path, 2.0) << eval::ToJson(*report);
 }
 
-TEST(TrackingPipeline, PureRotationNeverInitialises) {
+// A camera that only turns never gets a map, but every frame gets its orientation
+// (ROTATION_ONLY) with the position held at the first frame's, the world origin.
+TEST(TrackingPipeline, PureRotationIsTrackedAsRotationOnly) {
   const RunResult r = RunScenario("rotation", 30, 1);
-  EXPECT_EQ(r.first_pose_index, -1) << "a pose was reported from a rotation-only sequence";
+  EXPECT_EQ(r.map_from, -1) << "a map from a rotation-only sequence";
+  EXPECT_EQ(r.first_pose_index, 0);
+  for (size_t i = 0; i < r.states.size(); ++i) EXPECT_EQ(r.states[i], "ROTATION_ONLY") << "frame " << i;
+  ASSERT_EQ(r.live_estimate.size(), 30u);
+  for (const StampedPose& p : r.live_estimate) EXPECT_EQ(p.world_from_cam.translation.norm(), 0.0);
+  auto report = eval::EvaluateTrajectory(r.ground_truth, r.estimate);
+  ASSERT_TRUE(report.ok()) << report.status();
+  // Measured: 0.007 deg RMS over 120 frames at 640x480 (marrt-bench tracking --scenario rotation).
+  EXPECT_LE(report->ate_rotation_deg.max, 0.1) << eval::ToJson(*report);
 }
+
+// The accuracy bar on every rendered path, with sensor noise: at least 98 % of the
+// frames get a pose (live, or revised once the map initialised) and the ATE after Sim(3) is at
+// most 0.5 % of the path (rotation: no path; its orientation error instead).
+class ScenarioAccuracy : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ScenarioAccuracy, NinetyEightPercentTrackedWithinHalfAPercentOfThePath) {
+  const std::string scenario = GetParam();
+  const RunResult r = RunScenario(scenario, 120, 1, /*noise_sigma=*/4.0, 320, 240);
+  auto report = eval::EvaluateTrajectory(r.ground_truth, r.estimate);
+  ASSERT_TRUE(report.ok()) << report.status();
+  std::printf("%s: %d of 120 posed (%zu live), ATE %.3f %% of the path, orientation %.3f deg RMS, %d points culled\n",
+              scenario.c_str(), report->matched, r.live_estimate.size(), report->ate_sim3_percent_of_path,
+              report->ate_rotation_deg.rmse, r.culled_points);
+  EXPECT_GE(report->tracked_fraction, 0.98) << eval::ToJson(*report);
+  if (scenario == "rotation") {
+    EXPECT_LE(report->ate_rotation_deg.max, 0.2) << eval::ToJson(*report);
+  } else {
+    EXPECT_LE(report->ate_sim3_percent_of_path, 0.5) << eval::ToJson(*report);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(RenderedPaths, ScenarioAccuracy, ::testing::Values("orbit", "handheld", "forward", "rotation"));
 
 TEST(TrackingPipeline, ResetStartsOver) {
   synth::SynthOptions so;
@@ -89,9 +144,12 @@ TEST(TrackingPipeline, ResetStartsOver) {
   ASSERT_TRUE(frame.ok());
   cv::Mat gray;
   cv::cvtColor(frame->image, gray, cv::COLOR_BGR2GRAY);
+  // A fresh world frame: the first frame is its origin, with no map yet.
   const FrameReport report = (*pipeline)->Process(gray, 0.0);
-  EXPECT_EQ(report.state, TrackingState::kInitializing);
-  EXPECT_FALSE(report.has_pose);
+  EXPECT_EQ(report.state, TrackingState::kRotationOnly);
+  ASSERT_TRUE(report.has_pose);
+  EXPECT_EQ(report.world_from_cam.translation.norm(), 0.0);
+  EXPECT_EQ(report.world_from_cam.rotation.angularDistance(Eigen::Quaterniond::Identity()), 0.0);
   EXPECT_EQ(report.map_points, 0);
 }
 

@@ -1,0 +1,47 @@
+#include "server/core/pipeline/map_point_culler.h"
+
+#include <algorithm>
+
+#include "server/core/util/field_error.h"
+
+namespace marrt {
+
+absl::Status MapPointCullerOptions::Check() const {
+  if (!(max_reprojection_px > 0.0)) return InvalidField("culling.max_reprojection_px", "must be positive");
+  if (max_rejections < 1) return InvalidField("culling.max_rejections", "must be at least 1");
+  return absl::OkStatus();
+}
+
+CullDecision FindBadPoints(const KeyframeMap& keyframes, const std::unordered_map<uint64_t, Eigen::Vector3d>& points_world,
+                           const std::unordered_map<uint64_t, int>& rejections, double focal_px,
+                           const MapPointCullerOptions& options) {
+  CullDecision decision;
+  if (!options.enabled) return decision;
+  const double max_sq = (options.max_reprojection_px / focal_px) * (options.max_reprojection_px / focal_px);
+  std::unordered_map<uint64_t, bool> bad;  // point -> already counted
+  auto mark = [&](uint64_t id, int* reason) {
+    if (bad.emplace(id, true).second) ++*reason;
+  };
+  for (const auto& [id, count] : rejections) {
+    if (count >= options.max_rejections && points_world.count(id) && keyframes.References(id)) mark(id, &decision.rejected);
+  }
+  for (const Keyframe& keyframe : keyframes.keyframes()) {
+    for (size_t i = 0; i < keyframe.point_ids.size(); ++i) {
+      const uint64_t id = keyframe.point_ids[i];
+      if (bad.count(id)) continue;
+      const auto point = points_world.find(id);
+      if (point == points_world.end()) continue;
+      const Eigen::Vector3d x = keyframe.cam_from_world * point->second;
+      if (!(x.z() > 0.0)) {
+        mark(id, &decision.behind);
+      } else if ((x.head<2>() / x.z() - keyframe.xy[i]).squaredNorm() > max_sq) {
+        mark(id, &decision.reprojection);
+      }
+    }
+  }
+  for (const auto& [id, unused] : bad) decision.points.push_back(id);
+  std::sort(decision.points.begin(), decision.points.end());
+  return decision;
+}
+
+}  // namespace marrt
