@@ -24,6 +24,9 @@ absl::Status ApplyTrackerOptions(const v1::TrackerOptions& in, PipelineOptions* 
   if (in.has_min_init_parallax_px()) out->min_init_parallax_px = in.min_init_parallax_px();
   if (in.has_klt_window_px()) out->matcher.window_px = static_cast<int>(std::min<uint32_t>(in.klt_window_px(), 1u << 20));
   if (in.has_klt_levels()) out->matcher.levels = static_cast<int>(std::min<uint32_t>(in.klt_levels(), 1u << 20));
+  if (in.has_bundle_adjustment()) out->bundle_adjustment.enabled = in.bundle_adjustment();
+  if (in.has_rotation_only_poses()) out->rotation_only_poses = in.rotation_only_poses();
+  if (in.has_cull_points()) out->culling.enabled = in.cull_points();
   switch (in.detector()) {
     case v1::FEATURE_DETECTOR_DEFAULT: break;
     case v1::FEATURE_DETECTOR_SHI_TOMASI: out->features.detector = FeatureDetector::kShiTomasi; break;

@@ -54,8 +54,10 @@ constexpr char kUsage[] =
     "converted to grey in memory first: rendering and decoding are not timed. One thread\n"
     "(cv::setNumThreads(1)).\n"
     "\n"
-    "Prints a markdown table (median, p90, p99, max ms per frame, frames with a pose, time to the\n"
-    "first pose, tracked fraction, ATE after Sim(3) alignment as % of the path), the median of\n"
+    "Prints a markdown table (median, p90, p99, max ms per frame, frames with a pose -- live, and\n"
+    "those posed only by the revised poses sent once a map initialises --, the first pose, tracked\n"
+    "fraction, ATE after Sim(3) alignment as % of the path, orientation error after the best\n"
+    "rotation alignment, which is what measures the rotation path), the median of\n"
     "each stage (FrameReport timings) next to the baseline's, local bundle adjustment per keyframe\n"
     "(the \"ba\" stage, n/a while the pipeline has none), the ratio ours/OpenCV and a goal line:\n"
     "ours median <= 8 ms and p99 <= 20 ms per frame.\n"
@@ -72,6 +74,7 @@ constexpr char kUsage[] =
     "  --repeats K     runs of each tracker over the frames (default 3)\n"
     "  --per-frame     also print every frame: state, time, tracked features, pose inliers, note\n"
     "  --ba            with local bundle adjustment (off by default in the pipeline)\n"
+
     "  --json FILE     also write the results as JSON\n"
     "  --help          this text\n"
     "\n"
@@ -282,6 +285,7 @@ int RunTrackingBench(int argc, char** argv) {
       bundle_adjustment = true;
       continue;
     }
+
     if (!inline_value) {
       if (i + 1 >= argc) return Fail(absl::StrCat(flag, ": expected a value"));
       value = argv[++i];

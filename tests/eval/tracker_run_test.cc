@@ -54,6 +54,14 @@ TEST(PerFrameMinimum, TakesEachFramesLeastDisturbedTime) {
   EXPECT_EQ(m, (std::vector<double>{2, 1, 1}));
 }
 
+// Frames 0..n-1 whose pixels hold their own index; OutOfRange after them.
+FrameFunction NumberedFrames(int n) {
+  return [n](int i) -> absl::StatusOr<cv::Mat> {
+    if (i >= n) return absl::OutOfRangeError("end");
+    return cv::Mat(4, 4, CV_8UC1, cv::Scalar(i));
+  };
+}
+
 TEST(RunTracker, RecordsPosesFromTheFirstPoseOnAndStopsAtOutOfRange) {
   const TrackFunction track = [](const cv::Mat& gray, double) {
     TrackedFrame f;
@@ -63,10 +71,7 @@ TEST(RunTracker, RecordsPosesFromTheFirstPoseOnAndStopsAtOutOfRange) {
     f.state = f.has_pose ? "TRACKING" : "INITIALIZING";
     return f;
   };
-  const FrameFunction frame = [](int i) -> absl::StatusOr<cv::Mat> {
-    if (i >= 5) return absl::OutOfRangeError("end");
-    return cv::Mat(4, 4, CV_8UC1, cv::Scalar(i));
-  };
+  const FrameFunction frame = NumberedFrames(5);
   auto run = RunTracker(track, frame, [](int i) { return 0.1 * i; }, 100);
   ASSERT_TRUE(run.ok()) << run.status();
   EXPECT_EQ(run->frames, 5);
@@ -98,10 +103,7 @@ TEST(RunTracker, RevisedPosesReplaceOrAddToTheLiveOnes) {
     }
     return f;
   };
-  const FrameFunction frame = [](int i) -> absl::StatusOr<cv::Mat> {
-    if (i >= 5) return absl::OutOfRangeError("end");
-    return cv::Mat(4, 4, CV_8UC1, cv::Scalar(i));
-  };
+  const FrameFunction frame = NumberedFrames(5);
   auto run = RunTracker(track, frame, [](int i) { return 0.1 * i; }, 100);
   ASSERT_TRUE(run.ok()) << run.status();
   ASSERT_EQ(run->live_estimate.size(), 3u);

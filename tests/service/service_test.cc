@@ -301,6 +301,32 @@ TEST_F(ServiceTest, UndistortFramesTracksADistortedCamera) {
   EXPECT_GE(with_pose, static_cast<int>(r.size()) - 8);
 }
 
+// The tracker's switches reach the session: with bundle adjustment every keyframe after the
+// first window reports its solve time (stage `ba`); without ROTATION_ONLY poses the first frame
+// has none.
+TEST_F(ServiceTest, TrackerSwitchesReachTheSession) {
+  const Frames& f = Frames::Get();
+  std::vector<v1::TrackRequest> frames;
+  for (int i = 0; i < f.size(); ++i) frames.push_back(RawFrame(f.gray(i), i / 30.0));
+  v1::TrackRequest open = Open(f.camera());
+  open.mutable_open()->mutable_options()->mutable_tracker()->set_bundle_adjustment(true);
+  open.mutable_open()->mutable_options()->mutable_tracker()->set_rotation_only_poses(false);
+  grpc::Status status;
+  const auto r = RunLockstep(open, frames, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(r.size(), frames.size());
+  EXPECT_EQ(r[0].state(), v1::TRACKING_STATE_INITIALIZING);
+  EXPECT_FALSE(r[0].has_pose());
+  int keyframes = 0, adjusted = 0;
+  for (const auto& response : r) {
+    keyframes += response.keyframe();
+    for (const auto& t : response.timings()) adjusted += t.stage() == "ba";
+  }
+  EXPECT_GE(keyframes, 3);
+  EXPECT_GE(adjusted, 1) << "no keyframe reported a bundle adjustment";
+  EXPECT_TRUE(r.back().has_pose()) << r.back().note();
+}
+
 TEST_F(ServiceTest, EverySchemeAndSamplerTracks) {
   const Frames& f = Frames::Get();
   std::vector<v1::TrackRequest> frames;

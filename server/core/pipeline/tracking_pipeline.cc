@@ -418,7 +418,7 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
   // The initialiser refuses a pair whose rank-th best point has less parallax than
   // min_parallax_deg; while the rotation-compensated displacements are far below that, it is
   // not run (half the bound: a rotation fit absorbs some of a small translation's parallax).
-  const double needed_px = 0.5 * focal_px_ * std::tan(options_.initializer.min_parallax_deg * M_PI / 180.0);
+  const double needed_px = 0.5 * focal_px_ * std::tan(options_.initializer.MinParallaxDeg(focal_px_) * M_PI / 180.0);
   if (rotation_pose && rotation_parallax_px < needed_px) {
     report->note = absl::StrCat(rotation_note, "waiting for parallax: ", rotation_parallax_px,
                                 " px after the rotation < ", needed_px, " px");
@@ -652,31 +652,33 @@ void TrackingPipeline::AddKeyframe(const cv::Mat& gray, FrameReport* report) {
   }
 }
 
-void TrackingPipeline::AdjustLocalBundle(FrameReport* report) {
+void TrackingPipeline::CollectLocalBundle(FrameReport* report) {
   const Stopwatch wait;
   std::optional<BundleResult> done = bundle_adjuster_->Collect();
   report->timings.Add("ba_wait", wait.ElapsedMicros());
-  if (done) {
-    report->timings.Add("ba", done->micros);
-    if (done->usable) {
-      for (const auto& [id, x] : done->points_world) {
-        auto it = points_world_.find(id);
-        if (it != points_world_.end()) it->second = x;
-      }
-      std::unordered_map<uint64_t, const Rigid3d*> moved;
-      for (size_t k = 0; k < done->keyframe_ids.size(); ++k) {
-        if (Keyframe* keyframe = keyframe_map_.Find(done->keyframe_ids[k])) {
-          keyframe->cam_from_world = done->cam_from_world[k];
-          moved[keyframe->id] = &done->cam_from_world[k];
-        }
-      }
-      // Tracks born in an adjusted keyframe triangulate from its adjusted pose.
-      for (Track& tr : tracks_) {
-        const auto it = moved.find(tr.birth_keyframe);
-        if (it != moved.end()) tr.birth_cam_from_world = *it->second;
-      }
+  if (!done) return;
+  report->timings.Add("ba", done->micros);
+  if (!done->usable) return;
+  for (const auto& [id, x] : done->points_world) {
+    auto it = points_world_.find(id);
+    if (it != points_world_.end()) it->second = x;
+  }
+  std::unordered_map<uint64_t, const Rigid3d*> moved;
+  for (size_t k = 0; k < done->keyframe_ids.size(); ++k) {
+    if (Keyframe* keyframe = keyframe_map_.Find(done->keyframe_ids[k])) {
+      keyframe->cam_from_world = done->cam_from_world[k];
+      moved[keyframe->id] = &done->cam_from_world[k];
     }
   }
+  // Tracks born in an adjusted keyframe triangulate from its adjusted pose.
+  for (Track& tr : tracks_) {
+    const auto it = moved.find(tr.birth_keyframe);
+    if (it != moved.end()) tr.birth_cam_from_world = *it->second;
+  }
+}
+
+void TrackingPipeline::AdjustLocalBundle(FrameReport* report) {
+  CollectLocalBundle(report);
   // The newest window: its keyframes, the map points they describe, their observations.
   const std::deque<Keyframe>& keyframes = keyframe_map_.keyframes();
   const LocalBundleAdjusterOptions& o = options_.bundle_adjustment;

@@ -214,6 +214,8 @@ class TrackingPipeline {
   void ArchiveCurrentMap();
   // Local BA: applies the finished window's result (waiting for it), then submits the newest window.
   void AdjustLocalBundle(FrameReport* report);
+  // Waits for the window being adjusted and applies its result to the map and the keyframes.
+  void CollectLocalBundle(FrameReport* report);
   // Forgets a map point unless a keyframe still describes it (relocalisation needs it).
   void ReleasePoint(uint64_t point_id);
   // At a keyframe: removes the points the keyframes disagree with (map_point_culler.h).

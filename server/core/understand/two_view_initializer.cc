@@ -1,5 +1,8 @@
 #include "server/core/understand/two_view_initializer.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "absl/strings/str_cat.h"
 #include "server/core/understand/estimators/correspondence_check.h"
 #include "server/core/understand/estimators/essential_estimator.h"
@@ -14,8 +17,13 @@ absl::Status TwoViewInitializerOptions::Check() const {
   if (min_correspondences < 8) return InvalidField("initializer.min_correspondences", "must be at least 8");
   if (min_inliers < 8) return InvalidField("initializer.min_inliers", "must be at least 8");
   if (!(min_parallax_deg > 0.0)) return InvalidField("initializer.min_parallax_deg", "must be positive");
+  if (!(min_parallax_px >= 0.0)) return InvalidField("initializer.min_parallax_px", "must not be negative");
   if (!(max_reprojection_px > 0.0)) return InvalidField("initializer.max_reprojection_px", "must be positive");
   return robust.Check();
+}
+
+double TwoViewInitializerOptions::MinParallaxDeg(double focal_px) const {
+  return std::max(min_parallax_deg, std::atan(min_parallax_px / focal_px) * 180.0 / M_PI);
 }
 
 TwoViewResult TwoViewInitializer::Initialize(const std::vector<Eigen::Vector2d>& ref,
@@ -51,7 +59,7 @@ TwoViewResult TwoViewInitializer::Initialize(const std::vector<Eigen::Vector2d>&
   pose_options.noise_sigma = 0.5 * threshold;
   pose_options.min_inliers = options_.min_inliers;
   pose_options.max_reprojection = options_.max_reprojection_px / focal;
-  pose_options.min_parallax_deg = options_.min_parallax_deg;
+  pose_options.min_parallax_deg = options_.MinParallaxDeg(focal);
   const PoseEstimator pose_estimator(pose_options);
   absl::StatusOr<TwoViewPose> pose;
   if (e->success && h->success) {

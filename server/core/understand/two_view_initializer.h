@@ -27,8 +27,15 @@ struct TwoViewInitializerOptions {
   double ransac_threshold_px = 1.0;
   int min_correspondences = 50;
   int min_inliers = 40;
-  // Parallax of the 50th best triangulated point (pose_estimator.h); below it the pair is degenerate.
+  // Parallax of the 50th best triangulated point (pose_estimator.h); below it the pair is
+  // degenerate. The same bound in pixels at the camera's focal length applies too, whichever is
+  // wider: a pair's depth precision is set by its parallax in pixels, so a low-resolution camera
+  // needs a wider angle (at 640x480 and a 500 px focal length 8 px is 0.92 deg, under 1 deg;
+  // at 320x240 it is 1.8 deg).
   double min_parallax_deg = 1.0;
+  double min_parallax_px = 8.0;
+  // The bound in degrees for a camera of this focal length: the wider of the two.
+  double MinParallaxDeg(double focal_px) const;
   double max_reprojection_px = 2.0;
   // The 5-point solver gives ~4.7 essential matrices a sample, so M hypotheses are ~M/4.7
   // samples: 2000 keep an all-inlier sample likely at high outlier rates. Initialisation runs

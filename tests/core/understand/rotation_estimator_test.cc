@@ -19,6 +19,7 @@ namespace {
 
 using testing::GeometryRng;
 using testing::MakeTwoViewScene;
+using testing::TestCamera;
 using testing::TwoViewScene;
 using testing::TwoViewSceneOptions;
 
@@ -26,15 +27,6 @@ static_assert(RefinableEstimator<RotationEstimator>);
 
 constexpr double kFocal = 500.0;
 
-CameraIntrinsics Camera() {
-  CameraIntrinsics c;
-  c.width = 640;
-  c.height = 480;
-  c.fx = c.fy = kFocal;
-  c.cx = 320;
-  c.cy = 240;
-  return c;
-}
 
 double AngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return Eigen::AngleAxisd(a.transpose() * b).angle() * 180.0 / M_PI;
@@ -84,7 +76,7 @@ TEST(PureRotationEstimatorTest, FindsTheRotationAmongOutliers) {
   TwoViewScene s = Turning(33, 0.5, 300);
   GeometryRng rng(34);
   for (size_t i = 0; i < s.cur.size(); i += 10) s.cur[i] += Eigen::Vector2d(rng.Uniform(-0.1, 0.1), rng.Uniform(-0.1, 0.1));
-  const PureRotationResult r = PureRotationEstimator(PureRotationOptions()).Estimate(s.ref, s.cur, Camera());
+  const PureRotationResult r = PureRotationEstimator(PureRotationOptions()).Estimate(s.ref, s.cur, TestCamera());
   ASSERT_TRUE(r.success) << r.reason;
   EXPECT_LT(AngleDeg(r.cur_from_ref, s.cur_from_ref.rotation.toRotationMatrix()), 0.05);
   EXPECT_GE(r.inlier_ratio, 0.85);
@@ -102,14 +94,14 @@ TEST(PureRotationEstimatorTest, RefusesACameraThatMoved) {
   o.lateral = true;
   o.noise_px = 0.5;
   const TwoViewScene s = MakeTwoViewScene(o, &rng);
-  const PureRotationResult r = PureRotationEstimator(PureRotationOptions()).Estimate(s.ref, s.cur, Camera());
+  const PureRotationResult r = PureRotationEstimator(PureRotationOptions()).Estimate(s.ref, s.cur, TestCamera());
   EXPECT_FALSE(r.success);
   EXPECT_NE(r.reason.find("the camera moved"), std::string::npos) << r.reason;
 }
 
 TEST(PureRotationEstimatorTest, TooFewTracksAndBadOptionsSayWhy) {
   const TwoViewScene s = Turning(36, 0.0, 10);
-  const PureRotationResult r = PureRotationEstimator(PureRotationOptions()).Estimate(s.ref, s.cur, Camera());
+  const PureRotationResult r = PureRotationEstimator(PureRotationOptions()).Estimate(s.ref, s.cur, TestCamera());
   EXPECT_FALSE(r.success);
   EXPECT_NE(r.reason.find("too few tracks"), std::string::npos) << r.reason;
   PureRotationOptions bad;

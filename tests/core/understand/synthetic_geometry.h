@@ -14,9 +14,21 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "server/core/camera/camera_intrinsics.h"
 #include "server/core/util/rigid3.h"
 
 namespace marrt::testing {
+
+// The pinhole camera the synthetic problems are observed with: 640x480, focal 500 px, centred.
+inline CameraIntrinsics TestCamera() {
+  CameraIntrinsics cam;
+  cam.width = 640;
+  cam.height = 480;
+  cam.fx = cam.fy = 500.0;
+  cam.cx = 320;
+  cam.cy = 240;
+  return cam;
+}
 
 class GeometryRng {
  public:

@@ -8,21 +8,14 @@
 #include "server/core/understand/pnp_estimator.h"
 #include "server/core/understand/triangulation.h"
 #include "server/core/understand/two_view_initializer.h"
+#include "tests/core/understand/synthetic_geometry.h"
 
 namespace marrt {
 namespace {
 
 constexpr double kFocal = 500.0;
 
-CameraIntrinsics TestCamera() {
-  CameraIntrinsics cam;
-  cam.width = 640;
-  cam.height = 480;
-  cam.fx = cam.fy = kFocal;
-  cam.cx = 320;
-  cam.cy = 240;
-  return cam;
-}
+using testing::TestCamera;
 
 // Deterministic on every platform: uniform doubles from the raw 64-bit engine output.
 class TestRng {
