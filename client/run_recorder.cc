@@ -108,10 +108,12 @@ absl::Status RunRecorder::WriteGroundTruth(const Trajectory& ground_truth) {
 }
 
 std::string RunRecorder::SummaryText(double wall_s, int frames_sent) const {
-  std::string s = absl::StrFormat("frames sent %d, answered %d, with a pose %d (%.1f%%), %.1f frames/s\n", frames_sent,
-                                  frame_responses_, with_pose_,
-                                  frame_responses_ ? 100.0 * with_pose_ / frame_responses_ : 0.0,
-                                  wall_s > 0 ? frame_responses_ / wall_s : 0.0);
+  const int any_pose = static_cast<int>(poses_.size());
+  std::string s = absl::StrFormat(
+      "frames sent %d, answered %d, with a pose %d live (%.1f%%), %d with the revised poses (%.1f%%), %.1f frames/s\n",
+      frames_sent, frame_responses_, with_pose_, frame_responses_ ? 100.0 * with_pose_ / frame_responses_ : 0.0,
+      any_pose, frame_responses_ ? 100.0 * any_pose / frame_responses_ : 0.0,
+      wall_s > 0 ? frame_responses_ / wall_s : 0.0);
   absl::StrAppend(&s, "states:");
   for (const auto& [state, n] : state_counts_) absl::StrAppend(&s, " ", state, "=", n);
   absl::StrAppend(&s, "\n");
