@@ -1,6 +1,7 @@
 #include "server/core/pipeline/map_point_culler.h"
 
 #include <algorithm>
+#include <unordered_set>
 
 #include "server/core/util/field_error.h"
 
@@ -18,9 +19,9 @@ CullDecision FindBadPoints(const KeyframeMap& keyframes, const std::unordered_ma
   CullDecision decision;
   if (!options.enabled) return decision;
   const double max_sq = (options.max_reprojection_px / focal_px) * (options.max_reprojection_px / focal_px);
-  std::unordered_map<uint64_t, bool> bad;  // point -> already counted
+  std::unordered_set<uint64_t> bad;  // each counted once, under its first reason
   auto mark = [&](uint64_t id, int* reason) {
-    if (bad.emplace(id, true).second) ++*reason;
+    if (bad.insert(id).second) ++*reason;
   };
   for (const auto& [id, count] : rejections) {
     if (count >= options.max_rejections && points_world.count(id) && keyframes.References(id)) mark(id, &decision.rejected);
@@ -39,7 +40,7 @@ CullDecision FindBadPoints(const KeyframeMap& keyframes, const std::unordered_ma
       }
     }
   }
-  for (const auto& [id, unused] : bad) decision.points.push_back(id);
+  decision.points.assign(bad.begin(), bad.end());
   std::sort(decision.points.begin(), decision.points.end());
   return decision;
 }
