@@ -42,7 +42,7 @@ namespace {
 constexpr char kUsage[] =
     "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation] [--frames N]\n"
     "                            [--size WxH] [--seed S] [--noise SIGMA] [--repeats K] [--per-frame]\n"
-    "                            [--no-ba] [--json FILE]\n"
+    "                            [--ba] [--json FILE]\n"
     "\n"
     "Per-frame time of the whole pipeline core, pre-processing to pose (TrackingPipeline::Process\n"
     "with default options), on a rendered sequence with exact ground truth, and on the same grey\n"
@@ -73,7 +73,7 @@ constexpr char kUsage[] =
     "  --noise SIGMA   additive Gaussian pixel noise of the rendering, grey levels (default 0)\n"
     "  --repeats K     runs of each tracker over the frames (default 3)\n"
     "  --per-frame     also print every frame: state, time, tracked features, pose inliers, note\n"
-    "  --no-ba         without local bundle adjustment (on by default in the pipeline)\n"
+    "  --ba            with local bundle adjustment (off by default in the pipeline)\n"
 
     "  --json FILE     also write the results as JSON\n"
     "  --help          this text\n"
@@ -263,7 +263,7 @@ std::string TrackerJson(const TrackerFigures& f) {
 int RunTrackingBench(int argc, char** argv) {
   synth::SynthOptions so;
   int repeats = 3;
-  bool per_frame = false, bundle_adjustment = true;
+  bool per_frame = false, bundle_adjustment = false;
   std::string json_path;
   for (int i = 1; i < argc; ++i) {
     std::string flag = argv[i], value;
@@ -281,8 +281,8 @@ int RunTrackingBench(int argc, char** argv) {
       per_frame = true;
       continue;
     }
-    if (flag == "--no-ba" && !inline_value) {
-      bundle_adjustment = false;
+    if (flag == "--ba" && !inline_value) {
+      bundle_adjustment = true;
       continue;
     }
 

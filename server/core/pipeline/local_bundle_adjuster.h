@@ -27,13 +27,14 @@
 namespace marrt {
 
 struct LocalBundleAdjusterOptions {
-  // On by default. The window's points keep every observation older keyframes made of them
-  // (held fixed), as in ORB-SLAM's local bundle; without those it made trajectories worse.
-  // Measured with `marrt-bench tracking` / tests/eval/real_data_test, ATE % of the path without
-  // -> with (docs/tracking.md): KITTI 0.10 -> 0.04, Castle 1.47 -> 0.20; rendered, noise 4, at
-  // 640x480 within +-0.02 (seeds 2-4), at 320x240 orbit 0.05-0.12 -> 0.09-0.18, handheld
-  // 0.10-0.22 -> 0.11-0.23, forward 0.05-0.08 -> 0.05-0.08.
-  bool enabled = true;
+  // Off by default: it lowers the keyframes' reprojection error (0.36 → 0.2 px RMS) but the
+  // tracked trajectory gets no better. Measured with `marrt-bench tracking --ba` (ATE % of the
+  // path without → with): at 640x480 with noise 4, orbit 0.08 → 0.06, handheld 0.19 → 0.17,
+  // forward 0.03 → 0.03; at 320x240 with noise 4, seeds 2-4, worse in 8 of 9 runs (orbit
+  // 0.14/0.05/0.09 → 0.34/0.18/0.28, handheld 0.23/0.13/0.80 → 0.99/0.51/0.76, forward
+  // 0.06/0.05/0.05 → 0.16/0.29/0.20); KITTI 0.10 → 0.09 (rotation error 1.5 → 1.1 deg), Castle
+  // 0.33 → 0.39 (docs/tracking.md). Until it helps, tracking does not run it.
+  bool enabled = false;
   int window_keyframes = 6;  // the newest keyframes adjusted...
   int fixed_keyframes = 2;   // ...of which the oldest this many stay fixed
   double loss_scale_px = 1.5;
