@@ -27,13 +27,11 @@
 namespace marrt {
 
 struct LocalBundleAdjusterOptions {
-  // Off by default: it lowers the keyframes' reprojection error (0.36 → 0.2 px RMS) but the
-  // tracked trajectory gets no better. Measured with `marrt-bench tracking --ba` (ATE % of the
-  // path without → with): at 640x480 with noise 4, orbit 0.08 → 0.06, handheld 0.19 → 0.17,
-  // forward 0.03 → 0.03; at 320x240 with noise 4, seeds 2-4, worse in 8 of 9 runs (orbit
-  // 0.14/0.05/0.09 → 0.34/0.18/0.28, handheld 0.23/0.13/0.80 → 0.99/0.51/0.76, forward
-  // 0.06/0.05/0.05 → 0.16/0.29/0.20); KITTI 0.10 → 0.09 (rotation error 1.5 → 1.1 deg), Castle
-  // 0.33 → 0.39 (docs/tracking.md). Until it helps, tracking does not run it.
+  // Off by default. The window's points keep every observation older keyframes made of them
+  // (held fixed), as in ORB-SLAM's local bundle: with that, real_data_test gave KITTI 0.10 ->
+  // 0.04 % of the path and Castle 0.33 -> 0.18 %, and the rendered paths (noise 4) moved by a
+  // few hundredths of a percent either way. It stays off until a segfault seen once with it on
+  // by default, in ServiceTest.RegisterPlacesAModelByTap..., is understood.
   bool enabled = false;
   int window_keyframes = 6;  // the newest keyframes adjusted...
   int fixed_keyframes = 2;   // ...of which the oldest this many stay fixed

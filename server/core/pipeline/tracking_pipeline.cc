@@ -679,31 +679,38 @@ void TrackingPipeline::CollectLocalBundle(FrameReport* report) {
 
 void TrackingPipeline::AdjustLocalBundle(FrameReport* report) {
   CollectLocalBundle(report);
-  // The newest window: its keyframes, the map points they describe, their observations.
+  // The newest window's keyframes, the map points two or more of them describe (one view leaves
+  // a point free to slide along its ray), and every observation of those points, in or before
+  // the window. Keyframes before the window and the window's oldest are held fixed: a point
+  // keeps the long baseline it was triangulated on, and the gauge is held (ORB-SLAM's local
+  // bundle). Without the older observations the points refit to the window's short baselines:
+  // KITTI 0.10 -> 0.09 % and Castle 0.33 -> 0.39 % of the path, against 0.04 % and 0.18 % with them.
   const std::deque<Keyframe>& keyframes = keyframe_map_.keyframes();
   const LocalBundleAdjusterOptions& o = options_.bundle_adjustment;
   if (static_cast<int>(keyframes.size()) <= o.fixed_keyframes) return;
   const size_t first = keyframes.size() > static_cast<size_t>(o.window_keyframes) ? keyframes.size() - o.window_keyframes : 0;
-  BundleProblem problem;
-  problem.focal_px = focal_px_;
-  // Only points two or more of the window's keyframes observe: one view leaves a point free
-  // to slide along its ray.
   std::unordered_map<uint64_t, int> views;
   for (size_t k = first; k < keyframes.size(); ++k) {
     for (uint64_t id : keyframes[k].point_ids) ++views[id];
   }
-  for (size_t k = first; k < keyframes.size(); ++k) {
+  BundleProblem problem;
+  problem.focal_px = focal_px_;
+  for (size_t k = 0; k < keyframes.size(); ++k) {
     const Keyframe& keyframe = keyframes[k];
     const int index = static_cast<int>(problem.keyframe_ids.size());
-    problem.keyframe_ids.push_back(keyframe.id);
-    problem.cam_from_world.push_back(keyframe.cam_from_world);
-    problem.fixed.push_back(index < o.fixed_keyframes);
+    const size_t before = problem.observations.size();
     for (size_t i = 0; i < keyframe.point_ids.size(); ++i) {
-      const auto point = points_world_.find(keyframe.point_ids[i]);
-      if (point == points_world_.end() || views[point->first] < 2) continue;
+      const auto seen = views.find(keyframe.point_ids[i]);
+      if (seen == views.end() || seen->second < 2) continue;
+      const auto point = points_world_.find(seen->first);
+      if (point == points_world_.end()) continue;
       problem.points_world.emplace(point->first, point->second);
       problem.observations.push_back({index, point->first, keyframe.xy[i]});
     }
+    if (problem.observations.size() == before) continue;
+    problem.keyframe_ids.push_back(keyframe.id);
+    problem.cam_from_world.push_back(keyframe.cam_from_world);
+    problem.fixed.push_back(k < first + o.fixed_keyframes);
   }
   bundle_adjuster_->Submit(std::move(problem));
 }
