@@ -42,7 +42,7 @@ namespace {
 constexpr char kUsage[] =
     "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation] [--frames N]\n"
     "                            [--size WxH] [--seed S] [--noise SIGMA] [--repeats K] [--per-frame]\n"
-    "                            [--ba] [--json FILE]\n"
+    "                            [--no-ba] [--json FILE]\n"
     "\n"
     "Per-frame time of the whole pipeline core, pre-processing to pose (TrackingPipeline::Process\n"
     "with default options), on a rendered sequence with exact ground truth, and on the same grey\n"
@@ -73,7 +73,7 @@ constexpr char kUsage[] =
     "  --noise SIGMA   additive Gaussian pixel noise of the rendering, grey levels (default 0)\n"
     "  --repeats K     runs of each tracker over the frames (default 3)\n"
     "  --per-frame     also print every frame: state, time, tracked features, pose inliers, note\n"
-    "  --ba            with local bundle adjustment (off by default in the pipeline)\n"
+    "  --no-ba         without local bundle adjustment (on by default in the pipeline)\n"
 
     "  --json FILE     also write the results as JSON\n"
     "  --help          this text\n"
@@ -214,7 +214,9 @@ std::string StageTable(const TrackerFigures& ours, const TrackerFigures& cv) {
 
 std::string BaLine(const TrackerFigures& ours) {
   const eval::StageSummary* ba = FindStage(ours.stage_summary, "ba");
-  if (ba == nullptr) return "Local bundle adjustment per keyframe: n/a (the pipeline's FrameReport timings have no \"ba\" stage yet)\n";
+  if (ba == nullptr) {
+    return "Local bundle adjustment per keyframe: none ran (--no-ba, or no map with two keyframes to adjust)\n";
+  }
   return absl::StrFormat("Local bundle adjustment per keyframe: median %.2f ms, p90 %.2f ms, max %.2f ms over %d keyframes\n",
                          ba->ms.median, ba->ms.p90, ba->ms.max, ba->ms.count);
 }
@@ -263,7 +265,7 @@ std::string TrackerJson(const TrackerFigures& f) {
 int RunTrackingBench(int argc, char** argv) {
   synth::SynthOptions so;
   int repeats = 3;
-  bool per_frame = false, bundle_adjustment = false;
+  bool per_frame = false, bundle_adjustment = true;
   std::string json_path;
   for (int i = 1; i < argc; ++i) {
     std::string flag = argv[i], value;
@@ -281,8 +283,8 @@ int RunTrackingBench(int argc, char** argv) {
       per_frame = true;
       continue;
     }
-    if (flag == "--ba" && !inline_value) {
-      bundle_adjustment = true;
+    if (flag == "--no-ba" && !inline_value) {
+      bundle_adjustment = false;
       continue;
     }
 

@@ -174,8 +174,9 @@ class RealData : public ::testing::Test {
 
 // KITTI: a car at ~1.2 m a frame on a straight road, 1226x370. Measured (docs/tracking.md):
 // ours 51 of 51 frames (frame 0 posed ROTATION_ONLY live, revised in the map at frame 1), ATE
-// 0.10 % of the 60 m path, rotation within 1.5 deg of the truth relative to the first posed
-// frame; the baseline loses track at frame 29 and re-initialises (2.9 %).
+// 0.04 % of the 60 m path (0.10 % without local bundle adjustment), rotation within 1.2 deg of
+// the truth relative to the first posed frame; the baseline loses track at frame 29 and
+// re-initialises (2.9 %).
 TEST_F(RealData, KittiIsTrackedAccurately) {
   const std::string dir = kData + "/kitti_seq1";
   if (!fs::exists(dir)) GTEST_SKIP() << "KITTI sample absent at " << dir << " (see ../shared/data/README.md)";
@@ -191,7 +192,7 @@ TEST_F(RealData, KittiIsTrackedAccurately) {
   ASSERT_GE(ours.run.first_pose_index, 0) << "never initialised";
   EXPECT_LE(ours.run.first_pose_index, 3);
   EXPECT_GE(ours.accuracy.tracked_fraction, 0.98) << ToJson(ours.accuracy);
-  EXPECT_LE(ours.accuracy.ate_sim3_percent_of_path, 0.5) << ToJson(ours.accuracy);
+  EXPECT_LE(ours.accuracy.ate_sim3_percent_of_path, 0.08) << ToJson(ours.accuracy);
   EXPECT_LE(MaxFinite(RelativeRotationErrorsDeg(ours, seq->ground_truth)), 4.0);
 }
 
@@ -199,7 +200,8 @@ TEST_F(RealData, KittiIsTrackedAccurately) {
 // corners), ~1.2 cm and 1.3 deg a frame, 640x480. Measured: ours poses frames 0-2 ROTATION_ONLY,
 // has no pose live for frames 3-8 (the initialiser refuses them: parallax < 1 deg, then an
 // ambiguous homography), initialises at frame 9 and revises frames 0-8 in the map: 40 of 40
-// frames, ATE 0.33 % of the 0.49 m path, rotation within 0.8 deg; the baseline
+// frames, ATE 0.18 % of the 0.49 m path (0.33 % without local bundle adjustment), rotation
+// within 0.9 deg; the baseline
 // initialises at frame 5 from a wrong relative pose (translation direction 28 deg off) and
 // flips by ~160 deg at frame 11 (ATE 34 %).
 TEST_F(RealData, VispCastleIsTrackedOnceInitialised) {
@@ -219,7 +221,7 @@ TEST_F(RealData, VispCastleIsTrackedOnceInitialised) {
   // Once initialised, no frame is lost.
   EXPECT_EQ(static_cast<int>(ours.run.estimate.size()), ours.run.frames - ours.run.first_pose_index);
   EXPECT_GE(ours.accuracy.tracked_fraction, 0.95) << ToJson(ours.accuracy);
-  EXPECT_LE(ours.accuracy.ate_sim3_percent_of_path, 1.0) << ToJson(ours.accuracy);
+  EXPECT_LE(ours.accuracy.ate_sim3_percent_of_path, 0.3) << ToJson(ours.accuracy);
   EXPECT_LE(MaxFinite(RelativeRotationErrorsDeg(ours, seq->ground_truth)), 3.0);
 }
 

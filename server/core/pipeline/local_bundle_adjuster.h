@@ -27,12 +27,12 @@
 namespace marrt {
 
 struct LocalBundleAdjusterOptions {
-  // Off by default. The window's points keep every observation older keyframes made of them
-  // (held fixed), as in ORB-SLAM's local bundle: with that, real_data_test gave KITTI 0.10 ->
-  // 0.04 % of the path and Castle 0.33 -> 0.18 %, and the rendered paths (noise 4) moved by a
-  // few hundredths of a percent either way. It stays off until a segfault seen once with it on
-  // by default, in ServiceTest.RegisterPlacesAModelByTap..., is understood.
-  bool enabled = false;
+  // On by default. The window's points keep every observation older keyframes made of them
+  // (held fixed), as in ORB-SLAM's local bundle; without those it made trajectories worse.
+  // Measured with `marrt-bench tracking` / tests/eval/real_data_test, ATE % of the path without
+  // -> with (docs/tracking.md): KITTI 0.10 -> 0.04, Castle 0.33 -> 0.18; rendered paths (noise
+  // 4) move by a few hundredths of a percent either way.
+  bool enabled = true;
   int window_keyframes = 6;  // the newest keyframes adjusted...
   int fixed_keyframes = 2;   // ...of which the oldest this many stay fixed
   double loss_scale_px = 1.5;

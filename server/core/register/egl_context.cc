@@ -56,6 +56,16 @@ bool HasToken(const char* list, const char* token) {
   return false;
 }
 
+// A thread that has made any EGL call holds per-thread state of libEGL (libglvnd) and of the
+// vendor library, freed by thread-specific-data destructors when the thread ends. A thread that
+// ends while the process exits (gRPC's executor threads are joined then) would run those
+// destructors after libEGL's own teardown had freed that state: a SIGSEGV at exit, seen about
+// once in 45 runs of a service test. eglReleaseThread frees the state now, so a thread that no
+// longer has a context current holds nothing EGL's teardown can race with.
+void ForgetThreadIfIdle() {
+  if (eglGetCurrentContext() == EGL_NO_CONTEXT) eglReleaseThread();
+}
+
 // eglTerminate ends every context of a display at once, so displays are initialised once per
 // process user and terminated when the last EglContext on them is gone.
 class DisplayRegistry {
@@ -252,6 +262,7 @@ EglContext::~EglContext() {
   }
   if (surface_ != nullptr) eglDestroySurface(display_, surface_);
   DisplayRegistry::Get().Unref(display_);
+  ForgetThreadIfIdle();
 }
 
 absl::Status EglContext::MakeCurrent() {
@@ -271,6 +282,7 @@ absl::Status EglContext::Release() {
   if (eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT) != EGL_TRUE) {
     return absl::InternalError(EglFailure("eglMakeCurrent(EGL_NO_CONTEXT)"));
   }
+  ForgetThreadIfIdle();
   return absl::OkStatus();
 }
 

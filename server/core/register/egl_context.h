@@ -17,6 +17,9 @@
 // one current context. Use one EglContext per thread; to hand one to another thread, Release() it
 // on the old thread and MakeCurrent() it on the new one. Create() returns with the context current
 // on the calling thread. Destroy it on the thread it is current on (or after Release()).
+// Release() and the destructor also free the calling thread's EGL state (eglReleaseThread) when
+// no context is left current on it, so a thread that only borrowed EGL (a gRPC thread opening or
+// closing a session) may end at any time, even while the process exits.
 // Displays are shared process-wide and reference-counted, so contexts can come and go freely.
 #pragma once
 

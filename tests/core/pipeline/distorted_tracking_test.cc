@@ -2,7 +2,8 @@
 // barrel lens (tests/synth/lens_distortion.h, up to ~15 px at the corners) is tracked to the
 // ground truth both with whole-frame undistortion (undistort_frames: frames remapped once per
 // frame, pinhole tracking) and with the default feature-point undistortion. Tracking the same
-// frames as if the lens were a pinhole shows what undoing the distortion is worth.
+// frames as if the lens were a pinhole shows what undoing the distortion is worth: a larger
+// frame-to-frame error (RPE).
 #include <gtest/gtest.h>
 
 #include <iostream>
@@ -104,8 +105,13 @@ TEST(DistortedTracking, BothUndistortionsRecoverTheTrajectoryAndIgnoringTheLensD
   const TrackedRun ignored = Track(pinhole, /*undistort_frames=*/true);  // nothing to undistort: no rar
   std::cout << "lens ignored: " << eval::ToJson(ignored.report) << "\n";
   EXPECT_EQ(ignored.rar_frames, 0);
+  // What the lens costs shows frame to frame: local bundle adjustment bends a trajectory
+  // tracked through a barrel lens back toward the truth as a whole (ATE 0.20 % of the path,
+  // against 0.17 % and 0.22 % undistorted), but its relative motion stays wrong: RPE 2.6 mm a
+  // frame against 1.4 and 1.5 mm.
   EXPECT_GT(ignored.report.ate_sim3.rmse, frames.report.ate_sim3.rmse);
-  EXPECT_GT(ignored.report.ate_sim3.rmse, points.report.ate_sim3.rmse);
+  EXPECT_GT(ignored.report.rpe_translation_rmse, 1.3 * frames.report.rpe_translation_rmse);
+  EXPECT_GT(ignored.report.rpe_translation_rmse, 1.3 * points.report.rpe_translation_rmse);
 }
 
 }  // namespace
