@@ -226,3 +226,10 @@ marrt_add_test(cut_relocalization_test
   SRCS pipeline/cut_relocalization_test.cc
   DEPS marrt_core_pipeline marrt_synth marrt_eval
   LABELS unit TIMEOUT 120)
+
+# A second camera joining a session's map from views far from the creator's newest keyframes
+# (renders with EGL at 320x240 and 640x480; ~30 s).
+marrt_add_test(join_range_test
+  SRCS pipeline/join_range_test.cc
+  DEPS marrt_core_pipeline marrt_synth
+  LABELS unit TIMEOUT 180)

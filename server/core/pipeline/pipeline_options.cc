@@ -30,6 +30,10 @@ absl::Status PipelineOptions::Check() const {
   if (max_keyframes < 2) return InvalidField("max_keyframes", "must be at least 2");
   MARRT_RETURN_IF_ERROR(culling.Check());
   MARRT_RETURN_IF_ERROR(relocalizer.Check());
+  if (relocalization_features_factor < 1) return InvalidField("relocalization_features_factor", "must be at least 1");
+  if (!(relocalization_min_distance_px >= 1.0)) {
+    return InvalidField("relocalization_min_distance_px", "must be at least 1");
+  }
   MARRT_RETURN_IF_ERROR(map_archive.Check());
   MARRT_RETURN_IF_ERROR(bundle_adjustment.Check());
   return scale.Check();

@@ -68,6 +68,12 @@ struct PipelineOptions {
   // Keyframes the map keeps (the newest), and how a lost tracker finds its way back to them.
   int max_keyframes = 40;
   RelocalizerOptions relocalizer;
+  // The corners a frame is described by when it is relocalised (after a loss, into an archived
+  // map, or joining another camera's): the tracker's detector with relocalization_features_factor
+  // times its max_features, relocalization_min_distance_px apart. Denser than the tracker's own,
+  // so that most corners the keyframes describe are among them.
+  int relocalization_features_factor = 2;
+  double relocalization_min_distance_px = 6.0;
   // The maps left at shot boundaries, and how a frame relocalises into one when its scene
   // returns (map_archive.h).
   MapArchiveOptions map_archive;

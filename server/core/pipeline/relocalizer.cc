@@ -1,10 +1,94 @@
 #include "server/core/pipeline/relocalizer.h"
 
+#include <cmath>
+#include <unordered_map>
+
+#include <opencv2/core/hal/hal.hpp>
+
 #include "absl/strings/str_cat.h"
 #include "server/core/track/orb_describer.h"
 #include "server/core/util/field_error.h"
 
 namespace marrt {
+
+namespace {
+
+// Guided matching (ORB-SLAM's search by projection): every map point the keyframes describe is
+// projected with `cam_from_world`, and the frame corner within `radius_px` of it whose
+// descriptor is nearest to one of the point's (each keyframe that describes it gives one) is
+// its match, if within `max_distance` bits; a corner goes to the point it is nearest to.
+// Correct matches the descriptor-only search missed (another corner nearer in descriptor
+// space, or only an older keyframe's view close enough) come back this way, and a wrong pose
+// finds hardly any. O(P·c) for P points and c corners near each projection.
+struct GuidedMatches {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<cv::Point2f> pixels;
+  std::vector<uint64_t> ids;
+};
+
+GuidedMatches SearchByProjection(const OrbFeatures& frame, const std::vector<Eigen::Vector2d>& frame_xy,
+                                 const KeyframeMap& map,
+                                 const std::unordered_map<uint64_t, Eigen::Vector3d>& points_world,
+                                 const Rigid3d& cam_from_world, double focal_px, double radius_px, int max_distance) {
+  // The frame's corners on a grid of cells one search radius wide, in normalised coordinates.
+  const double cell = radius_px / focal_px;
+  std::unordered_map<uint64_t, std::vector<int>> grid;
+  auto key = [](int64_t cx, int64_t cy) {
+    return (static_cast<uint64_t>(cx) << 32) ^ static_cast<uint32_t>(static_cast<int32_t>(cy));
+  };
+  for (size_t i = 0; i < frame_xy.size(); ++i) {
+    grid[key(static_cast<int64_t>(std::floor(frame_xy[i].x() / cell)),
+             static_cast<int64_t>(std::floor(frame_xy[i].y() / cell)))]
+        .push_back(static_cast<int>(i));
+  }
+  // Every point's descriptors, one row per keyframe that describes it.
+  std::unordered_map<uint64_t, std::vector<const uchar*>> descriptors;
+  for (const Keyframe& keyframe : map.keyframes()) {
+    for (size_t r = 0; r < keyframe.point_ids.size(); ++r) {
+      if (points_world.count(keyframe.point_ids[r])) {
+        descriptors[keyframe.point_ids[r]].push_back(keyframe.descriptors.ptr<uchar>(static_cast<int>(r)));
+      }
+    }
+  }
+  const double radius_sq = cell * cell;
+  std::unordered_map<int, std::pair<int, uint64_t>> by_corner;  // corner -> (distance, point)
+  for (const auto& [id, rows] : descriptors) {
+    const Eigen::Vector3d x = cam_from_world * points_world.at(id);
+    if (x.z() <= 0.0) continue;
+    const Eigen::Vector2d xy = x.head<2>() / x.z();
+    if (!(xy.cwiseAbs().maxCoeff() < 10.0)) continue;  // far outside any lens's view
+    const int64_t cx = static_cast<int64_t>(std::floor(xy.x() / cell)), cy = static_cast<int64_t>(std::floor(xy.y() / cell));
+    int best = max_distance + 1, best_corner = -1;
+    for (int64_t gy = cy - 1; gy <= cy + 1; ++gy) {
+      for (int64_t gx = cx - 1; gx <= cx + 1; ++gx) {
+        const auto it = grid.find(key(gx, gy));
+        if (it == grid.end()) continue;
+        for (int c : it->second) {
+          if ((frame_xy[c] - xy).squaredNorm() > radius_sq) continue;
+          for (const uchar* row : rows) {
+            const int d = cv::hal::normHamming(frame.descriptors.ptr<uchar>(c), row, frame.descriptors.cols);
+            if (d < best) {
+              best = d;
+              best_corner = c;
+            }
+          }
+        }
+      }
+    }
+    if (best_corner < 0) continue;
+    const auto [it, fresh] = by_corner.try_emplace(best_corner, best, id);
+    if (!fresh && best < it->second.first) it->second = {best, id};
+  }
+  GuidedMatches out;
+  for (const auto& [corner, match] : by_corner) {
+    out.points.push_back(points_world.at(match.second));
+    out.pixels.push_back(frame.points[corner]);
+    out.ids.push_back(match.second);
+  }
+  return out;
+}
+
+}  // namespace
 
 absl::Status RelocalizerOptions::Check() const {
   if (keyframes_tried < 1) return InvalidField("relocalizer.keyframes_tried", "must be at least 1");
@@ -15,6 +99,11 @@ absl::Status RelocalizerOptions::Check() const {
   if (!(min_inlier_ratio >= 0.0 && min_inlier_ratio <= 1.0)) {
     return InvalidField("relocalizer.min_inlier_ratio", "must lie in [0, 1]");
   }
+  if (guided_radius_px < 0.0) return InvalidField("relocalizer.guided_radius_px", "must be non-negative");
+  if (guided_max_distance < 0 || guided_max_distance > 256) {
+    return InvalidField("relocalizer.guided_max_distance", "must lie in [0, 256]");
+  }
+  if (guided_min_inliers < 4) return InvalidField("relocalizer.guided_min_inliers", "must be at least 4");
   return absl::OkStatus();
 }
 
@@ -114,6 +203,40 @@ Relocalization Relocalize(const OrbFeatures& frame, const KeyframeMap& map,
     for (int k : result.inliers) {
       best.pixels.push_back(c.pixels[k]);
       best.point_ids.push_back(c.ids[k]);
+    }
+  }
+  // A pose from the descriptor matches, even one short of the thresholds, is a guess good enough
+  // to look for the rest of the map where it puts them; the final pose and the checks below are
+  // then on the guided matches.
+  if (options.guided_radius_px > 0.0 && best_inliers >= options.guided_min_inliers) {
+    std::vector<Eigen::Vector2d> frame_xy;
+    rectifier.ToNormalized(frame.points, &frame_xy);
+    const CameraIntrinsics& k = rectifier.intrinsics();
+    GuidedMatches guided = SearchByProjection(frame, frame_xy, map, points_world, best.cam_from_world,
+                                              0.5 * (k.fx + k.fy), options.guided_radius_px, options.guided_max_distance);
+    if (static_cast<int>(guided.points.size()) >= options.min_inliers) {
+      std::vector<Eigen::Vector2d> xy;
+      rectifier.ToNormalized(guided.pixels, &xy);
+      const PnpResult result = pnp.Estimate(guided.points, xy, k);
+      const int inliers = static_cast<int>(result.inliers.size());
+      const int matches = static_cast<int>(guided.points.size());
+      // The guided pose replaces the descriptor one when it passes the checks and that did not,
+      // or when it has more inliers.
+      auto passes = [&](int in, int m) {
+        return in >= options.min_inliers && in >= options.min_inlier_ratio * m;
+      };
+        if (result.success && ((passes(inliers, matches) && !passes(best_inliers, best_matches)) ||
+                             (inliers > best_inliers && passes(inliers, matches) == passes(best_inliers, best_matches)))) {
+        best_inliers = inliers;
+        best_matches = matches;
+        best.cam_from_world = result.cam_from_world;
+        best.pixels.clear();
+        best.point_ids.clear();
+        for (int i : result.inliers) {
+          best.pixels.push_back(guided.pixels[i]);
+          best.point_ids.push_back(guided.ids[i]);
+        }
+      }
     }
   }
   best.matches = best_matches;

@@ -4,10 +4,14 @@
 // keyframes (keyframe_map.h), and the matches whose map points still exist give 2-D–3-D
 // correspondences for the robust PnP (pnp_estimator.h: P3P in the session's scheme, LM
 // refinement). The keyframe whose matches give the most PnP inliers wins; its inliers become the
-// tracker's features again. The frame's description (DescribeFrame) is separate from the
-// matching, so one description serves every map a frame is tried against (map_archive.h).
+// tracker's features again. Guided matching then looks for every point the map's keyframes
+// describe where that pose projects it (ORB-SLAM's search by projection) and estimates the pose
+// again on those matches: points whose descriptors matched another corner better, or only an
+// older keyframe's view, come back, so a frame far from the newest keyframes still finds enough.
+// The frame's description (DescribeFrame) is separate from the matching, so one description
+// serves every map a frame is tried against (map_archive.h).
 // Complexity: O(w·h) for the corners, O(n·m) per keyframe tried to match n against m
-// descriptors, plus the PnP.
+// descriptors, O(P·c) to look for P map points among the c corners near each, plus the PnPs.
 #pragma once
 
 #include <string>
@@ -37,6 +41,13 @@ struct RelocalizerOptions {
   // point used once, by the nearest descriptor) instead of one per keyframe: more matches
   // when the frame sees the scene from between or beyond the keyframes.
   bool pool_keyframes = false;
+  // Guided matching: once the descriptor matches give a PnP pose with guided_min_inliers, every
+  // map point the keyframes describe is looked for within guided_radius_px of where that pose
+  // projects it (descriptor within guided_max_distance bits), and the pose is estimated again
+  // on those matches; the checks above apply to the result. 0: off.
+  double guided_radius_px = 8.0;
+  int guided_max_distance = 64;
+  int guided_min_inliers = 12;
   absl::Status Check() const;
 };
 

@@ -64,6 +64,12 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
       rectifier_(intrinsics),
       focal_px_(0.5 * (intrinsics.fx + intrinsics.fy)),
       extractor_(options.features),
+      reloc_extractor_([&] {
+        FeatureExtractorOptions o = options.features;
+        o.max_features *= options.relocalization_features_factor;
+        o.min_distance_px = options.relocalization_min_distance_px;
+        return o;
+      }()),
       matcher_(options.matcher),
       initializer_([&] {
         TwoViewInitializerOptions o = options.initializer;
@@ -168,7 +174,7 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
     // Back in a map from before a cut, or joined another camera's.
   } else if (joining_) {
     report.state = TrackingState::kInitializing;
-    report.note = "joining the session's map: waiting for a view it knows";
+    report.note = absl::StrCat("joining the session's map: waiting for a view it knows (", archive_reason_, ")");
   } else if (!initialized_) {
     if (after_loss_ && TryRelocalize(gray, &report)) {
       // Back in the map.
@@ -720,7 +726,7 @@ bool TrackingPipeline::TryRelocalize(const cv::Mat& gray, FrameReport* report) {
   Relocalization found;
   {
     ScopedStageTimer t(&report->timings, "reloc");
-    found = Relocalize(gray, keyframe_map_, points_world_, extractor_, rectifier_, pnp_, options_.relocalizer);
+    found = Relocalize(gray, keyframe_map_, points_world_, reloc_extractor_, rectifier_, pnp_, options_.relocalizer);
   }
   if (!found.success) {
     report->note = found.reason;
@@ -787,9 +793,14 @@ bool TrackingPipeline::TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, 
   ArchiveRelocalization found;
   {
     ScopedStageTimer t(&report->timings, "reloc_archive");
-    found = archive_.Relocalize(DescribeFrame(gray, extractor_), rectifier_, pnp_);
+    // A frame with a pose of its own can wait for a better view, so it is described as the
+    // tracker detects (cheaper); a lost or joining frame gets the denser corners.
+    found = archive_.Relocalize(DescribeFrame(gray, initialized_ ? extractor_ : reloc_extractor_), rectifier_, pnp_);
   }
-  if (found.index < 0) return false;  // the frame's own stages say what it is
+  if (found.index < 0) {  // the frame's own stages say what it is
+    archive_reason_ = found.relocalization.reason;
+    return false;
+  }
   // The archived map becomes current; the one it replaces (if it has keyframes) is archived.
   ArchivedMap map = archive_.Take(found.index);
   const uint64_t map_id = map.id;

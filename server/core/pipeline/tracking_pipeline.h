@@ -232,6 +232,7 @@ class TrackingPipeline {
   PointRectifier rectifier_;
   double focal_px_;
   FeatureExtractor extractor_;
+  FeatureExtractor reloc_extractor_;
   FeatureMatcher matcher_;
   TwoViewInitializer initializer_;
   PnpEstimator pnp_;
@@ -253,6 +254,7 @@ class TrackingPipeline {
   KeyframeMap keyframe_map_;
   MapArchive archive_;
   int frames_since_archive_try_ = 0;
+  std::string archive_reason_;  // why the last try against the archived maps found none
   bool joining_ = false;  // waiting to relocalise into another camera's map (JoinSharedMap)
   std::unique_ptr<LocalBundleAdjuster> bundle_adjuster_;  // null when disabled
   uint64_t next_point_id_ = 1;

@@ -94,9 +94,10 @@ std::vector<FrameOutcome> RunShots(const std::vector<Shot>& shots, int archive_e
 
 // A: handheld (swaying 3.5 m from the cluster), B: an orbit around another scene. B's 20
 // frames stand in for A's frames 30..49: A comes back where its camera is 20 frames later.
-// Measured (640x480): the cut frame 50 itself relocalises into A's map with 67 PnP inliers of
-// 86 pooled matches; every later frame is tracked. Under the similarity fitted on frames 0..29
-// (0.33 mm rmse there), frames 50..69 have an rmse of 5.5 mm (0.84 % of A's 0.66 m path; the
+// Measured (640x480): the cut frame 50 itself relocalises into A's map with 89 PnP inliers of
+// 96 guided matches (67 of 86 pooled descriptor matches before guided matching); every later
+// frame is tracked. Under the similarity fitted on frames 0..29
+// (0.64 mm rmse there), frames 50..69 have an rmse of 5.5 mm (0.84 % of A's 0.66 m path; the
 // offset is already in the relocalised pose of frame 50 and stays, about 0.16 % of the 3.5 m
 // scene depth), hence the bound of 1 %. At 320x240 the same frame gets only 30 inliers of
 // 44, right at the minimum; an orbit coming back 4 frames (4 degrees) further along
@@ -164,10 +165,13 @@ TEST(CutRelocalization, ReturnsToTheFirstMapWhenItsSceneReturns) {
   EXPECT_LE(rmse_percent, 1.0);
 }
 
-// Measured: B's 40 frames, each tried against A's map, pool up to 45 random descriptor
-// matches and never get a PnP pose (0 inliers; PnP needs 15, the archive 30 at an inlier ratio
-// of 0.5), so one frame's success is trusted without a confirming second frame. The attempt
-// costs 8.4 ms a frame on average (12 ms at most) at 640x480.
+// B's 40 frames, each tried against A's map, never pass the archive's checks (30 PnP inliers at
+// an inlier ratio of 0.5, judged on the guided matches once a first pose has 12 inliers), so
+// one frame's success is trusted without a confirming second frame. Measured at 640x480: the
+// attempt costs 10.7 ms a frame on average, 19.6 ms at most (the frames before B's own map
+// exists are described with the denser relocalisation corners); 9.1 / 12.6 ms on the same
+// machine without guided matching and those corners. Before guided matching, B's frames pooled
+// up to 45 random descriptor matches and never got a PnP pose.
 TEST(CutRelocalization, AnotherSceneNeverRelocalisesIntoTheFirstMap) {
   auto a = MakeSequence("handheld", 1, 70);
   auto b = MakeSequence("orbit", 7, 70);
