@@ -2,7 +2,7 @@
 // starts a new map in a new world frame, but the old one is archived — its keyframes with their
 // ORB descriptors, the map points they describe, its world frame (implicit in their
 // coordinates) and whether its unit is the metre. When the first scene returns, a frame
-// relocalises into its map (relocalizer.h, against each archived map's newest keyframes) and
+// relocalises into its map (relocalizer.h, against keyframes of each archived map) and
 // the session carries on in that map's world frame; the map it leaves is archived in turn.
 // Random descriptor matches against another scene are refused by a minimum of PnP inliers and
 // a minimum inlier ratio (options below). At most `max_maps` are kept, the oldest dropped.

@@ -90,6 +90,24 @@ GuidedMatches SearchByProjection(const OrbFeatures& frame, const std::vector<Eig
 
 }  // namespace
 
+std::vector<int> KeyframesTried(int keyframes, int tried) {
+  std::vector<int> indices;
+  if (keyframes <= tried) {
+    for (int k = keyframes - 1; k >= 0; --k) indices.push_back(k);
+    return indices;
+  }
+  // The newest half (rounded up), then the rest spread evenly over the older keyframes, the
+  // oldest included: a view the map saw long ago has a keyframe near it among them.
+  const int newest = (tried + 1) / 2, spread = tried - newest, older = keyframes - newest;
+  for (int k = keyframes - 1; k >= older; --k) indices.push_back(k);
+  for (int i = 0; i < spread; ++i) {
+    // Evenly over [0, older - 1], from the newest of them back to the oldest.
+    const int k = spread == 1 ? 0 : static_cast<int>(std::lround((older - 1) * (spread - 1 - i) / double(spread - 1)));
+    if (indices.back() != k) indices.push_back(k);
+  }
+  return indices;
+}
+
 absl::Status RelocalizerOptions::Check() const {
   if (keyframes_tried < 1) return InvalidField("relocalizer.keyframes_tried", "must be at least 1");
   if (min_matches < 4) return InvalidField("relocalizer.min_matches", "must be at least 4");
@@ -146,9 +164,10 @@ Relocalization Relocalize(const OrbFeatures& frame, const KeyframeMap& map,
     uint64_t keyframe_id;
   };
   std::unordered_map<int, Pooled> by_corner;
-  int tried = 0;
-  for (auto it = map.keyframes().rbegin(); it != map.keyframes().rend() && tried < options.keyframes_tried; ++it, ++tried) {
-    const Keyframe& keyframe = *it;
+  const std::vector<int> tried_keyframes = KeyframesTried(static_cast<int>(map.keyframes().size()), options.keyframes_tried);
+  const int tried = static_cast<int>(tried_keyframes.size());
+  for (int index : tried_keyframes) {
+    const Keyframe& keyframe = map.keyframes()[index];
     Candidate c;
     c.keyframe_id = keyframe.id;
     for (const DescriptorMatch& m : MatchDescriptors(frame.descriptors, keyframe.descriptors)) {
@@ -244,7 +263,7 @@ Relocalization Relocalize(const OrbFeatures& frame, const KeyframeMap& map,
   best.success = best_inliers >= options.min_inliers && ratio >= options.min_inlier_ratio;
   if (!best.success) {
     best.reason = absl::StrCat("relocalisation: at most ", most_matches, " descriptor matches and ", best_inliers,
-                               " PnP inliers (of ", best_matches, " matches) against the newest ", tried,
+                               " PnP inliers (of ", best_matches, " matches) against ", tried,
                                options.pool_keyframes ? " keyframes pooled; " : " keyframes; ", options.min_inliers,
                                " inliers and an inlier ratio of ", options.min_inlier_ratio, " needed");
   }

@@ -1,7 +1,7 @@
 // Relocalisation (thesis 4.3.3 / 4.4.7: recovering from a tracking loss without resetting the
 // map): the lost frame's corners (found by the tracker's own FeEx, described by ORB) are matched
-// against the descriptors of the newest
-// keyframes (keyframe_map.h), and the matches whose map points still exist give 2-D–3-D
+// against the descriptors of some keyframes (keyframe_map.h: the newest, and some spread over
+// the older ones), and the matches whose map points still exist give 2-D–3-D
 // correspondences for the robust PnP (pnp_estimator.h: P3P in the session's scheme, LM
 // refinement). The keyframe whose matches give the most PnP inliers wins; its inliers become the
 // tracker's features again. Guided matching then looks for every point the map's keyframes
@@ -31,7 +31,9 @@
 namespace marrt {
 
 struct RelocalizerOptions {
-  int keyframes_tried = 8;   // the newest ones
+  // Keyframes whose descriptors are matched: the newest half of them, the rest spread over the
+  // older keyframes (KeyframesTried).
+  int keyframes_tried = 8;
   int min_matches = 25;      // descriptor matches a keyframe needs before PnP is tried
   int min_inliers = 20;      // PnP inliers to accept the pose
   // PnP inliers / 2-D–3-D matches of the winning keyframe: random matches (another scene) give
@@ -61,6 +63,11 @@ struct Relocalization {
   std::vector<cv::Point2f> pixels;
   std::vector<uint64_t> point_ids;
 };
+
+// Indices into a map of `keyframes` keyframes (oldest first) of the `tried` ones matched against:
+// all when there are no more; else the newest ceil(tried / 2), then the others spread evenly
+// over the older keyframes down to the oldest.
+std::vector<int> KeyframesTried(int keyframes, int tried);
 
 // The frame's corners found as the keyframes' were (the tracker's detector), ORB-described.
 OrbFeatures DescribeFrame(const cv::Mat& gray, const FeatureExtractor& extractor);

@@ -168,9 +168,9 @@ TEST(CutRelocalization, ReturnsToTheFirstMapWhenItsSceneReturns) {
 // B's 40 frames, each tried against A's map, never pass the archive's checks (30 PnP inliers at
 // an inlier ratio of 0.5, judged on the guided matches once a first pose has 12 inliers), so
 // one frame's success is trusted without a confirming second frame. Measured at 640x480: the
-// attempt costs 10.7 ms a frame on average, 19.6 ms at most (the frames before B's own map
-// exists are described with the denser relocalisation corners); 9.1 / 12.6 ms on the same
-// machine without guided matching and those corners. Before guided matching, B's frames pooled
+// attempt costs 8.3-10.7 ms a frame on average, 13-20 ms at most, over two runs (the frames
+// before B's own map exists are described with the denser relocalisation corners); 9.1 /
+// 12.6 ms in one run without guided matching and those corners. Before guided matching, B's frames pooled
 // up to 45 random descriptor matches and never got a PnP pose.
 TEST(CutRelocalization, AnotherSceneNeverRelocalisesIntoTheFirstMap) {
   auto a = MakeSequence("handheld", 1, 70);

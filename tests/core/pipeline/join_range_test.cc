@@ -1,5 +1,6 @@
 // How far from the creator's keyframes a second camera joins a session's map (shared_map.h,
-// relocalizer.h) on rendered orbits with exact ground truth. The creator tracks the first
+// relocalizer.h: the same relocalisation serves a lost tracker and a cut back to an archived
+// map) on rendered orbits with exact ground truth. The creator tracks the first
 // frames and snapshots its map; a fresh pipeline that expects a shared map is given the
 // snapshot and one frame: a view the creator mapped long before its newest keyframes, or a view
 // further along the orbit than the creator went. Its pose is compared with the pose the
@@ -14,6 +15,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "server/core/pipeline/relocalizer.h"
 #include "server/core/pipeline/tracking_pipeline.h"
 #include "tests/synth/synthetic_sequence.h"
 
@@ -106,15 +108,17 @@ std::vector<Joined> JoinFrom(int width, int height, int mapped, const std::vecto
   return out;
 }
 
-// 320x240: nearly every frame is a keyframe here (55 of 60), so the newest 8 the descriptors are
-// matched against cover the last 8 frames only. Measured: frames 30 and 40 (20-30 frames before
-// the snapshot) join through guided matching, the map's other points looked for where the
-// first pose puts them (78-80 inliers of 121-124 matches, 0.5-0.6 % of the path and 0.1-0.2 deg
-// from the creator's pose); before it, neither joined. Beyond the map, 61 (1.3 deg further
-// along) joins; 65 (3.8 deg) joins just above the minimum of 30 inliers (32), 68 does not.
-TEST(JoinRange, AViewMappedBeforeTheNewestKeyframesJoins) {
-  const std::vector<Joined> joined = JoinFrom(320, 240, 60, {30, 40, 61});
-  ASSERT_EQ(joined.size(), 3u);
+// 320x240: nearly every frame is a keyframe here (55 of 60) and the map keeps the newest 40, so
+// frames 0-19 have no keyframe of their own left. Measured: every view of the mapped part
+// joins, frame 0 too (12.1 deg from the nearest kept keyframe: 48 inliers of 56), within 0.2-0.8 %
+// of the path and 0.1-0.35 deg of the creator's pose. Before, only 50 and 59 did: the
+// descriptors were matched against the newest 8 keyframes (the last 8 frames) only, with no
+// guided matching (now the newest 4 and 4 spread over the older ones, then every map point
+// looked for where the first pose puts it). Beyond the map, 61 (1.3 deg further along) joins,
+// 65 (3.8 deg) just above the minimum of 30 inliers (32), 68 (5.7 deg) does not.
+TEST(JoinRange, EveryViewOfTheMappedPartJoins) {
+  const std::vector<Joined> joined = JoinFrom(320, 240, 60, {0, 10, 20, 30, 40, 61});
+  ASSERT_EQ(joined.size(), 6u);
   for (const Joined& j : joined) {
     EXPECT_TRUE(j.joined) << "frame " << j.frame << ": " << j.note;
     if (!j.joined) continue;
@@ -137,6 +141,14 @@ TEST(JoinRange, AViewTenDegreesBeyondTheMapJoins) {
     EXPECT_LE(j.rotation_deg, 0.3) << "frame " << j.frame;
   }
   EXPECT_GE(joined.back().nearest_keyframe_deg, 9.0);
+}
+
+TEST(JoinRange, KeyframesTriedAreTheNewestAndSomeSpreadOverTheOlder) {
+  EXPECT_EQ(KeyframesTried(3, 8), (std::vector<int>{2, 1, 0}));
+  EXPECT_EQ(KeyframesTried(40, 8), (std::vector<int>{39, 38, 37, 36, 35, 23, 12, 0}));
+  EXPECT_EQ(KeyframesTried(9, 8), (std::vector<int>{8, 7, 6, 5, 4, 3, 1, 0}));
+  EXPECT_EQ(KeyframesTried(10, 1), (std::vector<int>{9}));
+  EXPECT_EQ(KeyframesTried(10, 2), (std::vector<int>{9, 0}));
 }
 
 TEST(JoinRange, GuidedMatchingAndQueryCornerOptionsAreChecked) {
