@@ -20,13 +20,25 @@ namespace {
 // Correct matches the descriptor-only search missed (another corner nearer in descriptor
 // space, or only an older keyframe's view close enough) come back this way, and a wrong pose
 // finds hardly any. O(P·c) for P points and c corners near each projection.
-struct GuidedMatches {
+// 2-D–3-D correspondences for one PnP.
+struct Correspondences {
   std::vector<Eigen::Vector3d> points;
   std::vector<cv::Point2f> pixels;
   std::vector<uint64_t> ids;
 };
 
-GuidedMatches SearchByProjection(const OrbFeatures& frame, const std::vector<Eigen::Vector2d>& frame_xy,
+// The pose and the inliers of `result`, a PnP on `c`, become `found`'s.
+void TakePose(const PnpResult& result, const Correspondences& c, Relocalization* found) {
+  found->cam_from_world = result.cam_from_world;
+  found->pixels.clear();
+  found->point_ids.clear();
+  for (int k : result.inliers) {
+    found->pixels.push_back(c.pixels[k]);
+    found->point_ids.push_back(c.ids[k]);
+  }
+}
+
+Correspondences SearchByProjection(const OrbFeatures& frame, const std::vector<Eigen::Vector2d>& frame_xy,
                                  const KeyframeMap& map,
                                  const std::unordered_map<uint64_t, Eigen::Vector3d>& points_world,
                                  const Rigid3d& cam_from_world, double focal_px, double radius_px, int max_distance) {
@@ -79,7 +91,7 @@ GuidedMatches SearchByProjection(const OrbFeatures& frame, const std::vector<Eig
     const auto [it, fresh] = by_corner.try_emplace(best_corner, best, id);
     if (!fresh && best < it->second.first) it->second = {best, id};
   }
-  GuidedMatches out;
+  Correspondences out;
   for (const auto& [corner, match] : by_corner) {
     out.points.push_back(points_world.at(match.second));
     out.pixels.push_back(frame.points[corner]);
@@ -149,12 +161,9 @@ Relocalization Relocalize(const OrbFeatures& frame, const KeyframeMap& map,
     best.reason = "relocalisation: no corners in the frame";
     return best;
   }
-  // 2-D–3-D correspondences for one PnP: one keyframe's matches, or the pool of all tried.
-  struct Candidate {
+  // One PnP's correspondences: one keyframe's matches, or the pool of all tried.
+  struct Candidate : Correspondences {
     uint64_t keyframe_id = 0;
-    std::vector<Eigen::Vector3d> points;
-    std::vector<cv::Point2f> pixels;
-    std::vector<uint64_t> ids;
   };
   std::vector<Candidate> candidates;
   // Pooled: per frame corner its best match over the keyframes, then per map point its best corner.
@@ -215,14 +224,8 @@ Relocalization Relocalize(const OrbFeatures& frame, const KeyframeMap& map,
     if (!result.success || static_cast<int>(result.inliers.size()) <= best_inliers) continue;
     best_inliers = static_cast<int>(result.inliers.size());
     best_matches = static_cast<int>(c.points.size());
-    best.cam_from_world = result.cam_from_world;
     best.keyframe_id = c.keyframe_id;
-    best.pixels.clear();
-    best.point_ids.clear();
-    for (int k : result.inliers) {
-      best.pixels.push_back(c.pixels[k]);
-      best.point_ids.push_back(c.ids[k]);
-    }
+    TakePose(result, c, &best);
   }
   // A pose from the descriptor matches, even one short of the thresholds, is a guess good enough
   // to look for the rest of the map where it puts them; the final pose and the checks below are
@@ -231,7 +234,7 @@ Relocalization Relocalize(const OrbFeatures& frame, const KeyframeMap& map,
     std::vector<Eigen::Vector2d> frame_xy;
     rectifier.ToNormalized(frame.points, &frame_xy);
     const CameraIntrinsics& k = rectifier.intrinsics();
-    GuidedMatches guided = SearchByProjection(frame, frame_xy, map, points_world, best.cam_from_world,
+    const Correspondences guided = SearchByProjection(frame, frame_xy, map, points_world, best.cam_from_world,
                                               0.5 * (k.fx + k.fy), options.guided_radius_px, options.guided_max_distance);
     if (static_cast<int>(guided.points.size()) >= options.min_inliers) {
       std::vector<Eigen::Vector2d> xy;
@@ -244,17 +247,11 @@ Relocalization Relocalize(const OrbFeatures& frame, const KeyframeMap& map,
       auto passes = [&](int in, int m) {
         return in >= options.min_inliers && in >= options.min_inlier_ratio * m;
       };
-        if (result.success && ((passes(inliers, matches) && !passes(best_inliers, best_matches)) ||
+      if (result.success && ((passes(inliers, matches) && !passes(best_inliers, best_matches)) ||
                              (inliers > best_inliers && passes(inliers, matches) == passes(best_inliers, best_matches)))) {
         best_inliers = inliers;
         best_matches = matches;
-        best.cam_from_world = result.cam_from_world;
-        best.pixels.clear();
-        best.point_ids.clear();
-        for (int i : result.inliers) {
-          best.pixels.push_back(guided.pixels[i]);
-          best.point_ids.push_back(guided.ids[i]);
-        }
+        TakePose(result, guided, &best);
       }
     }
   }
