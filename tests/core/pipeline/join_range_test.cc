@@ -108,6 +108,16 @@ std::vector<Joined> JoinFrom(int width, int height, int mapped, const std::vecto
   return out;
 }
 
+// Every query joined, within the bounds of the creator's pose.
+void ExpectEveryOneJoined(const std::vector<Joined>& joined, double max_position_percent, double max_rotation_deg) {
+  for (const Joined& j : joined) {
+    EXPECT_TRUE(j.joined) << "frame " << j.frame << ": " << j.note;
+    if (!j.joined) continue;
+    EXPECT_LE(j.position_percent, max_position_percent) << "frame " << j.frame;
+    EXPECT_LE(j.rotation_deg, max_rotation_deg) << "frame " << j.frame;
+  }
+}
+
 // 320x240: nearly every frame is a keyframe here (55 of 60) and the map keeps the newest 40, so
 // frames 0-19 have no keyframe of their own left. Measured: every view of the mapped part
 // joins, frame 0 too (12.1 deg from the nearest kept keyframe: 48 inliers of 56), within 0.2-0.8 %
@@ -119,12 +129,7 @@ std::vector<Joined> JoinFrom(int width, int height, int mapped, const std::vecto
 TEST(JoinRange, EveryViewOfTheMappedPartJoins) {
   const std::vector<Joined> joined = JoinFrom(320, 240, 60, {0, 10, 20, 30, 40, 61});
   ASSERT_EQ(joined.size(), 6u);
-  for (const Joined& j : joined) {
-    EXPECT_TRUE(j.joined) << "frame " << j.frame << ": " << j.note;
-    if (!j.joined) continue;
-    EXPECT_LE(j.position_percent, 2.0) << "frame " << j.frame;
-    EXPECT_LE(j.rotation_deg, 0.5) << "frame " << j.frame;
-  }
+  ExpectEveryOneJoined(joined, /*max_position_percent=*/2.0, /*max_rotation_deg=*/0.5);
 }
 
 // 640x480: 4 keyframes over 60 frames. Measured: every view up to frame 68 joins, 10.1 deg
@@ -134,12 +139,7 @@ TEST(JoinRange, EveryViewOfTheMappedPartJoins) {
 TEST(JoinRange, AViewTenDegreesBeyondTheMapJoins) {
   const std::vector<Joined> joined = JoinFrom(640, 480, 60, {20, 65, 68});
   ASSERT_EQ(joined.size(), 3u);
-  for (const Joined& j : joined) {
-    EXPECT_TRUE(j.joined) << "frame " << j.frame << ": " << j.note;
-    if (!j.joined) continue;
-    EXPECT_LE(j.position_percent, 1.0) << "frame " << j.frame;
-    EXPECT_LE(j.rotation_deg, 0.3) << "frame " << j.frame;
-  }
+  ExpectEveryOneJoined(joined, /*max_position_percent=*/1.0, /*max_rotation_deg=*/0.3);
   EXPECT_GE(joined.back().nearest_keyframe_deg, 9.0);
 }
 
