@@ -33,6 +33,8 @@ pkg_check_modules(GLES REQUIRED IMPORTED_TARGET glesv2)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
+find_package(prometheus-cpp CONFIG REQUIRED)
+find_package(yaml-cpp REQUIRED)
 
 if(MARRT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
@@ -44,6 +46,15 @@ if(MARRT_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
 endif()
+
+# --version of every binary: the project version and the git revision at configure time.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                OUTPUT_VARIABLE MARRT_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE git_result)
+if(NOT git_result EQUAL 0 OR MARRT_GIT_REVISION STREQUAL "")
+  set(MARRT_GIT_REVISION "unknown")
+endif()
+configure_file(cmake/version.cc.in ${PROJECT_BINARY_DIR}/generated/version.cc @ONLY)
+marrt_add_library(marrt_version SRCS ${PROJECT_BINARY_DIR}/generated/version.cc)
 
 add_subdirectory(proto)
 add_subdirectory(server)

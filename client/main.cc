@@ -15,6 +15,7 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/flags/usage_config.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -26,9 +27,11 @@
 #include "client/progress_line.h"
 #include "client/run_recorder.h"
 #include "client/video_writer.h"
+#include "client/connection.h"
 #include "client/track_client.h"
 #include "server/core/camera/calibration_io.h"
 #include "server/core/util/dashed_flags.h"
+#include "server/core/util/version.h"
 #include "server/core/util/timing.h"
 
 ABSL_FLAG(std::string, server, "127.0.0.1:50051", "marrt-server address HOST:PORT");
@@ -57,6 +60,16 @@ ABSL_FLAG(bool, undistort_frames, false,
           "ask the server to undistort whole frames before tracking (RaR; needs a calibration with distortion)");
 ABSL_FLAG(bool, quiet, false, "no progress line");
 ABSL_FLAG(double, connect_timeout, 10.0, "seconds to wait for the server");
+ABSL_FLAG(std::string, tls_ca, "", "PEM CA that signed the server's certificate: connect with TLS");
+ABSL_FLAG(std::string, tls_cert, "", "PEM client certificate for mutual TLS (with --tls-key)");
+ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls-cert");
+ABSL_FLAG(std::string, tls_server_name, "", "the name the server's certificate must carry (default: the --server host)");
+ABSL_FLAG(std::string, token_file, "", "file whose first line is the bearer token the server asks for (never on the command line)");
+ABSL_FLAG(int, max_receive_mb, 64, "largest response accepted, MiB");
+ABSL_FLAG(std::string, open, "",
+          "a SessionOpen as protobuf JSON, merged over what the flags set (any pipeline option, e.g. "
+          "{\"options\": {\"tracker\": {\"max_features\": 800}}})");
+ABSL_FLAG(double, keepalive_s, 30.0, "HTTP/2 keepalive ping interval, seconds (0: off; at least 10)");
 ABSL_FLAG(std::string, board, "9x6", "calibrate: board size — inner corners (chessboard) or squares (ChArUco), CxR");
 ABSL_FLAG(std::string, board_type, "chessboard", "calibrate: chessboard or charuco");
 ABSL_FLAG(double, square, 0.025, "calibrate: square side, metres");
@@ -120,6 +133,19 @@ int Fail(const absl::Status& status) {
   return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
 }
 
+marrt::client::ConnectionOptions ConnectionFromFlags() {
+  marrt::client::ConnectionOptions options;
+  options.address = absl::GetFlag(FLAGS_server);
+  options.tls_ca_file = absl::GetFlag(FLAGS_tls_ca);
+  options.tls_cert_file = absl::GetFlag(FLAGS_tls_cert);
+  options.tls_key_file = absl::GetFlag(FLAGS_tls_key);
+  options.tls_server_name = absl::GetFlag(FLAGS_tls_server_name);
+  options.token_file = absl::GetFlag(FLAGS_token_file);
+  options.max_receive_mb = absl::GetFlag(FLAGS_max_receive_mb);
+  options.keepalive_time_s = absl::GetFlag(FLAGS_keepalive_s);
+  return options;
+}
+
 absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
   marrt::client::TrackClientOptions options;
   options.fps = absl::GetFlag(FLAGS_fps);
@@ -132,7 +158,11 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
   options.camera_id = absl::GetFlag(FLAGS_camera_id);
   options.send_features = absl::GetFlag(FLAGS_features);
   options.undistort_frames = absl::GetFlag(FLAGS_undistort_frames);
-  options.connect_timeout_s = absl::GetFlag(FLAGS_connect_timeout);
+  if (const std::string path = absl::GetFlag(FLAGS_open); !path.empty()) {
+    absl::StatusOr<marrt::v1::SessionOpen> open = marrt::client::ReadSessionOpenJson(path);
+    if (!open.ok()) return open.status();
+    options.open_overrides = *std::move(open);
+  }
   const double height = absl::GetFlag(FLAGS_scale_height);
   const std::string board = absl::GetFlag(FLAGS_scale_chessboard);
   if (height != 0.0 && !board.empty()) {
@@ -217,7 +247,7 @@ int RunIngest(int width, int height) {
   request.set_max_frames(static_cast<uint64_t>(std::max(0, absl::GetFlag(FLAGS_max_frames))));
   auto recorder = marrt::client::RunRecorder::Create(absl::GetFlag(FLAGS_out));
   if (!recorder.ok()) return Fail(recorder.status());
-  auto channel = marrt::client::ConnectToServer(absl::GetFlag(FLAGS_server), options->connect_timeout_s);
+  auto channel = marrt::client::Connect(ConnectionFromFlags());
   if (!channel.ok()) return Fail(channel.status());
   std::fprintf(stderr, "marrt-client: the server reads %s (%dx%d, fx %.1f)\n", request.source().c_str(), camera->width,
                camera->height, camera->fx);
@@ -258,7 +288,7 @@ int RunCalibrate(marrt::client::FrameSource* source) {
   const std::string out = absl::GetFlag(FLAGS_out);
   if (out.empty()) return Fail(absl::InvalidArgumentError("calibrate needs --out FILE.yaml"));
 
-  auto channel = marrt::client::ConnectToServer(absl::GetFlag(FLAGS_server), absl::GetFlag(FLAGS_connect_timeout));
+  auto channel = marrt::client::Connect(ConnectionFromFlags());
   if (!channel.ok()) return Fail(channel.status());
   std::fprintf(stderr, "marrt-client: calibrating from %s (%s %ux%u, %.4f m squares)\n", source->description().c_str(),
                type.c_str(), columns, rows, config.square_size_m());
@@ -289,6 +319,9 @@ int main(int argc, char** argv) {
       "  marrt-client --source DIR|VIDEO --calibration cam.yaml --out out/run\n"
       "  marrt-client --source v4l2:///dev/video0 --calibration cam.yaml --max-frames 300 --out out/cam\n"
       "  marrt-client calibrate --source DIR|VIDEO --board 9x6 --square 0.025 --out cam.yaml");
+  absl::FlagsUsageConfig usage;
+  usage.version_string = [] { return marrt::VersionString("marrt-client") + "\n"; };
+  absl::SetFlagsUsageConfig(usage);
   marrt::DashedFlags flags(argc, argv);
   const std::vector<char*> positional = absl::ParseCommandLine(flags.argc(), flags.argv());
   if (positional.size() > 2 || (positional.size() == 2 && std::string(positional[1]) != "calibrate")) {
@@ -298,7 +331,7 @@ int main(int argc, char** argv) {
   const bool calibrate = positional.size() == 2;
 
   if (absl::GetFlag(FLAGS_check_health)) {
-    auto status = marrt::client::CheckHealth(absl::GetFlag(FLAGS_server), absl::GetFlag(FLAGS_connect_timeout));
+    auto status = marrt::client::CheckHealth(ConnectionFromFlags());
     if (!status.ok()) return Fail(status.status());
     std::printf("%s\n", status->c_str());
     return *status == "SERVING" ? 0 : 1;
@@ -359,7 +392,7 @@ int main(int argc, char** argv) {
     if (absl::Status st = (*recorder)->WriteGroundTruth(*gt); !st.ok()) return Fail(st);
   }
 
-  auto channel = marrt::client::ConnectToServer(absl::GetFlag(FLAGS_server), options->connect_timeout_s);
+  auto channel = marrt::client::Connect(ConnectionFromFlags());
   if (!channel.ok()) return Fail(channel.status());
 
   // Replays the frame read for the size, then the rest (live or not, as the source is).

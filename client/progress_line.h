@@ -20,7 +20,8 @@ class ProgressLine {
   // `answered`: frame responses so far, this one included.
   void Update(const v1::TrackResponse& r, int answered) {
     if (r.has_error() && !r.error().message().empty()) {
-      std::fprintf(stderr, "%sframe %llu: %s\n", tty_ && printed_ ? "\n" : "", static_cast<unsigned long long>(r.frame_index()),
+      std::fprintf(stderr, "%sframe %llu: %s: %s\n", tty_ && printed_ ? "\n" : "",
+                   static_cast<unsigned long long>(r.frame_index()), r.error().field().c_str(),
                    r.error().message().c_str());
     }
     if (quiet_ || r.state() == v1::TRACKING_STATE_UNSPECIFIED) return;

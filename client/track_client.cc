@@ -5,8 +5,10 @@
 #include <mutex>
 #include <thread>
 
+#include <google/protobuf/util/json_util.h>
+
 #include "absl/strings/str_cat.h"
-#include "grpc/health/v1/health.grpc.pb.h"
+#include "server/core/util/bounded_file.h"
 #include "server/core/util/status_macros.h"
 #include "server/core/util/timing.h"
 
@@ -17,34 +19,10 @@ absl::Status TrackClientOptions::Check() const {
   if (encoder.jpeg_quality < 1 || encoder.jpeg_quality > 100) {
     return absl::InvalidArgumentError("--jpeg-quality must lie in [1, 100]");
   }
-  if (!(connect_timeout_s > 0.0)) return absl::InvalidArgumentError("connect timeout must be positive");
   if (composite_jpeg_quality < 0 || composite_jpeg_quality > 100) {
     return absl::InvalidArgumentError("--composite-quality must lie in [1, 100]");
   }
   return absl::OkStatus();
-}
-
-absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& address, double timeout_s) {
-  grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(64 << 20);
-  std::shared_ptr<grpc::Channel> channel =
-      grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
-  const auto deadline = std::chrono::system_clock::now() + std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
-  if (!channel->WaitForConnected(deadline)) {
-    return absl::UnavailableError(absl::StrCat("cannot connect to marrt-server at ", address, " within ", timeout_s, " s"));
-  }
-  return channel;
-}
-
-absl::StatusOr<std::string> CheckHealth(const std::string& address, double timeout_s) {
-  MARRT_ASSIGN_OR_RETURN(std::shared_ptr<grpc::Channel> channel, ConnectToServer(address, timeout_s));
-  auto stub = grpc::health::v1::Health::NewStub(channel);
-  grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
-  grpc::health::v1::HealthCheckResponse response;
-  const grpc::Status status = stub->Check(&context, grpc::health::v1::HealthCheckRequest(), &response);
-  if (!status.ok()) return absl::UnavailableError(absl::StrCat("health check of ", address, ": ", status.error_message()));
-  return grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status());
 }
 
 TrackClient::TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOptions options)
@@ -76,7 +54,20 @@ v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIn
   open->mutable_outputs()->mutable_composite()->set_enabled(options.composite);
   open->mutable_outputs()->set_composite_jpeg_quality(static_cast<uint32_t>(options.composite_jpeg_quality));
   for (const v1::VirtualModel& m : options.models) *open->add_models() = m;
+  if (options.open_overrides) open->MergeFrom(*options.open_overrides);
   return result;
+}
+
+absl::StatusOr<v1::SessionOpen> ReadSessionOpenJson(const std::string& path) {
+  MARRT_ASSIGN_OR_RETURN(const std::string text, ReadBoundedFile(path, 16 << 20, "--open"));
+  v1::SessionOpen open;
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = false;
+  const auto status = google::protobuf::util::JsonStringToMessage(text, &open, options);
+  if (!status.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("--open ", path, ": ", status.message().as_string()));
+  }
+  return open;
 }
 
 absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const CameraIntrinsics& camera,

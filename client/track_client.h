@@ -31,7 +31,6 @@ struct TrackClientOptions {
   bool send_features = false;
   // Ask the server to undistort whole frames (open.options.preprocess.undistort_frames).
   bool undistort_frames = false;
-  double connect_timeout_s = 10.0;
   // SCal: a metric reference sent with the open message (unset: the map keeps its own unit).
   std::optional<v1::ScaleReference> scale_reference;
   // The Register: depth maps and composited frames in the responses, virtual models, and a tap
@@ -42,6 +41,9 @@ struct TrackClientOptions {
   int composite_jpeg_quality = 0;  // 0: the server's default
   std::vector<v1::VirtualModel> models;
   std::optional<std::pair<double, double>> tap;
+  // --open FILE: a SessionOpen (protobuf JSON) whose fields are merged over the flags' (so every
+  // pipeline option is reachable without a flag of its own).
+  std::optional<v1::SessionOpen> open_overrides;
   absl::Status Check() const;
 };
 
@@ -69,10 +71,7 @@ class TrackClient {
 // The open message for `camera` with the session settings of `options`.
 v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIntrinsics& camera);
 
-// The server's health (grpc.health.v1, overall service): "SERVING", "NOT_SERVING", ...
-absl::StatusOr<std::string> CheckHealth(const std::string& address, double timeout_s);
-
-// A channel to HOST:PORT, waiting up to `timeout_s` for it to connect.
-absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& address, double timeout_s);
+// A SessionOpen from protobuf JSON; a misspelled or unknown field is an error naming it.
+absl::StatusOr<v1::SessionOpen> ReadSessionOpenJson(const std::string& path);
 
 }  // namespace marrt::client

@@ -13,10 +13,14 @@ FROM debian:12
 COPY deploy/install-deps.sh /tmp/install-deps.sh
 RUN /tmp/install-deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/install-deps.sh
 COPY --from=build /src/build/bin/marrt-server /src/build/bin/marrt-client /usr/local/bin/
+COPY deploy/container-entrypoint.sh /usr/local/bin/marrt-entrypoint
 RUN useradd --system --uid 10001 --no-create-home marrt
 USER marrt
-EXPOSE 50051
+# gRPC, and Prometheus metrics (/metrics).
+EXPOSE 50051 9464
+# TLS and tokens from what is mounted: /etc/marrt/tls/{tls.crt,tls.key[,client-ca.crt,ca.crt]},
+# /etc/marrt/tokens (see deploy/container-entrypoint.sh).
 # gRPC health (grpc.health.v1): `marrt-client --check-health` exits 0 when SERVING.
-HEALTHCHECK --interval=10s --timeout=3s --start-period=5s CMD ["marrt-client", "--check-health", "--server", "127.0.0.1:50051"]
+HEALTHCHECK --interval=10s --timeout=3s --start-period=5s CMD ["marrt-entrypoint", "health"]
 STOPSIGNAL SIGTERM
-ENTRYPOINT ["marrt-server", "--listen", "0.0.0.0:50051"]
+ENTRYPOINT ["marrt-entrypoint"]

@@ -22,9 +22,13 @@ build_pkgs=(
   gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-tools
   # plugins-bad: openh264enc for marrt-client --composite-video FILE.mp4
   gstreamer1.0-plugins-bad
+  # libav: the decoders for the video files users have (MPEG-4 Part 2, H.264) behind uridecodebin
+  gstreamer1.0-libav
   libturbojpeg0-dev libpng-dev
-  # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev python3
+  # service edge: Prometheus metrics (prometheus-cpp, civetweb inside), YAML configuration, TLS
+  prometheus-cpp-dev libyaml-cpp-dev openssl
+  # tests and benchmarks; prometheus for promtool, which checks the metrics page's format
+  libgtest-dev libgmock-dev libbenchmark-dev python3 prometheus
 )
 
 runtime_pkgs=(
@@ -37,6 +41,7 @@ runtime_pkgs=(
   gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-bad libturbojpeg0 libpng16-16
   libopencv-highgui406
   libopengv1 libgoogle-glog0v6 libabsl20220623
+  gstreamer1.0-libav libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libyaml-cpp0.7
 )
 
 pkgs=("${build_pkgs[@]}")

@@ -3,7 +3,7 @@
 # <- pipeline <- service <- main.
 
 marrt_add_library(marrt_core_util
-  SRCS core/util/trajectory_io.cc core/util/timing.cc core/util/field_error.cc
+  SRCS core/util/trajectory_io.cc core/util/timing.cc core/util/field_error.cc core/util/bounded_file.cc
   DEPS Eigen3::Eigen absl::status absl::statusor absl::strings absl::cord absl::synchronization glog::glog Threads::Threads)
 
 marrt_add_library(marrt_core_camera
@@ -79,13 +79,14 @@ marrt_add_library(marrt_ingest
 marrt_add_library(marrt_service
   SRCS service/service_metrics.cc service/session_registry.cc service/proto_conversion.cc
        service/session_worker.cc service/track_reactor.cc service/calibrate_reactor.cc service/ingest_reactor.cc
-       service/marrt_service.cc
-  DEPS marrt_core_pipeline marrt_ingest marrt_ingest_gst marrt_proto absl::synchronization)
-target_compile_definitions(marrt_service PUBLIC MARRT_VERSION="${PROJECT_VERSION}")
+       service/marrt_service.cc service/auth_tokens.cc service/grpc_server.cc service/metrics_exporter.cc service/server_config.cc
+       service/log_setup.cc
+  DEPS marrt_core_pipeline marrt_ingest marrt_ingest_gst marrt_proto marrt_version gRPC::grpc++_reflection
+       prometheus-cpp::pull yaml-cpp absl::synchronization)
 
 marrt_add_executable(marrt-server
   SRCS main.cc
-  DEPS marrt_service gRPC::grpc++_reflection absl::flags absl::flags_parse absl::flags_usage)
+  DEPS marrt_service absl::flags absl::flags_parse absl::flags_usage)
 
 # Pre-processor modules (thesis 4.2): ViDein, HEqual, ICon, IGraC, ShaCal, DiEst, ShoBouD, FraDe.
 marrt_add_library(marrt_core_preprocess_modules
@@ -99,5 +100,5 @@ marrt_add_library(marrt_core_preprocess_modules
 # gio-2.0: only to name the cause of an http(s) source's failed connection (gst_source.cc).
 pkg_check_modules(GST REQUIRED IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-video-1.0 gio-2.0)
 marrt_add_library(marrt_ingest_gst
-  SRCS ingest/source_uri.cc ingest/gst_runtime.cc ingest/gst_source.cc
+  SRCS ingest/source_uri.cc ingest/source_policy.cc ingest/gst_runtime.cc ingest/gst_source.cc
   DEPS marrt_ingest PkgConfig::GST opencv_core opencv_imgproc absl::strings absl::synchronization glog::glog)

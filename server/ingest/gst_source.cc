@@ -242,6 +242,39 @@ absl::Status InstallSizeGuard(GstElement* pipeline, SizeGuard* guard) {
   return absl::OkStatus();
 }
 
+// Every element of a built (not yet started) pipeline, inside bins too, against the policy's
+// allow-list; PERMISSION_DENIED names the first one refused.
+absl::Status CheckElements(GstBin* bin, const SourcePolicy& policy) {
+  GstIterator* it = gst_bin_iterate_recurse(bin);
+  GValue item = G_VALUE_INIT;
+  absl::Status status = absl::OkStatus();
+  bool done = false;
+  while (!done && status.ok()) {
+    switch (gst_iterator_next(it, &item)) {
+      case GST_ITERATOR_OK: {
+        GstElement* child = GST_ELEMENT(g_value_get_object(&item));
+        GstElementFactory* factory = gst_element_get_factory(child);
+        const std::string name = factory != nullptr ? GST_OBJECT_NAME(factory) : "(no factory)";
+        if (!policy.AllowsElement(name)) {
+          status = absl::PermissionDeniedError(
+              absl::StrCat("the element '", name, "' is not allowed in gst: pipelines on this server (--ingest-gst-elements)"));
+        }
+        g_value_reset(&item);
+        break;
+      }
+      case GST_ITERATOR_RESYNC: gst_iterator_resync(it); break;
+      case GST_ITERATOR_ERROR:
+        status = absl::InternalError("cannot list the pipeline's elements");
+        done = true;
+        break;
+      case GST_ITERATOR_DONE: done = true; break;
+    }
+  }
+  g_value_unset(&item);
+  gst_iterator_free(it);
+  return status;
+}
+
 // Builds and starts the pipeline of `uri`; `live` says how it was tuned. Errors carry no URI.
 absl::StatusOr<std::unique_ptr<Pipeline>> StartPipeline(const SourceUri& uri, const SourceOptions& options,
                                                         SizeGuard* guard, bool& live) {
@@ -257,6 +290,9 @@ absl::StatusOr<std::unique_ptr<Pipeline>> StartPipeline(const SourceUri& uri, co
   auto p = std::make_unique<Pipeline>();
   p->pipeline = element;
   if (!GST_IS_PIPELINE(element)) return absl::InvalidArgumentError("the description is not a pipeline");
+  if (uri.kind == SourceKind::kPipeline && options.policy != nullptr) {
+    MARRT_RETURN_IF_ERROR(CheckElements(GST_BIN(element), *options.policy));
+  }
   GstElement* sink = gst_bin_get_by_name(GST_BIN(element), "sink");
   if (sink == nullptr || !GST_IS_APP_SINK(sink)) {
     if (sink != nullptr) gst_object_unref(sink);

@@ -25,6 +25,7 @@
 #include "absl/status/statusor.h"
 #include "server/core/preprocess/pixel_format.h"
 #include "server/ingest/image_decoder.h"
+#include "server/ingest/source_policy.h"
 #include "server/ingest/source_uri.h"
 
 namespace marrt {
@@ -39,6 +40,9 @@ struct SourceOptions {
   int max_consecutive_reconnects = 20;           // attempts without a frame before giving up; 0: never give up
   double live_stall_timeout_s = 5.0;             // a live source with no frame for this long is reconnected
   int rtsp_latency_ms = 50;                      // rtspsrc jitter-buffer latency
+  // The elements a gst: pipeline may hold (checked once it is built, before it starts);
+  // nullptr: any. Not owned.
+  const SourcePolicy* policy = nullptr;
 
   absl::Status Check() const;
 };

@@ -9,6 +9,7 @@
 #include "server/core/camera/calibration_io.h"
 #include "server/core/util/field_error.h"
 #include "server/service/proto_conversion.h"
+#include "server/service/reaction_guard.h"
 #include "server/service/status_mapping.h"
 
 namespace marrt {
@@ -36,7 +37,15 @@ CalibrateReactor::CalibrateReactor(ServiceContext* context, v1::CalibrationResul
 
 void CalibrateReactor::Configure(const v1::CalibrationConfig& config) {
   BoardCalibratorOptions options;
-  options.board.board = config.board() == v1::BOARD_TYPE_CHARUCO ? BoardType::kCharuco : BoardType::kChessboard;
+  switch (config.board()) {
+    case v1::BOARD_TYPE_CHESSBOARD: options.board.board = BoardType::kChessboard; break;
+    case v1::BOARD_TYPE_CHARUCO: options.board.board = BoardType::kCharuco; break;
+    default:
+      context_->metrics.CountRejection("config.board");
+      error_ = grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                            absl::StrCat("config.board: unknown board type ", config.board()));
+      return;
+  }
   options.board.columns = static_cast<int>(std::min<uint32_t>(config.columns(), 1000));
   options.board.rows = static_cast<int>(std::min<uint32_t>(config.rows(), 1000));
   options.board.square_size_m = config.square_size_m();
@@ -66,7 +75,7 @@ void CalibrateReactor::OnReadDone(bool ok) {
       reads_done_ = true;
       return;
     }
-    Configure(request_.config());
+    GuardReaction("request.config", [&] { Configure(request_.config()); }, &error_);
     if (error_) {
       reads_done_ = true;
       return;
@@ -79,6 +88,14 @@ void CalibrateReactor::OnReadDone(bool ok) {
     reads_done_ = true;
     return;
   }
+  if (frames_read_ >= kMaxViews) {
+    error_ = grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                          absl::StrCat("request.frame: more than ", kMaxViews, " views in one calibration"));
+    context_->metrics.CountRejection("request.frame");
+    reads_done_ = true;
+    return;
+  }
+  ++frames_read_;
   pending_ = std::move(*request_.mutable_frame());  // the worker reads the next one when done
 }
 
@@ -105,7 +122,11 @@ void CalibrateReactor::Run() {
       frame = std::exchange(pending_, std::nullopt);
     }
     const uint32_t index = frames_++;
-    absl::StatusOr<cv::Mat> gray = FrameToImage(*frame, context_->options.image_limits, DecodeTarget::kGray);
+    absl::StatusOr<cv::Mat> gray = absl::UnknownError("not decoded");
+    std::optional<grpc::Status> failed;
+    GuardReaction("request.frame", [&] { gray = FrameToImage(*frame, context_->options.limits.image, DecodeTarget::kGray); },
+                  &failed);
+    if (failed) gray = absl::InternalError(failed->error_message());
     if (!gray.ok()) {
       context_->metrics.CountRejection(ErrorField(gray.status()));
       v1::RejectedView* rejected = result_->add_rejected();
@@ -114,7 +135,11 @@ void CalibrateReactor::Run() {
       // Keep the calibrator's view numbering in step with the stream's.
       calibrator_->AddView(cv::Mat());
     } else {
-      calibrator_->AddView(*gray);
+      GuardReaction("request.frame", [&] { calibrator_->AddView(*gray); }, &failed);
+      if (failed) {
+        absl::MutexLock lock(&mu_);
+        if (!error_) error_ = failed;
+      }
     }
     absl::MutexLock lock(&mu_);
     if (!reads_done_ && !cancelled_) StartRead(&request_);
@@ -124,7 +149,15 @@ void CalibrateReactor::Run() {
     absl::MutexLock lock(&mu_);
     error = error_;
   }
-  Finish(error ? *error : Calibrate());
+  if (!error && !calibrator_) {
+    error = grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "request.config: the stream ended before its `config`");
+  }
+  if (!error) {
+    grpc::Status result;
+    GuardReaction("calibration", [&] { result = Calibrate(); }, &error);
+    if (!error) error = result;
+  }
+  Finish(*error);
 }
 
 grpc::Status CalibrateReactor::Calibrate() {
@@ -160,6 +193,10 @@ grpc::Status CalibrateReactor::Calibrate() {
 
 void CalibrateReactor::OnDone() {
   if (worker_.joinable()) worker_.join();
+  {
+    absl::MutexLock lock(&context_->streams_mu);
+    --context_->calibrate_streams;
+  }
   delete this;
 }
 

@@ -38,10 +38,13 @@ class CalibrateReactor final : public grpc::ServerReadReactor<v1::CalibrationReq
   std::optional<BoardCalibrator> calibrator_;  // used by the worker only once configured
   std::string store_as_;
   uint32_t frames_ = 0;
+  // Views one calibration may hold (each keeps its corners, or its rejection's reason).
+  static constexpr uint32_t kMaxViews = 1000;
 
   absl::Mutex mu_;
   std::optional<v1::Frame> pending_ ABSL_GUARDED_BY(mu_);
   bool reads_done_ ABSL_GUARDED_BY(mu_) = false;
+  uint32_t frames_read_ ABSL_GUARDED_BY(mu_) = 0;
   bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
   std::optional<grpc::Status> error_ ABSL_GUARDED_BY(mu_);
   std::thread worker_;

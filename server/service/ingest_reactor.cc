@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "server/core/util/field_error.h"
 #include "server/ingest/gst_source.h"
+#include "server/service/reaction_guard.h"
 #include "server/service/status_mapping.h"
 
 namespace marrt {
@@ -32,20 +33,47 @@ v1::Frame ToRawFrame(const CapturedFrame& captured) {
 
 }  // namespace
 
-IngestReactor::IngestReactor(ServiceContext* context, const v1::IngestRequest& request)
-    : context_(context), outbox_(context->options.max_queued_responses) {
+IngestReactor::IngestReactor(ServiceContext* context, const v1::IngestRequest& request, Caller caller)
+    : context_(context), caller_(std::move(caller)), outbox_(context->options.max_queued_responses) {
   absl::MutexLock lock(&mu_);
+  std::optional<grpc::Status> failed;
+  GuardReaction("request", [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS { Start(request); }, &failed);
+  if (failed) {
+    context_->metrics.CountRejection("internal");
+    if (admitted_ && source_done_) {
+      context_->registry.Leave(config_.session_id, config_.camera_id);
+      admitted_ = false;
+    }
+    EndLocked(*failed);
+  }
+}
+
+void IngestReactor::Start(const v1::IngestRequest& request) {
   if (request.source().empty()) {
     context_->metrics.CountRejection("request.source");
     EndLocked(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "request.source: is empty (v4l2:///dev/videoN, rtsp://…, file:///…, gst:…)"));
     return;
   }
-  absl::StatusOr<SessionConfig> config =
-      SessionConfigFromProto(request.session(), context_->options.pipeline_defaults, context_->calibrations);
+  if (request.source().size() > 4096) {
+    context_->metrics.CountRejection("request.source");
+    EndLocked(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "request.source: is longer than 4096 characters"));
+    return;
+  }
+  // The policy first: a refused source costs nothing and reveals nothing (not even whether a
+  // file exists).
+  absl::StatusOr<std::string> source = context_->options.ingest_policy.Resolve(request.source());
+  if (!source.ok()) {
+    context_->metrics.streams_refused++;
+    context_->metrics.CountRejection("request.source");
+    EndLocked(ToGrpcStatus(PrefixField(source.status(), "request.source")));
+    return;
+  }
+  absl::StatusOr<SessionConfig> config = SessionConfigFromProto(
+      request.session(), context_->options.pipeline_defaults, context_->calibrations, context_->options.limits);
   if (!config.ok()) {
     context_->metrics.streams_refused++;
     context_->metrics.CountRejection(ErrorField(config.status()));
-    EndLocked(ToGrpcStatus(absl::Status(config.status().code(), absl::StrCat("request.session.", config.status().message()))));
+    EndLocked(ToGrpcStatus(PrefixField(config.status(), "request.session")));
     return;
   }
   absl::StatusOr<SessionRegistry::Admission> admission =
@@ -61,19 +89,34 @@ IngestReactor::IngestReactor(ServiceContext* context, const v1::IngestRequest& r
   shared_map_ = admission->shared_map;
   context_->metrics.streams_opened++;
   source_done_ = false;
-  source_thread_ = std::thread([this, request] { RunSource(request); });
+  v1::IngestRequest resolved = request;
+  resolved.set_source(*source);
+  source_thread_ = std::thread([this, resolved] { RunSource(resolved); });
 }
 
 void IngestReactor::RunSource(v1::IngestRequest request) {
+  absl::Status end;
+  const absl::Status guarded = RunGuarded("ingest", [&] { end = ReadSource(request); });
+  if (!guarded.ok()) end = guarded;
+  if (!end.ok()) LOG(WARNING) << LogTag(config_.session_id, config_.camera_id, caller_) << " ingest " << request.source() << ": " << end;
+  absl::MutexLock lock(&mu_);
+  source_done_ = true;
+  EndLocked(ToGrpcStatus(end));
+  if (worker_) worker_->Drain(/*discard_pending=*/false);
+  MaybeFinishLocked();
+}
+
+absl::Status IngestReactor::ReadSource(const v1::IngestRequest& request) {
   SourceOptions options;
-  options.limits = context_->options.image_limits;
+  options.limits = context_->options.limits.image;
+  options.policy = &context_->options.ingest_policy;
   absl::StatusOr<std::unique_ptr<GstFrameSource>> source = GstFrameSource::Open(request.source(), options);
   absl::Status end = absl::OkStatus();
   if (!source.ok()) {
     end = source.status();
   } else {
     absl::StatusOr<std::unique_ptr<SessionWorker>> worker =
-        SessionWorker::Create(config_, context_->options.image_limits, &context_->metrics, this, shared_map_);
+        SessionWorker::Create(config_, context_->options.limits.image, &context_->metrics, this, shared_map_);
     if (!worker.ok()) {
       end = worker.status();
     } else {
@@ -84,11 +127,16 @@ void IngestReactor::RunSource(v1::IngestRequest request) {
       worker_ = std::move(*worker);
       v1::TrackResponse started = SessionStartedResponse(config_);
       Send(std::move(started));
-      LOG(INFO) << "ingest session " << config_.session_id << " reading " << request.source();
+      LOG(INFO) << LogTag(config_.session_id, config_.camera_id, caller_) << " ingest reading " << request.source();
       const bool live = (*source)->stats().live;
+      int64_t counted_reconnects = 0;
       uint64_t index = 0;
       while (!stop_.load() && (request.max_frames() == 0 || index < request.max_frames())) {
         absl::StatusOr<std::optional<CapturedFrame>> captured = (*source)->Next(0.5);
+        if (const int64_t reconnects = (*source)->stats().reconnect_attempts; reconnects > counted_reconnects) {
+          context_->metrics.ingest_reconnects += reconnects - counted_reconnects;
+          counted_reconnects = reconnects;
+        }
         if (absl::IsDeadlineExceeded(captured.status())) continue;  // a live source reconnecting
         if (!captured.ok()) {
           end = captured.status();
@@ -112,7 +160,7 @@ void IngestReactor::RunSource(v1::IngestRequest request) {
         }
         std::optional<PendingFrame> displaced = worker_->Offer(std::move(pending));
         if (displaced) {
-          context_->metrics.frames_dropped++;
+          context_->metrics.CountDrop("superseded");
           v1::TrackResponse dropped = FrameResponseHeader(config_, displaced->frame_index, displaced->frame);
           dropped.set_state(v1::TRACKING_STATE_DROPPED);
           dropped.set_drop_reason(v1::DROP_REASON_SUPERSEDED);
@@ -121,12 +169,7 @@ void IngestReactor::RunSource(v1::IngestRequest request) {
       }
     }
   }
-  if (!end.ok()) LOG(WARNING) << "ingest " << request.source() << ": " << end;
-  absl::MutexLock lock(&mu_);
-  source_done_ = true;
-  EndLocked(ToGrpcStatus(end));
-  if (worker_) worker_->Drain(/*discard_pending=*/false);
-  MaybeFinishLocked();
+  return end;
 }
 
 void IngestReactor::BeginShutdown() {
@@ -137,6 +180,7 @@ void IngestReactor::BeginShutdown() {
 
 void IngestReactor::Send(v1::TrackResponse response) {
   absl::MutexLock lock(&mu_);
+  tally_.Count(response);
   if (cancelled_ || finished_) return;
   if (outbox_.Push(std::move(response))) context_->metrics.CountRejection("response.queue_full");
   if (const v1::TrackResponse* next = outbox_.StartNext()) StartWrite(next);
@@ -181,7 +225,13 @@ void IngestReactor::MaybeFinishLocked() {
   if (!outbox_.empty() && !cancelled_) return;
   finished_ = true;
   // Free the session's slot before the client learns the stream ended, so it can open again.
-  if (admitted_) context_->registry.Leave(config_.session_id, config_.camera_id);
+  if (admitted_) {
+    context_->registry.Leave(config_.session_id, config_.camera_id);
+    LOG(INFO) << LogTag(config_.session_id, config_.camera_id, caller_) << " ingest closed ("
+              << (final_status_->ok() ? "OK" : final_status_->error_message()) << "): " << tally_.frames << " frames, "
+              << tally_.posed << " posed, " << tally_.lost << " lost, " << tally_.dropped << " dropped, "
+              << tally_.rejected << " rejected";
+  }
   Finish(*final_status_);
 }
 

@@ -18,6 +18,7 @@
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/service/proto_conversion.h"
 #include "server/service/response_outbox.h"
+#include "server/service/response_tally.h"
 #include "server/service/service_context.h"
 #include "server/service/session_worker.h"
 
@@ -25,7 +26,7 @@ namespace marrt {
 
 class IngestReactor final : public grpc::ServerWriteReactor<v1::TrackResponse>, public ResponseSink {
  public:
-  IngestReactor(ServiceContext* context, const v1::IngestRequest& request);
+  IngestReactor(ServiceContext* context, const v1::IngestRequest& request, Caller caller);
 
   // Server shutdown: stop reading the source, answer what is pending, finish with UNAVAILABLE.
   void BeginShutdown();
@@ -37,11 +38,15 @@ class IngestReactor final : public grpc::ServerWriteReactor<v1::TrackResponse>, 
   void OnDone() override;
 
  private:
+  void Start(const v1::IngestRequest& request) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void RunSource(v1::IngestRequest request);
+  // Opens the source and feeds the worker until the source ends or the stream stops.
+  absl::Status ReadSource(const v1::IngestRequest& request);
   void EndLocked(grpc::Status status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   ServiceContext* const context_;
+  const Caller caller_;
   SessionConfig config_;
   std::shared_ptr<SharedMap> shared_map_;  // cameras that join this session over Track share its map
   bool admitted_ = false;
@@ -56,6 +61,7 @@ class IngestReactor final : public grpc::ServerWriteReactor<v1::TrackResponse>, 
   bool worker_drained_ ABSL_GUARDED_BY(mu_) = true;
   std::optional<grpc::Status> final_status_ ABSL_GUARDED_BY(mu_);
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  ResponseTally tally_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace marrt

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <memory>
+#include <thread>
 
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/service/service_context.h"
@@ -13,6 +14,7 @@ namespace marrt {
 class MarrtService final : public v1::Marrt::CallbackService {
  public:
   explicit MarrtService(const ServiceOptions& options);
+  ~MarrtService() override;
 
   grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>* Track(grpc::CallbackServerContext* context) override;
   grpc::ServerWriteReactor<v1::TrackResponse>* Ingest(grpc::CallbackServerContext* context,
@@ -25,9 +27,21 @@ class MarrtService final : public v1::Marrt::CallbackService {
 
   const ServiceMetrics& metrics() const { return context_.metrics; }
   int active_streams();
+  int active_sessions() const { return context_.registry.active_sessions(); }
+  int max_sessions() const { return context_.registry.max_sessions(); }
 
  private:
+  // The caller of an rpc, or UNAUTHENTICATED when tokens are required and this one's is wrong.
+  absl::StatusOr<Caller> Identify(grpc::CallbackServerContext* context);
+  // Identify, and refused while the server shuts down.
+  absl::StatusOr<Caller> Accept(grpc::CallbackServerContext* context) ABSL_EXCLUSIVE_LOCKS_REQUIRED(context_.streams_mu);
+  // Ends Track streams idle for longer than options.idle_timeout_s, until the service goes.
+  void ReapIdleStreams();
+
   ServiceContext context_;
+  absl::Mutex reaper_mu_;
+  bool reaper_stop_ ABSL_GUARDED_BY(reaper_mu_) = false;
+  std::thread reaper_;
 };
 
 }  // namespace marrt

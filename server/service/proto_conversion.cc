@@ -5,10 +5,12 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
 #include "server/core/register/mesh.h"
 #include "server/core/register/virtual_scene.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/status_macros.h"
+#include "server/core/util/version.h"
 #include "server/ingest/image_decoder.h"
 
 namespace marrt {
@@ -106,9 +108,12 @@ absl::StatusOr<Mesh> MeshFromProto(const v1::VirtualModel& model, const std::str
         default: return InvalidField(field + ".primitive", "must be AXES, CUBE or GRID");
       }
     case v1::VirtualModel::kMeshData: {
-      absl::StatusOr<Mesh> mesh = InvalidField(field + ".mesh_format", "must be OBJ or PLY for mesh_data");
-      if (model.mesh_format() == v1::MESH_FORMAT_OBJ) mesh = ParseObj(model.mesh_data());
-      if (model.mesh_format() == v1::MESH_FORMAT_PLY) mesh = ParsePly(model.mesh_data());
+      absl::StatusOr<Mesh> mesh = absl::UnknownError("unparsed");
+      switch (model.mesh_format()) {
+        case v1::MESH_FORMAT_OBJ: mesh = ParseObj(model.mesh_data()); break;
+        case v1::MESH_FORMAT_PLY: mesh = ParsePly(model.mesh_data()); break;
+        default: return InvalidField(field + ".mesh_format", "must be OBJ or PLY for mesh_data");
+      }
       if (!mesh.ok() && ErrorField(mesh.status()).empty()) {
         return InvalidField(field + ".mesh_data", std::string(mesh.status().message()));
       }
@@ -142,7 +147,7 @@ absl::Status ApplyDepthOptions(const v1::DepthOptions& in, DepthMapperOptions* o
 }
 
 // Outputs, anchors and models: the Register's part of the open message.
-absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, SessionConfig* config) {
+absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, const OpenLimits& limits, SessionConfig* config) {
   MARRT_RETURN_IF_ERROR(ApplyDepthOptions(open.options().depth(), &config->register_options.depth));
   const v1::OutputSpec& outputs = open.outputs();
   config->outputs.depth = outputs.depth().enabled();
@@ -168,9 +173,18 @@ absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, SessionConfig* co
     MARRT_ASSIGN_OR_RETURN(const Rigid3d world_from_anchor, FromProto(anchor.world_from_anchor(), field + ".world_from_anchor"));
     config->anchors.emplace_back(anchor.anchor_id(), world_from_anchor);
   }
-  const int max_models = config->register_options.inserter.max_models;
+  const int max_models = std::min(config->register_options.inserter.max_models, limits.max_models);
   if (open.models_size() > max_models) {
-    return InvalidField("open.models", absl::StrCat(open.models_size(), " models, at most ", max_models));
+    return FieldError(absl::StatusCode::kResourceExhausted, "open.models",
+                      absl::StrCat(open.models_size(), " models, above the server's limit of ", max_models,
+                                   " (--max-models)"));
+  }
+  int64_t mesh_bytes = 0;
+  for (const v1::VirtualModel& model : open.models()) mesh_bytes += static_cast<int64_t>(model.mesh_data().size());
+  if (mesh_bytes > limits.max_mesh_bytes) {
+    return FieldError(absl::StatusCode::kResourceExhausted, "open.models",
+                      absl::StrCat("mesh_data of ", mesh_bytes, " bytes in all, above the server's limit of ",
+                                   limits.max_mesh_bytes, " bytes (--max-mesh-mb)"));
   }
   for (int i = 0; i < open.models_size(); ++i) {
     const std::string field = absl::StrCat("open.models[", i, "]");
@@ -225,9 +239,30 @@ absl::StatusOr<ScaleReference> ScaleReferenceFromProto(const v1::ScaleReference&
   return reference;
 }
 
+absl::Status ApplyPipelineOptions(const v1::PipelineOptions& in, PipelineOptions* out) {
+  MARRT_RETURN_IF_ERROR(ApplyTrackerOptions(in.tracker(), out));
+  MARRT_RETURN_IF_ERROR(ApplyEstimatorOptions(in.estimator(), out));
+  MARRT_RETURN_IF_ERROR(ApplyPreprocessOptions(in.preprocess(), &out->preprocess));
+  if (in.has_seed()) out->seed = in.seed();
+  return absl::OkStatus();
+}
+
+absl::Status OpenLimits::Check() const {
+  MARRT_RETURN_IF_ERROR(image.Check());
+  if (max_models < 0) return absl::InvalidArgumentError(absl::StrCat("--max-models must be >= 0, got ", max_models));
+  if (max_mesh_bytes < 0) return absl::InvalidArgumentError("--max-mesh-mb must be >= 0");
+  return absl::OkStatus();
+}
+
 absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults,
-                                                     const CalibrationStore& calibrations) {
+                                                     const CalibrationStore& calibrations, const OpenLimits& limits) {
   SessionConfig config;
+  switch (open.join_mode()) {
+    case v1::JOIN_MODE_CREATE_OR_JOIN:
+    case v1::JOIN_MODE_CREATE:
+    case v1::JOIN_MODE_JOIN: break;
+    default: return InvalidField("open.join_mode", absl::StrCat("unknown join mode ", open.join_mode()));
+  }
   config.session_id = open.session_id();
   config.camera_id = open.camera_id().empty() ? "cam0" : open.camera_id();
   if (config.session_id.size() > 128) return InvalidField("open.session_id", "is longer than 128 characters");
@@ -245,6 +280,9 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   } else {
     if (!open.has_camera()) return InvalidField("open.camera", "is required (intrinsics and image size)");
     const v1::CameraModel& cam = open.camera();
+    if (cam.distortion_model() != v1::DISTORTION_MODEL_RADIAL_TANGENTIAL) {
+      return InvalidField("open.camera.distortion_model", absl::StrCat("unknown distortion model ", cam.distortion_model()));
+    }
     config.intrinsics.width = static_cast<int>(std::min<uint32_t>(cam.width(), 1u << 20));
     config.intrinsics.height = static_cast<int>(std::min<uint32_t>(cam.height(), 1u << 20));
     config.intrinsics.fx = cam.fx();
@@ -254,15 +292,20 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
     config.intrinsics.distortion.assign(cam.distortion().begin(), cam.distortion().end());
     MARRT_RETURN_IF_ERROR(PrefixField(config.intrinsics.Check(), "open"));
   }
+  // Before anything sized by the camera (the rectifier's maps, the pyramids) is allocated.
+  if (config.intrinsics.width > limits.image.max_width || config.intrinsics.height > limits.image.max_height) {
+    const std::string field = open.has_camera() ? "open.camera.width" : "open.calibration_name";
+    return FieldError(absl::StatusCode::kResourceExhausted, field,
+                      absl::StrCat("a ", config.intrinsics.width, "x", config.intrinsics.height,
+                                   " camera is above the server's limit of ", limits.image.max_width, "x",
+                                   limits.image.max_height, " (--max-width, --max-height)"));
+  }
 
   config.send_features = open.outputs().features();
-  MARRT_RETURN_IF_ERROR(ApplyRegisterRequest(open, &config));
+  MARRT_RETURN_IF_ERROR(ApplyRegisterRequest(open, limits, &config));
 
   config.pipeline = defaults;
-  MARRT_RETURN_IF_ERROR(ApplyTrackerOptions(open.options().tracker(), &config.pipeline));
-  MARRT_RETURN_IF_ERROR(ApplyEstimatorOptions(open.options().estimator(), &config.pipeline));
-  MARRT_RETURN_IF_ERROR(ApplyPreprocessOptions(open.options().preprocess(), &config.pipeline.preprocess));
-  if (open.options().has_seed()) config.pipeline.seed = open.options().seed();
+  MARRT_RETURN_IF_ERROR(ApplyPipelineOptions(open.options(), &config.pipeline));
   if (open.has_scale_reference()) {
     MARRT_ASSIGN_OR_RETURN(config.pipeline.scale_reference,
                            ScaleReferenceFromProto(open.scale_reference(), config.intrinsics, "open.scale_reference"));
@@ -412,7 +455,7 @@ v1::TrackResponse SessionStartedResponse(const SessionConfig& config, bool creat
   started->set_session_id(config.session_id);
   started->set_camera_id(config.camera_id);
   started->set_created(created);
-  started->set_server_version(MARRT_VERSION);
+  started->set_server_version(absl::StrCat(ProjectVersion(), " (git ", GitRevision(), ")"));
   return response;
 }
 
@@ -502,8 +545,12 @@ void FillFrameError(const absl::Status& status, v1::TrackResponse* response) {
     case absl::StatusCode::kFailedPrecondition: error->set_code(v1::ERROR_CODE_FAILED_PRECONDITION); break;
     default: error->set_code(v1::ERROR_CODE_INTERNAL); break;
   }
-  error->set_field(ErrorField(status));
-  error->set_message(std::string(status.message()));
+  // The field travels in its own member; the message says what is wrong with it.
+  const std::string field = ErrorField(status);
+  absl::string_view message = status.message();
+  if (!field.empty()) absl::ConsumePrefix(&message, absl::StrCat(field, ": "));
+  error->set_field(field);
+  error->set_message(std::string(message));
 }
 
 }  // namespace marrt

@@ -35,11 +35,23 @@ struct SessionConfig {
   std::vector<RegisterModel> models;
 };
 
+// What one open message may ask for: the server's flags, named in the errors. Checked before
+// anything sized by the request is allocated.
+struct OpenLimits {
+  ImageLimits image;                  // the camera's size (--max-width, --max-height)
+  int max_models = 16;                // --max-models
+  int64_t max_mesh_bytes = 16 << 20;  // --max-mesh-mb: the mesh_data of one open together
+  absl::Status Check() const;
+};
+
 // Validates the open message and maps it onto the session's configuration, starting from the
-// server's defaults.
-// `calibrations` resolves `open.calibration_name`.
+// server's defaults. `calibrations` resolves `open.calibration_name`.
 absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults,
-                                                     const CalibrationStore& calibrations);
+                                                     const CalibrationStore& calibrations, const OpenLimits& limits);
+
+// `open.options` (tracker, estimator, pre-processor, seed) applied over `*out`; errors name the
+// field under "open.options". Depth options belong to the Register (SessionConfigFromProto).
+absl::Status ApplyPipelineOptions(const v1::PipelineOptions& in, PipelineOptions* out);
 
 // A metric reference (SCal) from the wire; `prefix` is where it sits ("open.scale_reference",
 // "control.set_scale") and errors name the field under it

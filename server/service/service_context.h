@@ -2,6 +2,7 @@
 // and the set of live Track streams (so that shutdown can end them).
 #pragma once
 
+#include <memory>
 #include <set>
 #include <string>
 
@@ -9,7 +10,10 @@
 #include "absl/synchronization/mutex.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/preprocess/pixel_format.h"
+#include "server/ingest/source_policy.h"
+#include "server/service/auth_tokens.h"
 #include "server/service/calibration_store.h"
+#include "server/service/proto_conversion.h"
 #include "server/service/service_metrics.h"
 #include "server/service/session_registry.h"
 
@@ -19,16 +23,39 @@ class TrackReactor;
 class IngestReactor;
 
 struct ServiceOptions {
-  int max_sessions = 16;
-  ImageLimits image_limits;
+  int max_sessions = 16;             // Track and Ingest sessions together (--max-sessions)
+  int max_cameras_per_session = 4;   // streams in one session, the creator's included
+  int max_calibrations = 2;          // Calibrate streams at once (each holds a worker thread)
+  OpenLimits limits;                 // what one open may ask for (frame size, models, meshes)
+  // Frames one stream may send per second; faster ones are answered DROPPED (RATE_LIMITED).
+  // A second's worth may come in a burst. 0: no limit.
+  double max_fps_per_session = 240.0;
+  // What Ingest may open (closed by default: network sources only).
+  SourcePolicy ingest_policy;
+  // Bearer tokens every marrt.v1.Marrt rpc must carry; null: none needed.
+  std::shared_ptr<const TokenTable> tokens;
+  // A Track stream that sends nothing for this long ends with DEADLINE_EXCEEDED and frees its
+  // slot (Ingest streams send nothing by design and are exempt). 0: never.
+  double idle_timeout_s = 30.0;
   // Responses queued for a client that does not read; beyond it the oldest are dropped.
   int max_queued_responses = 256;
   PipelineOptions pipeline_defaults;
   absl::Status Check() const;
 };
 
+// Who opened a stream: the token's principal ("" without tokens) and the peer address.
+struct Caller {
+  std::string principal;
+  std::string peer;
+};
+
+// "session=… camera=… peer=… [principal=…]": what every log line about a stream starts with
+// (the JSON log format turns these into fields).
+std::string LogTag(const std::string& session_id, const std::string& camera_id, const Caller& caller);
+
 struct ServiceContext {
-  explicit ServiceContext(const ServiceOptions& o) : options(o), registry(o.max_sessions) {}
+  explicit ServiceContext(const ServiceOptions& o)
+      : options(o), registry(o.max_sessions, o.max_cameras_per_session) {}
 
   const ServiceOptions options;
   SessionRegistry registry;
@@ -39,6 +66,7 @@ struct ServiceContext {
   std::set<TrackReactor*> streams ABSL_GUARDED_BY(streams_mu);
   std::set<IngestReactor*> ingests ABSL_GUARDED_BY(streams_mu);
   bool shutting_down ABSL_GUARDED_BY(streams_mu) = false;
+  int calibrate_streams ABSL_GUARDED_BY(streams_mu) = 0;
 };
 
 }  // namespace marrt

@@ -34,6 +34,10 @@ absl::StatusOr<SessionRegistry::Admission> SessionRegistry::Admit(const std::str
     return absl::AlreadyExistsError(
         absl::StrCat("camera '", camera_id, "' is already streaming in session '", admission.session_id, "'"));
   }
+  if (static_cast<int>(it->second.cameras.size()) >= max_cameras_per_session_) {
+    return absl::ResourceExhaustedError(absl::StrCat("session '", admission.session_id, "' holds its maximum of ",
+                                                     max_cameras_per_session_, " cameras (--max-cameras-per-session)"));
+  }
   it->second.cameras.insert(camera_id);
   admission.shared_map = it->second.shared_map;
   return admission;

@@ -17,7 +17,8 @@ namespace marrt {
 
 class SessionRegistry {
  public:
-  explicit SessionRegistry(int max_sessions) : max_sessions_(max_sessions) {}
+  SessionRegistry(int max_sessions, int max_cameras_per_session)
+      : max_sessions_(max_sessions), max_cameras_per_session_(max_cameras_per_session) {}
 
   struct Admission {
     std::string session_id;
@@ -28,7 +29,8 @@ class SessionRegistry {
 
   // Admits camera `camera_id` into `session_id` (empty: a fresh id). Errors: RESOURCE_EXHAUSTED
   // beyond the limit, ALREADY_EXISTS / NOT_FOUND by `require_new` / `require_existing`,
-  // ALREADY_EXISTS for a camera id already streaming in that session.
+  // ALREADY_EXISTS for a camera id already streaming in that session, RESOURCE_EXHAUSTED for a
+  // camera beyond the session's limit.
   absl::StatusOr<Admission> Admit(const std::string& session_id, const std::string& camera_id, bool require_new,
                                   bool require_existing);
 
@@ -40,6 +42,7 @@ class SessionRegistry {
 
  private:
   const int max_sessions_;
+  const int max_cameras_per_session_;
   mutable absl::Mutex mu_;
   struct Session {
     std::set<std::string> cameras;

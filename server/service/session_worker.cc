@@ -9,6 +9,7 @@
 
 #include "server/core/util/field_error.h"
 #include "server/core/util/timing.h"
+#include "server/service/reaction_guard.h"
 
 namespace marrt {
 
@@ -142,6 +143,7 @@ v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
   if (!gray.ok()) {
     metrics_->frames_rejected++;
     metrics_->CountRejection(ErrorField(gray.status()));
+    metrics_->CountOutcome("rejected", ErrorField(gray.status()));
     FillFrameError(gray.status(), &response);
     return response;
   }
@@ -161,6 +163,20 @@ v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
     FillRegisterResponse(registered, config_.outputs.depth_encoding, report.scale_is_metric, &response);
   }
   return response;
+}
+
+void SessionWorker::CountProcessed(const PendingFrame& frame, const v1::TrackResponse& response) const {
+  switch (response.state()) {
+    case v1::TRACKING_STATE_REJECTED: break;  // counted where it was rejected
+    case v1::TRACKING_STATE_DROPPED:
+      metrics_->CountOutcome("dropped", response.drop_reason() == v1::DROP_REASON_BLURRED ? "blurred" : "no_motion");
+      break;
+    case v1::TRACKING_STATE_LOST: metrics_->CountOutcome("lost"); break;
+    default: metrics_->CountOutcome(response.has_pose() ? "tracked" : "initializing"); break;
+  }
+  for (const v1::StageTiming& t : response.timings()) metrics_->ObserveStage(t.stage(), t.micros() * 1e-6);
+  metrics_->ObserveFrameLatency(
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - frame.received).count());
 }
 
 void SessionWorker::AddRevisedPoses(const FrameReport& report, v1::TrackResponse* response) const {
@@ -224,6 +240,23 @@ v1::TrackResponse SessionWorker::ApplyAnchor(const std::string& anchor_id, doubl
   return response;
 }
 
+template <typename Step>
+v1::TrackResponse SessionWorker::Guarded(absl::string_view field, v1::TrackResponse header, Step&& step) {
+  v1::TrackResponse response;
+  const absl::Status status = RunGuarded(field, [&] { response = step(); });
+  if (status.ok()) return response;
+  // The step threw: the client gets an INTERNAL error for it and the session goes on.
+  metrics_->CountRejection("internal");
+  if (field == "frame") {
+    metrics_->frames_rejected++;
+    metrics_->CountOutcome("rejected", "internal");
+  }
+  FillFrameError(status, &header);
+  header.mutable_error()->set_field(std::string(field));
+  if (field != "frame") header.clear_state();
+  return header;
+}
+
 void SessionWorker::Run() {
   for (;;) {
     std::optional<PendingFrame> frame;
@@ -246,23 +279,31 @@ void SessionWorker::Run() {
       discard = discard_pending_;
     }
     if (reset) {
-      pipeline_->Reset();
-      register_->Reset();
-      v1::TrackResponse ack = SessionResponse(config_);
-      ack.mutable_control()->mutable_reset();
-      sink_->Send(std::move(ack));
+      sink_->Send(Guarded("control.reset", SessionResponse(config_), [&] {
+        pipeline_->Reset();
+        register_->Reset();
+        v1::TrackResponse ack = SessionResponse(config_);
+        ack.mutable_control()->mutable_reset();
+        return ack;
+      }));
     }
-    if (scale) sink_->Send(ApplyScale(*scale));
-    for (const AnchorRequest& a : anchors) sink_->Send(ApplyAnchor(a.anchor_id, a.u, a.v));
+    if (scale) sink_->Send(Guarded("control.set_scale", SessionResponse(config_), [&] { return ApplyScale(*scale); }));
+    for (const AnchorRequest& a : anchors) {
+      sink_->Send(Guarded("control.place_anchor", SessionResponse(config_),
+                          [&] { return ApplyAnchor(a.anchor_id, a.u, a.v); }));
+    }
     if (frame) {
       if (draining && discard) {
         v1::TrackResponse dropped = FrameResponseHeader(config_, frame->frame_index, frame->frame);
         dropped.set_state(v1::TRACKING_STATE_DROPPED);
         dropped.set_drop_reason(v1::DROP_REASON_SHUTTING_DOWN);
-        metrics_->frames_dropped++;
+        metrics_->CountDrop("shutting_down");
         sink_->Send(std::move(dropped));
       } else {
-        sink_->Send(Process(*frame));
+        v1::TrackResponse response = Guarded("frame", FrameResponseHeader(config_, frame->frame_index, frame->frame),
+                                             [&] { return Process(*frame); });
+        CountProcessed(*frame, response);
+        sink_->Send(std::move(response));
       }
       continue;  // look again: another frame may be waiting
     }

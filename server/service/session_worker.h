@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
@@ -38,6 +39,7 @@ class ResponseSink {
 struct PendingFrame {
   uint64_t frame_index = 0;
   v1::Frame frame;
+  std::chrono::steady_clock::time_point received = std::chrono::steady_clock::now();
 };
 
 class SessionWorker {
@@ -90,6 +92,10 @@ class SessionWorker {
 
  private:
   void Run();
+  // Runs one step of the worker (a frame, a control); if it throws, the answer is `header` with
+  // an INTERNAL error naming `field`, and the session goes on.
+  template <typename Step>
+  v1::TrackResponse Guarded(absl::string_view field, v1::TrackResponse header, Step&& step);
   v1::TrackResponse Process(const PendingFrame& frame);
   // Several cameras: a joiner takes the newest snapshot before each frame until it has joined;
   // the creator publishes after keyframes while someone waits.
@@ -100,6 +106,8 @@ class SessionWorker {
   // The pipeline's revised poses, named by the stream's frame index (the frames the pipeline saw
   // recently are remembered by their FrameReport::sequence).
   void AddRevisedPoses(const FrameReport& report, v1::TrackResponse* response) const;
+  // The frame's outcome, stage timings and latency into the service's metrics.
+  void CountProcessed(const PendingFrame& frame, const v1::TrackResponse& response) const;
 
   const SessionConfig config_;
   std::unique_ptr<TrackingPipeline> pipeline_;

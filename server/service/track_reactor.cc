@@ -8,17 +8,22 @@
 
 #include "absl/strings/str_cat.h"
 #include "server/core/util/field_error.h"
+#include "server/service/reaction_guard.h"
 #include "server/service/status_mapping.h"
 
 namespace marrt {
 
-TrackReactor::TrackReactor(ServiceContext* context)
-    : context_(context), outbox_(context->options.max_queued_responses) {
+TrackReactor::TrackReactor(ServiceContext* context, Caller caller)
+    : context_(context),
+      caller_(std::move(caller)),
+      outbox_(context->options.max_queued_responses),
+      frame_rate_(context->options.max_fps_per_session) {
   StartRead(&request_);
 }
 
 void TrackReactor::OnReadDone(bool ok) {
   absl::MutexLock lock(&mu_);
+  last_read_ = std::chrono::steady_clock::now();
   if (!ok) {
     // The client half-closed (or the call is going away): answer what is pending, then finish.
     reading_ = false;
@@ -30,6 +35,22 @@ void TrackReactor::OnReadDone(bool ok) {
     MaybeFinishLocked();
     return;
   }
+  std::optional<grpc::Status> failed;
+  GuardReaction("request", [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS { HandleRequest(); }, &failed);
+  if (failed) {
+    context_->metrics.CountRejection("internal");
+    EndStream(*failed, /*discard_pending=*/true);
+  }
+  if (!final_status_) {
+    request_.Clear();
+    StartRead(&request_);
+  } else {
+    reading_ = false;
+    MaybeFinishLocked();
+  }
+}
+
+void TrackReactor::HandleRequest() {
   switch (request_.kind_case()) {
     case v1::TrackRequest::kOpen: HandleOpen(request_.open()); break;
     case v1::TrackRequest::kFrame: HandleFrame(request_.mutable_frame()); break;
@@ -42,13 +63,6 @@ void TrackReactor::OnReadDone(bool ok) {
                 true);
       break;
   }
-  if (!final_status_) {
-    request_.Clear();
-    StartRead(&request_);
-  } else {
-    reading_ = false;
-    MaybeFinishLocked();
-  }
 }
 
 void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
@@ -57,7 +71,8 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
     EndStream(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, "request.open: the session is already open"), true);
     return;
   }
-  absl::StatusOr<SessionConfig> config = SessionConfigFromProto(open, context_->options.pipeline_defaults, context_->calibrations);
+  absl::StatusOr<SessionConfig> config = SessionConfigFromProto(open, context_->options.pipeline_defaults,
+                                                                context_->calibrations, context_->options.limits);
   if (!config.ok()) {
     context_->metrics.streams_refused++;
     context_->metrics.CountRejection(ErrorField(config.status()));
@@ -73,9 +88,13 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
     return;
   }
   config->session_id = admission->session_id;
-  absl::StatusOr<std::unique_ptr<SessionWorker>> worker =
-      SessionWorker::Create(*config, context_->options.image_limits, &context_->metrics, this, admission->shared_map,
-                            /*joins=*/!admission->created);
+  // The slot is held from here: whatever happens below must give it back.
+  absl::StatusOr<std::unique_ptr<SessionWorker>> worker = absl::UnknownError("not created");
+  const absl::Status created = RunGuarded("open", [&] {
+    worker = SessionWorker::Create(*config, context_->options.limits.image, &context_->metrics, this,
+                                   admission->shared_map, /*joins=*/!admission->created);
+  });
+  if (!created.ok()) worker = created;
   if (!worker.ok()) {
     context_->registry.Leave(config->session_id, config->camera_id);
     context_->metrics.streams_refused++;
@@ -90,8 +109,9 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
   worker_ = std::move(*worker);
   v1::TrackResponse started = SessionStartedResponse(config_, admission->created);
   EnqueueLocked(std::move(started));
-  LOG(INFO) << "session " << config_.session_id << " camera " << config_.camera_id << " opened ("
-            << config_.intrinsics.width << "x" << config_.intrinsics.height << ")";
+  opened_at_ = std::chrono::steady_clock::now();
+  LOG(INFO) << LogTag() << " opened (" << config_.intrinsics.width << "x" << config_.intrinsics.height
+            << (admission->created ? ", created" : ", joined") << ")";
 }
 
 void TrackReactor::HandleFrame(v1::Frame* frame) {
@@ -105,10 +125,22 @@ void TrackReactor::HandleFrame(v1::Frame* frame) {
   }
   context_->metrics.frames_received++;
   const uint64_t index = next_frame_index_++;
-  const absl::Status valid = ValidateFrame(*frame, config_.intrinsics, context_->options.image_limits);
+  if (!frame_rate_.Allow()) {
+    context_->metrics.CountDrop("rate_limited");
+    context_->metrics.frames_rate_limited++;
+    v1::TrackResponse dropped = FrameResponseHeader(config_, index, *frame);
+    dropped.set_state(v1::TRACKING_STATE_DROPPED);
+    dropped.set_drop_reason(v1::DROP_REASON_RATE_LIMITED);
+    dropped.set_note(absl::StrCat("more than ", context_->options.max_fps_per_session,
+                                  " frames a second (the server's --max-fps-per-session)"));
+    EnqueueLocked(std::move(dropped));
+    return;
+  }
+  const absl::Status valid = ValidateFrame(*frame, config_.intrinsics, context_->options.limits.image);
   if (!valid.ok()) {
     context_->metrics.frames_rejected++;
     context_->metrics.CountRejection(ErrorField(valid));
+    context_->metrics.CountOutcome("rejected", ErrorField(valid));
     v1::TrackResponse rejected = FrameResponseHeader(config_, index, *frame);
     FillFrameError(valid, &rejected);
     EnqueueLocked(std::move(rejected));
@@ -119,7 +151,7 @@ void TrackReactor::HandleFrame(v1::Frame* frame) {
   pending.frame = std::move(*frame);
   std::optional<PendingFrame> displaced = worker_->Offer(std::move(pending));
   if (displaced) {
-    context_->metrics.frames_dropped++;
+    context_->metrics.CountDrop("superseded");
     v1::TrackResponse dropped = FrameResponseHeader(config_, displaced->frame_index, displaced->frame);
     dropped.set_state(v1::TRACKING_STATE_DROPPED);
     dropped.set_drop_reason(v1::DROP_REASON_SUPERSEDED);
@@ -194,6 +226,17 @@ void TrackReactor::EndStream(grpc::Status status, bool discard_pending) {
   MaybeFinishLocked();
 }
 
+void TrackReactor::EndIfIdle(std::chrono::steady_clock::time_point now, double timeout_s) {
+  absl::MutexLock lock(&mu_);
+  if (final_status_ || !reading_) return;
+  if (std::chrono::duration<double>(now - last_read_).count() <= timeout_s) return;
+  context_->metrics.streams_idle_ended++;
+  LOG(INFO) << LogTag() << " idle for more than " << timeout_s << " s; ending the stream";
+  EndStream(grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                         absl::StrCat("the stream sent nothing for ", timeout_s, " s (the server's --idle-timeout-s)")),
+            /*discard_pending=*/true);
+}
+
 void TrackReactor::BeginShutdown() {
   absl::MutexLock lock(&mu_);
   EndStream(grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down"), /*discard_pending=*/false);
@@ -210,7 +253,10 @@ void TrackReactor::OnWorkerDrained() {
   MaybeFinishLocked();
 }
 
+std::string TrackReactor::LogTag() const { return marrt::LogTag(config_.session_id, config_.camera_id, caller_); }
+
 void TrackReactor::EnqueueLocked(v1::TrackResponse response) {
+  tally_.Count(response);
   if (cancelled_ || finished_) return;
   // A client that does not read keeps the newest answers.
   if (outbox_.Push(std::move(response))) context_->metrics.CountRejection("response.queue_full");
@@ -249,7 +295,13 @@ void TrackReactor::MaybeFinishLocked() {
   // Finishing with a read outstanding is allowed; its OnReadDone(false) follows.
   finished_ = true;
   // Free the session's slot before the client learns the stream ended, so it can open again.
-  if (opened_) context_->registry.Leave(config_.session_id, config_.camera_id);
+  if (opened_) {
+    context_->registry.Leave(config_.session_id, config_.camera_id);
+    LOG(INFO) << LogTag() << " closed (" << (final_status_->ok() ? "OK" : final_status_->error_message()) << "): "
+              << tally_.frames << " frames, " << tally_.posed << " posed, " << tally_.lost << " lost, "
+              << tally_.dropped << " dropped, " << tally_.rejected << " rejected in "
+              << std::chrono::duration<double>(std::chrono::steady_clock::now() - opened_at_).count() << " s";
+  }
   Finish(*final_status_);
 }
 

@@ -5,6 +5,7 @@
 // drained and every response is written.
 #pragma once
 
+#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
@@ -15,7 +16,9 @@
 #include "absl/synchronization/mutex.h"
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/service/proto_conversion.h"
+#include "server/service/rate_limiter.h"
 #include "server/service/response_outbox.h"
+#include "server/service/response_tally.h"
 #include "server/service/service_context.h"
 #include "server/service/session_worker.h"
 
@@ -23,10 +26,12 @@ namespace marrt {
 
 class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>, public ResponseSink {
  public:
-  explicit TrackReactor(ServiceContext* context);
+  TrackReactor(ServiceContext* context, Caller caller);
 
   // Server shutdown: stop taking frames, answer the pending ones, finish with UNAVAILABLE.
   void BeginShutdown();
+  // Ends the stream with DEADLINE_EXCEEDED when nothing was read for longer than `timeout_s`.
+  void EndIfIdle(std::chrono::steady_clock::time_point now, double timeout_s);
 
   // ResponseSink (worker thread).
   void Send(v1::TrackResponse response) override;
@@ -39,6 +44,7 @@ class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::
   void OnDone() override;
 
  private:
+  void HandleRequest() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void HandleOpen(const v1::SessionOpen& open) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void HandleFrame(v1::Frame* frame) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void HandleControl(const v1::Control& control) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
@@ -47,8 +53,11 @@ class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::
   void EnqueueLocked(v1::TrackResponse response) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void WriteNextLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // "session=… camera=… peer=… [principal=…]": what every log line of the stream starts with.
+  std::string LogTag() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   ServiceContext* const context_;
+  const Caller caller_;
   v1::TrackRequest request_;
 
   absl::Mutex mu_;
@@ -57,11 +66,15 @@ class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::
   std::unique_ptr<SessionWorker> worker_ ABSL_GUARDED_BY(mu_);
   uint64_t next_frame_index_ ABSL_GUARDED_BY(mu_) = 0;
   ResponseOutbox outbox_ ABSL_GUARDED_BY(mu_);
+  RateLimiter frame_rate_ ABSL_GUARDED_BY(mu_);
   bool reading_ ABSL_GUARDED_BY(mu_) = true;
+  std::chrono::steady_clock::time_point last_read_ ABSL_GUARDED_BY(mu_) = std::chrono::steady_clock::now();
   bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
   bool worker_drained_ ABSL_GUARDED_BY(mu_) = true;  // true while there is no worker
   std::optional<grpc::Status> final_status_ ABSL_GUARDED_BY(mu_);
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  std::chrono::steady_clock::time_point opened_at_ ABSL_GUARDED_BY(mu_);
+  ResponseTally tally_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace marrt

@@ -14,4 +14,4 @@ find_package(opengv REQUIRED)
 
 marrt_add_executable(marrt-bench
   SRCS bench_main.cc ${MARRT_BENCH_COMMAND_SRCS}
-  DEPS marrt_core_understand marrt_core_register marrt_core_render marrt_eval_tracking marrt_eval marrt_synth absl::strings absl::str_format opengv opencv_core opencv_imgproc opencv_calib3d)
+  DEPS marrt_version marrt_core_understand marrt_core_register marrt_core_render marrt_eval_tracking marrt_eval marrt_synth absl::strings absl::str_format opengv opencv_core opencv_imgproc opencv_calib3d)

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "server/core/util/version.h"
 #include "tests/bench/bench_command.h"
 
 namespace marrt::bench {
@@ -15,6 +16,7 @@ std::vector<BenchCommand>& BenchCommands() {
 }  // namespace marrt::bench
 
 int main(int argc, char** argv) {
+  if (marrt::PrintVersionIfAsked(argc, argv, "marrt-bench")) return 0;
   const auto& commands = marrt::bench::BenchCommands();
   auto usage = [&](FILE* out) {
     std::fprintf(out, "usage: marrt-bench <command> [flags...]   (marrt-bench <command> --help)\n\ncommands:\n");

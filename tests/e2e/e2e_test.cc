@@ -21,6 +21,7 @@
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "server/core/util/trajectory_io.h"
 #include "tests/e2e/child_process.h"
+#include "tests/support/test_certificates.h"
 #include "tests/eval/gl_matrices.h"
 #include "tests/eval/trajectory_metrics.h"
 #include "tests/synth/scenario.h"
@@ -44,21 +45,33 @@ class EndToEnd : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = MakeTempDir();
-    auto server = ChildProcess::Start({kBin + "marrt-server", "--listen", "127.0.0.1:0", "--max-sessions", "2"},
-                                      dir_ + "/server.log");
+    StartServer({"--max-sessions", "2"});
+  }
+  // Starts marrt-server on a free loopback port with `args` (after stopping one already running).
+  // With `credentials` (TLS), the test's channel uses them.
+  void StartServer(const std::vector<std::string>& args,
+                   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials()) {
+    StopServer();
+    std::vector<std::string> argv = {kBin + "marrt-server", "--listen", "127.0.0.1:0"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    auto server = ChildProcess::Start(argv, dir_ + "/server.log");
     ASSERT_TRUE(server.has_value());
     server_.emplace(std::move(*server));
     const auto line = server_->WaitForLine("listening on", 20.0);
     ASSERT_TRUE(line.has_value()) << "marrt-server did not start; see " << dir_ << "/server.log";
     address_ = line->substr(line->rfind(' ') + 1);
-    channel_ = grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
+    channel_ = grpc::CreateChannel(address_, credentials);
     ASSERT_TRUE(channel_->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(10)));
   }
-  void TearDown() override {
+  void StopServer() {
     if (server_) {
       server_->Signal(SIGKILL);
       server_->Wait(5);
+      server_.reset();
     }
+  }
+  void TearDown() override {
+    StopServer();
     std::error_code ec;
     if (!HasFailure()) fs::remove_all(dir_, ec);
   }
@@ -316,6 +329,166 @@ TEST_F(EndToEnd, ClientCapturesAGStreamerSourceAndStreamsIt) {
   const std::string bad_text((std::istreambuf_iterator<char>(bad_log)), std::istreambuf_iterator<char>());
   EXPECT_NE(bad_text.find("/dev/video99"), std::string::npos) << bad_text;
   EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING);
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// The README's "run it on a network" recipe, as processes: marrt-server with TLS and tokens,
+// marrt-client with the CA and a token file.
+TEST_F(EndToEnd, TlsAndTokensFromTheCommandLine) {
+  const testing::TestCertificates& c = testing::TestCertificates::Get();
+  ASSERT_TRUE(c.ok()) << "openssl failed; see " << c.Path("openssl.log");
+  const std::string tokens = dir_ + "/tokens.txt";
+  std::ofstream(tokens) << "# token principal\ne2e-token-0123456789abcdef e2e\n";
+  const std::string token_file = dir_ + "/client.token";
+  std::ofstream(token_file) << "e2e-token-0123456789abcdef\n";
+  const std::string wrong_file = dir_ + "/wrong.token";
+  std::ofstream(wrong_file) << "e2e-token-0123456789abcdeX\n";
+  grpc::SslCredentialsOptions ssl;
+  ssl.pem_root_certs = c.Pem("ca.pem");
+  StartServer({"--tls-cert", c.Path("server.pem"), "--tls-key", c.Path("server.key"), "--auth-tokens", tokens},
+              grpc::SslCredentials(ssl));
+  EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING) << "probes need no token";
+
+  const auto health = RunClient({"--check-health", "--tls-ca", c.Path("ca.pem")}, 30.0, "client_health.log");
+  ASSERT_TRUE(health.has_value());
+  EXPECT_EQ(*health, 0) << ReadText(dir_ + "/client_health.log");
+
+  const std::string out = dir_ + "/tls_run";
+  const std::vector<std::string> stream = {"--source", "synthetic:orbit", "--frames", "12", "--size", "320x240",
+                                           "--max-rate", "--tls-ca", c.Path("ca.pem")};
+  std::vector<std::string> with_token = stream;
+  with_token.insert(with_token.end(), {"--token-file", token_file, "--out", out});
+  const auto ok = RunClient(with_token, 120.0, "client_tls.log");
+  ASSERT_TRUE(ok.has_value());
+  EXPECT_EQ(*ok, 0) << ReadText(dir_ + "/client_tls.log");
+  const std::string summary = ReadText(out + "/summary.json");
+  EXPECT_NE(summary.find("\"frame_responses\": 12"), std::string::npos) << summary;
+
+  std::vector<std::string> wrong = stream;
+  wrong.insert(wrong.end(), {"--token-file", wrong_file});
+  const auto refused = RunClient(wrong, 60.0, "client_wrong_token.log");
+  ASSERT_TRUE(refused.has_value());
+  EXPECT_NE(*refused, 0);
+  EXPECT_NE(ReadText(dir_ + "/client_wrong_token.log").find("not valid"), std::string::npos)
+      << ReadText(dir_ + "/client_wrong_token.log");
+
+  // Plaintext against the TLS port does not connect.
+  const auto plain = RunClient({"--check-health", "--connect-timeout", "3"}, 30.0, "client_plain.log");
+  ASSERT_TRUE(plain.has_value());
+  EXPECT_NE(*plain, 0);
+  EXPECT_NE(ReadText(dir_ + "/server.log").find("principal=e2e"), std::string::npos) << "the principal is logged";
+}
+
+// A client killed mid-stream costs its slot only until the server notices, not for good.
+TEST_F(EndToEnd, AKilledClientFreesItsSlot) {
+  StartServer({"--max-sessions", "1"});
+  std::vector<std::string> argv = {kBin + "marrt-client", "--server", address_, "--quiet", "--source",
+                                   "synthetic:orbit", "--frames", "300", "--size", "320x240", "--fps", "10"};
+  auto victim = ChildProcess::Start(argv, dir_ + "/client_killed.log");
+  ASSERT_TRUE(victim.has_value());
+  // Wait until its session holds the one slot (a second session is refused), then kill it.
+  bool held = false;
+  for (int attempt = 0; attempt < 100 && !held; ++attempt) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    held = ReadText(dir_ + "/server.log").find("opened (") != std::string::npos;
+  }
+  ASSERT_TRUE(held) << ReadText(dir_ + "/server.log");
+  victim->Signal(SIGKILL);
+  victim->Wait(5);
+  const auto start = std::chrono::steady_clock::now();
+  const auto next = RunClient({"--source", "synthetic:orbit", "--frames", "6", "--size", "320x240", "--max-rate"},
+                              60.0, "client_after_kill.log");
+  ASSERT_TRUE(next.has_value());
+  EXPECT_EQ(*next, 0) << ReadText(dir_ + "/client_after_kill.log");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 30.0);
+}
+
+TEST_F(EndToEnd, EveryBinaryPrintsItsVersion) {
+  for (const std::string name : {"marrt-server", "marrt-client", "marrt-synth", "marrt-eval", "marrt-bench"}) {
+    if (!std::filesystem::exists(kBin + name)) continue;  // marrt-bench is optional
+    auto child = ChildProcess::Start({kBin + name, "--version"});
+    ASSERT_TRUE(child.has_value()) << name;
+    const auto line = child->WaitForLine(name, 10.0);
+    ASSERT_TRUE(line.has_value()) << name << " printed no version";
+    EXPECT_NE(line->find(name + " 0."), std::string::npos) << *line;
+    EXPECT_NE(line->find("(git "), std::string::npos) << *line;
+    EXPECT_EQ(child->Wait(10.0), 0) << name;
+  }
+}
+
+// --config with flags overriding it, --print-config, JSON logs with the session's fields, and
+// the client's --open (a SessionOpen as JSON) reaching a pipeline option no flag names.
+TEST_F(EndToEnd, ConfigFileJsonLogsAndOpenFile) {
+  const std::string config = dir_ + "/marrt.yaml";
+  std::ofstream(config) << "max-sessions: 3\nmax-fps-per-session: 100\nlog-format: json\n"
+                           "session_defaults:\n  tracker:\n    max_features: 60\n";
+  const std::string printed = dir_ + "/print_config.txt";
+  ASSERT_EQ(std::system((kBin + "marrt-server --config " + config + " --max-sessions 5 --print-config > " + printed +
+                         " 2>&1").c_str()),
+            0)
+      << ReadText(printed);
+  const std::string effective = ReadText(printed);
+  EXPECT_NE(effective.find("max-sessions: \"5\""), std::string::npos) << "the flag wins: " << effective;
+  EXPECT_NE(effective.find("max-fps-per-session: \"100\""), std::string::npos) << effective;
+  EXPECT_NE(effective.find("\"max_features\":60"), std::string::npos) << effective;
+
+  const std::string typo = dir_ + "/typo.yaml";
+  std::ofstream(typo) << "max-sesions: 3\n";
+  const int rc = std::system((kBin + "marrt-server --config " + typo + " > " + dir_ + "/typo.log 2>&1").c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 2);
+  EXPECT_NE(ReadText(dir_ + "/typo.log").find("unknown key 'max-sesions'"), std::string::npos)
+      << ReadText(dir_ + "/typo.log");
+
+  StartServer({"--config", config});
+  const std::string open = dir_ + "/open.json";
+  std::ofstream(open) << R"({"options": {"tracker": {"max_features": 40}}})";
+  const std::string out = dir_ + "/open_run";
+  const auto ok = RunClient({"--source", "synthetic:orbit", "--frames", "10", "--size", "320x240", "--max-rate",
+                             "--open", open, "--out", out},
+                            120.0, "client_open.log");
+  ASSERT_TRUE(ok.has_value());
+  ASSERT_EQ(*ok, 0) << ReadText(dir_ + "/client_open.log");
+  std::ifstream frames(out + "/frames.jsonl");
+  int lines = 0;
+  for (std::string line; std::getline(frames, line);) {
+    ++lines;
+    const size_t at = line.find("\"features\":");
+    if (at == std::string::npos) continue;  // no features counted on this frame
+    EXPECT_LE(std::stoi(line.substr(at + 11)), 40) << "the open file's max_features";
+  }
+  EXPECT_EQ(lines, 10);
+
+  const std::string bad_open = dir_ + "/bad_open.json";
+  std::ofstream(bad_open) << R"({"options": {"tracker": {"max_featres": 40}}})";
+  const auto bad = RunClient({"--source", "synthetic:orbit", "--frames", "3", "--open", bad_open}, 60.0,
+                             "client_bad_open.log");
+  ASSERT_TRUE(bad.has_value());
+  EXPECT_NE(*bad, 0);
+  EXPECT_NE(ReadText(dir_ + "/client_bad_open.log").find("max_featres"), std::string::npos)
+      << ReadText(dir_ + "/client_bad_open.log");
+
+  // Every server line is one JSON object; the session's carry its fields.
+  StopServer();
+  std::ifstream log(dir_ + "/server.log");
+  int json_lines = 0, session_lines = 0;
+  bool closed = false;
+  for (std::string line; std::getline(log, line);) {
+    if (line.empty()) continue;
+    EXPECT_EQ(line.front(), '{') << line;
+    EXPECT_EQ(line.back(), '}') << line;
+    ++json_lines;
+    if (line.find("\"session\":\"") != std::string::npos && line.find("\"peer\":\"") != std::string::npos) {
+      ++session_lines;
+      closed = closed || line.find(" closed (OK): 10 frames") != std::string::npos;
+    }
+  }
+  EXPECT_GT(json_lines, 3);
+  EXPECT_GE(session_lines, 2);
+  EXPECT_TRUE(closed) << "the session's closing line with its totals";
 }
 
 }  // namespace

@@ -7,7 +7,7 @@ marrt_add_library(marrt_eval
 
 marrt_add_executable(marrt-eval
   SRCS eval_main.cc
-  DEPS marrt_eval)
+  DEPS marrt_eval marrt_version)
 
 marrt_add_test(eval_test
   SRCS eval_test.cc

@@ -15,6 +15,7 @@
 #include <string_view>
 #include <vector>
 
+#include "server/core/util/version.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -135,6 +136,7 @@ int RunAte(const std::vector<std::string>& argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (marrt::PrintVersionIfAsked(argc, argv, "marrt-eval")) return 0;
   const std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty()) return UsageError("missing command (ate)");
   if (args[0] == "--help" || args[0] == "-h" || args[0] == "help" ||

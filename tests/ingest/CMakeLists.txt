@@ -19,3 +19,8 @@ marrt_add_test(http_source_test
   SRCS http_source_test.cc
   DEPS marrt_ingest_gst marrt_ingest_testing
   LABELS unit TIMEOUT 120)
+
+marrt_add_test(source_policy_test
+  SRCS source_policy_test.cc
+  DEPS marrt_ingest_gst
+  LABELS unit TIMEOUT 30)

@@ -3,3 +3,13 @@ marrt_add_test(service_test
   SRCS service_test.cc
   DEPS marrt_service marrt_synth
   LABELS service TIMEOUT 300)
+
+# The service's edge: TLS, tokens, limits, idle streams, the Ingest policy (real gRPC, loopback).
+marrt_add_test(edge_test
+  SRCS edge_test.cc
+  DEPS marrt_service marrt_test_certificates opencv_imgcodecs
+  LABELS service TIMEOUT 300)
+
+marrt_add_test(rate_limiter_test SRCS rate_limiter_test.cc LABELS unit TIMEOUT 30)
+
+marrt_add_test(server_config_test SRCS server_config_test.cc DEPS marrt_service LABELS unit TIMEOUT 30)

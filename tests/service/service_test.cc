@@ -75,6 +75,11 @@ class ServiceTest : public ::testing::Test {
   void StartServer(int max_sessions = 4) {
     ServiceOptions options;
     options.max_sessions = max_sessions;
+    // These tests exercise Ingest itself; its closed default policy is tested in edge_test.
+    SourcePolicyOptions ingest;
+    ingest.allowed_schemes = {"testsrc", "file", "gst", "rtsp", "http", "https"};
+    ingest.file_root = "/";
+    options.ingest_policy = *SourcePolicy::Create(ingest);
     service_ = std::make_unique<MarrtService>(options);
     grpc::ServerBuilder builder;
     int port = 0;

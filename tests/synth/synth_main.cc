@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "server/core/util/version.h"
 #include "absl/status/status.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -138,6 +139,7 @@ absl::Status ParseFlags(int argc, char** argv, SynthOptions* options, std::strin
 }
 
 int Main(int argc, char** argv) {
+  if (marrt::PrintVersionIfAsked(argc, argv, "marrt-synth")) return 0;
   SynthOptions options;
   std::string out_dir;
   bool help = false;

@@ -1,0 +1,99 @@
+#include "server/service/grpc_server.h"
+
+#include <cmath>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/security/server_credentials.h>
+
+#include "absl/strings/str_cat.h"
+#include "server/core/util/bounded_file.h"
+#include "server/core/util/status_macros.h"
+
+namespace marrt {
+namespace {
+
+constexpr size_t kMaxPemBytes = 1 << 20;
+
+int Millis(double seconds) { return static_cast<int>(std::lround(seconds * 1000.0)); }
+
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const GrpcServerOptions& options) {
+  if (!options.tls()) return grpc::InsecureServerCredentials();
+  grpc::SslServerCredentialsOptions ssl;
+  grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+  MARRT_ASSIGN_OR_RETURN(pair.cert_chain, ReadPemFile(options.tls_cert_file, "--tls-cert"));
+  MARRT_ASSIGN_OR_RETURN(pair.private_key, ReadPemFile(options.tls_key_file, "--tls-key"));
+  ssl.pem_key_cert_pairs.push_back(std::move(pair));
+  if (!options.tls_client_ca_file.empty()) {
+    MARRT_ASSIGN_OR_RETURN(ssl.pem_root_certs, ReadPemFile(options.tls_client_ca_file, "--tls-client-ca"));
+    ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+  }
+  return grpc::SslServerCredentials(ssl);
+}
+
+}  // namespace
+
+absl::Status GrpcServerOptions::Check() const {
+  if (listen.empty()) return absl::InvalidArgumentError("--listen is empty");
+  if (tls_cert_file.empty() != tls_key_file.empty()) {
+    return absl::InvalidArgumentError("--tls-cert and --tls-key go together");
+  }
+  if (!tls_client_ca_file.empty() && !tls()) {
+    return absl::InvalidArgumentError("--tls-client-ca needs --tls-cert and --tls-key (mutual TLS is TLS)");
+  }
+  if (max_message_mb < 1 || max_message_mb > 1024) return absl::InvalidArgumentError("--max-message-mb must lie in [1, 1024]");
+  if (!(keepalive_time_s >= 1.0 && keepalive_time_s <= 86400.0)) {
+    return absl::InvalidArgumentError("--keepalive-time-s must lie in [1, 86400]");
+  }
+  if (!(keepalive_timeout_s >= 1.0 && keepalive_timeout_s <= 3600.0)) {
+    return absl::InvalidArgumentError("--keepalive-timeout-s must lie in [1, 3600]");
+  }
+  if (!(min_client_ping_interval_s >= 1.0 && min_client_ping_interval_s <= 86400.0)) {
+    return absl::InvalidArgumentError("the minimum client ping interval must lie in [1, 86400] s");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::string> ReadPemFile(const std::string& path, const std::string& flag) {
+  MARRT_ASSIGN_OR_RETURN(std::string text, ReadBoundedFile(path, kMaxPemBytes, flag));
+  if (text.find("-----BEGIN ") == std::string::npos) {
+    return absl::InvalidArgumentError(absl::StrCat(flag, ": '", path, "' holds no PEM block"));
+  }
+  return text;
+}
+
+absl::StatusOr<RunningServer> StartGrpcServer(const GrpcServerOptions& options, MarrtService* service) {
+  if (absl::Status s = options.Check(); !s.ok()) return s;
+  MARRT_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials, Credentials(options));
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  RunningServer running;
+  builder.AddListeningPort(options.listen, credentials, &running.port);
+  builder.SetMaxReceiveMessageSize(options.max_message_mb << 20);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, Millis(options.keepalive_time_s));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, Millis(options.keepalive_timeout_s));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS,
+                             Millis(options.min_client_ping_interval_s));
+  builder.RegisterService(service);
+  running.server = builder.BuildAndStart();
+  if (!running.server || running.port == 0) {
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", options.listen,
+                                               options.tls() ? " (with TLS: check the certificate and key)" : ""));
+  }
+  const std::string host = options.listen.substr(0, options.listen.rfind(':'));
+  running.address = absl::StrCat(host, ":", running.port);
+  SetServing(running.server.get(), true);
+  return running;
+}
+
+void SetServing(grpc::Server* server, bool serving) {
+  grpc::HealthCheckServiceInterface* health = server->GetHealthCheckService();
+  if (health == nullptr) return;
+  health->SetServingStatus(serving);
+  health->SetServingStatus(v1::Marrt::service_full_name(), serving);
+}
+
+}  // namespace marrt

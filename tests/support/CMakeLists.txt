@@ -1,0 +1,2 @@
+# Support shared by the service and end-to-end tests.
+marrt_add_library(marrt_test_certificates SRCS test_certificates.cc)
