@@ -36,6 +36,16 @@ find_package(gRPC CONFIG REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
+option(MARRT_FUZZ "Build the libFuzzer targets (tests/fuzz; clang, AddressSanitizer + UBSan)" OFF)
+if(MARRT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MARRT_FUZZ needs clang (deploy/fuzz.sh sets CMAKE_CXX_COMPILER=clang++-14)")
+  endif()
+  add_compile_options(-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 if(MARRT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
@@ -61,3 +71,6 @@ add_subdirectory(server)
 add_subdirectory(client)
 # tests/ also holds the tools the client and the demo use (marrt-synth, marrt-eval).
 add_subdirectory(tests)
+if(MARRT_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()

@@ -9,7 +9,7 @@ marrt_add_library(marrt_core_util
 marrt_add_library(marrt_core_camera
   SRCS core/camera/camera_intrinsics.cc core/camera/calibration_io.cc core/camera/point_rectifier.cc
        core/camera/board_detector.cc core/camera/board_calibrator.cc core/camera/frame_rectifier.cc
-  DEPS marrt_core_util opencv_core opencv_calib3d opencv_imgproc opencv_aruco)
+  DEPS marrt_core_util opencv_core opencv_calib3d opencv_imgproc opencv_aruco yaml-cpp)
 
 
 

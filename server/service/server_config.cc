@@ -44,7 +44,8 @@ absl::StatusOr<std::string> ToJson(const YAML::Node& node, const std::string& ke
       std::string out = "{";
       bool first = true;
       for (const auto& item : node) {
-        const std::string name = item.first.as<std::string>();
+        if (!item.first.IsScalar()) return absl::InvalidArgumentError(absl::StrCat(key, ": a key is not a plain name"));
+        const std::string name = item.first.Scalar();
         MARRT_ASSIGN_OR_RETURN(const std::string value, ToJson(item.second, absl::StrCat(key, ".", name), depth + 1));
         absl::StrAppend(&out, first ? "" : ",", Quoted(name), ":", value);
         first = false;
@@ -69,9 +70,22 @@ absl::StatusOr<std::string> ToJson(const YAML::Node& node, const std::string& ke
   }
 }
 
+absl::StatusOr<ServerConfigFile> ParseServerConfigNodes(absl::string_view yaml_text, absl::string_view origin);
+
 }  // namespace
 
 absl::StatusOr<ServerConfigFile> ParseServerConfig(absl::string_view yaml_text, absl::string_view origin) {
+  // yaml-cpp reports a node of the wrong kind by throwing; every such case is a bad file.
+  try {
+    return ParseServerConfigNodes(yaml_text, origin);
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(origin, ": ", e.what()));
+  }
+}
+
+namespace {
+
+absl::StatusOr<ServerConfigFile> ParseServerConfigNodes(absl::string_view yaml_text, absl::string_view origin) {
   if (yaml_text.size() > kMaxConfigBytes) {
     return absl::InvalidArgumentError(absl::StrCat(origin, ": larger than ", kMaxConfigBytes, " bytes"));
   }
@@ -85,7 +99,8 @@ absl::StatusOr<ServerConfigFile> ParseServerConfig(absl::string_view yaml_text, 
   if (root.IsNull()) return file;
   if (!root.IsMap()) return absl::InvalidArgumentError(absl::StrCat(origin, ": the top level must be a mapping of keys"));
   for (const auto& item : root) {
-    const std::string key = item.first.as<std::string>("");
+    if (!item.first.IsScalar()) return absl::InvalidArgumentError(absl::StrCat(origin, ": a key is not a plain name"));
+    const std::string key = item.first.Scalar();
     if (key == "session_defaults" || key == "session-defaults") {
       if (!item.second.IsMap()) return absl::InvalidArgumentError(absl::StrCat(origin, ": ", key, ": must be a mapping"));
       MARRT_ASSIGN_OR_RETURN(const std::string json, ToJson(item.second, key, 0));
@@ -105,6 +120,8 @@ absl::StatusOr<ServerConfigFile> ParseServerConfig(absl::string_view yaml_text, 
   }
   return file;
 }
+
+}  // namespace
 
 absl::StatusOr<ServerConfigFile> LoadServerConfig(const std::string& path) {
   MARRT_ASSIGN_OR_RETURN(const std::string text, ReadBoundedFile(path, kMaxConfigBytes, "--config"));

@@ -1,63 +1,140 @@
 #include "server/core/camera/calibration_io.h"
 
+#include <cmath>
+#include <cstdlib>
+#include <exception>
 #include <fstream>
+#include <limits>
+#include <optional>
+#include <vector>
 
 #include <opencv2/core/persistence.hpp>
+#include <yaml-cpp/yaml.h>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "server/core/util/bounded_file.h"
 #include "server/core/util/status_macros.h"
 
 namespace marrt {
 
 absl::StatusOr<CameraIntrinsics> ReadCalibrationYaml(const std::string& path, int fallback_width,
                                                      int fallback_height) {
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) {
-      return absl::NotFoundError(absl::StrCat("cannot open calibration file '", path, "'"));
-    }
-  } catch (const cv::Exception& e) {
-    return absl::InvalidArgumentError(absl::StrCat("calibration file '", path, "' is not valid OpenCV YAML/XML: ", e.what()));
+  MARRT_ASSIGN_OR_RETURN(const std::string text, ReadBoundedFile(path, kMaxCalibrationBytes, "calibration file"));
+  return ParseCalibrationYaml(text, path, fallback_width, fallback_height);
+}
+
+namespace {
+
+// A YAML scalar as OpenCV writes numbers ("1.", ".Nan", "-.Inf" included); nullopt if it is none.
+std::optional<double> Number(const YAML::Node& node) {
+  if (!node.IsScalar()) return std::nullopt;
+  std::string text = absl::AsciiStrToLower(absl::StripAsciiWhitespace(node.Scalar()));
+  if (text == ".nan") return std::numeric_limits<double>::quiet_NaN();
+  if (text == ".inf" || text == "+.inf") return std::numeric_limits<double>::infinity();
+  if (text == "-.inf") return -std::numeric_limits<double>::infinity();
+  if (text.empty()) return std::nullopt;
+  char* end = nullptr;
+  const double value = std::strtod(text.c_str(), &end);
+  if (end != text.c_str() + text.size()) return std::nullopt;
+  return value;
+}
+
+// An !!opencv-matrix (rows, cols, data), at most 16 x 16; nullopt when the key is absent.
+absl::StatusOr<std::optional<std::vector<double>>> ReadMatrix(const YAML::Node& root, const char* key,
+                                                              const std::string& path, int* rows, int* cols) {
+  const YAML::Node node = root[key];
+  if (!node.IsDefined() || node.IsNull()) return std::optional<std::vector<double>>();
+  if (!node.IsMap()) return absl::InvalidArgumentError(absl::StrCat(path, ": `", key, "` is not an !!opencv-matrix"));
+  const std::optional<double> r = Number(node["rows"]), c = Number(node["cols"]);
+  if (!r || !c || *r < 1 || *c < 1 || *r > 16 || *c > 16 || *r != static_cast<int>(*r) || *c != static_cast<int>(*c)) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": `", key, "` must have rows and cols from 1 to 16"));
   }
+  *rows = static_cast<int>(*r);
+  *cols = static_cast<int>(*c);
+  const YAML::Node data = node["data"];
+  if (!data.IsSequence() || data.size() != static_cast<size_t>(*rows * *cols)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": `", key, "` needs ", *rows * *cols, " numbers in `data` for ", *rows, "x", *cols));
+  }
+  std::vector<double> values;
+  for (size_t i = 0; i < data.size(); ++i) {
+    const std::optional<double> v = Number(data[i]);
+    if (!v) return absl::InvalidArgumentError(absl::StrCat(path, ": `", key, "` data[", i, "] is not a number"));
+    values.push_back(*v);
+  }
+  return std::optional<std::vector<double>>(std::move(values));
+}
+
+absl::StatusOr<CameraIntrinsics> ParseCalibrationNodes(const std::string& text, const std::string& path,
+                                                       int fallback_width, int fallback_height) {
+  // OpenCV's files open with "%YAML:1.0", which is not a YAML 1.2 directive: that line goes.
+  absl::string_view body(text);
+  if (absl::StartsWith(body, "%YAML:")) {
+    const size_t eol = body.find('\n');
+    body = eol == absl::string_view::npos ? absl::string_view() : body.substr(eol + 1);
+  }
+  YAML::Node root;
+  try {
+    root = YAML::Load(std::string(body));
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat("calibration file '", path, "' is not valid YAML: ", e.what()));
+  }
+  if (!root.IsMap()) return absl::InvalidArgumentError(absl::StrCat("calibration file '", path, "' is not a YAML mapping"));
+  int rows = 0, cols = 0;
+  MARRT_ASSIGN_OR_RETURN(const std::optional<std::vector<double>> k, ReadMatrix(root, "camera_matrix", path, &rows, &cols));
+  if (!k) return absl::InvalidArgumentError(absl::StrCat(path, ": missing `camera_matrix`"));
+  if (rows != 3 || cols != 3) return absl::InvalidArgumentError(absl::StrCat(path, ": `camera_matrix` must be 3x3"));
   CameraIntrinsics cam;
-  try {
-    // A key that holds a scalar or a list would otherwise fail inside OpenCV with a message
-    // that does not name it.
-    for (const char* key : {"camera_matrix", "distortion_coefficients"}) {
-      const cv::FileNode node = fs[key];
-      if (!node.isNone() && !node.isMap()) {
-        return absl::InvalidArgumentError(absl::StrCat(path, ": `", key, "` is not an !!opencv-matrix"));
-      }
+  cam.fx = (*k)[0];
+  cam.fy = (*k)[4];
+  cam.cx = (*k)[2];
+  cam.cy = (*k)[5];
+  MARRT_ASSIGN_OR_RETURN(const std::optional<std::vector<double>> d,
+                         ReadMatrix(root, "distortion_coefficients", path, &rows, &cols));
+  if (d) {
+    if (rows != 1 && cols != 1) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ": `distortion_coefficients` must be a row or a column"));
     }
-    cv::Mat k, d;
-    fs["camera_matrix"] >> k;
-    if (k.empty()) return absl::InvalidArgumentError(absl::StrCat(path, ": missing `camera_matrix`"));
-    if (k.rows != 3 || k.cols != 3) return absl::InvalidArgumentError(absl::StrCat(path, ": `camera_matrix` must be 3x3"));
-    k.convertTo(k, CV_64F);
-    cam.fx = k.at<double>(0, 0);
-    cam.fy = k.at<double>(1, 1);
-    cam.cx = k.at<double>(0, 2);
-    cam.cy = k.at<double>(1, 2);
-    fs["distortion_coefficients"] >> d;
-    if (!d.empty()) {
-      d.convertTo(d, CV_64F);
-      d = d.reshape(1, 1);
-      cam.distortion.assign(d.begin<double>(), d.end<double>());
-    }
-    int w = 0, h = 0;
-    if (!fs["image_width"].empty()) fs["image_width"] >> w;
-    if (!fs["image_height"].empty()) fs["image_height"] >> h;
-    cam.width = w > 0 ? w : fallback_width;
-    cam.height = h > 0 ? h : fallback_height;
-  } catch (const cv::Exception& e) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": ", e.what()));
+    cam.distortion = *d;
   }
+  int size[2] = {0, 0};
+  const char* size_keys[2] = {"image_width", "image_height"};
+  for (int i = 0; i < 2; ++i) {
+    const YAML::Node node = root[size_keys[i]];
+    if (!node.IsDefined() || node.IsNull()) continue;
+    const std::optional<double> v = Number(node);
+    if (!v || *v != std::floor(*v) || *v < 0 || *v > (1 << 20)) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ": `", size_keys[i], "` is not a whole number of pixels"));
+    }
+    size[i] = static_cast<int>(*v);
+  }
+  cam.width = size[0] > 0 ? size[0] : fallback_width;
+  cam.height = size[1] > 0 ? size[1] : fallback_height;
   if (cam.width <= 0 || cam.height <= 0) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": no `image_width`/`image_height` and none given"));
   }
   absl::Status st = cam.Check();
   if (!st.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ": ", st.message()));
   return cam;
+}
+
+}  // namespace
+
+// Read with yaml-cpp, not cv::FileStorage: OpenCV 4.6's YAML parser can loop forever on a
+// malformed file (found by fuzz_calibration), and a calibration file may come from anyone.
+absl::StatusOr<CameraIntrinsics> ParseCalibrationYaml(const std::string& text, const std::string& path,
+                                                      int fallback_width, int fallback_height) {
+  if (text.size() > kMaxCalibrationBytes) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": larger than ", kMaxCalibrationBytes, " bytes"));
+  }
+  try {
+    return ParseCalibrationNodes(text, path, fallback_width, fallback_height);
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", e.what()));
+  }
 }
 
 absl::StatusOr<std::string> CalibrationYamlText(const CameraIntrinsics& intrinsics, const CalibrationQuality& quality) {

@@ -12,9 +12,15 @@
 
 namespace marrt {
 
+// The largest calibration file read.
+inline constexpr size_t kMaxCalibrationBytes = 1 << 20;
+
 // Reads a calibration. If the file has no image size, `fallback_width/height` are used (0: error).
 absl::StatusOr<CameraIntrinsics> ReadCalibrationYaml(const std::string& path, int fallback_width = 0,
                                                      int fallback_height = 0);
+// The same from the file's text; errors name `path`.
+absl::StatusOr<CameraIntrinsics> ParseCalibrationYaml(const std::string& text, const std::string& path,
+                                                      int fallback_width = 0, int fallback_height = 0);
 // How well a calibration fits its views, written beside it when known.
 struct CalibrationQuality {
   double rms_px = -1.0;  // < 0: unknown

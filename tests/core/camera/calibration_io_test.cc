@@ -179,5 +179,19 @@ TEST(ReadCalibrationYaml, APrincipalPointOutsideTheImageIsNamed) {
               AllOf(HasSubstr("camera.cx"), HasSubstr("700"), HasSubstr("outside the image width 640")));
 }
 
+// Inputs the fuzzer (tests/fuzz/fuzz_calibration) found: OpenCV's own parser looped forever on
+// the first and threw std::length_error on a mangled key; both are plain errors now.
+TEST(ParseCalibrationYaml, MalformedFilesTheFuzzerFoundAreErrors) {
+  const std::string looping =
+      "%YAML:1.0\n-------%YAML:1.0\n----\n------------------------------------------$-----------------\x01------"
+      "-----------------------------------2-------: !!openc~-matrix\n   rows:\xff\xff\xff\x0f--------------enc 3~\n55813";
+  EXPECT_FALSE(ParseCalibrationYaml(looping, "loop.yml").ok());
+  const std::string huge = "camera_matrix: !!opencv-matrix\n  rows: 100000\n  cols: 100000\n  dt: d\n  data: [1]\n";
+  const absl::StatusOr<CameraIntrinsics> cam = ParseCalibrationYaml(huge, "huge.yml", 640, 480);
+  ASSERT_FALSE(cam.ok());
+  EXPECT_THAT(cam.status().message(), HasSubstr("rows and cols from 1 to 16"));
+  EXPECT_FALSE(ParseCalibrationYaml(std::string("\0\0{[", 4), "nul.yml").ok());
+}
+
 }  // namespace
 }  // namespace marrt

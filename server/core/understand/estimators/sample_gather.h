@@ -7,6 +7,7 @@
 #include <span>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace marrt {
 
