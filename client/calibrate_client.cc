@@ -5,14 +5,14 @@
 
 namespace marrt::client {
 
-absl::StatusOr<v1::CalibrationResult> CalibrateOverGrpc(std::shared_ptr<grpc::Channel> channel,
+absl::StatusOr<v1::CalibrateResponse> CalibrateOverGrpc(std::shared_ptr<grpc::Channel> channel,
                                                         const v1::CalibrationConfig& config, FrameSource* source,
                                                         const std::function<void(int frames_sent)>& on_progress) {
-  auto stub = v1::Marrt::NewStub(channel);
+  auto stub = v1::MarrtService::NewStub(channel);
   grpc::ClientContext context;
-  v1::CalibrationResult result;
-  std::unique_ptr<grpc::ClientWriter<v1::CalibrationRequest>> writer = stub->Calibrate(&context, &result);
-  v1::CalibrationRequest request;
+  v1::CalibrateResponse result;
+  std::unique_ptr<grpc::ClientWriter<v1::CalibrateRequest>> writer = stub->Calibrate(&context, &result);
+  v1::CalibrateRequest request;
   *request.mutable_config() = config;
   absl::Status source_status;
   if (writer->Write(request)) {
@@ -25,7 +25,7 @@ absl::StatusOr<v1::CalibrationResult> CalibrateOverGrpc(std::shared_ptr<grpc::Ch
         break;
       }
       if (!next->has_value()) break;
-      v1::CalibrationRequest frame_request;
+      v1::CalibrateRequest frame_request;
       v1::Frame* frame = frame_request.mutable_frame();
       frame->set_timestamp_s((**next).timestamp_s.value_or(sent));
       frame->set_client_sequence(static_cast<uint64_t>((**next).index));

@@ -14,7 +14,7 @@
 
 namespace marrt::client {
 
-absl::StatusOr<v1::CalibrationResult> CalibrateOverGrpc(std::shared_ptr<grpc::Channel> channel,
+absl::StatusOr<v1::CalibrateResponse> CalibrateOverGrpc(std::shared_ptr<grpc::Channel> channel,
                                                         const v1::CalibrationConfig& config, FrameSource* source,
                                                         const std::function<void(int frames_sent)>& on_progress);
 

@@ -6,7 +6,7 @@ namespace marrt::client {
 
 absl::Status IngestOverGrpc(std::shared_ptr<grpc::Channel> channel, const v1::IngestRequest& request,
                             const std::function<void(const v1::TrackResponse&)>& on_response) {
-  auto stub = v1::Marrt::NewStub(channel);
+  auto stub = v1::MarrtService::NewStub(channel);
   grpc::ClientContext context;
   std::unique_ptr<grpc::ClientReader<v1::TrackResponse>> reader = stub->Ingest(&context, request);
   v1::TrackResponse response;

@@ -448,6 +448,7 @@ int main(int argc, char** argv) {
     if (absl::Status st = video->Close(); !st.ok()) return Fail(st);
     std::printf("wrote %s (%d frames)\n", absl::GetFlag(FLAGS_composite_video).c_str(), video->frames());
   }
+  (*recorder)->RecordLatencies(summary->latency_ms);
   if (absl::Status st = (*recorder)->Finish(summary->wall_s, summary->frames_sent); !st.ok()) return Fail(st);
   std::printf("session %s\n%s", summary->session_id.c_str(),
               (*recorder)->SummaryText(summary->wall_s, summary->frames_sent).c_str());

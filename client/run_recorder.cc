@@ -127,6 +127,10 @@ std::string RunRecorder::SummaryText(double wall_s, int frames_sent) const {
   };
   for (const std::string& stage : stage_order_) row(stage, stage_ms_.at(stage));
   row("total", total_ms_);
+  if (!latency_ms_.empty()) {
+    absl::StrAppend(&s, absl::StrFormat("end-to-end latency (frame sent -> answer received): median %.1f ms, p99 %.1f ms\n",
+                                        Percentile(latency_ms_, 0.5), Percentile(latency_ms_, 0.99)));
+  }
   return s;
 }
 
@@ -157,7 +161,12 @@ absl::Status RunRecorder::Finish(double wall_s, int frames_sent) {
     out << (first ? "" : ", ") << '"' << stage << "\": " << Percentile(stage_ms_.at(stage), 0.5);
     first = false;
   }
-  out << "}, \"total_median_ms\": " << Percentile(total_ms_, 0.5) << "}\n";
+  out << "}, \"total_median_ms\": " << Percentile(total_ms_, 0.5);
+  if (!latency_ms_.empty()) {
+    out << ", \"latency_median_ms\": " << Percentile(latency_ms_, 0.5)
+        << ", \"latency_p99_ms\": " << Percentile(latency_ms_, 0.99);
+  }
+  out << "}\n";
   return out ? absl::OkStatus() : absl::DataLossError("cannot write summary.json");
 }
 

@@ -26,6 +26,8 @@ class RunRecorder {
 
   absl::Status Record(const v1::TrackResponse& response);
   absl::Status WriteGroundTruth(const Trajectory& ground_truth);
+  // End-to-end latencies (frame written -> answer read), milliseconds, for the summary.
+  void RecordLatencies(std::vector<double> latency_ms) { latency_ms_ = std::move(latency_ms); }
   // Writes summary.json and closes the files.
   absl::Status Finish(double wall_s, int frames_sent);
 
@@ -56,6 +58,7 @@ class RunRecorder {
   std::vector<std::string> stage_order_;
   std::map<std::string, std::vector<double>> stage_ms_;
   std::vector<double> total_ms_;
+  std::vector<double> latency_ms_;
   v1::TrackResponse last_;
 };
 

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -74,7 +75,7 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
                                                const std::function<void(const v1::TrackResponse&)>& on_response) {
   if (absl::Status st = options_.Check(); !st.ok()) return st;
   if (absl::Status st = camera.Check(); !st.ok()) return st;
-  auto stub = v1::Marrt::NewStub(channel_);
+  auto stub = v1::MarrtService::NewStub(channel_);
   grpc::ClientContext context;
   std::unique_ptr<grpc::ClientReaderWriter<v1::TrackRequest, v1::TrackResponse>> stream = stub->Track(&context);
 
@@ -85,6 +86,7 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
   int answered = 0;        // frame responses received (guarded by mu)
   bool reader_done = false;  // guarded by mu
   std::vector<v1::TrackRequest> controls;  // waiting for the writer (guarded by mu)
+  std::map<uint64_t, std::chrono::steady_clock::time_point> sent_at;  // by client_sequence (guarded by mu)
   absl::Status source_status;  // written by the writer thread only, read after join
 
   std::thread writer([&] {
@@ -132,6 +134,10 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
         source_status = st;
         break;
       }
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        sent_at[out->client_sequence()] = std::chrono::steady_clock::now();
+      }
       if (!stream->Write(request)) break;  // the server ended the stream; Finish() says why
       summary.frames_sent = sent + 1;
     }
@@ -167,6 +173,11 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
       std::lock_guard<std::mutex> lock(mu);
       ++answered;
       ++summary.frame_responses;
+      if (auto it = sent_at.find(response.client_sequence()); it != sent_at.end()) {
+        summary.latency_ms.push_back(
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - it->second).count());
+        sent_at.erase(it);
+      }
     }
     answered_cv.notify_all();
     on_response(response);

@@ -52,6 +52,8 @@ struct StreamSummary {
   int frame_responses = 0;
   double wall_s = 0.0;
   std::string session_id;
+  // Per frame answered: from the frame's write to its answer's arrival, milliseconds.
+  std::vector<double> latency_ms;
 };
 
 class TrackClient {

@@ -48,6 +48,7 @@ ABSL_FLAG(int, max_height, 4096, "largest frame and camera height accepted, pixe
 ABSL_FLAG(int, max_message_mb, 32, "largest gRPC message accepted, MiB");
 ABSL_FLAG(int, max_models, 16, "most virtual models one session may open with");
 ABSL_FLAG(int, max_mesh_mb, 16, "most mesh_data bytes of one open, all models together, MiB");
+ABSL_FLAG(int, max_frame_mb, 16, "most bytes of one frame's pixels (encoded or raw), MiB; larger frames are REJECTED");
 ABSL_FLAG(double, max_fps_per_session, 240.0,
           "frames a second one stream may send (a second's worth in a burst); faster ones are DROPPED "
           "(RATE_LIMITED); 0: no limit");
@@ -131,6 +132,7 @@ absl::StatusOr<marrt::ServiceOptions> ServiceOptionsFromFlags(const marrt::Serve
   options.limits.image.max_height = absl::GetFlag(FLAGS_max_height);
   options.limits.max_models = absl::GetFlag(FLAGS_max_models);
   options.limits.max_mesh_bytes = static_cast<int64_t>(absl::GetFlag(FLAGS_max_mesh_mb)) << 20;
+  options.limits.max_frame_bytes = static_cast<int64_t>(absl::GetFlag(FLAGS_max_frame_mb)) << 20;
   options.max_fps_per_session = absl::GetFlag(FLAGS_max_fps_per_session);
   options.idle_timeout_s = absl::GetFlag(FLAGS_idle_timeout_s);
   if (!(options.idle_timeout_s >= 0.0)) return absl::InvalidArgumentError("--idle-timeout-s must be >= 0");
@@ -175,7 +177,8 @@ void LogLimits(const marrt::ServiceOptions& o, const marrt::GrpcServerOptions& g
   LOG(INFO) << "limits: sessions " << o.max_sessions << ", cameras/session " << o.max_cameras_per_session
             << ", calibrations " << o.max_calibrations << ", frame " << o.limits.image.max_width << "x"
             << o.limits.image.max_height << ", message " << g.max_message_mb << " MiB, models " << o.limits.max_models
-            << ", mesh " << (o.limits.max_mesh_bytes >> 20) << " MiB, fps/session "
+            << ", mesh " << (o.limits.max_mesh_bytes >> 20) << " MiB, frame " << (o.limits.max_frame_bytes >> 20)
+            << " MiB, fps/session "
             << (o.max_fps_per_session > 0 ? absl::StrCat(o.max_fps_per_session) : "unlimited") << ", idle timeout "
             << (o.idle_timeout_s > 0 ? absl::StrCat(o.idle_timeout_s, " s") : "none") << ", keepalive "
             << g.keepalive_time_s << " s + " << g.keepalive_timeout_s << " s";
@@ -193,7 +196,7 @@ int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(
       "marrt-server: markerless AR tracking as a gRPC service.\n"
       "  marrt-server [--listen 127.0.0.1:50051] [--max-sessions 16] [--tls-cert F --tls-key F] [--auth-tokens F]\n"
-      "Serves marrt.v1.Marrt, grpc.health.v1.Health and server reflection.");
+      "Serves marrt.v1.MarrtService, grpc.health.v1.Health and server reflection.");
   absl::FlagsUsageConfig usage;
   usage.version_string = [] { return marrt::VersionString("marrt-server") + "\n"; };
   absl::SetFlagsUsageConfig(usage);

@@ -1,4 +1,4 @@
-// Bearer tokens for marrt.v1.Marrt (--auth-tokens FILE): each line of the file is
+// Bearer tokens for marrt.v1.MarrtService (--auth-tokens FILE): each line of the file is
 // `token [principal]` ('#' starts a comment; the principal defaults to "token#<line>"). Every
 // rpc but health carries `authorization: Bearer <token>`; a missing, malformed or unknown token
 // is UNAUTHENTICATED with a message that says which. Tokens are compared in constant time and

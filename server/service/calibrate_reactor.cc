@@ -29,7 +29,7 @@ v1::CameraModel ToProto(const CameraIntrinsics& cam) {
 
 }  // namespace
 
-CalibrateReactor::CalibrateReactor(ServiceContext* context, v1::CalibrationResult* result)
+CalibrateReactor::CalibrateReactor(ServiceContext* context, v1::CalibrateResponse* result)
     : context_(context), result_(result) {
   worker_ = std::thread([this] { Run(); });
   StartRead(&request_);
@@ -38,6 +38,7 @@ CalibrateReactor::CalibrateReactor(ServiceContext* context, v1::CalibrationResul
 void CalibrateReactor::Configure(const v1::CalibrationConfig& config) {
   BoardCalibratorOptions options;
   switch (config.board()) {
+    case v1::BOARD_TYPE_UNSPECIFIED:
     case v1::BOARD_TYPE_CHESSBOARD: options.board.board = BoardType::kChessboard; break;
     case v1::BOARD_TYPE_CHARUCO: options.board.board = BoardType::kCharuco; break;
     default:
@@ -69,7 +70,7 @@ void CalibrateReactor::OnReadDone(bool ok) {
     return;
   }
   if (!calibrator_) {
-    if (request_.kind_case() != v1::CalibrationRequest::kConfig) {
+    if (request_.kind_case() != v1::CalibrateRequest::kConfig) {
       error_ = grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                             "request.config: the first message of a Calibrate stream must be `config`");
       reads_done_ = true;
@@ -83,7 +84,7 @@ void CalibrateReactor::OnReadDone(bool ok) {
     StartRead(&request_);
     return;
   }
-  if (request_.kind_case() != v1::CalibrationRequest::kFrame) {
+  if (request_.kind_case() != v1::CalibrateRequest::kFrame) {
     error_ = grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "request.config: sent twice");
     reads_done_ = true;
     return;

@@ -19,9 +19,9 @@
 
 namespace marrt {
 
-class CalibrateReactor final : public grpc::ServerReadReactor<v1::CalibrationRequest> {
+class CalibrateReactor final : public grpc::ServerReadReactor<v1::CalibrateRequest> {
  public:
-  CalibrateReactor(ServiceContext* context, v1::CalibrationResult* result);
+  CalibrateReactor(ServiceContext* context, v1::CalibrateResponse* result);
 
   void OnReadDone(bool ok) override;
   void OnCancel() override;
@@ -33,8 +33,8 @@ class CalibrateReactor final : public grpc::ServerReadReactor<v1::CalibrationReq
   grpc::Status Calibrate();
 
   ServiceContext* const context_;
-  v1::CalibrationResult* const result_;
-  v1::CalibrationRequest request_;
+  v1::CalibrateResponse* const result_;
+  v1::CalibrateRequest request_;
   std::optional<BoardCalibrator> calibrator_;  // used by the worker only once configured
   std::string store_as_;
   uint32_t frames_ = 0;

@@ -93,7 +93,7 @@ void SetServing(grpc::Server* server, bool serving) {
   grpc::HealthCheckServiceInterface* health = server->GetHealthCheckService();
   if (health == nullptr) return;
   health->SetServingStatus(serving);
-  health->SetServingStatus(v1::Marrt::service_full_name(), serving);
+  health->SetServingStatus(v1::MarrtService::service_full_name(), serving);
 }
 
 }  // namespace marrt

@@ -1,7 +1,7 @@
 // marrt-server's gRPC side, apart from the service itself: the listening port and its
 // credentials (plaintext, TLS, or mutual TLS with client certificates required and verified),
-// keepalive, message limits, and the services served beside marrt.v1.Marrt (health, with a
-// status for "" and for "marrt.v1.Marrt", and server reflection). Used by main.cc and by the
+// keepalive, message limits, and the services served beside marrt.v1.MarrtService (health, with a
+// status for "" and for "marrt.v1.MarrtService", and server reflection). Used by main.cc and by the
 // tests, which start real servers on loopback with it.
 #pragma once
 
@@ -42,7 +42,7 @@ struct RunningServer {
 
 absl::StatusOr<RunningServer> StartGrpcServer(const GrpcServerOptions& options, MarrtService* service);
 
-// Health for the whole server ("") and for marrt.v1.Marrt.
+// Health for the whole server ("") and for marrt.v1.MarrtService.
 void SetServing(grpc::Server* server, bool serving);
 
 // A PEM file's text (at most 1 MiB); errors name the flag and the path.

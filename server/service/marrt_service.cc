@@ -106,9 +106,9 @@ grpc::ServerWriteReactor<v1::TrackResponse>* MarrtService::Ingest(grpc::Callback
   return reactor;
 }
 
-grpc::ServerReadReactor<v1::CalibrationRequest>* MarrtService::Calibrate(grpc::CallbackServerContext* context,
-                                                                         v1::CalibrationResult* result) {
-  using Refused = RefusedReactor<grpc::ServerReadReactor<v1::CalibrationRequest>>;
+grpc::ServerReadReactor<v1::CalibrateRequest>* MarrtService::Calibrate(grpc::CallbackServerContext* context,
+                                                                         v1::CalibrateResponse* result) {
+  using Refused = RefusedReactor<grpc::ServerReadReactor<v1::CalibrateRequest>>;
   absl::MutexLock lock(&context_.streams_mu);
   absl::StatusOr<Caller> caller = Accept(context);
   if (!caller.ok()) return new Refused(ToGrpcStatus(caller.status()));

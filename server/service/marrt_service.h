@@ -1,4 +1,4 @@
-// The marrt.v1.Marrt service (gRPC callback API). Track streams get a TrackReactor each,
+// The marrt.v1.MarrtService service (gRPC callback API). Track streams get a TrackReactor each,
 // Ingest streams an IngestReactor (the server opens the source with GStreamer), Calibrate
 // streams a CalibrateReactor. BeginShutdown() ends every open stream cleanly (used on SIGINT/SIGTERM).
 #pragma once
@@ -11,7 +11,7 @@
 
 namespace marrt {
 
-class MarrtService final : public v1::Marrt::CallbackService {
+class MarrtService final : public v1::MarrtService::CallbackService {
  public:
   explicit MarrtService(const ServiceOptions& options);
   ~MarrtService() override;
@@ -19,8 +19,8 @@ class MarrtService final : public v1::Marrt::CallbackService {
   grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>* Track(grpc::CallbackServerContext* context) override;
   grpc::ServerWriteReactor<v1::TrackResponse>* Ingest(grpc::CallbackServerContext* context,
                                                       const v1::IngestRequest* request) override;
-  grpc::ServerReadReactor<v1::CalibrationRequest>* Calibrate(grpc::CallbackServerContext* context,
-                                                             v1::CalibrationResult* result) override;
+  grpc::ServerReadReactor<v1::CalibrateRequest>* Calibrate(grpc::CallbackServerContext* context,
+                                                             v1::CalibrateResponse* result) override;
 
   // Refuses new streams and ends the open ones after their pending frames are answered.
   void BeginShutdown();

@@ -30,7 +30,7 @@ absl::Status ApplyTrackerOptions(const v1::TrackerOptions& in, PipelineOptions* 
   if (in.has_rotation_only_poses()) out->rotation_only_poses = in.rotation_only_poses();
   if (in.has_cull_points()) out->culling.enabled = in.cull_points();
   switch (in.detector()) {
-    case v1::FEATURE_DETECTOR_DEFAULT: break;
+    case v1::FEATURE_DETECTOR_UNSPECIFIED: break;
     case v1::FEATURE_DETECTOR_SHI_TOMASI: out->features.detector = FeatureDetector::kShiTomasi; break;
     case v1::FEATURE_DETECTOR_FAST: out->features.detector = FeatureDetector::kFast; break;
     case v1::FEATURE_DETECTOR_ORB: out->features.detector = FeatureDetector::kOrb; break;
@@ -44,7 +44,7 @@ absl::Status ApplyEstimatorOptions(const v1::EstimatorOptions& in, PipelineOptio
   // One choice for both robust estimates of the session: two-view initialisation and PnP.
   for (RobustEstimationOptions* robust : {&out->initializer.robust, &out->pnp.robust}) {
     switch (in.scheme()) {
-      case v1::ROBUST_SCHEME_DEFAULT: break;
+      case v1::ROBUST_SCHEME_UNSPECIFIED: break;
       case v1::ROBUST_SCHEME_RANSAC: robust->scheme = RobustScheme::kRansac; break;
       case v1::ROBUST_SCHEME_PREEMPTIVE_NISTER: robust->scheme = RobustScheme::kPreemptiveNister; break;
       case v1::ROBUST_SCHEME_BRUMA: robust->scheme = RobustScheme::kBruma; break;
@@ -53,10 +53,10 @@ absl::Status ApplyEstimatorOptions(const v1::EstimatorOptions& in, PipelineOptio
       default: return InvalidField(p + ".scheme", "unknown scheme");
     }
     switch (in.sampler()) {
-      case v1::SAMPLER_DEFAULT: break;
-      case v1::SAMPLER_UNIFORM: robust->sampler = SamplerChoice::kUniform; break;
-      case v1::SAMPLER_VALEN: robust->sampler = SamplerChoice::kValen; break;
-      case v1::SAMPLER_WEIGHTED: return NotServed(p + ".sampler", "weighted sampling (no match scores on tracks yet)");
+      case v1::SAMPLER_KIND_UNSPECIFIED: break;
+      case v1::SAMPLER_KIND_UNIFORM: robust->sampler = SamplerChoice::kUniform; break;
+      case v1::SAMPLER_KIND_VALEN: robust->sampler = SamplerChoice::kValen; break;
+      case v1::SAMPLER_KIND_WEIGHTED: return NotServed(p + ".sampler", "weighted sampling (no match scores on tracks yet)");
       default: return InvalidField(p + ".sampler", "unknown sampler");
     }
     if (in.has_hypotheses()) robust->hypotheses = static_cast<int>(std::min<uint32_t>(in.hypotheses(), 1u << 20));
@@ -88,11 +88,11 @@ absl::Status ApplyPreprocessOptions(const v1::PreprocessOptions& in, FramePrepro
   if (in.has_drop_blurred()) out->decimate = in.drop_blurred();
   if (in.has_detect_shot_boundaries()) out->detect_shot_boundaries = in.detect_shot_boundaries();
   switch (in.deinterlace()) {
-    case v1::DEINTERLACE_DEFAULT: break;
-    case v1::DEINTERLACE_WEAVE: out->deinterlacer.method = DeinterlaceMethod::kWeave; break;
-    case v1::DEINTERLACE_BOB: out->deinterlacer.method = DeinterlaceMethod::kBob; break;
-    case v1::DEINTERLACE_LINEAR_BLEND: out->deinterlacer.method = DeinterlaceMethod::kLinearBlend; break;
-    case v1::DEINTERLACE_MOTION_ADAPTIVE: out->deinterlacer.method = DeinterlaceMethod::kMotionAdaptive; break;
+    case v1::DEINTERLACE_METHOD_UNSPECIFIED: break;
+    case v1::DEINTERLACE_METHOD_WEAVE: out->deinterlacer.method = DeinterlaceMethod::kWeave; break;
+    case v1::DEINTERLACE_METHOD_BOB: out->deinterlacer.method = DeinterlaceMethod::kBob; break;
+    case v1::DEINTERLACE_METHOD_LINEAR_BLEND: out->deinterlacer.method = DeinterlaceMethod::kLinearBlend; break;
+    case v1::DEINTERLACE_METHOD_MOTION_ADAPTIVE: out->deinterlacer.method = DeinterlaceMethod::kMotionAdaptive; break;
     default: return InvalidField(p + ".deinterlace", "unknown method");
   }
   return absl::OkStatus();
@@ -135,7 +135,7 @@ absl::Status ApplyDepthOptions(const v1::DepthOptions& in, DepthMapperOptions* o
     out->estimator.num_disparities = static_cast<int>(std::min<uint32_t>(in.num_disparities(), 1u << 12));
   }
   switch (in.matcher()) {
-    case v1::DEPTH_MATCHER_DEFAULT: break;
+    case v1::DEPTH_MATCHER_UNSPECIFIED: break;
     case v1::DEPTH_MATCHER_SGBM_3WAY: out->estimator.matcher = "sgbm_3way"; break;
     case v1::DEPTH_MATCHER_SGBM: out->estimator.matcher = "sgbm"; break;
     case v1::DEPTH_MATCHER_BM: out->estimator.matcher = "bm"; break;
@@ -153,6 +153,7 @@ absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, const OpenLimits&
   config->outputs.depth = outputs.depth().enabled();
   config->outputs.depth_every = static_cast<int>(std::clamp<uint32_t>(outputs.depth().every_n_frames(), 1u, 1u << 20));
   switch (outputs.depth_encoding()) {
+    case v1::DEPTH_ENCODING_UNSPECIFIED:
     case v1::DEPTH_ENCODING_PNG16_MM: config->outputs.depth_encoding = DepthEncoding::kPng16Mm; break;
     case v1::DEPTH_ENCODING_FLOAT32_M: config->outputs.depth_encoding = DepthEncoding::kFloat32; break;
     default: return InvalidField("open.outputs.depth_encoding", absl::StrCat("unknown encoding ", outputs.depth_encoding()));
@@ -251,6 +252,7 @@ absl::Status OpenLimits::Check() const {
   MARRT_RETURN_IF_ERROR(image.Check());
   if (max_models < 0) return absl::InvalidArgumentError(absl::StrCat("--max-models must be >= 0, got ", max_models));
   if (max_mesh_bytes < 0) return absl::InvalidArgumentError("--max-mesh-mb must be >= 0");
+  if (max_frame_bytes < 1) return absl::InvalidArgumentError("--max-frame-mb must be >= 1");
   return absl::OkStatus();
 }
 
@@ -258,6 +260,7 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
                                                      const CalibrationStore& calibrations, const OpenLimits& limits) {
   SessionConfig config;
   switch (open.join_mode()) {
+    case v1::JOIN_MODE_UNSPECIFIED:
     case v1::JOIN_MODE_CREATE_OR_JOIN:
     case v1::JOIN_MODE_CREATE:
     case v1::JOIN_MODE_JOIN: break;
@@ -280,7 +283,8 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   } else {
     if (!open.has_camera()) return InvalidField("open.camera", "is required (intrinsics and image size)");
     const v1::CameraModel& cam = open.camera();
-    if (cam.distortion_model() != v1::DISTORTION_MODEL_RADIAL_TANGENTIAL) {
+    if (cam.distortion_model() != v1::DISTORTION_MODEL_UNSPECIFIED &&
+        cam.distortion_model() != v1::DISTORTION_MODEL_RADIAL_TANGENTIAL) {
       return InvalidField("open.camera.distortion_model", absl::StrCat("unknown distortion model ", cam.distortion_model()));
     }
     config.intrinsics.width = static_cast<int>(std::min<uint32_t>(cam.width(), 1u << 20));
@@ -360,8 +364,15 @@ absl::Status CheckSize(int width, int height, const CameraIntrinsics& camera, co
 
 }  // namespace
 
-absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const ImageLimits& limits) {
+absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const OpenLimits& limits) {
   if (!std::isfinite(frame.timestamp_s())) return InvalidField("frame.timestamp_s", "is not finite");
+  const bool encoded = frame.image_case() == v1::Frame::kEncoded;
+  const size_t bytes = encoded ? frame.encoded().data().size() : frame.raw().data().size();
+  if (static_cast<int64_t>(bytes) > limits.max_frame_bytes) {
+    return FieldError(absl::StatusCode::kResourceExhausted, encoded ? "frame.encoded.data" : "frame.raw.data",
+                      absl::StrCat(bytes, " bytes, above the server's limit of ", limits.max_frame_bytes,
+                                   " bytes (--max-frame-mb)"));
+  }
   switch (frame.image_case()) {
     case v1::Frame::kEncoded: {
       MARRT_ASSIGN_OR_RETURN(const ImageCodec codec, CodecFromProto(frame.encoded().encoding()));
@@ -374,7 +385,7 @@ absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camer
     case v1::Frame::kRaw: {
       MARRT_ASSIGN_OR_RETURN(const RawImageView view, RawView(frame.raw()));
       MARRT_RETURN_IF_ERROR(CheckSize(view.width, view.height, camera, "frame.raw.width"));
-      return ValidateRawImage(view, limits, "frame.raw");
+      return ValidateRawImage(view, limits.image, "frame.raw");
     }
     default: return InvalidField("frame.image", "holds neither `encoded` nor `raw` pixels");
   }

@@ -41,6 +41,7 @@ struct OpenLimits {
   ImageLimits image;                  // the camera's size (--max-width, --max-height)
   int max_models = 16;                // --max-models
   int64_t max_mesh_bytes = 16 << 20;  // --max-mesh-mb: the mesh_data of one open together
+  int64_t max_frame_bytes = 16 << 20;  // --max-frame-mb: one frame's encoded or raw pixels
   absl::Status Check() const;
 };
 
@@ -59,8 +60,9 @@ absl::Status ApplyPipelineOptions(const v1::PipelineOptions& in, PipelineOptions
 absl::StatusOr<ScaleReference> ScaleReferenceFromProto(const v1::ScaleReference& in, const CameraIntrinsics& camera,
                                                        absl::string_view prefix);
 
-// Cheap checks of a frame against the session (headers only, no decoding).
-absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const ImageLimits& limits);
+// Cheap checks of a frame against the session and the server's limits (sizes and headers only,
+// no decoding).
+absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camera, const OpenLimits& limits);
 
 // Decodes or converts the frame's pixels to 8-bit grey or BGR (the heavy part; on the worker
 // thread).

@@ -32,7 +32,7 @@ struct ServiceOptions {
   double max_fps_per_session = 240.0;
   // What Ingest may open (closed by default: network sources only).
   SourcePolicy ingest_policy;
-  // Bearer tokens every marrt.v1.Marrt rpc must carry; null: none needed.
+  // Bearer tokens every marrt.v1.MarrtService rpc must carry; null: none needed.
   std::shared_ptr<const TokenTable> tokens;
   // A Track stream that sends nothing for this long ends with DEADLINE_EXCEEDED and frees its
   // slot (Ingest streams send nothing by design and are exempt). 0: never.

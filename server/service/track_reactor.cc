@@ -136,7 +136,7 @@ void TrackReactor::HandleFrame(v1::Frame* frame) {
     EnqueueLocked(std::move(dropped));
     return;
   }
-  const absl::Status valid = ValidateFrame(*frame, config_.intrinsics, context_->options.limits.image);
+  const absl::Status valid = ValidateFrame(*frame, config_.intrinsics, context_->options.limits);
   if (!valid.ok()) {
     context_->metrics.frames_rejected++;
     context_->metrics.CountRejection(ErrorField(valid));

@@ -265,7 +265,7 @@ TEST_F(EndToEnd, ReflectionListsTheServices) {
   ASSERT_TRUE(stream->Read(&response));
   std::set<std::string> services;
   for (const auto& s : response.list_services_response().service()) services.insert(s.name());
-  EXPECT_TRUE(services.count("marrt.v1.Marrt")) << "reflection lists " << services.size() << " services";
+  EXPECT_TRUE(services.count("marrt.v1.MarrtService")) << "reflection lists " << services.size() << " services";
   EXPECT_TRUE(services.count("grpc.health.v1.Health"));
   while (stream->Read(&response)) {
   }

@@ -29,7 +29,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       camera.fx = camera.fy = 277;
       camera.cx = 160;
       camera.cy = 120;
-      if (!marrt::ValidateFrame(frame, camera, limits).ok()) return 0;
+      marrt::OpenLimits open_limits;
+      open_limits.image = limits;
+      open_limits.max_frame_bytes = 1 << 20;
+      if (!marrt::ValidateFrame(frame, camera, open_limits).ok()) return 0;
       (void)marrt::FrameToImage(frame, limits, marrt::DecodeTarget::kGray);
       (void)marrt::FrameToImage(frame, limits, marrt::DecodeTarget::kBgr);
       return 0;

@@ -5,11 +5,13 @@
 // and Ingest closed by default (schemes, a file root, a gst element allow-list).
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/time.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -127,7 +129,7 @@ class EdgeTest : public ::testing::Test {
   // `responses`.
   grpc::Status Stream(const std::shared_ptr<grpc::Channel>& channel, const v1::SessionOpen& open, int frames,
                       std::vector<v1::TrackResponse>* responses = nullptr, const std::string& token = "") {
-    auto stub = v1::Marrt::NewStub(channel);
+    auto stub = v1::MarrtService::NewStub(channel);
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
     if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
@@ -234,7 +236,7 @@ TEST_F(EdgeTest, TokensAreRequiredForEveryRpcButHealth) {
   EXPECT_EQ(responses.size(), 2u);
 
   // Ingest and Calibrate are guarded the same way.
-  auto stub = v1::Marrt::NewStub(Plaintext());
+  auto stub = v1::MarrtService::NewStub(Plaintext());
   grpc::ClientContext ingest_ctx;
   v1::IngestRequest ingest;
   ingest.set_source("rtsp://127.0.0.1:1/none");
@@ -244,7 +246,7 @@ TEST_F(EdgeTest, TokensAreRequiredForEveryRpcButHealth) {
   }
   EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
   grpc::ClientContext calibrate_ctx;
-  v1::CalibrationResult result;
+  v1::CalibrateResponse result;
   auto writer = stub->Calibrate(&calibrate_ctx, &result);
   writer->WritesDone();
   EXPECT_EQ(writer->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
@@ -273,10 +275,10 @@ TEST(TokenTableTest, ParsingNamesTheLine) {
 TEST_F(EdgeTest, HealthAnswersForTheServiceName) {
   Start();
   grpc::health::v1::HealthCheckResponse health;
-  ASSERT_TRUE(Health(Plaintext(), "marrt.v1.Marrt", &health).ok());
+  ASSERT_TRUE(Health(Plaintext(), "marrt.v1.MarrtService", &health).ok());
   EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::SERVING);
   SetServing(server_.get(), false);
-  ASSERT_TRUE(Health(Plaintext(), "marrt.v1.Marrt", &health).ok());
+  ASSERT_TRUE(Health(Plaintext(), "marrt.v1.MarrtService", &health).ok());
   EXPECT_EQ(health.status(), grpc::health::v1::HealthCheckResponse::NOT_SERVING);
 }
 
@@ -285,7 +287,7 @@ TEST_F(EdgeTest, AnIdleStreamEndsAndFreesItsSlot) {
   options.max_sessions = 1;
   options.idle_timeout_s = 1.0;
   Start(options);
-  auto stub = v1::Marrt::NewStub(Plaintext());
+  auto stub = v1::MarrtService::NewStub(Plaintext());
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
   auto silent = stub->Track(&ctx);
@@ -312,11 +314,113 @@ TEST_F(EdgeTest, AnIdleStreamEndsAndFreesItsSlot) {
 // ---------------------------------------------------------------------------------------------
 // Limits
 
+// A loopback TCP relay that can go silent: it stops passing bytes either way but keeps both
+// connections open, as a client whose network vanished looks to the server.
+class SilentRelay {
+ public:
+  explicit SilentRelay(int server_port) : server_port_(server_port) {
+    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof(addr);
+    if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), len) != 0 || ::listen(listen_fd_, 4) != 0 ||
+        ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len) != 0) {
+      return;
+    }
+    port_ = ntohs(addr.sin_port);
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~SilentRelay() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+    for (int fd : {listen_fd_, client_fd_, upstream_fd_}) {
+      if (fd >= 0) ::close(fd);
+    }
+  }
+  int port() const { return port_; }
+  void GoSilent() { silent_ = true; }
+
+ private:
+  void Run() {
+    pollfd accept_poll{listen_fd_, POLLIN, 0};
+    while (!stop_ && ::poll(&accept_poll, 1, 50) <= 0) {
+    }
+    if (stop_) return;
+    client_fd_ = ::accept(listen_fd_, nullptr, nullptr);
+    upstream_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(server_port_));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (client_fd_ < 0 || ::connect(upstream_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) return;
+    char buf[16384];
+    while (!stop_) {
+      if (silent_) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        continue;
+      }
+      pollfd fds[2] = {{client_fd_, POLLIN, 0}, {upstream_fd_, POLLIN, 0}};
+      if (::poll(fds, 2, 20) <= 0) continue;
+      for (int i = 0; i < 2; ++i) {
+        if (!(fds[i].revents & (POLLIN | POLLHUP))) continue;
+        const ssize_t n = ::recv(fds[i].fd, buf, sizeof(buf), 0);
+        if (n <= 0) return;
+        if (::send(fds[1 - i].fd, buf, static_cast<size_t>(n), MSG_NOSIGNAL) != n) return;
+      }
+    }
+  }
+
+  const int server_port_;
+  int listen_fd_ = -1, client_fd_ = -1, upstream_fd_ = -1;
+  int port_ = 0;
+  std::atomic<bool> stop_{false}, silent_{false};
+  std::thread thread_;
+};
+
+TEST_F(EdgeTest, AClientWhoseNetworkVanishedFreesItsSlotWithinTheKeepalive) {
+  ServiceOptions options;
+  options.max_sessions = 1;
+  options.idle_timeout_s = 0.0;  // only keepalive may notice
+  GrpcServerOptions grpc_options;
+  grpc_options.keepalive_time_s = 1.0;
+  grpc_options.keepalive_timeout_s = 1.0;
+  Start(options, grpc_options);
+  const int server_port = std::stoi(address_.substr(address_.rfind(':') + 1));
+  SilentRelay relay(server_port);
+  ASSERT_GT(relay.port(), 0);
+
+  auto stub = v1::MarrtService::NewStub(
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(relay.port()), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  auto stream = stub->Track(&ctx);
+  ASSERT_TRUE(stream->Write(OpenRequest(SmallOpen())));
+  v1::TrackResponse r;
+  ASSERT_TRUE(stream->Read(&r));
+  ASSERT_TRUE(r.has_started());
+  EXPECT_EQ(Stream(Plaintext(), SmallOpen(), 0).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+
+  relay.GoSilent();
+  const auto start = std::chrono::steady_clock::now();
+  grpc::Status next;
+  double waited_s = 0.0;
+  while (waited_s < 15.0) {
+    next = Stream(Plaintext(), SmallOpen(), 1);
+    if (next.ok()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  EXPECT_TRUE(next.ok()) << "the slot was not freed within " << waited_s << " s: " << next.error_message();
+  EXPECT_LT(waited_s, 6.0) << "keepalive 1 s + 1 s";
+  ctx.TryCancel();
+}
+
 TEST_F(EdgeTest, CamerasPerSessionAreLimited) {
   ServiceOptions options;
   options.max_cameras_per_session = 2;
   Start(options);
-  auto stub = v1::Marrt::NewStub(Plaintext());
+  auto stub = v1::MarrtService::NewStub(Plaintext());
   std::vector<std::unique_ptr<grpc::ClientContext>> contexts;
   std::vector<std::unique_ptr<grpc::ClientReaderWriter<v1::TrackRequest, v1::TrackResponse>>> cameras;
   for (const char* id : {"cam0", "cam1"}) {
@@ -349,7 +453,7 @@ TEST_F(EdgeTest, FramesBeyondTheRateLimitAreDropped) {
   ServiceOptions options;
   options.max_fps_per_session = 4.0;  // a burst of 4, then 4 a second
   Start(options);
-  auto stub = v1::Marrt::NewStub(Plaintext());
+  auto stub = v1::MarrtService::NewStub(Plaintext());
   grpc::ClientContext ctx;
   auto stream = stub->Track(&ctx);
   ASSERT_TRUE(stream->Write(OpenRequest(SmallOpen())));
@@ -371,6 +475,38 @@ TEST_F(EdgeTest, FramesBeyondTheRateLimitAreDropped) {
   EXPECT_EQ(answered, sent) << "every frame is answered";
   EXPECT_GE(rate_limited, sent - 4 - 2);  // at most the burst and what refilled while sending
   EXPECT_EQ(service_->metrics().frames_rate_limited.load(), rate_limited);
+}
+
+TEST_F(EdgeTest, AFrameAboveTheByteLimitIsRejectedAndTheStreamGoesOn) {
+  ServiceOptions options;
+  options.limits.max_frame_bytes = 50000;  // below a 320x240 GRAY8 frame's 76800 bytes
+  Start(options);
+  auto stub = v1::MarrtService::NewStub(Plaintext());
+  grpc::ClientContext ctx;
+  auto stream = stub->Track(&ctx);
+  ASSERT_TRUE(stream->Write(OpenRequest(SmallOpen())));
+  ASSERT_TRUE(stream->Write(NoiseFrame(0.0, 1)));
+  std::vector<uchar> jpeg;
+  cv::Mat gray(240, 320, CV_8UC1, cv::Scalar(90));
+  cv::imencode(".jpg", gray, jpeg);
+  v1::TrackRequest small;
+  small.mutable_frame()->set_timestamp_s(0.1);
+  small.mutable_frame()->mutable_encoded()->set_encoding(v1::IMAGE_ENCODING_JPEG);
+  small.mutable_frame()->mutable_encoded()->set_data(jpeg.data(), jpeg.size());
+  ASSERT_TRUE(stream->Write(small));
+  stream->WritesDone();
+  std::vector<v1::TrackResponse> frames;
+  v1::TrackResponse r;
+  while (stream->Read(&r)) {
+    if (!r.has_started()) frames.push_back(r);
+  }
+  EXPECT_TRUE(stream->Finish().ok());
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].state(), v1::TRACKING_STATE_REJECTED);
+  EXPECT_EQ(frames[0].error().code(), v1::ERROR_CODE_RESOURCE_EXHAUSTED);
+  EXPECT_EQ(frames[0].error().field(), "frame.raw.data");
+  EXPECT_THAT(frames[0].error().message(), HasSubstr("--max-frame-mb"));
+  EXPECT_NE(frames[1].state(), v1::TRACKING_STATE_REJECTED) << frames[1].error().message();
 }
 
 // Resident memory of this process, MiB.
@@ -434,11 +570,11 @@ TEST_F(EdgeTest, CalibrationsAtOnceAreLimited) {
   ServiceOptions options;
   options.max_calibrations = 1;
   Start(options);
-  auto stub = v1::Marrt::NewStub(Plaintext());
+  auto stub = v1::MarrtService::NewStub(Plaintext());
   grpc::ClientContext first_ctx;
-  v1::CalibrationResult first_result;
+  v1::CalibrateResponse first_result;
   auto first = stub->Calibrate(&first_ctx, &first_result);
-  v1::CalibrationRequest config;
+  v1::CalibrateRequest config;
   config.mutable_config()->set_columns(9);
   config.mutable_config()->set_rows(6);
   config.mutable_config()->set_square_size_m(0.025);
@@ -447,7 +583,7 @@ TEST_F(EdgeTest, CalibrationsAtOnceAreLimited) {
   grpc::Status second_status;
   for (int attempt = 0; attempt < 50; ++attempt) {
     grpc::ClientContext ctx;
-    v1::CalibrationResult result;
+    v1::CalibrateResponse result;
     auto second = stub->Calibrate(&ctx, &result);
     second->WritesDone();
     second_status = second->Finish();
@@ -476,11 +612,11 @@ TEST_F(EdgeTest, UnknownEnumValuesAreRefusedNamingTheField) {
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(st.error_message(), HasSubstr("open.camera.distortion_model"));
 
-  auto stub = v1::Marrt::NewStub(Plaintext());
+  auto stub = v1::MarrtService::NewStub(Plaintext());
   grpc::ClientContext ctx;
-  v1::CalibrationResult result;
+  v1::CalibrateResponse result;
   auto writer = stub->Calibrate(&ctx, &result);
-  v1::CalibrationRequest config;
+  v1::CalibrateRequest config;
   config.mutable_config()->set_board(static_cast<v1::BoardType>(7));
   config.mutable_config()->set_columns(9);
   config.mutable_config()->set_rows(6);
@@ -509,7 +645,7 @@ TEST_F(EdgeTest, ErrorTextsNameTheirFieldOnce) {
   EXPECT_EQ(mesh.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   ExpectFieldOnce(mesh.error_message(), "open.models[0]");
 
-  auto stub = v1::Marrt::NewStub(Plaintext());
+  auto stub = v1::MarrtService::NewStub(Plaintext());
   grpc::ClientContext ctx;
   auto stream = stub->Track(&ctx);
   ASSERT_TRUE(stream->Write(OpenRequest(SmallOpen())));
@@ -553,7 +689,7 @@ TEST_F(EdgeTest, ErrorTextsNameTheirFieldOnce) {
 // Ingest, closed by default
 
 grpc::Status RunIngest(const std::shared_ptr<grpc::Channel>& channel, const std::string& source, int* frames = nullptr) {
-  auto stub = v1::Marrt::NewStub(channel);
+  auto stub = v1::MarrtService::NewStub(channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
   v1::IngestRequest request;

@@ -88,7 +88,7 @@ class ServiceTest : public ::testing::Test {
     server_ = builder.BuildAndStart();
     ASSERT_NE(port, 0);
     channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials());
-    stub_ = v1::Marrt::NewStub(channel_);
+    stub_ = v1::MarrtService::NewStub(channel_);
   }
   void SetUp() override { StartServer(); }
   void TearDown() override {
@@ -159,7 +159,7 @@ class ServiceTest : public ::testing::Test {
   std::unique_ptr<MarrtService> service_;
   std::unique_ptr<grpc::Server> server_;
   std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<v1::Marrt::Stub> stub_;
+  std::unique_ptr<v1::MarrtService::Stub> stub_;
 };
 
 TEST_F(ServiceTest, GoodFramesAreTracked) {
@@ -271,7 +271,7 @@ TEST_F(ServiceTest, OpenIsValidatedFieldByField) {
 TEST_F(ServiceTest, FieldsNotServedAreRefusedAsUnimplemented) {
   const Frames& f = Frames::Get();
   v1::TrackRequest open = Open(f.camera());
-  open.mutable_open()->mutable_options()->mutable_estimator()->set_sampler(v1::SAMPLER_WEIGHTED);
+  open.mutable_open()->mutable_options()->mutable_estimator()->set_sampler(v1::SAMPLER_KIND_WEIGHTED);
   grpc::Status st = OpenOnly(open);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
   EXPECT_THAT(st.error_message(), HasSubstr("open.options.estimator.sampler"));
@@ -338,7 +338,7 @@ TEST_F(ServiceTest, EverySchemeAndSamplerTracks) {
   for (int i = 0; i < f.size(); ++i) frames.push_back(RawFrame(f.gray(i), i / 30.0));
   for (auto scheme : {v1::ROBUST_SCHEME_RANSAC, v1::ROBUST_SCHEME_PREEMPTIVE_NISTER, v1::ROBUST_SCHEME_BRUMA,
                       v1::ROBUST_SCHEME_BREADTH_FIRST, v1::ROBUST_SCHEME_TIME_BUDGET}) {
-    for (auto sampler : {v1::SAMPLER_UNIFORM, v1::SAMPLER_VALEN}) {
+    for (auto sampler : {v1::SAMPLER_KIND_UNIFORM, v1::SAMPLER_KIND_VALEN}) {
       v1::TrackRequest open = Open(f.camera());
       v1::EstimatorOptions* est = open.mutable_open()->mutable_options()->mutable_estimator();
       est->set_scheme(scheme);
@@ -397,7 +397,7 @@ TEST_F(ServiceTest, PreprocessorDropsBlurredAndStaticFramesAndDeinterlaces) {
 }
 
 // Runs an Ingest stream to its end; returns the frame responses.
-std::vector<v1::TrackResponse> RunIngest(v1::Marrt::Stub* stub, const v1::IngestRequest& request, grpc::Status* status) {
+std::vector<v1::TrackResponse> RunIngest(v1::MarrtService::Stub* stub, const v1::IngestRequest& request, grpc::Status* status) {
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
   auto reader = stub->Ingest(&ctx, request);
@@ -564,8 +564,8 @@ TEST_F(ServiceTest, ClientThatVanishesCostsNothing) {
   EXPECT_EQ(service_->active_streams(), 0);
 }
 
-v1::CalibrationRequest ChessboardConfig(const std::string& store_as = "") {
-  v1::CalibrationRequest r;
+v1::CalibrateRequest ChessboardConfig(const std::string& store_as = "") {
+  v1::CalibrateRequest r;
   r.mutable_config()->set_board(v1::BOARD_TYPE_CHESSBOARD);
   r.mutable_config()->set_columns(9);
   r.mutable_config()->set_rows(6);
@@ -574,10 +574,10 @@ v1::CalibrationRequest ChessboardConfig(const std::string& store_as = "") {
   return r;
 }
 
-v1::CalibrationRequest PngView(const cv::Mat& gray) {
+v1::CalibrateRequest PngView(const cv::Mat& gray) {
   std::vector<uchar> png;
   cv::imencode(".png", gray, png);
-  v1::CalibrationRequest r;
+  v1::CalibrateRequest r;
   r.mutable_frame()->mutable_encoded()->set_encoding(v1::IMAGE_ENCODING_PNG);
   r.mutable_frame()->mutable_encoded()->set_data(png.data(), png.size());
   return r;
@@ -585,7 +585,7 @@ v1::CalibrationRequest PngView(const cv::Mat& gray) {
 
 TEST_F(ServiceTest, CalibrateMatchesTheReferenceAndStoresTheResultForTrack) {
   grpc::ClientContext ctx;
-  v1::CalibrationResult result;
+  v1::CalibrateResponse result;
   auto writer = stub_->Calibrate(&ctx, &result);
   ASSERT_TRUE(writer->Write(ChessboardConfig("left")));
   for (int i : {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14}) {
@@ -595,7 +595,7 @@ TEST_F(ServiceTest, CalibrateMatchesTheReferenceAndStoresTheResultForTrack) {
     ASSERT_TRUE(writer->Write(PngView(view)));
   }
   ASSERT_TRUE(writer->Write(PngView(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90)))));  // no board
-  v1::CalibrationRequest truncated = PngView(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90)));
+  v1::CalibrateRequest truncated = PngView(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90)));
   truncated.mutable_frame()->mutable_encoded()->mutable_data()->resize(100);
   ASSERT_TRUE(writer->Write(truncated));
   writer->WritesDone();
@@ -628,9 +628,9 @@ TEST_F(ServiceTest, CalibrateMatchesTheReferenceAndStoresTheResultForTrack) {
 TEST_F(ServiceTest, CalibrateRefusesBadConfigAndTooFewViews) {
   {
     grpc::ClientContext ctx;
-    v1::CalibrationResult result;
+    v1::CalibrateResponse result;
     auto writer = stub_->Calibrate(&ctx, &result);
-    v1::CalibrationRequest bad = ChessboardConfig();
+    v1::CalibrateRequest bad = ChessboardConfig();
     bad.mutable_config()->set_square_size_m(-1);
     writer->Write(bad);
     writer->WritesDone();
@@ -640,7 +640,7 @@ TEST_F(ServiceTest, CalibrateRefusesBadConfigAndTooFewViews) {
   }
   {
     grpc::ClientContext ctx;
-    v1::CalibrationResult result;
+    v1::CalibrateResponse result;
     auto writer = stub_->Calibrate(&ctx, &result);
     writer->Write(PngView(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90))));
     writer->WritesDone();
@@ -648,7 +648,7 @@ TEST_F(ServiceTest, CalibrateRefusesBadConfigAndTooFewViews) {
   }
   {
     grpc::ClientContext ctx;
-    v1::CalibrationResult result;
+    v1::CalibrateResponse result;
     auto writer = stub_->Calibrate(&ctx, &result);
     writer->Write(ChessboardConfig());
     writer->Write(PngView(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90))));
