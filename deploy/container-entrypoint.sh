@@ -7,13 +7,15 @@
 # (e.g. --max-sessions 8, --ingest-allow rtsp).
 #   container-entrypoint.sh health    the HEALTHCHECK: exit 0 when the server answers SERVING
 #                                     (with TLS it verifies the server with /etc/marrt/tls/ca.crt
-#                                     and the name in $MARRT_TLS_SERVER_NAME, default localhost)
+#                                     and the name in $MARRT_TLS_SERVER_NAME, default localhost;
+#                                     with mutual TLS it presents /etc/marrt/tls/health.crt, .key)
 set -eu
 tls=/etc/marrt/tls
 if [ "${1:-}" = "health" ]; then
   set -- --check-health --server 127.0.0.1:50051 --connect-timeout 2
   if [ -f "$tls/tls.crt" ]; then
     set -- "$@" --tls-ca "$tls/ca.crt" --tls-server-name "${MARRT_TLS_SERVER_NAME:-localhost}"
+    if [ -f "$tls/client-ca.crt" ]; then set -- "$@" --tls-cert "$tls/health.crt" --tls-key "$tls/health.key"; fi
   fi
   exec marrt-client "$@"
 fi

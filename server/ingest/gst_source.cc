@@ -1,6 +1,8 @@
 #include "server/ingest/gst_source.h"
 
 #include <gio/gio.h>
+#include <cstring>
+
 #include <gst/app/gstappsink.h>
 #include <gst/gst.h>
 #include <gst/video/video.h>
@@ -174,8 +176,49 @@ const char* FormatOf(DecodeTarget target) { return target == DecodeTarget::kGray
 
 // The common end of every pipeline. Queue and appsink are tuned for liveness once it is known.
 std::string Tail(DecodeTarget target) {
-  return absl::StrCat("queue name=ingest_queue ! videoconvert name=convert ! video/x-raw,format=", FormatOf(target),
-                      " ! appsink name=sink sync=false");
+  return absl::StrCat("queue name=ingest_queue ! videoconvert name=convert ! capsfilter name=ingest_caps caps=video/x-raw,format=",
+                      FormatOf(target), " ! appsink name=sink sync=false");
+}
+
+// The elements of Tail(), by name: the server's own, exempt from a gst: pipeline's allow-list
+// (a caller's element cannot take these names: a bin refuses a second element of one name).
+bool IsTailElement(GstElement* element) {
+  const gchar* name = GST_OBJECT_NAME(element);
+  for (const char* own : {"ingest_queue", "convert", "ingest_caps", "sink"}) {
+    if (name != nullptr && std::strcmp(name, own) == 0) return true;
+  }
+  return false;
+}
+
+bool HasSourceAncestor(GstElement* element) {
+  for (GstObject* parent = GST_OBJECT_PARENT(element); parent != nullptr && GST_IS_ELEMENT(parent);
+       parent = GST_OBJECT_PARENT(parent)) {
+    GstElementFactory* factory = gst_element_get_factory(GST_ELEMENT(parent));
+    const gchar* klass = factory != nullptr ? gst_element_factory_get_metadata(factory, GST_ELEMENT_METADATA_KLASS) : nullptr;
+    if (klass != nullptr && std::strstr(klass, "Source") != nullptr) return true;
+  }
+  return false;
+}
+
+// Elements a gst: pipeline adds while it runs (decodebin's decoders, a source's plumbing) are
+// not on the built pipeline the allow-list was checked on: a sink among them (but an appsink, or
+// the internal plumbing of an allowed source element) is locked in the NULL state, so it never
+// opens a file or a socket, and the pipeline is failed.
+void RefuseDynamicSinks(GstBin* bin, GstBin* /*sub_bin*/, GstElement* element, gpointer /*data*/) {
+  GstElementFactory* factory = gst_element_get_factory(element);
+  const gchar* klass = factory != nullptr ? gst_element_factory_get_metadata(factory, GST_ELEMENT_METADATA_KLASS) : nullptr;
+  const bool sink = klass != nullptr && std::strstr(klass, "Sink") != nullptr;
+  if (!sink || GST_IS_APP_SINK(element) || HasSourceAncestor(element)) return;
+  gst_element_set_locked_state(element, TRUE);
+  const std::string text = absl::StrCat("the element '", GST_OBJECT_NAME(factory),
+                                        "' (added while the pipeline ran) is not allowed in gst: pipelines on this server");
+  GError* error = g_error_new_literal(GST_CORE_ERROR, GST_CORE_ERROR_FAILED, text.c_str());
+  gst_element_post_message(GST_ELEMENT(bin), gst_message_new_error(GST_OBJECT(bin), error, text.c_str()));
+  g_error_free(error);
+}
+
+bool HasOwnAppsink(const SourceUri& uri) {
+  return uri.kind == SourceKind::kPipeline && absl::StrContains(uri.location, "appsink");
 }
 
 std::string DescriptionOf(const SourceUri& uri, const SourceOptions& options) {
@@ -195,7 +238,7 @@ std::string DescriptionOf(const SourceUri& uri, const SourceOptions& options) {
     }
     case SourceKind::kPipeline:
       // A description with its own appsink (named "sink") is used as it is.
-      if (absl::StrContains(uri.location, "appsink")) return uri.location;
+      if (HasOwnAppsink(uri)) return uri.location;
       return absl::StrCat(uri.location, " ! ", Tail(options.target));
   }
   return "";
@@ -244,7 +287,7 @@ absl::Status InstallSizeGuard(GstElement* pipeline, SizeGuard* guard) {
 
 // Every element of a built (not yet started) pipeline, inside bins too, against the policy's
 // allow-list; PERMISSION_DENIED names the first one refused.
-absl::Status CheckElements(GstBin* bin, const SourcePolicy& policy) {
+absl::Status CheckElements(GstBin* bin, const SourcePolicy& policy, bool with_tail) {
   GstIterator* it = gst_bin_iterate_recurse(bin);
   GValue item = G_VALUE_INIT;
   absl::Status status = absl::OkStatus();
@@ -255,7 +298,7 @@ absl::Status CheckElements(GstBin* bin, const SourcePolicy& policy) {
         GstElement* child = GST_ELEMENT(g_value_get_object(&item));
         GstElementFactory* factory = gst_element_get_factory(child);
         const std::string name = factory != nullptr ? GST_OBJECT_NAME(factory) : "(no factory)";
-        if (!policy.AllowsElement(name)) {
+        if (!(with_tail && IsTailElement(child)) && !policy.AllowsElement(name)) {
           status = absl::PermissionDeniedError(
               absl::StrCat("the element '", name, "' is not allowed in gst: pipelines on this server (--ingest-gst-elements)"));
         }
@@ -290,8 +333,9 @@ absl::StatusOr<std::unique_ptr<Pipeline>> StartPipeline(const SourceUri& uri, co
   auto p = std::make_unique<Pipeline>();
   p->pipeline = element;
   if (!GST_IS_PIPELINE(element)) return absl::InvalidArgumentError("the description is not a pipeline");
-  if (uri.kind == SourceKind::kPipeline && options.policy != nullptr) {
-    MARRT_RETURN_IF_ERROR(CheckElements(GST_BIN(element), *options.policy));
+  if (uri.kind == SourceKind::kPipeline && options.policy != nullptr && options.policy->restricts_elements()) {
+    MARRT_RETURN_IF_ERROR(CheckElements(GST_BIN(element), *options.policy, !HasOwnAppsink(uri)));
+    g_signal_connect(element, "deep-element-added", G_CALLBACK(RefuseDynamicSinks), nullptr);
   }
   GstElement* sink = gst_bin_get_by_name(GST_BIN(element), "sink");
   if (sink == nullptr || !GST_IS_APP_SINK(sink)) {
@@ -300,7 +344,10 @@ absl::StatusOr<std::unique_ptr<Pipeline>> StartPipeline(const SourceUri& uri, co
   }
   p->sink = GST_APP_SINK(sink);
   p->bus = gst_element_get_bus(element);
-  GstCaps* caps = gst_caps_new_simple("video/x-raw", "format", G_TYPE_STRING, FormatOf(options.target), nullptr);
+  // Sizes beyond the limits cannot negotiate, so no element upstream allocates frames for them.
+  GstCaps* caps = gst_caps_new_simple("video/x-raw", "format", G_TYPE_STRING, FormatOf(options.target), "width",
+                                      GST_TYPE_INT_RANGE, 1, options.limits.max_width, "height", GST_TYPE_INT_RANGE, 1,
+                                      options.limits.max_height, nullptr);
   gst_app_sink_set_caps(p->sink, caps);
   gst_caps_unref(caps);
   g_object_set(sink, "sync", FALSE, nullptr);
@@ -391,14 +438,25 @@ struct GstFrameSource::Impl {
   }
 
   // Waits up to `slice` for one event of the running pipeline.
+  // The first ERROR message on the bus, if any, as `error`.
+  bool PopError(absl::Status& error) {
+    GstMessage* message = gst_bus_pop_filtered(pipeline->bus, GST_MESSAGE_ERROR);
+    if (message == nullptr) return false;
+    error = StatusOfErrorMessage(message);
+    if (uri.kind == SourceKind::kHttp && IsGenericFlowError(message)) error = ExplainHttpFailure(uri, error);
+    gst_message_unref(message);
+    if (absl::StrContains(error.message(), "not-negotiated")) {
+      error = absl::Status(error.code(), absl::StrCat("the frames cannot be negotiated within the maximum ",
+                                                      options.limits.max_width, "x", options.limits.max_height,
+                                                      " (larger, or a format that cannot be converted): ",
+                                                      error.message()));
+    }
+    return true;
+  }
+
   Poll PollOnce(Clock::duration slice, CapturedFrame& frame, absl::Status& error) {
     if (error = guard.error(); !error.ok()) return Poll::kFatal;
-    while (GstMessage* message = gst_bus_pop_filtered(pipeline->bus, GST_MESSAGE_ERROR)) {
-      error = StatusOfErrorMessage(message);
-      if (uri.kind == SourceKind::kHttp && IsGenericFlowError(message)) error = ExplainHttpFailure(uri, error);
-      gst_message_unref(message);
-      return Poll::kRecoverable;
-    }
+    if (PopError(error)) return Poll::kRecoverable;
     const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::max(slice, Clock::duration::zero()));
     GstSample* sample = gst_app_sink_try_pull_sample(pipeline->sink, static_cast<GstClockTime>(ns.count()));
     if (sample != nullptr) {
@@ -412,7 +470,11 @@ struct GstFrameSource::Impl {
       return Poll::kFrame;
     }
     if (error = guard.error(); !error.ok()) return Poll::kFatal;
-    if (gst_app_sink_is_eos(pipeline->sink)) return Poll::kEnd;
+    if (gst_app_sink_is_eos(pipeline->sink)) {
+      // An element that fails (a size that cannot be negotiated) posts its error, then EOS.
+      if (PopError(error)) return Poll::kRecoverable;
+      return Poll::kEnd;
+    }
     return Poll::kIdle;
   }
 
@@ -558,6 +620,12 @@ absl::StatusOr<std::unique_ptr<GstFrameSource>> GstFrameSource::Open(const std::
   MARRT_RETURN_IF_ERROR(options.Check());
   MARRT_RETURN_IF_ERROR(EnsureGstreamerInitialized());
   MARRT_ASSIGN_OR_RETURN(SourceUri parsed, ParseSourceUri(uri));
+  if (parsed.kind == SourceKind::kTestPattern &&
+      (parsed.test.width > options.limits.max_width || parsed.test.height > options.limits.max_height)) {
+    return WithUri(uri, absl::InvalidArgumentError(absl::StrCat("frame size ", parsed.test.width, "x", parsed.test.height,
+                                                                " exceeds the maximum ", options.limits.max_width, "x",
+                                                                options.limits.max_height)));
+  }
   auto impl = std::make_unique<Impl>(std::move(parsed), options);
   if (absl::Status started = impl->Start(); !started.ok()) return WithUri(uri, started);
   MARRT_RETURN_IF_ERROR(impl->AwaitFirstFrame());

@@ -1,10 +1,13 @@
 #include "server/ingest/source_policy.h"
 
 #include <filesystem>
+#include <optional>
 #include <system_error>
 #include <vector>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
@@ -36,6 +39,38 @@ bool IsUnder(const fs::path& path, const fs::path& root) {
   return true;
 }
 
+// The path of a file: URI with its %XX escapes decoded (what GStreamer will open); nullopt for a
+// malformed escape or one that decodes to a control character.
+std::optional<std::string> DecodePath(absl::string_view path) {
+  std::string out;
+  for (size_t i = 0; i < path.size(); ++i) {
+    if (path[i] != '%') {
+      out += path[i];
+      continue;
+    }
+    int value = 0;
+    if (i + 2 >= path.size() || !absl::SimpleHexAtoi(path.substr(i + 1, 2), &value) || value < 0x20 || value == 0x7f) {
+      return std::nullopt;
+    }
+    out += static_cast<char>(value);
+    i += 2;
+  }
+  return out;
+}
+
+// `path` as a file: URI, every byte but the unreserved ones and '/' escaped.
+std::string FileUri(const std::string& path) {
+  std::string out = "file://";
+  for (unsigned char c : path) {
+    if (absl::ascii_isalnum(c) || c == '-' || c == '.' || c == '_' || c == '~' || c == '/') {
+      out += static_cast<char>(c);
+    } else {
+      absl::StrAppend(&out, "%", absl::Hex(c, absl::kZeroPad2));
+    }
+  }
+  return out;
+}
+
 absl::Status Denied(const std::string& uri, const std::string& why) {
   return absl::PermissionDeniedError(absl::StrCat("source '", uri, "': ", why));
 }
@@ -45,10 +80,11 @@ absl::Status Denied(const std::string& uri, const std::string& why) {
 std::set<std::string> SourcePolicyOptions::DefaultGstElements() {
   // Test sources, conversions, queues, depayloaders, parsers and decoders: nothing that reads or
   // writes files, opens devices or sockets, or runs other code.
-  return {"videotestsrc", "capsfilter",  "queue",         "videoconvert", "videoscale",  "videorate",
-          "videoflip",    "identity",    "jpegdec",       "pngdec",       "decodebin",   "h264parse",
-          "h265parse",    "avdec_h264",  "avdec_h265",    "openh264dec",  "rtph264depay", "rtph265depay",
-          "rtpjpegdepay", "rtspsrc",     "appsink"};
+  // No queue (its limits are the caller's to lift), no videoscale (it would let a huge frame be
+  // made upstream of the server's size limit), no network source (rtsp: has its own scheme).
+  return {"videotestsrc", "capsfilter",   "videoconvert", "videorate",    "videoflip",  "identity",
+          "jpegdec",      "pngdec",       "decodebin",    "h264parse",    "h265parse",  "avdec_h264",
+          "avdec_h265",   "openh264dec",  "rtph264depay", "rtph265depay", "rtpjpegdepay", "appsink"};
 }
 
 absl::StatusOr<std::set<std::string>> SourcePolicyOptions::ParseSchemes(const std::string& csv) {
@@ -92,6 +128,7 @@ absl::StatusOr<SourcePolicy> SourcePolicy::Create(SourcePolicyOptions options) {
           absl::StrCat("--ingest-root '", policy.options_.file_root, "' is not an existing folder"));
     }
     policy.canonical_root_ = root.string();
+    policy.given_root_ = fs::absolute(policy.options_.file_root, ec).lexically_normal().string();
   }
   return policy;
 }
@@ -109,11 +146,15 @@ absl::StatusOr<std::string> SourcePolicy::Resolve(const std::string& uri) const 
   if (!absl::ConsumePrefix(&rest, "file://") || !absl::StartsWith(rest, "/")) {
     return absl::InvalidArgumentError(absl::StrCat("source '", uri, "': expected file:///absolute/path"));
   }
+  const std::optional<std::string> decoded = DecodePath(rest);
+  if (!decoded) return absl::InvalidArgumentError(absl::StrCat("source '", uri, "': a malformed %-escape in the path"));
   // Judged by the path as written first (so nothing outside the root is even looked at), then by
   // the path with every symlink resolved.
   const fs::path root(canonical_root_);
-  const fs::path lexical = fs::path(std::string(rest)).lexically_normal();
-  if (!IsUnder(lexical, root)) return Denied(uri, absl::StrCat("the path is outside --ingest-root ", canonical_root_));
+  const fs::path lexical = fs::path(*decoded).lexically_normal();
+  if (!IsUnder(lexical, root) && !IsUnder(lexical, fs::path(given_root_))) {
+    return Denied(uri, absl::StrCat("the path is outside --ingest-root ", canonical_root_));
+  }
   std::error_code ec;
   const fs::path resolved = fs::canonical(lexical, ec);
   if (ec) return absl::NotFoundError(absl::StrCat("source '", uri, "': no such file"));
@@ -121,7 +162,7 @@ absl::StatusOr<std::string> SourcePolicy::Resolve(const std::string& uri) const 
     return Denied(uri, absl::StrCat("the path leads outside --ingest-root ", canonical_root_, " (through a link)"));
   }
   if (!fs::is_regular_file(resolved, ec)) return absl::NotFoundError(absl::StrCat("source '", uri, "': not a regular file"));
-  return absl::StrCat("file://", resolved.string());
+  return FileUri(resolved.string());
 }
 
 bool SourcePolicy::AllowsElement(const std::string& factory) const {

@@ -20,8 +20,9 @@ struct SourcePolicyOptions {
   std::set<std::string> allowed_schemes = {"rtsp", "http", "https"};
   // file: sources must resolve to a regular file under this folder; empty refuses every file:.
   std::string file_root;
-  // GStreamer element factories a gst: pipeline may use (the appsink the server adds, or one
-  // named "sink", always).
+  // GStreamer element factories a gst: pipeline may use, checked on the built pipeline (the
+  // elements the server appends itself are exempt); sinks added while it runs (but an appsink)
+  // are refused too.
   std::set<std::string> gst_elements = DefaultGstElements();
 
   static std::set<std::string> DefaultGstElements();
@@ -50,6 +51,7 @@ class SourcePolicy {
   bool allow_all_ = false;
   SourcePolicyOptions options_;
   std::string canonical_root_;  // file_root resolved, "" when none
+  std::string given_root_;      // file_root as written (absolute, normalised): a path may name it
 };
 
 }  // namespace marrt

@@ -63,8 +63,20 @@ void CalibrateReactor::Configure(const v1::CalibrationConfig& config) {
   store_as_ = config.store_as();
 }
 
+void CalibrateReactor::Reap(std::chrono::steady_clock::time_point now, double timeout_s) {
+  if (!mu_.TryLock()) return;
+  if (!reads_done_ && !cancelled_ && !pending_ && std::chrono::duration<double>(now - last_read_).count() > timeout_s) {
+    context_->metrics.streams_idle_ended++;
+    error_ = grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                          absl::StrCat("the stream sent nothing for ", timeout_s, " s (the server's --idle-timeout-s)"));
+    reads_done_ = true;  // the worker finishes the stream with error_
+  }
+  mu_.Unlock();
+}
+
 void CalibrateReactor::OnReadDone(bool ok) {
   absl::MutexLock lock(&mu_);
+  last_read_ = std::chrono::steady_clock::now();
   if (!ok) {
     reads_done_ = true;
     return;
@@ -197,6 +209,7 @@ void CalibrateReactor::OnDone() {
   {
     absl::MutexLock lock(&context_->streams_mu);
     --context_->calibrate_streams;
+    context_->calibrate_reactors.erase(this);
   }
   delete this;
 }

@@ -6,6 +6,7 @@
 // its reason; with `store_as` the result is also kept for Track sessions.
 #pragma once
 
+#include <chrono>
 #include <optional>
 #include <thread>
 
@@ -22,6 +23,10 @@ namespace marrt {
 class CalibrateReactor final : public grpc::ServerReadReactor<v1::CalibrateRequest> {
  public:
   CalibrateReactor(ServiceContext* context, v1::CalibrateResponse* result);
+
+  // The service's reaper: a stream that sent nothing for `timeout_s` (while no view is being
+  // handled) ends with DEADLINE_EXCEEDED.
+  void Reap(std::chrono::steady_clock::time_point now, double timeout_s);
 
   void OnReadDone(bool ok) override;
   void OnCancel() override;
@@ -44,6 +49,7 @@ class CalibrateReactor final : public grpc::ServerReadReactor<v1::CalibrateReque
   absl::Mutex mu_;
   std::optional<v1::Frame> pending_ ABSL_GUARDED_BY(mu_);
   bool reads_done_ ABSL_GUARDED_BY(mu_) = false;
+  std::chrono::steady_clock::time_point last_read_ ABSL_GUARDED_BY(mu_) = std::chrono::steady_clock::now();
   uint32_t frames_read_ ABSL_GUARDED_BY(mu_) = 0;
   bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
   std::optional<grpc::Status> error_ ABSL_GUARDED_BY(mu_);

@@ -33,19 +33,33 @@ v1::Frame ToRawFrame(const CapturedFrame& captured) {
 
 }  // namespace
 
-IngestReactor::IngestReactor(ServiceContext* context, const v1::IngestRequest& request, Caller caller)
-    : context_(context), caller_(std::move(caller)), outbox_(context->options.max_queued_responses) {
+IngestReactor::IngestReactor(ServiceContext* context, grpc::CallbackServerContext* call,
+                             const v1::IngestRequest& request, Caller caller)
+    : context_(context), call_(call), caller_(std::move(caller)), outbox_(context->options.max_queued_responses) {
   absl::MutexLock lock(&mu_);
   std::optional<grpc::Status> failed;
   GuardReaction("request", [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS { Start(request); }, &failed);
   if (failed) {
     context_->metrics.CountRejection("internal");
+    if (!source_thread_.joinable()) source_done_ = true;  // the thread never started
     if (admitted_ && source_done_) {
       context_->registry.Leave(config_.session_id, config_.camera_id);
       admitted_ = false;
     }
     EndLocked(*failed);
   }
+}
+
+void IngestReactor::Reap(std::chrono::steady_clock::time_point now, double timeout_s) {
+  if (!mu_.TryLock()) return;
+  const bool cancel = !finished_ && !cancelled_ && outbox_.StalledFor(now, timeout_s);
+  if (cancel) {
+    context_->metrics.streams_idle_ended++;
+    LOG(INFO) << LogTag(config_.session_id, config_.camera_id, caller_) << " took no response for more than "
+              << timeout_s << " s; cancelling the ingest";
+  }
+  mu_.Unlock();
+  if (cancel) call_->TryCancel();  // outside the lock: OnCancel takes it
 }
 
 void IngestReactor::Start(const v1::IngestRequest& request) {
@@ -77,7 +91,8 @@ void IngestReactor::Start(const v1::IngestRequest& request) {
     return;
   }
   absl::StatusOr<SessionRegistry::Admission> admission =
-      context_->registry.Admit(config->session_id, config->camera_id, /*require_new=*/true, /*require_existing=*/false);
+      context_->registry.Admit(config->session_id, config->camera_id, /*require_new=*/true, /*require_existing=*/false,
+                               caller_.principal);
   if (!admission.ok()) {
     context_->metrics.streams_refused++;
     EndLocked(ToGrpcStatus(admission.status()));

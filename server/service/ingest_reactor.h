@@ -7,6 +7,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <optional>
 #include <thread>
@@ -26,10 +27,13 @@ namespace marrt {
 
 class IngestReactor final : public grpc::ServerWriteReactor<v1::TrackResponse>, public ResponseSink {
  public:
-  IngestReactor(ServiceContext* context, const v1::IngestRequest& request, Caller caller);
+  IngestReactor(ServiceContext* context, grpc::CallbackServerContext* call, const v1::IngestRequest& request,
+                Caller caller);
 
   // Server shutdown: stop reading the source, answer what is pending, finish with UNAVAILABLE.
   void BeginShutdown();
+  // The service's reaper: a client that has not taken a response for `timeout_s` is cancelled.
+  void Reap(std::chrono::steady_clock::time_point now, double timeout_s);
 
   void Send(v1::TrackResponse response) override;
   void OnWorkerDrained() override;
@@ -46,6 +50,7 @@ class IngestReactor final : public grpc::ServerWriteReactor<v1::TrackResponse>, 
   void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   ServiceContext* const context_;
+  grpc::CallbackServerContext* const call_;
   const Caller caller_;
   SessionConfig config_;
   std::shared_ptr<SharedMap> shared_map_;  // cameras that join this session over Track share its map

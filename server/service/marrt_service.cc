@@ -90,7 +90,7 @@ grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>* MarrtService::Trac
   absl::MutexLock lock(&context_.streams_mu);
   absl::StatusOr<Caller> caller = Accept(context);
   if (!caller.ok()) return new Refused(ToGrpcStatus(caller.status()));
-  auto* reactor = new TrackReactor(&context_, *std::move(caller));
+  auto* reactor = new TrackReactor(&context_, context, *std::move(caller));
   context_.streams.insert(reactor);
   return reactor;
 }
@@ -101,7 +101,7 @@ grpc::ServerWriteReactor<v1::TrackResponse>* MarrtService::Ingest(grpc::Callback
   absl::MutexLock lock(&context_.streams_mu);
   absl::StatusOr<Caller> caller = Accept(context);
   if (!caller.ok()) return new Refused(ToGrpcStatus(caller.status()));
-  auto* reactor = new IngestReactor(&context_, *request, *std::move(caller));
+  auto* reactor = new IngestReactor(&context_, context, *request, *std::move(caller));
   context_.ingests.insert(reactor);
   return reactor;
 }
@@ -120,7 +120,9 @@ grpc::ServerReadReactor<v1::CalibrateRequest>* MarrtService::Calibrate(grpc::Cal
                      " calibrations at once (--max-calibrations); try again when one ends")));
   }
   ++context_.calibrate_streams;
-  return new CalibrateReactor(&context_, result);
+  auto* reactor = new CalibrateReactor(&context_, result);
+  context_.calibrate_reactors.insert(reactor);
+  return reactor;
 }
 
 void MarrtService::ReapIdleStreams() {
@@ -133,7 +135,9 @@ void MarrtService::ReapIdleStreams() {
     }
     const auto now = std::chrono::steady_clock::now();
     absl::MutexLock lock(&context_.streams_mu);
-    for (TrackReactor* stream : context_.streams) stream->EndIfIdle(now, timeout_s);
+    for (TrackReactor* stream : context_.streams) stream->Reap(now, timeout_s);
+    for (IngestReactor* ingest : context_.ingests) ingest->Reap(now, timeout_s);
+    for (CalibrateReactor* calibration : context_.calibrate_reactors) calibration->Reap(now, timeout_s);
   }
 }
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
 #include "server/core/register/mesh.h"
@@ -268,8 +269,16 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   }
   config.session_id = open.session_id();
   config.camera_id = open.camera_id().empty() ? "cam0" : open.camera_id();
-  if (config.session_id.size() > 128) return InvalidField("open.session_id", "is longer than 128 characters");
-  if (config.camera_id.size() > 128) return InvalidField("open.camera_id", "is longer than 128 characters");
+  // Ids are names: they go into logs (the JSON log's fields) and metrics, so no spaces or quotes.
+  for (const auto& [field, id] : {std::pair<const char*, const std::string&>{"open.session_id", config.session_id},
+                                  std::pair<const char*, const std::string&>{"open.camera_id", config.camera_id}}) {
+    if (id.size() > 128) return InvalidField(field, "is longer than 128 characters");
+    for (char c : id) {
+      if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_' && c != ':' && c != '-') {
+        return InvalidField(field, "may hold only letters, digits and . _ : -");
+      }
+    }
+  }
 
   if (!open.calibration_name().empty()) {
     if (open.has_camera()) return InvalidField("open.calibration_name", "give either `camera` or `calibration_name`, not both");

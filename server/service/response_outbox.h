@@ -3,6 +3,7 @@
 // never the server's memory. Not synchronised: the owning reactor guards it with its mutex.
 #pragma once
 
+#include <chrono>
 #include <deque>
 
 #include "marrt/v1/marrt.pb.h"
@@ -28,12 +29,17 @@ class ResponseOutbox {
     in_flight_ = std::move(queue_.front());
     queue_.pop_front();
     writing_ = true;
+    write_started_ = std::chrono::steady_clock::now();
     return &in_flight_;
   }
 
   void WriteDone() { writing_ = false; }
   void Clear() { queue_.clear(); }
   bool writing() const { return writing_; }
+  // A write has been in flight for longer than `seconds`: the client has stopped reading.
+  bool StalledFor(std::chrono::steady_clock::time_point now, double seconds) const {
+    return writing_ && std::chrono::duration<double>(now - write_started_).count() > seconds;
+  }
   bool empty() const { return queue_.empty(); }
 
  private:
@@ -41,6 +47,7 @@ class ResponseOutbox {
   std::deque<v1::TrackResponse> queue_;
   v1::TrackResponse in_flight_;
   bool writing_ = false;
+  std::chrono::steady_clock::time_point write_started_;
 };
 
 }  // namespace marrt

@@ -21,6 +21,7 @@ namespace marrt {
 
 class TrackReactor;
 class IngestReactor;
+class CalibrateReactor;
 
 struct ServiceOptions {
   int max_sessions = 16;             // Track and Ingest sessions together (--max-sessions)
@@ -34,8 +35,9 @@ struct ServiceOptions {
   SourcePolicy ingest_policy;
   // Bearer tokens every marrt.v1.MarrtService rpc must carry; null: none needed.
   std::shared_ptr<const TokenTable> tokens;
-  // A Track stream that sends nothing for this long ends with DEADLINE_EXCEEDED and frees its
-  // slot (Ingest streams send nothing by design and are exempt). 0: never.
+  // A Track or Calibrate stream that sends nothing for this long ends with DEADLINE_EXCEEDED
+  // and frees its slot (Ingest streams send nothing by design and are exempt); a stream whose
+  // client takes no response for this long is cancelled. 0: never.
   double idle_timeout_s = 30.0;
   // Responses queued for a client that does not read; beyond it the oldest are dropped.
   int max_queued_responses = 256;
@@ -65,6 +67,7 @@ struct ServiceContext {
   absl::Mutex streams_mu;
   std::set<TrackReactor*> streams ABSL_GUARDED_BY(streams_mu);
   std::set<IngestReactor*> ingests ABSL_GUARDED_BY(streams_mu);
+  std::set<CalibrateReactor*> calibrate_reactors ABSL_GUARDED_BY(streams_mu);
   bool shutting_down ABSL_GUARDED_BY(streams_mu) = false;
   int calibrate_streams ABSL_GUARDED_BY(streams_mu) = 0;
 };

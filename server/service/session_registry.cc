@@ -6,7 +6,7 @@ namespace marrt {
 
 absl::StatusOr<SessionRegistry::Admission> SessionRegistry::Admit(const std::string& session_id,
                                                                   const std::string& camera_id, bool require_new,
-                                                                  bool require_existing) {
+                                                                  bool require_existing, const std::string& principal) {
   absl::MutexLock lock(&mu_);
   Admission admission;
   admission.session_id = session_id;
@@ -24,12 +24,17 @@ absl::StatusOr<SessionRegistry::Admission> SessionRegistry::Admit(const std::str
           absl::StrCat("the server holds its maximum of ", max_sessions_, " sessions (--max-sessions)"));
     }
     Session& session = sessions_[admission.session_id];
+    session.principal = principal;
     session.cameras.insert(camera_id);
     admission.created = true;
     admission.shared_map = session.shared_map;
     return admission;
   }
   if (require_new) return absl::AlreadyExistsError(absl::StrCat("session '", admission.session_id, "' already exists"));
+  if (it->second.principal != principal) {
+    return absl::PermissionDeniedError(
+        absl::StrCat("session '", admission.session_id, "' belongs to another principal"));
+  }
   if (it->second.cameras.count(camera_id) != 0) {
     return absl::AlreadyExistsError(
         absl::StrCat("camera '", camera_id, "' is already streaming in session '", admission.session_id, "'"));

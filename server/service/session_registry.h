@@ -31,8 +31,10 @@ class SessionRegistry {
   // beyond the limit, ALREADY_EXISTS / NOT_FOUND by `require_new` / `require_existing`,
   // ALREADY_EXISTS for a camera id already streaming in that session, RESOURCE_EXHAUSTED for a
   // camera beyond the session's limit.
+  // A session belongs to the principal that created it: another principal's camera is refused
+  // with PERMISSION_DENIED (without tokens every caller is the principal "").
   absl::StatusOr<Admission> Admit(const std::string& session_id, const std::string& camera_id, bool require_new,
-                                  bool require_existing);
+                                  bool require_existing, const std::string& principal = "");
 
   // Removes the camera; the session goes when its last camera leaves.
   void Leave(const std::string& session_id, const std::string& camera_id);
@@ -45,6 +47,7 @@ class SessionRegistry {
   const int max_cameras_per_session_;
   mutable absl::Mutex mu_;
   struct Session {
+    std::string principal;
     std::set<std::string> cameras;
     std::shared_ptr<SharedMap> shared_map = std::make_shared<SharedMap>();
   };

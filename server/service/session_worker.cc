@@ -109,9 +109,11 @@ void SessionWorker::RequestScale(ScaleReference reference) {
   scale_requested_ = std::move(reference);
 }
 
-void SessionWorker::RequestAnchor(std::string anchor_id, double u, double v) {
+bool SessionWorker::RequestAnchor(std::string anchor_id, double u, double v) {
   absl::MutexLock lock(&mu_);
+  if (anchors_requested_.size() >= kMaxPendingAnchors) return false;
   anchors_requested_.push_back({std::move(anchor_id), u, v});
+  return true;
 }
 
 void SessionWorker::Drain(bool discard_pending) {

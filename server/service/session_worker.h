@@ -77,8 +77,9 @@ class SessionWorker {
 
   // Anchors: hit-tests the pixel on the last frame answered with a pose, on the worker thread and
   // before the next frame; answered with ControlResult.anchor_placed or an error under
-  // `control.place_anchor`.
-  void RequestAnchor(std::string anchor_id, double u, double v);
+  // `control.place_anchor`. False (nothing queued) when kMaxPendingAnchors already wait.
+  bool RequestAnchor(std::string anchor_id, double u, double v);
+  static constexpr size_t kMaxPendingAnchors = 16;
 
   // Stops after the frame in progress. The waiting frame, if any, is processed first unless
   // `discard_pending`, in which case it is answered DROPPED (SHUTTING_DOWN). Then

@@ -13,8 +13,9 @@
 
 namespace marrt {
 
-TrackReactor::TrackReactor(ServiceContext* context, Caller caller)
+TrackReactor::TrackReactor(ServiceContext* context, grpc::CallbackServerContext* call, Caller caller)
     : context_(context),
+      call_(call),
       caller_(std::move(caller)),
       outbox_(context->options.max_queued_responses),
       frame_rate_(context->options.max_fps_per_session) {
@@ -81,7 +82,7 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
   }
   absl::StatusOr<SessionRegistry::Admission> admission = context_->registry.Admit(
       config->session_id, config->camera_id, open.join_mode() == v1::JOIN_MODE_CREATE,
-      open.join_mode() == v1::JOIN_MODE_JOIN);
+      open.join_mode() == v1::JOIN_MODE_JOIN, caller_.principal);
   if (!admission.ok()) {
     context_->metrics.streams_refused++;
     EndStream(ToGrpcStatus(admission.status()), true);
@@ -181,11 +182,7 @@ void TrackReactor::HandleControl(const v1::Control& control) {
       absl::StatusOr<ScaleReference> reference =
           ScaleReferenceFromProto(control.set_scale(), config_.intrinsics, "control.set_scale");
       if (!reference.ok()) {
-        context_->metrics.CountRejection(ErrorField(reference.status()));
-        v1::TrackResponse error = SessionResponse(config_);
-        FillFrameError(reference.status(), &error);
-        error.clear_state();
-        EnqueueLocked(std::move(error));
+        AnswerControlErrorLocked(reference.status());
         break;
       }
       worker_->RequestScale(std::move(*reference));
@@ -194,30 +191,37 @@ void TrackReactor::HandleControl(const v1::Control& control) {
     case v1::Control::kPlaceAnchor: {
       const v1::PlaceAnchor& place = control.place_anchor();
       absl::Status status = absl::OkStatus();
-      if (place.anchor_id().empty()) status = InvalidField("control.place_anchor.anchor_id", "is empty");
+      if (place.anchor_id().empty() || place.anchor_id().size() > 128) {
+        status = InvalidField("control.place_anchor.anchor_id", "must have 1 to 128 characters");
+      }
       if (!std::isfinite(place.u()) || !std::isfinite(place.v())) {
         status = InvalidField("control.place_anchor.u", "u and v must be finite pixel coordinates");
       }
       if (!status.ok()) {
-        context_->metrics.CountRejection(ErrorField(status));
-        v1::TrackResponse error = SessionResponse(config_);
-        FillFrameError(status, &error);
-        error.clear_state();
-        EnqueueLocked(std::move(error));
+        AnswerControlErrorLocked(status);
         break;
       }
-      worker_->RequestAnchor(place.anchor_id(), place.u(), place.v());
+      if (!worker_->RequestAnchor(place.anchor_id(), place.u(), place.v())) {
+        const absl::Status busy =
+            FieldError(absl::StatusCode::kResourceExhausted, "control.place_anchor",
+                       absl::StrCat("more than ", SessionWorker::kMaxPendingAnchors, " anchor requests are waiting"));
+        AnswerControlErrorLocked(busy);
+      }
       break;
     }
-    default: {
-      context_->metrics.CountRejection("control.kind");
-      v1::TrackResponse error = SessionResponse(config_);
-      FillFrameError(InvalidField("control.kind", "a Control must hold `reset`, `place_anchor`, `set_scale` or `close`"), &error);
-      error.clear_state();
-      EnqueueLocked(std::move(error));
+    default:
+      AnswerControlErrorLocked(
+          InvalidField("control.kind", "a Control must hold `reset`, `place_anchor`, `set_scale` or `close`"));
       break;
-    }
   }
+}
+
+void TrackReactor::AnswerControlErrorLocked(const absl::Status& status) {
+  context_->metrics.CountRejection(ErrorField(status));
+  v1::TrackResponse error = SessionResponse(config_);
+  FillFrameError(status, &error);
+  error.clear_state();
+  EnqueueLocked(std::move(error));
 }
 
 void TrackReactor::EndStream(grpc::Status status, bool discard_pending) {
@@ -226,15 +230,23 @@ void TrackReactor::EndStream(grpc::Status status, bool discard_pending) {
   MaybeFinishLocked();
 }
 
-void TrackReactor::EndIfIdle(std::chrono::steady_clock::time_point now, double timeout_s) {
-  absl::MutexLock lock(&mu_);
-  if (final_status_ || !reading_) return;
-  if (std::chrono::duration<double>(now - last_read_).count() <= timeout_s) return;
-  context_->metrics.streams_idle_ended++;
-  LOG(INFO) << LogTag() << " idle for more than " << timeout_s << " s; ending the stream";
-  EndStream(grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                         absl::StrCat("the stream sent nothing for ", timeout_s, " s (the server's --idle-timeout-s)")),
-            /*discard_pending=*/true);
+void TrackReactor::Reap(std::chrono::steady_clock::time_point now, double timeout_s) {
+  if (!mu_.TryLock()) return;
+  bool cancel = false;
+  if (!finished_ && !cancelled_ && outbox_.StalledFor(now, timeout_s)) {
+    context_->metrics.streams_idle_ended++;
+    LOG(INFO) << LogTag() << " took no response for more than " << timeout_s << " s; cancelling the stream";
+    cancel = true;
+  } else if (!final_status_ && reading_ && std::chrono::duration<double>(now - last_read_).count() > timeout_s) {
+    context_->metrics.streams_idle_ended++;
+    LOG(INFO) << LogTag() << " idle for more than " << timeout_s << " s; ending the stream";
+    EndStream(grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                           absl::StrCat("the stream sent nothing for ", timeout_s, " s (the server's --idle-timeout-s)")),
+              /*discard_pending=*/true);
+  }
+  mu_.Unlock();
+  // Outside the lock: OnCancel takes it. The call stays valid: OnDone waits for the reaper's lock.
+  if (cancel) call_->TryCancel();
 }
 
 void TrackReactor::BeginShutdown() {

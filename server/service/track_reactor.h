@@ -26,12 +26,15 @@ namespace marrt {
 
 class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>, public ResponseSink {
  public:
-  TrackReactor(ServiceContext* context, Caller caller);
+  TrackReactor(ServiceContext* context, grpc::CallbackServerContext* call, Caller caller);
 
   // Server shutdown: stop taking frames, answer the pending ones, finish with UNAVAILABLE.
   void BeginShutdown();
-  // Ends the stream with DEADLINE_EXCEEDED when nothing was read for longer than `timeout_s`.
-  void EndIfIdle(std::chrono::steady_clock::time_point now, double timeout_s);
+  // Called by the service's reaper (holding the streams' lock, so the reactor stays alive): ends
+  // the stream with DEADLINE_EXCEEDED when the client sent nothing for longer than `timeout_s`,
+  // and cancels it when the client has not taken a response for that long (it stopped reading,
+  // and would otherwise hold its slot for ever). A reactor busy in a reaction is not idle.
+  void Reap(std::chrono::steady_clock::time_point now, double timeout_s);
 
   // ResponseSink (worker thread).
   void Send(v1::TrackResponse response) override;
@@ -48,6 +51,8 @@ class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::
   void HandleOpen(const v1::SessionOpen& open) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void HandleFrame(v1::Frame* frame) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void HandleControl(const v1::Control& control) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // A control that cannot be handled: counted, and answered with the error (no frame state).
+  void AnswerControlErrorLocked(const absl::Status& status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Ends reading and asks the worker to drain; the stream finishes with `status` afterwards.
   void EndStream(grpc::Status status, bool discard_pending) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void EnqueueLocked(v1::TrackResponse response) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
@@ -57,6 +62,7 @@ class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::
   std::string LogTag() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   ServiceContext* const context_;
+  grpc::CallbackServerContext* const call_;
   const Caller caller_;
   v1::TrackRequest request_;
 

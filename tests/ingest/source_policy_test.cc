@@ -67,6 +67,24 @@ TEST_F(SourcePolicyTest, FilesOnlyUnderTheRoot) {
     EXPECT_EQ(r.status().code(), absl::StatusCode::kPermissionDenied) << p;
     EXPECT_THAT(std::string(r.status().message()), HasSubstr("--ingest-root")) << p;
   }
+  // %-escapes are decoded before the check, and the URI handed on is escaped again.
+  std::ofstream(base_ / "root" / "my clip.avi") << "x";
+  const absl::StatusOr<std::string> spaced = policy.Resolve(File(base_ / "root" / "my%20clip.avi"));
+  ASSERT_TRUE(spaced.ok()) << spaced.status();
+  EXPECT_NE(spaced->find("my%20clip.avi"), std::string::npos) << *spaced;
+  EXPECT_EQ(policy.Resolve(File(base_ / "root" / "%2E%2E" / "outside" / "secret.avi")).status().code(),
+            absl::StatusCode::kPermissionDenied);
+  EXPECT_EQ(policy.Resolve(File(base_ / "root" / "bad%0a.avi")).status().code(), absl::StatusCode::kInvalidArgument);
+  // A root given through a link accepts paths written through the link.
+  fs::create_symlink(base_ / "root", base_ / "root_link");
+  SourcePolicyOptions linked;
+  linked.allowed_schemes = {"file"};
+  linked.file_root = (base_ / "root_link").string();
+  const absl::StatusOr<SourcePolicy> through_link = SourcePolicy::Create(linked);
+  ASSERT_TRUE(through_link.ok());
+  EXPECT_TRUE(through_link->Resolve(File(base_ / "root_link" / "sub" / "clip.avi")).ok());
+  EXPECT_EQ(through_link->Resolve(File(base_ / "root_link" / "link.avi")).status().code(),
+            absl::StatusCode::kPermissionDenied);
   // Inside the root, a missing file says so; outside it, nothing is looked up.
   EXPECT_EQ(policy.Resolve(File(base_ / "root" / "none.avi")).status().code(), absl::StatusCode::kNotFound);
   EXPECT_EQ(policy.Resolve(File(base_ / "outside" / "none.avi")).status().code(), absl::StatusCode::kPermissionDenied);

@@ -416,6 +416,98 @@ TEST_F(EdgeTest, AClientWhoseNetworkVanishedFreesItsSlotWithinTheKeepalive) {
   ctx.TryCancel();
 }
 
+TEST_F(EdgeTest, AClientThatStopsReadingIsCancelledAndFreesItsSlot) {
+  ServiceOptions options;
+  options.max_sessions = 1;
+  options.idle_timeout_s = 1.0;
+  Start(options);
+  // A small receive window, so that unread responses stop the server's writes soon.
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 16 << 10);
+  auto stub = v1::MarrtService::NewStub(grpc::CreateCustomChannel(address_, grpc::InsecureChannelCredentials(), args));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  auto stream = stub->Track(&ctx);
+  v1::SessionOpen open = SmallOpen();
+  open.mutable_outputs()->set_features(true);  // large responses
+  ASSERT_TRUE(stream->Write(OpenRequest(open)));
+  v1::TrackResponse r;
+  ASSERT_TRUE(stream->Read(&r));
+  ASSERT_TRUE(r.has_started());
+  // Frames keep coming (so the stream is not idle), their answers are never read.
+  const auto start = std::chrono::steady_clock::now();
+  grpc::Status next;
+  double waited_s = 0.0;
+  for (int i = 0; waited_s < 15.0; ++i) {
+    if (!stream->Write(NoiseFrame(i / 30.0, i))) break;  // the server cancelled the stream
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  EXPECT_LT(waited_s, 10.0) << "the server kept writing to a client that does not read";
+  for (waited_s = 0.0; waited_s < 10.0;) {
+    next = Stream(Plaintext(), SmallOpen(), 1);
+    if (next.ok()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  EXPECT_TRUE(next.ok()) << "the slot was not freed: " << next.error_message();
+  while (stream->Read(&r)) {
+  }
+  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  EXPECT_GE(service_->metrics().streams_idle_ended.load(), 1);
+}
+
+TEST_F(EdgeTest, AnIdleCalibrationEndsAndFreesItsSlot) {
+  ServiceOptions options;
+  options.max_calibrations = 1;
+  options.idle_timeout_s = 1.0;
+  Start(options);
+  auto stub = v1::MarrtService::NewStub(Plaintext());
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+  v1::CalibrateResponse result;
+  auto writer = stub->Calibrate(&ctx, &result);
+  v1::CalibrateRequest config;
+  config.mutable_config()->set_columns(9);
+  config.mutable_config()->set_rows(6);
+  config.mutable_config()->set_square_size_m(0.025);
+  ASSERT_TRUE(writer->Write(config));
+  // Silent from here: the server ends the stream.
+  const grpc::Status ended = writer->Finish();
+  EXPECT_EQ(ended.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << ended.error_message();
+  EXPECT_THAT(ended.error_message(), HasSubstr("--idle-timeout-s"));
+}
+
+TEST_F(EdgeTest, ASessionBelongsToThePrincipalThatCreatedIt) {
+  absl::StatusOr<TokenTable> tokens =
+      TokenTable::Parse("alice-0123456789abcdef alice\nbob-0123456789abcdefgh bob\n", "tokens.txt");
+  ASSERT_TRUE(tokens.ok()) << tokens.status();
+  ServiceOptions options;
+  options.tokens = std::make_shared<const TokenTable>(*tokens);
+  Start(options);
+  auto stub = v1::MarrtService::NewStub(Plaintext());
+  grpc::ClientContext alice_ctx;
+  alice_ctx.AddMetadata("authorization", "Bearer alice-0123456789abcdef");
+  auto alice = stub->Track(&alice_ctx);
+  v1::SessionOpen open = SmallOpen();
+  open.set_session_id("shared");
+  ASSERT_TRUE(alice->Write(OpenRequest(open)));
+  v1::TrackResponse r;
+  ASSERT_TRUE(alice->Read(&r));
+  ASSERT_TRUE(r.has_started());
+  open.set_camera_id("cam1");
+  const grpc::Status bob = Stream(Plaintext(), open, 0, nullptr, "bob-0123456789abcdefgh");
+  EXPECT_EQ(bob.error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_THAT(bob.error_message(), HasSubstr("belongs to another principal"));
+  const grpc::Status alice_again = Stream(Plaintext(), open, 0, nullptr, "alice-0123456789abcdef");
+  EXPECT_TRUE(alice_again.ok()) << alice_again.error_message();
+  alice->WritesDone();
+  while (alice->Read(&r)) {
+  }
+  EXPECT_TRUE(alice->Finish().ok());
+}
+
 TEST_F(EdgeTest, CamerasPerSessionAreLimited) {
   ServiceOptions options;
   options.max_cameras_per_session = 2;
@@ -628,6 +720,17 @@ TEST_F(EdgeTest, UnknownEnumValuesAreRefusedNamingTheField) {
   EXPECT_THAT(st.error_message(), HasSubstr("config.board"));
 }
 
+TEST_F(EdgeTest, IdsAreNamesWithoutSpaces) {
+  Start();
+  v1::SessionOpen open = SmallOpen();
+  open.set_camera_id("c principal=admin");
+  const grpc::Status st = Stream(Plaintext(), open, 0);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.camera_id: may hold only"));
+  open.set_camera_id("cam-0.left:1_a");
+  EXPECT_TRUE(Stream(Plaintext(), open, 1).ok());
+}
+
 // "a.b: a.b: ..." or "a.b.a.b" would say the field twice.
 void ExpectFieldOnce(const std::string& text, const std::string& field) {
   const size_t first = text.find(field);
@@ -754,11 +857,34 @@ TEST_F(EdgeTest, IngestFilesOnlyUnderTheRootAndGstOnlyFromAllowedElements) {
   st = RunIngest(Plaintext(), "gst:videotestsrc num-buffers=3 ! tee name=t ! queue ! filesink location=" +
                                   written.string() + " t. ! queue ! videoconvert ! appsink name=sink");
   EXPECT_EQ(st.error_code(), grpc::StatusCode::PERMISSION_DENIED) << st.error_message();
-  EXPECT_THAT(st.error_message(), ::testing::AnyOf(HasSubstr("'tee'"), HasSubstr("'filesink'")));
+  EXPECT_THAT(st.error_message(), ::testing::AnyOf(HasSubstr("'tee'"), HasSubstr("'queue'"), HasSubstr("'filesink'")));
   EXPECT_FALSE(fs::exists(written));
   st = RunIngest(Plaintext(), "gst:videotestsrc num-buffers=3 ! video/x-raw,width=320,height=240", &frames);
   EXPECT_TRUE(st.ok()) << st.error_message();
   EXPECT_EQ(frames, 3);
+}
+
+TEST_F(EdgeTest, GstPipelinesStayWithinTheSizeLimitAndTheirOwnElementList) {
+  SourcePolicyOptions ingest;
+  ingest.allowed_schemes = {"gst"};
+  ingest.gst_elements = {"videotestsrc", "capsfilter"};  // an operator's own short list
+  ServiceOptions options;
+  options.ingest_policy = *SourcePolicy::Create(ingest);
+  options.limits.image.max_width = options.limits.image.max_height = 2048;
+  Start(options);
+  int frames = 0;
+  grpc::Status st = RunIngest(Plaintext(), "gst:videotestsrc num-buffers=3 ! video/x-raw,width=320,height=240", &frames);
+  EXPECT_TRUE(st.ok()) << "the server's own tail is not the caller's to list: " << st.error_message();
+  EXPECT_EQ(frames, 3);
+  // A frame larger than --max-width/--max-height cannot even be negotiated.
+  const double before_mib = ResidentMib();
+  st = RunIngest(Plaintext(), "gst:videotestsrc num-buffers=3 ! video/x-raw,width=16000,height=16000", &frames);
+  EXPECT_FALSE(st.ok()) << frames << " frames";
+  EXPECT_THAT(st.error_message(), HasSubstr("cannot be negotiated within the maximum 2048x2048"));
+  EXPECT_LT(ResidentMib() - before_mib, 200.0);
+  st = RunIngest(Plaintext(), "gst:videotestsrc num-buffers=3 ! queue max-size-buffers=0 ! video/x-raw,width=320,height=240");
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::PERMISSION_DENIED) << st.error_message();
+  EXPECT_THAT(st.error_message(), HasSubstr("'queue'"));
 }
 
 // The video files users have: MPEG-4 Part 2 (libav's decoder), H.264 in MP4 and MJPEG in AVI,

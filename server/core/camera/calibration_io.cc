@@ -49,7 +49,10 @@ absl::StatusOr<std::optional<std::vector<double>>> ReadMatrix(const YAML::Node& 
   if (!node.IsDefined() || node.IsNull()) return std::optional<std::vector<double>>();
   if (!node.IsMap()) return absl::InvalidArgumentError(absl::StrCat(path, ": `", key, "` is not an !!opencv-matrix"));
   const std::optional<double> r = Number(node["rows"]), c = Number(node["cols"]);
-  if (!r || !c || *r < 1 || *c < 1 || *r > 16 || *c > 16 || *r != static_cast<int>(*r) || *c != static_cast<int>(*c)) {
+  auto whole_in_range = [](const std::optional<double>& v) {
+    return v && std::isfinite(*v) && *v >= 1 && *v <= 16 && *v == std::floor(*v);
+  };
+  if (!whole_in_range(r) || !whole_in_range(c)) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": `", key, "` must have rows and cols from 1 to 16"));
   }
   *rows = static_cast<int>(*r);
@@ -106,7 +109,7 @@ absl::StatusOr<CameraIntrinsics> ParseCalibrationNodes(const std::string& text, 
     const YAML::Node node = root[size_keys[i]];
     if (!node.IsDefined() || node.IsNull()) continue;
     const std::optional<double> v = Number(node);
-    if (!v || *v != std::floor(*v) || *v < 0 || *v > (1 << 20)) {
+    if (!v || !std::isfinite(*v) || *v != std::floor(*v) || *v < 0 || *v > (1 << 20)) {
       return absl::InvalidArgumentError(absl::StrCat(path, ": `", size_keys[i], "` is not a whole number of pixels"));
     }
     size[i] = static_cast<int>(*v);
