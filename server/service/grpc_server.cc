@@ -1,11 +1,15 @@
 #include "server/service/grpc_server.h"
 
 #include <cmath>
+#include <optional>
+#include <vector>
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/security/server_credentials.h>
+#include <grpcpp/support/server_interceptor.h>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "server/core/util/bounded_file.h"
 #include "server/core/util/status_macros.h"
@@ -30,6 +34,42 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const GrpcS
   }
   return grpc::SslServerCredentials(ssl);
 }
+
+// Server reflection is an rpc too: with tokens, a reflection call without a valid one is
+// cancelled (an interceptor cannot answer with a status of its own). marrt.v1 calls are checked by
+// the service itself (UNAUTHENTICATED, MarrtService::Identify); health stays open for probes.
+class ReflectionAuthInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  ReflectionAuthInterceptor(grpc::experimental::ServerRpcInfo* info, const TokenTable* tokens)
+      : info_(info), tokens_(tokens) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(grpc::experimental::InterceptionHookPoints::POST_RECV_INITIAL_METADATA)) {
+      std::optional<absl::string_view> authorization;
+      const auto* metadata = methods->GetRecvInitialMetadata();
+      if (auto it = metadata->find("authorization"); it != metadata->end()) {
+        authorization = absl::string_view(it->second.data(), it->second.size());
+      }
+      if (!tokens_->Authenticate(authorization).ok()) info_->server_context()->TryCancel();
+    }
+    methods->Proceed();
+  }
+
+ private:
+  grpc::experimental::ServerRpcInfo* const info_;
+  const TokenTable* const tokens_;
+};
+
+class ReflectionAuthFactory final : public grpc::experimental::ServerInterceptorFactoryInterface {
+ public:
+  explicit ReflectionAuthFactory(const TokenTable* tokens) : tokens_(tokens) {}
+  grpc::experimental::Interceptor* CreateServerInterceptor(grpc::experimental::ServerRpcInfo* info) override {
+    if (absl::StartsWith(info->method(), "/grpc.reflection.")) return new ReflectionAuthInterceptor(info, tokens_);
+    return nullptr;
+  }
+
+ private:
+  const TokenTable* const tokens_;
+};
 
 }  // namespace
 
@@ -78,6 +118,11 @@ absl::StatusOr<RunningServer> StartGrpcServer(const GrpcServerOptions& options, 
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS,
                              Millis(options.min_client_ping_interval_s));
   builder.RegisterService(service);
+  if (const TokenTable* tokens = service->tokens()) {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+    interceptors.push_back(std::make_unique<ReflectionAuthFactory>(tokens));
+    builder.experimental().SetInterceptorCreators(std::move(interceptors));
+  }
   running.server = builder.BuildAndStart();
   if (!running.server || running.port == 0) {
     return absl::UnavailableError(absl::StrCat("cannot listen on ", options.listen,

@@ -29,6 +29,8 @@ class MarrtService final : public v1::MarrtService::CallbackService {
   int active_streams();
   int active_sessions() const { return context_.registry.active_sessions(); }
   int max_sessions() const { return context_.registry.max_sessions(); }
+  // The bearer tokens calls must carry; null when none are needed.
+  const TokenTable* tokens() const { return context_.options.tokens.get(); }
 
  private:
   // The caller of an rpc, or UNAUTHENTICATED when tokens are required and this one's is wrong.

@@ -17,6 +17,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <gtest/gtest.h>
 
+#include "absl/status/statusor.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "server/core/util/trajectory_io.h"
@@ -252,24 +253,34 @@ TEST_F(EndToEnd, SigtermFinishesOpenStreamsAndExitsZero) {
   EXPECT_NE(text.find("shutting down"), std::string::npos) << text;
 }
 
-TEST_F(EndToEnd, ReflectionListsTheServices) {
-  auto stub = grpc::reflection::v1alpha::ServerReflection::NewStub(channel_);
+// The services server reflection lists through `channel` (with a bearer token when given), or
+// the call's error.
+absl::StatusOr<std::set<std::string>> ReflectedServices(const std::shared_ptr<grpc::Channel>& channel,
+                                                        const std::string& token = "") {
+  auto stub = grpc::reflection::v1alpha::ServerReflection::NewStub(channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
   auto stream = stub->ServerReflectionInfo(&ctx);
   grpc::reflection::v1alpha::ServerReflectionRequest request;
   request.set_list_services("");
-  ASSERT_TRUE(stream->Write(request));
+  stream->Write(request);
   stream->WritesDone();
   grpc::reflection::v1alpha::ServerReflectionResponse response;
-  ASSERT_TRUE(stream->Read(&response));
   std::set<std::string> services;
-  for (const auto& s : response.list_services_response().service()) services.insert(s.name());
-  EXPECT_TRUE(services.count("marrt.v1.MarrtService")) << "reflection lists " << services.size() << " services";
-  EXPECT_TRUE(services.count("grpc.health.v1.Health"));
   while (stream->Read(&response)) {
+    for (const auto& s : response.list_services_response().service()) services.insert(s.name());
   }
-  EXPECT_TRUE(stream->Finish().ok());
+  const grpc::Status status = stream->Finish();
+  if (!status.ok()) return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
+  return services;
+}
+
+TEST_F(EndToEnd, ReflectionListsTheServices) {
+  const absl::StatusOr<std::set<std::string>> services = ReflectedServices(channel_);
+  ASSERT_TRUE(services.ok()) << services.status();
+  EXPECT_TRUE(services->count("marrt.v1.MarrtService")) << "reflection lists " << services->size() << " services";
+  EXPECT_TRUE(services->count("grpc.health.v1.Health"));
 }
 
 TEST_F(EndToEnd, ImageFolderWithCalibrationStreamsAndBadIntrinsicsAreReported) {
@@ -381,6 +392,11 @@ TEST_F(EndToEnd, TlsAndTokensFromTheCommandLine) {
   ASSERT_TRUE(plain.has_value());
   EXPECT_NE(*plain, 0);
   EXPECT_NE(ReadText(dir_ + "/server.log").find("principal=e2e"), std::string::npos) << "the principal is logged";
+  // Reflection is guarded by the token too (the call is cancelled without it).
+  EXPECT_FALSE(ReflectedServices(channel_).ok());
+  const absl::StatusOr<std::set<std::string>> services = ReflectedServices(channel_, "e2e-token-0123456789abcdef");
+  ASSERT_TRUE(services.ok()) << services.status();
+  EXPECT_TRUE(services->count("marrt.v1.MarrtService"));
 }
 
 // A client killed mid-stream costs its slot only until the server notices, not for good.

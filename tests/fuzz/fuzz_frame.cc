@@ -6,12 +6,20 @@
 #include <cstddef>
 #include <cstdint>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "marrt/v1/marrt.pb.h"
 #include "server/core/preprocess/pixel_format.h"
 #include "server/ingest/image_decoder.h"
 #include "server/service/proto_conversion.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  // protobuf logs every string field that is not UTF-8; at fuzzing rates that is most of the time.
+  static const bool quiet = [] {
+    google::protobuf::SetLogHandler(nullptr);
+    return true;
+  }();
+  (void)quiet;
   if (size < 1) return 0;
   marrt::ImageLimits limits;
   limits.max_width = 512;

@@ -4,11 +4,19 @@
 #include <cstddef>
 #include <cstdint>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "marrt/v1/marrt.pb.h"
 #include "server/service/calibration_store.h"
 #include "server/service/proto_conversion.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  // protobuf logs every string field that is not UTF-8; at fuzzing rates that is most of the time.
+  static const bool quiet = [] {
+    google::protobuf::SetLogHandler(nullptr);
+    return true;
+  }();
+  (void)quiet;
   static const marrt::PipelineOptions* defaults = new marrt::PipelineOptions();
   static marrt::CalibrationStore* store = [] {
     auto* s = new marrt::CalibrationStore();

@@ -251,6 +251,7 @@ TEST_F(EdgeTest, TokensAreRequiredForEveryRpcButHealth) {
   writer->WritesDone();
   EXPECT_EQ(writer->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
   EXPECT_EQ(service_->metrics().streams_unauthenticated.load(), 4);
+
 }
 
 TEST(TokenTableTest, ParsingNamesTheLine) {
