@@ -1,4 +1,4 @@
-# Thin client: capture, send, show, save. Links the protos, the synthetic renderer (for
+# Thin client: capture, send, show, save. Links the protos, the synthetic renderer (tools/synth, for
 # `--source synthetic:...`) and the server's GStreamer sources (for `--source URI`), never the
 # pipeline.
 marrt_add_library(marrt_client

@@ -14,7 +14,7 @@
 #include "server/core/util/timing.h"
 #include "server/ingest/gst_source.h"
 #include "server/ingest/source_uri.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt::client {
 namespace {

@@ -7,7 +7,10 @@
 #include <sstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <opencv2/highgui.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -146,6 +149,90 @@ marrt::client::ConnectionOptions ConnectionFromFlags() {
   return options;
 }
 
+// --scale-height or --scale-chessboard: the metric reference sent with the open message (SCal).
+absl::StatusOr<std::optional<marrt::v1::ScaleReference>> ScaleReferenceFromFlags() {
+  std::optional<marrt::v1::ScaleReference> reference;
+  const double height = absl::GetFlag(FLAGS_scale_height);
+  const std::string board = absl::GetFlag(FLAGS_scale_chessboard);
+  if (height != 0.0 && !board.empty()) {
+    return absl::InvalidArgumentError("--scale_height and --scale_chessboard: give one metric reference, not both");
+  }
+  if (height != 0.0) {
+    reference.emplace();
+    reference->mutable_camera_height()->set_height_m(height);
+  }
+  if (!board.empty()) {
+    unsigned columns = 0, rows = 0;
+    double square = 0.0;
+    char end = 0;
+    if (std::sscanf(board.c_str(), "%ux%u:%lf%c", &columns, &rows, &square, &end) != 3) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--scale_chessboard: expected CxR:SQUARE_M such as 8x6:0.03, got '", board, "'"));
+    }
+    reference.emplace();
+    marrt::v1::ChessboardScale* chessboard = reference->mutable_chessboard();
+    chessboard->set_columns(columns);
+    chessboard->set_rows(rows);
+    chessboard->set_square_size_m(square);
+  }
+  return reference;
+}
+
+// One entry of --model: a built-in primitive, or an .obj / .ply file read whole.
+absl::StatusOr<marrt::v1::VirtualModel> ModelFromName(absl::string_view name, int index, double scale) {
+  marrt::v1::VirtualModel model;
+  model.set_model_id(absl::StrCat("model", index, "_", std::string(name).substr(std::string(name).rfind('/') + 1)));
+  model.set_anchor_id("tap");
+  model.set_scale(scale);
+  if (name == "cube") {
+    model.set_primitive(marrt::v1::PRIMITIVE_CUBE);
+  } else if (name == "axes") {
+    model.set_primitive(marrt::v1::PRIMITIVE_AXES);
+  } else if (name == "grid") {
+    model.set_primitive(marrt::v1::PRIMITIVE_GRID);
+  } else if (absl::EndsWith(name, ".obj") || absl::EndsWith(name, ".ply")) {
+    std::ifstream file{std::string(name), std::ios::binary};
+    if (!file) return absl::InvalidArgumentError(absl::StrCat("--model: cannot read '", name, "'"));
+    std::stringstream data;
+    data << file.rdbuf();
+    model.set_mesh_data(data.str());
+    model.set_mesh_format(absl::EndsWith(name, ".obj") ? marrt::v1::MESH_FORMAT_OBJ : marrt::v1::MESH_FORMAT_PLY);
+  } else {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--model: '", name, "' is neither cube, axes, grid nor a .obj / .ply file"));
+  }
+  return model;
+}
+
+// --model, sized by --model-scale.
+absl::StatusOr<std::vector<marrt::v1::VirtualModel>> ModelsFromFlags() {
+  const double model_scale = absl::GetFlag(FLAGS_model_scale);
+  if (!(model_scale > 0.0)) return absl::InvalidArgumentError("--model_scale must be positive");
+  std::vector<marrt::v1::VirtualModel> models;
+  int index = 0;
+  for (absl::string_view name : absl::StrSplit(absl::GetFlag(FLAGS_model), ',', absl::SkipEmpty())) {
+    absl::StatusOr<marrt::v1::VirtualModel> model = ModelFromName(name, index++, model_scale);
+    if (!model.ok()) return model.status();
+    models.push_back(*std::move(model));
+  }
+  return models;
+}
+
+// --tap U,V; without it, (-1, -1) (the image centre, once the size is known) when there are models.
+absl::StatusOr<std::optional<std::pair<double, double>>> TapFromFlags(bool have_models) {
+  const std::string tap = absl::GetFlag(FLAGS_tap);
+  if (!tap.empty()) {
+    double u = 0.0, v = 0.0;
+    char end = 0;
+    if (std::sscanf(tap.c_str(), "%lf,%lf%c", &u, &v, &end) != 2) {
+      return absl::InvalidArgumentError(absl::StrCat("--tap: expected U,V pixel coordinates, got '", tap, "'"));
+    }
+    return std::make_optional(std::make_pair(u, v));
+  }
+  if (have_models) return std::make_optional(std::make_pair(-1.0, -1.0));
+  return std::optional<std::pair<double, double>>();
+}
+
 absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
   marrt::client::TrackClientOptions options;
   options.fps = absl::GetFlag(FLAGS_fps);
@@ -163,29 +250,9 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
     if (!open.ok()) return open.status();
     options.open_overrides = *std::move(open);
   }
-  const double height = absl::GetFlag(FLAGS_scale_height);
-  const std::string board = absl::GetFlag(FLAGS_scale_chessboard);
-  if (height != 0.0 && !board.empty()) {
-    return absl::InvalidArgumentError("--scale_height and --scale_chessboard: give one metric reference, not both");
-  }
-  if (height != 0.0) {
-    options.scale_reference.emplace();
-    options.scale_reference->mutable_camera_height()->set_height_m(height);
-  }
-  if (!board.empty()) {
-    unsigned columns = 0, rows = 0;
-    double square = 0.0;
-    char end = 0;
-    if (std::sscanf(board.c_str(), "%ux%u:%lf%c", &columns, &rows, &square, &end) != 3) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--scale_chessboard: expected CxR:SQUARE_M such as 8x6:0.03, got '", board, "'"));
-    }
-    options.scale_reference.emplace();
-    marrt::v1::ChessboardScale* chessboard = options.scale_reference->mutable_chessboard();
-    chessboard->set_columns(columns);
-    chessboard->set_rows(rows);
-    chessboard->set_square_size_m(square);
-  }
+  auto scale_reference = ScaleReferenceFromFlags();
+  if (!scale_reference.ok()) return scale_reference.status();
+  options.scale_reference = *std::move(scale_reference);
   options.depth = absl::GetFlag(FLAGS_depth);
   options.composite = absl::GetFlag(FLAGS_composite) || !absl::GetFlag(FLAGS_composite_video).empty() ||
                       absl::GetFlag(FLAGS_show);
@@ -193,44 +260,12 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
     return absl::InvalidArgumentError("--show needs a display: neither DISPLAY nor WAYLAND_DISPLAY is set");
   }
   options.composite_jpeg_quality = absl::GetFlag(FLAGS_composite_quality);
-  const double model_scale = absl::GetFlag(FLAGS_model_scale);
-  if (!(model_scale > 0.0)) return absl::InvalidArgumentError("--model_scale must be positive");
-  int index = 0;
-  for (absl::string_view name : absl::StrSplit(absl::GetFlag(FLAGS_model), ',', absl::SkipEmpty())) {
-    marrt::v1::VirtualModel model;
-    model.set_model_id(absl::StrCat("model", index++, "_", std::string(name).substr(std::string(name).rfind('/') + 1)));
-    model.set_anchor_id("tap");
-    model.set_scale(model_scale);
-    if (name == "cube") {
-      model.set_primitive(marrt::v1::PRIMITIVE_CUBE);
-    } else if (name == "axes") {
-      model.set_primitive(marrt::v1::PRIMITIVE_AXES);
-    } else if (name == "grid") {
-      model.set_primitive(marrt::v1::PRIMITIVE_GRID);
-    } else if (absl::EndsWith(name, ".obj") || absl::EndsWith(name, ".ply")) {
-      std::ifstream file{std::string(name), std::ios::binary};
-      if (!file) return absl::InvalidArgumentError(absl::StrCat("--model: cannot read '", name, "'"));
-      std::stringstream data;
-      data << file.rdbuf();
-      model.set_mesh_data(data.str());
-      model.set_mesh_format(absl::EndsWith(name, ".obj") ? marrt::v1::MESH_FORMAT_OBJ : marrt::v1::MESH_FORMAT_PLY);
-    } else {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--model: '", name, "' is neither cube, axes, grid nor a .obj / .ply file"));
-    }
-    options.models.push_back(std::move(model));
-  }
-  const std::string tap = absl::GetFlag(FLAGS_tap);
-  if (!tap.empty()) {
-    double u = 0.0, v = 0.0;
-    char end = 0;
-    if (std::sscanf(tap.c_str(), "%lf,%lf%c", &u, &v, &end) != 2) {
-      return absl::InvalidArgumentError(absl::StrCat("--tap: expected U,V pixel coordinates, got '", tap, "'"));
-    }
-    options.tap = std::make_pair(u, v);
-  } else if (!options.models.empty()) {
-    options.tap = std::make_pair(-1.0, -1.0);  // the image centre, once the size is known
-  }
+  auto models = ModelsFromFlags();
+  if (!models.ok()) return models.status();
+  options.models = *std::move(models);
+  auto tap = TapFromFlags(!options.models.empty());
+  if (!tap.ok()) return tap.status();
+  options.tap = *tap;
   if (absl::Status st = options.Check(); !st.ok()) return st;
   return options;
 }
@@ -310,9 +345,11 @@ int RunCalibrate(marrt::client::FrameSource* source) {
   return 0;
 }
 
-}  // namespace
+enum class Command { kTrack, kCalibrate };
 
-int main(int argc, char** argv) {
+// Sets the usage text and parses the flags of `argc`, `argv` (with dashes already turned into
+// underscores); the command is `calibrate` or none.
+absl::StatusOr<Command> ParseArgs(int argc, char** argv) {
   absl::SetProgramUsageMessage(
       "marrt-client: stream a camera to marrt-server and save the poses.\n"
       "  marrt-client --server 127.0.0.1:50051 --source synthetic:orbit --out out/run\n"
@@ -322,99 +359,158 @@ int main(int argc, char** argv) {
   absl::FlagsUsageConfig usage;
   usage.version_string = [] { return marrt::VersionString("marrt-client") + "\n"; };
   absl::SetFlagsUsageConfig(usage);
-  marrt::DashedFlags flags(argc, argv);
-  const std::vector<char*> positional = absl::ParseCommandLine(flags.argc(), flags.argv());
+  const std::vector<char*> positional = absl::ParseCommandLine(argc, argv);
   if (positional.size() > 2 || (positional.size() == 2 && std::string(positional[1]) != "calibrate")) {
-    return Fail(absl::InvalidArgumentError(absl::StrCat("unknown command '", positional.back(),
-                                                        "' (marrt-client [calibrate] [flags]; --help)")));
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown command '", positional.back(), "' (marrt-client [calibrate] [flags]; --help)"));
   }
-  const bool calibrate = positional.size() == 2;
+  return positional.size() == 2 ? Command::kCalibrate : Command::kTrack;
+}
 
-  if (absl::GetFlag(FLAGS_check_health)) {
-    auto status = marrt::client::CheckHealth(ConnectionFromFlags());
-    if (!status.ok()) return Fail(status.status());
-    std::printf("%s\n", status->c_str());
-    return *status == "SERVING" ? 0 : 1;
-  }
+// marrt-client --check-health: prints the server's health status; 0 when SERVING.
+int RunCheckHealth() {
+  auto status = marrt::client::CheckHealth(ConnectionFromFlags());
+  if (!status.ok()) return Fail(status.status());
+  std::printf("%s\n", status->c_str());
+  return *status == "SERVING" ? 0 : 1;
+}
 
+absl::StatusOr<marrt::client::SourceOptions> SourceOptionsFromFlags() {
   marrt::client::SourceOptions source_options;
   source_options.frames = absl::GetFlag(FLAGS_frames);
   if (!absl::StrContains(absl::GetFlag(FLAGS_size), 'x') ||
       std::sscanf(absl::GetFlag(FLAGS_size).c_str(), "%dx%d", &source_options.width, &source_options.height) != 2) {
-    return Fail(absl::InvalidArgumentError("--size must be WxH, e.g. 640x480"));
+    return absl::InvalidArgumentError("--size must be WxH, e.g. 640x480");
   }
   source_options.seed = absl::GetFlag(FLAGS_seed);
   source_options.noise_sigma = absl::GetFlag(FLAGS_noise);
   source_options.fps = absl::GetFlag(FLAGS_fps);
   source_options.max_frames = absl::GetFlag(FLAGS_max_frames);
   source_options.capture_timeout_s = absl::GetFlag(FLAGS_capture_timeout);
+  return source_options;
+}
 
-  if (!absl::GetFlag(FLAGS_ingest).empty()) return RunIngest(source_options.width, source_options.height);
-
-  auto source = marrt::client::OpenFrameSource(absl::GetFlag(FLAGS_source), source_options);
-  if (!source.ok()) return Fail(source.status());
-  if (calibrate) return RunCalibrate(source->get());
-
-  // The camera needs the image size: a source that knows its camera says it; otherwise the first
-  // frame is read for it and replayed. (Synthetic sources render on the sending thread only: their
-  // EGL context stays on one thread.)
-  std::optional<marrt::client::SourceFrame> first;
-  cv::Size size;
-  if (auto known = (*source)->intrinsics()) {
-    size = cv::Size(known->width, known->height);
-  } else {
-    auto peeked = (*source)->Next();
-    if (!peeked.ok()) return Fail(peeked.status());
-    if (!peeked->has_value()) return Fail(absl::InvalidArgumentError("--source yields no frames"));
-    first = std::move(**peeked);
-    size = first->image.size();
+// Replays the frame read for the size, then the rest (live or not, as the source is).
+class Replay final : public marrt::client::FrameSource {
+ public:
+  Replay(std::optional<marrt::client::SourceFrame> first, marrt::client::FrameSource* rest)
+      : first_(std::move(first)), rest_(rest) {}
+  absl::StatusOr<std::optional<marrt::client::SourceFrame>> Next() override {
+    if (first_) return std::exchange(first_, std::nullopt);
+    return rest_->Next();
   }
-  auto camera = ResolveCamera((*source)->intrinsics(), size.width, size.height);
-  if (!camera.ok()) return Fail(camera.status());
+  int size_hint() const override { return rest_->size_hint(); }
+  bool live() const override { return rest_->live(); }
+  std::string description() const override { return rest_->description(); }
+
+ private:
+  std::optional<marrt::client::SourceFrame> first_;
+  marrt::client::FrameSource* rest_;
+};
+
+// The camera needs the image size: a source that knows its camera says it; otherwise the first
+// frame is read for it into `*first`, to be replayed. (Synthetic sources render on the sending
+// thread only: their EGL context stays on one thread.)
+absl::StatusOr<cv::Size> SourceImageSize(marrt::client::FrameSource* source,
+                                         std::optional<marrt::client::SourceFrame>* first) {
+  if (auto known = source->intrinsics()) return cv::Size(known->width, known->height);
+  auto peeked = source->Next();
+  if (!peeked.ok()) return peeked.status();
+  if (!peeked->has_value()) return absl::InvalidArgumentError("--source yields no frames");
+  *first = std::move(**peeked);
+  return (*first)->image.size();
+}
+
+// The camera from the flags or the source, which must be of the source's image size.
+absl::StatusOr<CameraIntrinsics> CameraForSource(const marrt::client::FrameSource& source, const cv::Size& size) {
+  auto camera = ResolveCamera(source.intrinsics(), size.width, size.height);
+  if (!camera.ok()) return camera.status();
   if (camera->width != size.width || camera->height != size.height) {
-    return Fail(absl::InvalidArgumentError(absl::StrFormat("the calibration is for %dx%d but the source gives %dx%d",
-                                                           camera->width, camera->height, size.width, size.height)));
+    return absl::InvalidArgumentError(absl::StrFormat("the calibration is for %dx%d but the source gives %dx%d",
+                                                      camera->width, camera->height, size.width, size.height));
   }
+  return camera;
+}
+
+// --composite-video: the writer of the composited frames, or null without the flag.
+absl::StatusOr<std::unique_ptr<marrt::client::VideoWriter>> OpenCompositeVideo(double fps) {
+  if (absl::GetFlag(FLAGS_composite_video).empty()) return nullptr;
+  return marrt::client::VideoWriter::Open(absl::GetFlag(FLAGS_composite_video), fps);
+}
+
+// The recorder of --out, with the source's ground truth written when it has one.
+absl::StatusOr<std::unique_ptr<marrt::client::RunRecorder>> OpenRecorder(const marrt::client::FrameSource& source) {
+  auto recorder = marrt::client::RunRecorder::Create(absl::GetFlag(FLAGS_out));
+  if (!recorder.ok()) return recorder.status();
+  if (auto gt = source.ground_truth()) {
+    if (absl::Status st = (*recorder)->WriteGroundTruth(*gt); !st.ok()) return st;
+  }
+  return recorder;
+}
+
+// --show: the composited frame in a window.
+void ShowComposite(const marrt::v1::TrackResponse& r) {
+  const std::string& jpeg = r.composite().data();
+  const cv::Mat image =
+      cv::imdecode(cv::Mat(1, static_cast<int>(jpeg.size()), CV_8U, const_cast<char*>(jpeg.data())), cv::IMREAD_COLOR);
+  if (!image.empty()) {
+    cv::imshow("marrt", image);
+    cv::waitKey(1);
+  }
+}
+
+// Where the tap placed the anchor, or why placing it failed.
+void ReportAnchor(const marrt::v1::TrackResponse& r) {
+  if (r.control().has_anchor_placed()) {
+    const auto& t = r.control().anchor_placed().world_from_anchor().translation();
+    std::fprintf(stderr, "\nmarrt-client: anchor placed at (%.3f, %.3f, %.3f): %s\n", t.x(), t.y(), t.z(),
+                 r.note().c_str());
+  } else if (r.has_error() && r.error().field().rfind("control.place_anchor", 0) == 0) {
+    std::fprintf(stderr, "\nmarrt-client: %s: %s\n", r.error().field().c_str(), r.error().message().c_str());
+  }
+}
+
+// After the stream: closes the video, completes the recording and prints the summary.
+absl::Status FinishTrack(const marrt::client::StreamSummary& summary, marrt::client::RunRecorder* recorder,
+                         marrt::client::VideoWriter* video) {
+  if (video != nullptr) {
+    if (absl::Status st = video->Close(); !st.ok()) return st;
+    std::printf("wrote %s (%d frames)\n", absl::GetFlag(FLAGS_composite_video).c_str(), video->frames());
+  }
+  recorder->RecordLatencies(summary.latency_ms);
+  if (absl::Status st = recorder->Finish(summary.wall_s, summary.frames_sent); !st.ok()) return st;
+  std::printf("session %s\n%s", summary.session_id.c_str(),
+              recorder->SummaryText(summary.wall_s, summary.frames_sent).c_str());
+  if (!absl::GetFlag(FLAGS_out).empty()) {
+    std::printf("wrote %s/{poses.tum,frames.jsonl,summary.json}\n", absl::GetFlag(FLAGS_out).c_str());
+  }
+  return absl::OkStatus();
+}
+
+// marrt-client [--source ...]: streams the source over Track and records what comes back.
+int RunTrack(marrt::client::FrameSource* source) {
+  std::optional<marrt::client::SourceFrame> first;
+  auto size = SourceImageSize(source, &first);
+  if (!size.ok()) return Fail(size.status());
+  auto camera = CameraForSource(*source, *size);
+  if (!camera.ok()) return Fail(camera.status());
 
   auto options = TrackOptionsFromFlags();
   if (!options.ok()) return Fail(options.status());
-  if (options->tap && options->tap->first < 0.0) options->tap = std::make_pair(0.5 * camera->width, 0.5 * camera->height);
-  std::unique_ptr<marrt::client::VideoWriter> video;
-  if (!absl::GetFlag(FLAGS_composite_video).empty()) {
-    auto writer = marrt::client::VideoWriter::Open(absl::GetFlag(FLAGS_composite_video), options->fps);
-    if (!writer.ok()) return Fail(writer.status());
-    video = std::move(*writer);
+  if (options->tap && options->tap->first < 0.0) {
+    options->tap = std::make_pair(0.5 * camera->width, 0.5 * camera->height);
   }
-
-  auto recorder = marrt::client::RunRecorder::Create(absl::GetFlag(FLAGS_out));
+  auto opened_video = OpenCompositeVideo(options->fps);
+  if (!opened_video.ok()) return Fail(opened_video.status());
+  std::unique_ptr<marrt::client::VideoWriter> video = *std::move(opened_video);
+  auto recorder = OpenRecorder(*source);
   if (!recorder.ok()) return Fail(recorder.status());
-  if (auto gt = (*source)->ground_truth()) {
-    if (absl::Status st = (*recorder)->WriteGroundTruth(*gt); !st.ok()) return Fail(st);
-  }
-
   auto channel = marrt::client::Connect(ConnectionFromFlags());
   if (!channel.ok()) return Fail(channel.status());
 
-  // Replays the frame read for the size, then the rest (live or not, as the source is).
-  class Replay final : public marrt::client::FrameSource {
-   public:
-    Replay(std::optional<marrt::client::SourceFrame> first, marrt::client::FrameSource* rest)
-        : first_(std::move(first)), rest_(rest) {}
-    absl::StatusOr<std::optional<marrt::client::SourceFrame>> Next() override {
-      if (first_) return std::exchange(first_, std::nullopt);
-      return rest_->Next();
-    }
-    int size_hint() const override { return rest_->size_hint(); }
-    bool live() const override { return rest_->live(); }
-    std::string description() const override { return rest_->description(); }
-
-   private:
-    std::optional<marrt::client::SourceFrame> first_;
-    marrt::client::FrameSource* rest_;
-  } replay(std::move(first), source->get());
-
-  const int total = (*source)->size_hint();
-  std::fprintf(stderr, "marrt-client: %s -> %s (%dx%d, fx %.1f)\n", (*source)->description().c_str(),
+  Replay replay(std::move(first), source);
+  const int total = source->size_hint();
+  std::fprintf(stderr, "marrt-client: %s -> %s (%dx%d, fx %.1f)\n", source->description().c_str(),
                absl::GetFlag(FLAGS_server).c_str(), camera->width, camera->height, camera->fx);
   marrt::client::ProgressLine progress(total, absl::GetFlag(FLAGS_quiet));
   absl::Status record_status;
@@ -424,34 +520,29 @@ int main(int argc, char** argv) {
     if (video && r.has_composite()) {
       if (absl::Status st = video->Write(r.composite().data()); !st.ok() && record_status.ok()) record_status = st;
     }
-    if (absl::GetFlag(FLAGS_show) && r.has_composite()) {
-      const std::string& jpeg = r.composite().data();
-      const cv::Mat image = cv::imdecode(
-          cv::Mat(1, static_cast<int>(jpeg.size()), CV_8U, const_cast<char*>(jpeg.data())), cv::IMREAD_COLOR);
-      if (!image.empty()) {
-        cv::imshow("marrt", image);
-        cv::waitKey(1);
-      }
-    }
-    if (r.control().has_anchor_placed()) {
-      const auto& t = r.control().anchor_placed().world_from_anchor().translation();
-      std::fprintf(stderr, "\nmarrt-client: anchor placed at (%.3f, %.3f, %.3f): %s\n", t.x(), t.y(), t.z(), r.note().c_str());
-    } else if (r.has_error() && r.error().field().rfind("control.place_anchor", 0) == 0) {
-      std::fprintf(stderr, "\nmarrt-client: %s: %s\n", r.error().field().c_str(), r.error().message().c_str());
-    }
+    if (absl::GetFlag(FLAGS_show) && r.has_composite()) ShowComposite(r);
+    ReportAnchor(r);
     progress.Update(r, (*recorder)->frame_responses());
   });
   progress.Done();
   if (!summary.ok()) return Fail(summary.status());
   if (!record_status.ok()) return Fail(record_status);
-  if (video) {
-    if (absl::Status st = video->Close(); !st.ok()) return Fail(st);
-    std::printf("wrote %s (%d frames)\n", absl::GetFlag(FLAGS_composite_video).c_str(), video->frames());
-  }
-  (*recorder)->RecordLatencies(summary->latency_ms);
-  if (absl::Status st = (*recorder)->Finish(summary->wall_s, summary->frames_sent); !st.ok()) return Fail(st);
-  std::printf("session %s\n%s", summary->session_id.c_str(),
-              (*recorder)->SummaryText(summary->wall_s, summary->frames_sent).c_str());
-  if (!absl::GetFlag(FLAGS_out).empty()) std::printf("wrote %s/{poses.tum,frames.jsonl,summary.json}\n", absl::GetFlag(FLAGS_out).c_str());
+  if (absl::Status st = FinishTrack(*summary, recorder->get(), video.get()); !st.ok()) return Fail(st);
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  marrt::DashedFlags flags(argc, argv);
+  const absl::StatusOr<Command> command = ParseArgs(flags.argc(), flags.argv());
+  if (!command.ok()) return Fail(command.status());
+  if (absl::GetFlag(FLAGS_check_health)) return RunCheckHealth();
+  const absl::StatusOr<marrt::client::SourceOptions> source_options = SourceOptionsFromFlags();
+  if (!source_options.ok()) return Fail(source_options.status());
+  if (!absl::GetFlag(FLAGS_ingest).empty()) return RunIngest(source_options->width, source_options->height);
+  auto source = marrt::client::OpenFrameSource(absl::GetFlag(FLAGS_source), *source_options);
+  if (!source.ok()) return Fail(source.status());
+  if (*command == Command::kCalibrate) return RunCalibrate(source->get());
+  return RunTrack(source->get());
 }

@@ -4,7 +4,9 @@
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
+#include <vector>
 
 #include <google/protobuf/util/json_util.h>
 
@@ -28,12 +30,6 @@ absl::Status TrackClientOptions::Check() const {
 
 TrackClient::TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOptions options)
     : channel_(std::move(channel)), options_(std::move(options)) {}
-
-namespace {
-
-bool IsFrameResponse(const v1::TrackResponse& r) { return !r.has_started() && !r.has_control() && r.state() != 0; }
-
-}  // namespace
 
 v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIntrinsics& camera) {
   v1::SessionOpen result;
@@ -71,122 +67,182 @@ absl::StatusOr<v1::SessionOpen> ReadSessionOpenJson(const std::string& path) {
   return open;
 }
 
+namespace {
+
+using TrackStream = grpc::ClientReaderWriter<v1::TrackRequest, v1::TrackResponse>;
+
+bool IsFrameResponse(const v1::TrackResponse& r) { return !r.has_started() && !r.has_control() && r.state() != 0; }
+
+// What the writer thread and the reading caller share during one Run.
+struct StreamState {
+  std::mutex mu;
+  std::condition_variable answered_cv;
+  int answered = 0;          // frame responses received (guarded by mu)
+  bool reader_done = false;  // guarded by mu
+  std::vector<v1::TrackRequest> controls;  // waiting for the writer (guarded by mu)
+  std::map<uint64_t, std::chrono::steady_clock::time_point> sent_at;  // by client_sequence (guarded by mu)
+};
+
+// Waits for frame `sent`'s turn (the previous answer with max_rate, else its slot at fps after
+// `t0`); false when the server ended the stream meanwhile.
+bool WaitTurn(const TrackClientOptions& options, std::chrono::steady_clock::time_point t0, int sent,
+              StreamState* state) {
+  if (options.max_rate) {
+    std::unique_lock<std::mutex> lock(state->mu);
+    state->answered_cv.wait(lock, [&] { return state->answered >= sent || state->reader_done; });
+    return !state->reader_done;
+  }
+  std::this_thread::sleep_until(t0 + std::chrono::duration<double>(sent / options.fps));
+  return true;
+}
+
+// Writes the controls queued by the reader; false when a write fails.
+bool WriteControls(TrackStream* stream, StreamState* state) {
+  std::vector<v1::TrackRequest> pending;
+  {
+    std::lock_guard<std::mutex> lock(state->mu);
+    pending.swap(state->controls);
+  }
+  bool written = true;
+  for (const v1::TrackRequest& control : pending) written = written && stream->Write(control);
+  return written;
+}
+
+// The request carrying `frame`, encoded as `options` say.
+absl::StatusOr<v1::TrackRequest> FrameRequest(const SourceFrame& frame, const TrackClientOptions& options) {
+  v1::TrackRequest request;
+  v1::Frame* out = request.mutable_frame();
+  out->set_timestamp_s(frame.timestamp_s.value_or(frame.index / options.fps));
+  out->set_client_sequence(static_cast<uint64_t>(frame.index));
+  MARRT_RETURN_IF_ERROR(EncodeFrame(frame.image, options.encoder, out));
+  return request;
+}
+
+// The writer thread: the open message, then the source's frames, each in its turn and after the
+// controls queued before it, until the source ends or fails (`*source_status`) or the server ends
+// the stream. `*frames_sent` counts the frames written.
+void WriteStream(const TrackClientOptions& options, const CameraIntrinsics& camera, FrameSource* source,
+                 TrackStream* stream, StreamState* state, int* frames_sent, absl::Status* source_status) {
+  v1::TrackRequest open;
+  *open.mutable_open() = SessionOpenFor(options, camera);
+  if (!stream->Write(open)) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  // A live source is read after the wait, so the frame sent is the newest one (latest frame
+  // wins); a finite source before it, so decoding or rendering overlaps the wait.
+  const bool live = source->live();
+  for (int sent = 0;; ++sent) {
+    if (live && !WaitTurn(options, t0, sent, state)) break;
+    absl::StatusOr<std::optional<SourceFrame>> next = source->Next();
+    if (!next.ok()) {
+      *source_status = next.status();
+      break;
+    }
+    if (!next->has_value()) break;
+    const SourceFrame& frame = **next;
+    if (!live && !WaitTurn(options, t0, sent, state)) break;
+    if (!WriteControls(stream, state)) break;
+    absl::StatusOr<v1::TrackRequest> request = FrameRequest(frame, options);
+    if (!request.ok()) {
+      *source_status = request.status();
+      break;
+    }
+    {
+      std::lock_guard<std::mutex> lock(state->mu);
+      state->sent_at[request->frame().client_sequence()] = std::chrono::steady_clock::now();
+    }
+    if (!stream->Write(*request)) break;  // the server ended the stream; Finish() says why
+    *frames_sent = sent + 1;
+  }
+  stream->WritesDone();
+}
+
+// The tap: sent once a pose comes with a depth map (or after ten posed frames); a miss is
+// retried ten posed frames later, three times at most.
+class TapPlacer {
+ public:
+  explicit TapPlacer(const TrackClientOptions& options) : options_(options) {}
+
+  // The place_anchor control to send after `response`, when one is due.
+  std::optional<v1::TrackRequest> OnResponse(const v1::TrackResponse& response) {
+    if (!options_.tap || placed_) return std::nullopt;
+    if (response.control().has_anchor_placed()) {
+      placed_ = true;
+    } else if (in_flight_ && response.has_error() && response.error().field().rfind("control.place_anchor", 0) == 0) {
+      in_flight_ = false;
+      due_ = posed_ + 10;
+    } else if (!in_flight_ && tries_ < 3 && response.has_pose() && ++posed_ >= due_ &&
+               (response.has_depth() || posed_ >= 10 || !options_.depth)) {
+      v1::TrackRequest place;
+      place.mutable_control()->mutable_place_anchor()->set_anchor_id("tap");
+      place.mutable_control()->mutable_place_anchor()->set_u(options_.tap->first);
+      place.mutable_control()->mutable_place_anchor()->set_v(options_.tap->second);
+      in_flight_ = true;
+      ++tries_;
+      return place;
+    }
+    return std::nullopt;
+  }
+
+ private:
+  const TrackClientOptions& options_;
+  int posed_ = 0, tries_ = 0, due_ = 0;
+  bool placed_ = false, in_flight_ = false;
+};
+
+// A frame's answer: counted, and its latency taken from the time its frame was written.
+void CountAnswer(const v1::TrackResponse& response, StreamState* state, StreamSummary* summary) {
+  std::lock_guard<std::mutex> lock(state->mu);
+  ++state->answered;
+  ++summary->frame_responses;
+  if (auto it = state->sent_at.find(response.client_sequence()); it != state->sent_at.end()) {
+    summary->latency_ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - it->second).count());
+    state->sent_at.erase(it);
+  }
+}
+
+// The caller's side: reads every response until the stream ends (noting the session id, queueing
+// the tap, counting answers) and hands each to `on_response`; then wakes a writer still waiting
+// for an answer.
+void ReadStream(const TrackClientOptions& options, TrackStream* stream,
+                const std::function<void(const v1::TrackResponse&)>& on_response, StreamState* state,
+                StreamSummary* summary) {
+  TapPlacer tap(options);
+  v1::TrackResponse response;
+  while (stream->Read(&response)) {
+    if (response.has_started()) summary->session_id = response.started().session_id();
+    if (std::optional<v1::TrackRequest> place = tap.OnResponse(response)) {
+      std::lock_guard<std::mutex> lock(state->mu);
+      state->controls.push_back(*std::move(place));
+    }
+    if (IsFrameResponse(response)) CountAnswer(response, state, summary);
+    state->answered_cv.notify_all();
+    on_response(response);
+  }
+  {
+    std::lock_guard<std::mutex> lock(state->mu);
+    state->reader_done = true;
+  }
+  state->answered_cv.notify_all();
+}
+
+}  // namespace
+
 absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const CameraIntrinsics& camera,
                                                const std::function<void(const v1::TrackResponse&)>& on_response) {
   if (absl::Status st = options_.Check(); !st.ok()) return st;
   if (absl::Status st = camera.Check(); !st.ok()) return st;
   auto stub = v1::MarrtService::NewStub(channel_);
   grpc::ClientContext context;
-  std::unique_ptr<grpc::ClientReaderWriter<v1::TrackRequest, v1::TrackResponse>> stream = stub->Track(&context);
+  std::unique_ptr<TrackStream> stream = stub->Track(&context);
 
   StreamSummary summary;
   const Stopwatch wall;
-  std::mutex mu;
-  std::condition_variable answered_cv;
-  int answered = 0;        // frame responses received (guarded by mu)
-  bool reader_done = false;  // guarded by mu
-  std::vector<v1::TrackRequest> controls;  // waiting for the writer (guarded by mu)
-  std::map<uint64_t, std::chrono::steady_clock::time_point> sent_at;  // by client_sequence (guarded by mu)
+  StreamState state;
   absl::Status source_status;  // written by the writer thread only, read after join
-
-  std::thread writer([&] {
-    v1::TrackRequest open;
-    *open.mutable_open() = SessionOpenFor(options_, camera);
-    if (!stream->Write(open)) return;
-    const auto t0 = std::chrono::steady_clock::now();
-    // Waits for frame `sent`'s turn (the previous answer, or its slot at fps); false when the
-    // server ended the stream meanwhile.
-    auto wait_turn = [&](int sent) {
-      if (options_.max_rate) {
-        std::unique_lock<std::mutex> lock(mu);
-        answered_cv.wait(lock, [&] { return answered >= sent || reader_done; });
-        return !reader_done;
-      }
-      std::this_thread::sleep_until(t0 + std::chrono::duration<double>(sent / options_.fps));
-      return true;
-    };
-    // A live source is read after the wait, so the frame sent is the newest one (latest frame
-    // wins); a finite source before it, so decoding or rendering overlaps the wait.
-    const bool live = source->live();
-    for (int sent = 0;; ++sent) {
-      if (live && !wait_turn(sent)) break;
-      absl::StatusOr<std::optional<SourceFrame>> next = source->Next();
-      if (!next.ok()) {
-        source_status = next.status();
-        break;
-      }
-      if (!next->has_value()) break;
-      SourceFrame& frame = **next;
-      if (!live && !wait_turn(sent)) break;
-      std::vector<v1::TrackRequest> pending;
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        pending.swap(controls);
-      }
-      bool written = true;
-      for (const v1::TrackRequest& control : pending) written = written && stream->Write(control);
-      if (!written) break;
-      v1::TrackRequest request;
-      v1::Frame* out = request.mutable_frame();
-      out->set_timestamp_s(frame.timestamp_s.value_or(frame.index / options_.fps));
-      out->set_client_sequence(static_cast<uint64_t>(frame.index));
-      if (absl::Status st = EncodeFrame(frame.image, options_.encoder, out); !st.ok()) {
-        source_status = st;
-        break;
-      }
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        sent_at[out->client_sequence()] = std::chrono::steady_clock::now();
-      }
-      if (!stream->Write(request)) break;  // the server ended the stream; Finish() says why
-      summary.frames_sent = sent + 1;
-    }
-    stream->WritesDone();
-  });
-
-  // The tap: sent once a pose comes with a depth map (or after ten posed frames); a miss is
-  // retried ten posed frames later, three times at most.
-  int posed = 0, tap_tries = 0, tap_due = 0;
-  bool tap_placed = false, tap_in_flight = false;
-  v1::TrackResponse response;
-  while (stream->Read(&response)) {
-    if (response.has_started()) summary.session_id = response.started().session_id();
-    if (options_.tap && !tap_placed) {
-      if (response.control().has_anchor_placed()) {
-        tap_placed = true;
-      } else if (tap_in_flight && response.has_error() && response.error().field().rfind("control.place_anchor", 0) == 0) {
-        tap_in_flight = false;
-        tap_due = posed + 10;
-      } else if (!tap_in_flight && tap_tries < 3 && response.has_pose() && ++posed >= tap_due &&
-                 (response.has_depth() || posed >= 10 || !options_.depth)) {
-        v1::TrackRequest place;
-        place.mutable_control()->mutable_place_anchor()->set_anchor_id("tap");
-        place.mutable_control()->mutable_place_anchor()->set_u(options_.tap->first);
-        place.mutable_control()->mutable_place_anchor()->set_v(options_.tap->second);
-        std::lock_guard<std::mutex> lock(mu);
-        controls.push_back(std::move(place));
-        tap_in_flight = true;
-        ++tap_tries;
-      }
-    }
-    if (IsFrameResponse(response)) {
-      std::lock_guard<std::mutex> lock(mu);
-      ++answered;
-      ++summary.frame_responses;
-      if (auto it = sent_at.find(response.client_sequence()); it != sent_at.end()) {
-        summary.latency_ms.push_back(
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - it->second).count());
-        sent_at.erase(it);
-      }
-    }
-    answered_cv.notify_all();
-    on_response(response);
-  }
-  {
-    std::lock_guard<std::mutex> lock(mu);
-    reader_done = true;
-  }
-  answered_cv.notify_all();
+  std::thread writer(
+      [&] { WriteStream(options_, camera, source, stream.get(), &state, &summary.frames_sent, &source_status); });
+  ReadStream(options_, stream.get(), on_response, &state, &summary);
   writer.join();
   const grpc::Status status = stream->Finish();
   summary.wall_s = wall.ElapsedSeconds();

@@ -2,7 +2,8 @@
 #
 #   marrt_add_library(name SRCS a.cc b.cc DEPS dep1 dep2)
 #   marrt_add_executable(name SRCS main.cc DEPS lib)
-#   marrt_add_test(name SRCS a_test.cc DEPS lib [LABELS unit|service|e2e] [TIMEOUT s])
+#   marrt_add_test(name SRCS a_test.cc DEPS lib [LABELS unit|service|e2e|realdata [threads]] [TIMEOUT s])
+#   (threads: tests of the worker-thread classes, also run under ThreadSanitizer by deploy/sanitize.sh)
 #
 # Includes are rooted at the repository ("server/core/util/rigid3.h").
 
@@ -50,4 +51,11 @@ function(marrt_add_test name)
   marrt_set_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
       PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
+  # marrt_tests_<label> builds just the tests of a label (deploy/sanitize.sh builds only those).
+  foreach(label ${ARG_LABELS})
+    if(NOT TARGET marrt_tests_${label})
+      add_custom_target(marrt_tests_${label})
+    endif()
+    add_dependencies(marrt_tests_${label} ${name})
+  endforeach()
 endfunction()

@@ -27,8 +27,9 @@ build_pkgs=(
   libturbojpeg0-dev libpng-dev
   # service edge: Prometheus metrics (prometheus-cpp, civetweb inside), YAML configuration, TLS
   prometheus-cpp-dev libyaml-cpp-dev openssl
-  # libFuzzer targets (deploy/fuzz.sh): clang with its sanitizer and fuzzer runtimes
-  clang-14 libclang-rt-14-dev
+  # libFuzzer targets (deploy/fuzz.sh): clang with its sanitizer and fuzzer runtimes;
+  # clang-format (deploy/lint-format.sh checks the C++ style in CI)
+  clang-14 libclang-rt-14-dev clang-format-14
   # tests and benchmarks; prometheus for promtool, which checks the metrics page's format
   libgtest-dev libgmock-dev libbenchmark-dev python3 prometheus
 )

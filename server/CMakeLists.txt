@@ -1,6 +1,6 @@
 # The pipeline core (no gRPC, no protobuf, no GStreamer), ingest, the service and marrt-server.
-# Dependency rule, enforced here: util <- camera, preprocess <- track <- understand <- register
-# <- pipeline <- service <- main.
+# Dependency rule, enforced here: util <- camera, preprocess <- track <- understand <- map,
+# register <- pipeline <- service <- main.
 
 marrt_add_library(marrt_core_util
   SRCS core/util/trajectory_io.cc core/util/timing.cc core/util/field_error.cc core/util/bounded_file.cc
@@ -14,7 +14,7 @@ marrt_add_library(marrt_core_camera
 
 
 # Headless EGL + OpenGL ES context (Mesa surfaceless on CPUs, EGL device on NVIDIA): used by the
-# Inserter (thesis 4.5.3) and by the synthetic scene renderer in tests/synth.
+# Inserter (thesis 4.5.3) and by the synthetic scene renderer in tools/synth.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/register/egl_context.cc)
   marrt_add_library(marrt_core_egl
     SRCS core/register/egl_context.cc core/register/gl_util.cc
@@ -26,7 +26,7 @@ endif()
 # The Inserter's side of the Register (thesis 4.5.3): MoViC's GL conventions, meshes, the EGL
 # renderer and JPEG encoding (used by the synthetic renderer too).
 marrt_add_library(marrt_core_render
-  SRCS core/register/model_view.cc core/register/mesh.cc core/register/inserter.cc core/register/jpeg_encoder.cc
+  SRCS core/register/model_view.cc core/register/mesh.cc core/register/obj_reader.cc core/register/ply_reader.cc core/register/inserter.cc core/register/jpeg_encoder.cc
   DEPS marrt_core_egl marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_imgcodecs
        absl::status absl::statusor absl::strings absl::flat_hash_map)
 
@@ -64,11 +64,19 @@ marrt_add_library(marrt_core_register
        core/register/depth_codec.cc core/register/virtual_scene.cc
   DEPS marrt_core_render marrt_core_understand marrt_core_camera opencv_calib3d opencv_imgproc opencv_imgcodecs)
 
+# The map (thesis 4.4.7): points, keyframes with their descriptors, scale state and ids in one
+# Map, and the algorithms on it: relocalisation, culling, local bundle adjustment, the archive of
+# maps left at shot boundaries, the snapshot joining cameras share.
+marrt_add_library(marrt_core_map
+  SRCS core/map/map.cc core/map/map_point_culler.cc core/map/map_archive.cc core/map/relocalizer.cc
+       core/map/local_bundle_adjuster.cc
+  DEPS marrt_core_understand marrt_core_track marrt_core_camera absl::synchronization Ceres::ceres)
+
 marrt_add_library(marrt_core_pipeline
-  SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracking_pipeline.cc
-       core/pipeline/scale_calibrator.cc core/pipeline/keyframe_map.cc core/pipeline/map_point_culler.cc core/pipeline/map_archive.cc core/pipeline/relocalizer.cc
-       core/pipeline/local_bundle_adjuster.cc core/pipeline/depth_mapper.cc core/pipeline/ar_register.cc
-  DEPS marrt_core_understand marrt_core_register marrt_core_preprocess_modules)
+  SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracker_phase.cc
+       core/pipeline/tracking_pipeline.cc core/pipeline/scale_calibrator.cc core/pipeline/depth_mapper.cc
+       core/pipeline/ar_register.cc core/pipeline/session.cc
+  DEPS marrt_core_map marrt_core_understand marrt_core_register marrt_core_preprocess_modules)
 
 # Ingest: decoders for client-pushed frames (and, with the FraGra issue, GStreamer sources).
 marrt_add_library(marrt_ingest
@@ -77,7 +85,8 @@ marrt_add_library(marrt_ingest
 
 # The gRPC service: reactors, sessions, proto <-> core conversion.
 marrt_add_library(marrt_service
-  SRCS service/service_metrics.cc service/session_registry.cc service/proto_conversion.cc
+  SRCS service/service_metrics.cc service/session_registry.cc service/session_config_proto.cc service/frame_proto.cc
+       service/response_proto.cc
        service/session_worker.cc service/track_reactor.cc service/calibrate_reactor.cc service/ingest_reactor.cc
        service/marrt_service.cc service/auth_tokens.cc service/grpc_server.cc service/metrics_exporter.cc service/server_config.cc
        service/log_setup.cc

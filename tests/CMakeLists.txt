@@ -1,4 +1,4 @@
-# Tests mirror the source tree; tools used by tests and the demo (marrt-synth, marrt-eval) live here too.
+# Tests mirror the source tree (tools/ included: synth, eval); bench holds marrt-bench.
 foreach(dir support core synth eval ingest client service e2e bench)
   if(dir STREQUAL "bench" AND NOT MARRT_BUILD_BENCHMARKS)
     continue()

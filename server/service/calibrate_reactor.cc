@@ -8,7 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "server/core/camera/calibration_io.h"
 #include "server/core/util/field_error.h"
-#include "server/service/proto_conversion.h"
+#include "server/service/frame_proto.h"
 #include "server/service/reaction_guard.h"
 #include "server/service/status_mapping.h"
 

@@ -1,33 +1,23 @@
 #include "server/service/ingest_reactor.h"
 
-#include <cstring>
-
 #include <glog/logging.h>
 
 #include "absl/strings/str_cat.h"
 #include "server/core/util/field_error.h"
 #include "server/ingest/gst_source.h"
 #include "server/service/reaction_guard.h"
+#include "server/service/response_proto.h"
 #include "server/service/status_mapping.h"
 
 namespace marrt {
 namespace {
 
-// A captured grey frame as the raw GRAY8 frame a client would have pushed.
-v1::Frame ToRawFrame(const CapturedFrame& captured) {
+// A captured grey frame's stamps, as a client's frame would carry them (its pixels go to the
+// worker decoded: PendingFrame::decoded).
+v1::Frame FrameStamps(const CapturedFrame& captured) {
   v1::Frame frame;
   frame.set_timestamp_s(captured.timestamp_s);
   frame.set_client_sequence(static_cast<uint64_t>(captured.index));
-  v1::RawImage* raw = frame.mutable_raw();
-  raw->set_format(v1::PIXEL_FORMAT_GRAY8);
-  raw->set_width(captured.image.cols);
-  raw->set_height(captured.image.rows);
-  raw->set_stride(captured.image.cols);
-  std::string* data = raw->mutable_data();
-  data->resize(captured.image.total());
-  for (int r = 0; r < captured.image.rows; ++r) {
-    std::memcpy(data->data() + static_cast<size_t>(r) * captured.image.cols, captured.image.ptr(r), captured.image.cols);
-  }
   return frame;
 }
 
@@ -168,7 +158,8 @@ absl::Status IngestReactor::ReadSource(const v1::IngestRequest& request) {
         context_->metrics.frames_received++;
         PendingFrame pending;
         pending.frame_index = index++;
-        pending.frame = ToRawFrame(**captured);
+        pending.frame = FrameStamps(**captured);
+        pending.decoded = (**captured).image;
         if (!live) {
           while (!stop_.load() && !worker_->WaitForEmptyMailbox(absl::Milliseconds(200))) {
           }
@@ -176,10 +167,7 @@ absl::Status IngestReactor::ReadSource(const v1::IngestRequest& request) {
         std::optional<PendingFrame> displaced = worker_->Offer(std::move(pending));
         if (displaced) {
           context_->metrics.CountDrop("superseded");
-          v1::TrackResponse dropped = FrameResponseHeader(config_, displaced->frame_index, displaced->frame);
-          dropped.set_state(v1::TRACKING_STATE_DROPPED);
-          dropped.set_drop_reason(v1::DROP_REASON_SUPERSEDED);
-          Send(std::move(dropped));
+          Send(DroppedResponse(config_, displaced->frame_index, displaced->frame, v1::DROP_REASON_SUPERSEDED));
         }
       }
     }

@@ -14,7 +14,7 @@
 #include "server/core/util/bounded_file.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/status_macros.h"
-#include "server/service/proto_conversion.h"
+#include "server/service/session_config_proto.h"
 
 namespace marrt {
 namespace {

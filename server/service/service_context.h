@@ -13,8 +13,8 @@
 #include "server/ingest/source_policy.h"
 #include "server/service/auth_tokens.h"
 #include "server/service/calibration_store.h"
-#include "server/service/proto_conversion.h"
 #include "server/service/service_metrics.h"
+#include "server/service/session_config_proto.h"
 #include "server/service/session_registry.h"
 
 namespace marrt {

@@ -11,7 +11,7 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
-#include "server/core/pipeline/shared_map.h"
+#include "server/core/map/shared_map.h"
 
 namespace marrt {
 
@@ -23,7 +23,7 @@ class SessionRegistry {
   struct Admission {
     std::string session_id;
     bool created = false;
-    // The session's map as joining cameras see it (pipeline/shared_map.h).
+    // The session's map as joining cameras see it (map/shared_map.h).
     std::shared_ptr<SharedMap> shared_map;
   };
 

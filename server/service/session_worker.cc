@@ -5,78 +5,44 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "absl/strings/str_format.h"
 
 #include "server/core/util/field_error.h"
 #include "server/core/util/timing.h"
+#include "server/service/frame_proto.h"
 #include "server/service/reaction_guard.h"
+#include "server/service/response_proto.h"
 
 namespace marrt {
 
 absl::StatusOr<std::unique_ptr<SessionWorker>> SessionWorker::Create(SessionConfig config, ImageLimits limits,
                                                                      ServiceMetrics* metrics, ResponseSink* sink,
                                                                      std::shared_ptr<SharedMap> shared_map, bool joins) {
-  absl::StatusOr<std::unique_ptr<TrackingPipeline>> pipeline = TrackingPipeline::Create(config.intrinsics, config.pipeline);
-  if (!pipeline.ok()) return pipeline.status();
-  absl::StatusOr<std::unique_ptr<ArRegister>> ar_register =
-      ArRegister::Create(config.intrinsics, config.register_options, config.outputs, config.anchors, config.models);
-  if (!ar_register.ok()) {
-    if (absl::IsFailedPrecondition(ar_register.status())) {
-      return FieldError(absl::StatusCode::kFailedPrecondition, "open.outputs.composite", ar_register.status().message());
+  SessionSetup setup;
+  setup.pipeline = config.pipeline;
+  setup.register_options = config.register_options;
+  setup.outputs = config.outputs;
+  setup.anchors = config.anchors;
+  setup.models = config.models;
+  absl::StatusOr<std::unique_ptr<Session>> session =
+      Session::Create(config.intrinsics, setup, std::move(shared_map), joins);
+  if (!session.ok()) {
+    if (absl::IsFailedPrecondition(session.status())) {
+      return FieldError(absl::StatusCode::kFailedPrecondition, "open.outputs.composite", session.status().message());
     }
-    return PrefixField(ar_register.status(), "open");
+    return PrefixField(session.status(), "open");
   }
-  return std::make_unique<SessionWorker>(std::move(config), std::move(*pipeline), std::move(*ar_register), limits,
-                                         metrics, sink, std::move(shared_map), joins);
+  return std::make_unique<SessionWorker>(std::move(config), std::move(*session), limits, metrics, sink);
 }
 
-SessionWorker::SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline,
-                             std::unique_ptr<ArRegister> ar_register, ImageLimits limits, ServiceMetrics* metrics,
-                             ResponseSink* sink, std::shared_ptr<SharedMap> shared_map, bool joins)
-    : config_(std::move(config)),
-      pipeline_(std::move(pipeline)),
-      register_(std::move(ar_register)),
-      shared_map_(std::move(shared_map)),
-      waiting_to_join_(joins && shared_map_ != nullptr),
-      limits_(limits),
-      metrics_(metrics),
-      sink_(sink) {
-  if (waiting_to_join_) {
-    shared_map_->SetWaiting(true);
-    pipeline_->ExpectSharedMap();
-  }
+SessionWorker::SessionWorker(SessionConfig config, std::unique_ptr<Session> session, ImageLimits limits,
+                             ServiceMetrics* metrics, ResponseSink* sink)
+    : config_(std::move(config)), session_(std::move(session)), limits_(limits), metrics_(metrics), sink_(sink) {
   thread_ = std::thread([this] { Run(); });
-}
-
-void SessionWorker::JoinBeforeFrame() {
-  if (!waiting_to_join_) return;
-  if (std::shared_ptr<const ArchivedMap> map = shared_map_->Newer(&shared_version_)) pipeline_->JoinSharedMap(*map);
-}
-
-void SessionWorker::ShareAfterFrame(const FrameReport& report) {
-  if (shared_map_ == nullptr) return;
-  if (waiting_to_join_) {
-    if (report.has_pose && !pipeline_->joining()) {
-      waiting_to_join_ = false;  // joined: from now on in the session's world frame
-      shared_map_->SetWaiting(false);
-    }
-    return;
-  }
-  // A camera that has its own map (the creator, or a joiner that has joined) shares it with
-  // cameras that wait: after keyframes, and at least every 30 frames.
-  ++frames_since_shared_;
-  if (report.has_pose && shared_map_->Wanted() && (report.keyframe || frames_since_shared_ >= 30)) {
-    if (std::shared_ptr<const ArchivedMap> map = pipeline_->SnapshotMap()) {
-      shared_map_->Publish(std::move(map));
-      frames_since_shared_ = 0;
-    }
-  }
 }
 
 SessionWorker::~SessionWorker() {
   Drain(/*discard_pending=*/true);
   Join();
-  if (waiting_to_join_) shared_map_->SetWaiting(false);
 }
 
 void SessionWorker::Join() {
@@ -122,47 +88,59 @@ void SessionWorker::Drain(bool discard_pending) {
   discard_pending_ = discard_pending_ || discard_pending;
 }
 
+absl::StatusOr<SessionFrame> SessionWorker::Decode(const PendingFrame& frame) const {
+  SessionFrame decoded;
+  decoded.timestamp_s = frame.frame.timestamp_s();
+  decoded.interlaced = frame.frame.interlaced();
+  if (!frame.decoded.empty()) {  // a source the server opened: grey, or BGR
+    if (frame.decoded.channels() == 3) {
+      decoded.bgr = frame.decoded;
+      cv::cvtColor(frame.decoded, decoded.gray, cv::COLOR_BGR2GRAY);
+    } else {
+      decoded.gray = frame.decoded;
+      if (session_->wants_colour()) cv::cvtColor(frame.decoded, decoded.bgr, cv::COLOR_GRAY2BGR);
+    }
+    return decoded;
+  }
+  // Composites need the frame in colour: decode once to BGR and take the grey from it.
+  if (session_->wants_colour()) {
+    absl::StatusOr<cv::Mat> colour = FrameToImage(frame.frame, limits_, DecodeTarget::kBgr);
+    if (!colour.ok()) return colour.status();
+    decoded.bgr = *colour;
+    cv::cvtColor(decoded.bgr, decoded.gray, cv::COLOR_BGR2GRAY);
+    return decoded;
+  }
+  absl::StatusOr<cv::Mat> gray = FrameToImage(frame.frame, limits_, DecodeTarget::kGray);
+  if (!gray.ok()) return gray.status();
+  decoded.gray = *gray;
+  return decoded;
+}
+
 v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
   v1::TrackResponse response = FrameResponseHeader(config_, frame.frame_index, frame.frame);
   Stopwatch decode_watch;
-  // Composites need the frame in colour: decode once to BGR and take the grey from it.
-  cv::Mat bgr;
-  absl::StatusOr<cv::Mat> gray = absl::UnknownError("not decoded");
-  if (config_.outputs.composite) {
-    absl::StatusOr<cv::Mat> colour = FrameToImage(frame.frame, limits_, DecodeTarget::kBgr);
-    if (colour.ok()) {
-      bgr = *colour;
-      cv::Mat g;
-      cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
-      gray = g;
-    } else {
-      gray = colour.status();
-    }
-  } else {
-    gray = FrameToImage(frame.frame, limits_, DecodeTarget::kGray);
-  }
+  const absl::StatusOr<SessionFrame> decoded = Decode(frame);
   const int64_t decode_us = decode_watch.ElapsedMicros();
-  if (!gray.ok()) {
+  if (!decoded.ok()) {
     metrics_->frames_rejected++;
-    metrics_->CountRejection(ErrorField(gray.status()));
-    metrics_->CountOutcome("rejected", ErrorField(gray.status()));
-    FillFrameError(gray.status(), &response);
+    metrics_->CountRejection(ErrorField(decoded.status()));
+    metrics_->CountOutcome("rejected", ErrorField(decoded.status()));
+    FillFrameError(decoded.status(), &response);
     return response;
   }
-  JoinBeforeFrame();
-  FrameReport report = pipeline_->Process(*gray, frame.frame.timestamp_s(), frame.frame.interlaced());
-  seen_frames_.push_back({report.sequence, frame.frame_index, frame.frame.client_sequence(), frame.frame.timestamp_s()});
+  const SessionReport report = session_->Process(*decoded);
+  seen_frames_.push_back(
+      {report.tracking.sequence, frame.frame_index, frame.frame.client_sequence(), frame.frame.timestamp_s()});
   if (seen_frames_.size() > kSeenFrames) seen_frames_.pop_front();
-  ShareAfterFrame(report);
   metrics_->frames_processed++;
   v1::StageTiming* decode = response.add_timings();
   decode->set_stage("decode");
   decode->set_micros(decode_us);
-  FillResponse(report, config_.send_features, &response);
-  AddRevisedPoses(report, &response);
-  if (report.state != TrackingState::kDropped) {
-    const RegisterReport registered = register_->Process(bgr, *gray, report, pipeline_->PointsInView());
-    FillRegisterResponse(registered, config_.outputs.depth_encoding, report.scale_is_metric, &response);
+  FillResponse(report.tracking, config_.send_features, &response);
+  AddRevisedPoses(report.tracking, &response);
+  if (report.registered) {
+    FillRegisterResponse(*report.registered, config_.outputs.depth_encoding, report.tracking.scale_is_metric,
+                         &response);
   }
   return response;
 }
@@ -195,20 +173,17 @@ void SessionWorker::AddRevisedPoses(const FrameReport& report, v1::TrackResponse
 }
 
 v1::TrackResponse SessionWorker::ApplyScale(const ScaleReference& reference) {
-  const TrackingPipeline::ScaleOutcome outcome = pipeline_->SetScaleReference(reference);
-  v1::TrackResponse response = SessionResponse(config_);
+  const TrackingPipeline::ScaleOutcome outcome = session_->SetScale(reference);
   if (!outcome.applied && !outcome.pending) {
     const absl::Status status = PrefixField(outcome.status, "control.set_scale");
     metrics_->CountRejection(ErrorField(status));
-    FillFrameError(status, &response);
-    response.clear_state();
-    return response;
+    return ControlErrorResponse(config_, status);
   }
+  v1::TrackResponse response = SessionResponse(config_);
   v1::ScaleSet* set = response.mutable_control()->mutable_scale_set();
   set->set_applied(outcome.applied);
   set->set_pending(outcome.pending);
   if (outcome.applied) {
-    register_->Rescale(outcome.scale.metres_per_unit);
     set->set_metres_per_unit(outcome.scale.metres_per_unit);
     set->set_support(static_cast<uint32_t>(outcome.scale.support));
     set->set_note(outcome.scale.description);
@@ -219,22 +194,13 @@ v1::TrackResponse SessionWorker::ApplyScale(const ScaleReference& reference) {
 }
 
 v1::TrackResponse SessionWorker::ApplyAnchor(const std::string& anchor_id, double u, double v) {
-  v1::TrackResponse response = SessionResponse(config_);
-  absl::StatusOr<AnchorHit> hit = absl::UnknownError("unset");
-  if (!(u >= 0.0 && v >= 0.0 && u < config_.intrinsics.width && v < config_.intrinsics.height)) {
-    hit = InvalidField("u", absl::StrFormat("(%g, %g) lies outside the %dx%d image", u, v, config_.intrinsics.width,
-                                            config_.intrinsics.height));
-  } else {
-    hit = register_->PlaceAnchor(
-        anchor_id, pipeline_->PixelToNormalized(cv::Point2f(static_cast<float>(u), static_cast<float>(v))));
-  }
+  const absl::StatusOr<AnchorHit> hit = session_->PlaceAnchor(anchor_id, u, v);
   if (!hit.ok()) {
     const absl::Status status = PrefixField(hit.status(), "control.place_anchor");
     metrics_->CountRejection(ErrorField(status));
-    FillFrameError(status, &response);
-    response.clear_state();
-    return response;
+    return ControlErrorResponse(config_, status);
   }
+  v1::TrackResponse response = SessionResponse(config_);
   v1::AnchorPlaced* placed = response.mutable_control()->mutable_anchor_placed();
   placed->set_anchor_id(anchor_id);
   *placed->mutable_world_from_anchor() = ToProto(hit->world_from_anchor);
@@ -282,8 +248,7 @@ void SessionWorker::Run() {
     }
     if (reset) {
       sink_->Send(Guarded("control.reset", SessionResponse(config_), [&] {
-        pipeline_->Reset();
-        register_->Reset();
+        session_->Reset();
         v1::TrackResponse ack = SessionResponse(config_);
         ack.mutable_control()->mutable_reset();
         return ack;
@@ -296,9 +261,8 @@ void SessionWorker::Run() {
     }
     if (frame) {
       if (draining && discard) {
-        v1::TrackResponse dropped = FrameResponseHeader(config_, frame->frame_index, frame->frame);
-        dropped.set_state(v1::TRACKING_STATE_DROPPED);
-        dropped.set_drop_reason(v1::DROP_REASON_SHUTTING_DOWN);
+        v1::TrackResponse dropped =
+            DroppedResponse(config_, frame->frame_index, frame->frame, v1::DROP_REASON_SHUTTING_DOWN);
         metrics_->CountDrop("shutting_down");
         sink_->Send(std::move(dropped));
       } else {

@@ -1,7 +1,8 @@
-// A session's worker: the thread that runs one camera stream's pipeline, so that gRPC reactions
-// never block. Frames reach it through a one-slot, latest-frame-wins mailbox: a frame that arrives
-// while an older one is still waiting replaces it, and the replaced frame is answered DROPPED
-// (SUPERSEDED) by the caller. Decoding happens here too, since it is heavy.
+// A session's worker: the thread that runs one camera stream's core Session (pipeline/session.h),
+// so that gRPC reactions never block. Frames reach it through a one-slot, latest-frame-wins
+// mailbox: a frame that arrives while an older one is still waiting replaces it, and the
+// replaced frame is answered DROPPED (SUPERSEDED) by the caller. Decoding happens here too,
+// since it is heavy, and so does the wire: the Session's reports become TrackResponses here.
 #pragma once
 
 #include <cstdint>
@@ -17,13 +18,12 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "marrt/v1/marrt.pb.h"
-#include "server/core/pipeline/ar_register.h"
-#include "server/core/pipeline/shared_map.h"
-#include "server/core/pipeline/tracking_pipeline.h"
+#include "server/core/map/shared_map.h"
+#include "server/core/pipeline/session.h"
 #include "server/core/preprocess/pixel_format.h"
 #include "server/core/util/latest_mailbox.h"
-#include "server/service/proto_conversion.h"
 #include "server/service/service_metrics.h"
+#include "server/service/session_config_proto.h"
 
 namespace marrt {
 
@@ -38,13 +38,16 @@ class ResponseSink {
 
 struct PendingFrame {
   uint64_t frame_index = 0;
+  // The frame as the client sent it; for a source the server opened (Ingest), only its stamps
+  // (timestamp_s, client_sequence), the pixels being in `decoded`.
   v1::Frame frame;
+  cv::Mat decoded;  // 8-bit grey or BGR of the session's size, already decoded; empty: decode `frame`
   std::chrono::steady_clock::time_point received = std::chrono::steady_clock::now();
 };
 
 class SessionWorker {
  public:
-  // Builds the session's TrackingPipeline and Register from `config` and starts the thread.
+  // Builds the session's core Session from `config` and starts the thread.
   // Errors: the pipeline's options, or FailedPrecondition "open.outputs.composite: ..." when
   // composites are asked for and no OpenGL ES context can be had.
   // `shared_map`: the session's (SessionRegistry); the camera that created the session publishes
@@ -53,9 +56,8 @@ class SessionWorker {
                                                                ServiceMetrics* metrics, ResponseSink* sink,
                                                                std::shared_ptr<SharedMap> shared_map = nullptr,
                                                                bool joins = false);
-  SessionWorker(SessionConfig config, std::unique_ptr<TrackingPipeline> pipeline,
-                std::unique_ptr<ArRegister> ar_register, ImageLimits limits, ServiceMetrics* metrics,
-                ResponseSink* sink, std::shared_ptr<SharedMap> shared_map, bool joins);
+  SessionWorker(SessionConfig config, std::unique_ptr<Session> session, ImageLimits limits, ServiceMetrics* metrics,
+                ResponseSink* sink);
   ~SessionWorker();
   SessionWorker(const SessionWorker&) = delete;
   SessionWorker& operator=(const SessionWorker&) = delete;
@@ -98,10 +100,8 @@ class SessionWorker {
   template <typename Step>
   v1::TrackResponse Guarded(absl::string_view field, v1::TrackResponse header, Step&& step);
   v1::TrackResponse Process(const PendingFrame& frame);
-  // Several cameras: a joiner takes the newest snapshot before each frame until it has joined;
-  // the creator publishes after keyframes while someone waits.
-  void JoinBeforeFrame();
-  void ShareAfterFrame(const FrameReport& report);
+  // The frame's pixels as the Session takes them (decoded here unless the source decoded them).
+  absl::StatusOr<SessionFrame> Decode(const PendingFrame& frame) const;
   v1::TrackResponse ApplyScale(const ScaleReference& reference);
   v1::TrackResponse ApplyAnchor(const std::string& anchor_id, double u, double v);
   // The pipeline's revised poses, named by the stream's frame index (the frames the pipeline saw
@@ -111,12 +111,7 @@ class SessionWorker {
   void CountProcessed(const PendingFrame& frame, const v1::TrackResponse& response) const;
 
   const SessionConfig config_;
-  std::unique_ptr<TrackingPipeline> pipeline_;
-  std::unique_ptr<ArRegister> register_;
-  std::shared_ptr<SharedMap> shared_map_;  // null: a camera alone
-  bool waiting_to_join_ = false;
-  uint64_t shared_version_ = 0;
-  int frames_since_shared_ = 0;
+  std::unique_ptr<Session> session_;
   struct SeenFrame {
     uint64_t sequence = 0, frame_index = 0, client_sequence = 0;
     double timestamp_s = 0.0;

@@ -8,7 +8,9 @@
 
 #include "absl/strings/str_cat.h"
 #include "server/core/util/field_error.h"
+#include "server/service/frame_proto.h"
 #include "server/service/reaction_guard.h"
+#include "server/service/response_proto.h"
 #include "server/service/status_mapping.h"
 
 namespace marrt {
@@ -129,9 +131,7 @@ void TrackReactor::HandleFrame(v1::Frame* frame) {
   if (!frame_rate_.Allow()) {
     context_->metrics.CountDrop("rate_limited");
     context_->metrics.frames_rate_limited++;
-    v1::TrackResponse dropped = FrameResponseHeader(config_, index, *frame);
-    dropped.set_state(v1::TRACKING_STATE_DROPPED);
-    dropped.set_drop_reason(v1::DROP_REASON_RATE_LIMITED);
+    v1::TrackResponse dropped = DroppedResponse(config_, index, *frame, v1::DROP_REASON_RATE_LIMITED);
     dropped.set_note(absl::StrCat("more than ", context_->options.max_fps_per_session,
                                   " frames a second (the server's --max-fps-per-session)"));
     EnqueueLocked(std::move(dropped));
@@ -153,10 +153,7 @@ void TrackReactor::HandleFrame(v1::Frame* frame) {
   std::optional<PendingFrame> displaced = worker_->Offer(std::move(pending));
   if (displaced) {
     context_->metrics.CountDrop("superseded");
-    v1::TrackResponse dropped = FrameResponseHeader(config_, displaced->frame_index, displaced->frame);
-    dropped.set_state(v1::TRACKING_STATE_DROPPED);
-    dropped.set_drop_reason(v1::DROP_REASON_SUPERSEDED);
-    EnqueueLocked(std::move(dropped));
+    EnqueueLocked(DroppedResponse(config_, displaced->frame_index, displaced->frame, v1::DROP_REASON_SUPERSEDED));
   }
 }
 
@@ -218,10 +215,7 @@ void TrackReactor::HandleControl(const v1::Control& control) {
 
 void TrackReactor::AnswerControlErrorLocked(const absl::Status& status) {
   context_->metrics.CountRejection(ErrorField(status));
-  v1::TrackResponse error = SessionResponse(config_);
-  FillFrameError(status, &error);
-  error.clear_state();
-  EnqueueLocked(std::move(error));
+  EnqueueLocked(ControlErrorResponse(config_, status));
 }
 
 void TrackReactor::EndStream(grpc::Status status, bool discard_pending) {

@@ -15,11 +15,11 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
 #include "marrt/v1/marrt.grpc.pb.h"
-#include "server/service/proto_conversion.h"
 #include "server/service/rate_limiter.h"
 #include "server/service/response_outbox.h"
 #include "server/service/response_tally.h"
 #include "server/service/service_context.h"
+#include "server/service/session_config_proto.h"
 #include "server/service/session_worker.h"
 
 namespace marrt {

@@ -13,7 +13,7 @@
 // Frames are rendered before anything is timed (rendering is not part of the figures) and
 // reused in turn; the models sit in front of the first camera so that they stay in view. Each
 // frame is timed once per variant, interleaved (ours, whole frame, OpenCV, ...). Percentiles by
-// nearest rank (tests/eval/tracker_run.h). llvmpipe uses its own threads (LP_NUM_THREADS);
+// nearest rank (tools/eval/tracker_run.h). llvmpipe uses its own threads (LP_NUM_THREADS);
 // OpenCV runs with cv::setNumThreads(1), as the JPEG encode does anyway.
 #include <cmath>
 #include <cstdio>
@@ -39,8 +39,8 @@
 #include "server/core/register/model_view.h"
 #include "server/core/util/timing.h"
 #include "tests/bench/bench_command.h"
-#include "tests/eval/tracker_run.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/eval/tracker_run.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt::bench {
 namespace {

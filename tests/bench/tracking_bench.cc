@@ -2,7 +2,7 @@
 // per-frame time of the pipeline core from pre-processing to pose (TrackingPipeline::Process),
 // with the median of every stage it reports, on a rendered sequence with exact ground truth, and
 // in the same process, on the same grey frames, an OpenCV-only visual odometry
-// (tests/eval/opencv_vo_baseline.h) with the same feature budget, KLT window and levels. The
+// (tools/eval/opencv_vo_baseline.h) with the same feature budget, KLT window and levels. The
 // accuracy of both (frames with a pose, ATE after Sim(3) as a percentage of the path) is printed
 // next to their speed, so that neither buys speed with accuracy.
 //
@@ -10,7 +10,7 @@
 // and decoding are not part of the figures. Each tracker runs `--repeats` times from scratch,
 // interleaved (ours, OpenCV, ours, ...); both are deterministic, so every repeat sees the same
 // work, and each frame's time is its minimum over the repeats (the least disturbed measurement
-// on a shared machine). Percentiles by nearest rank (tests/eval/tracker_run.h): with 120 frames
+// on a shared machine). Percentiles by nearest rank (tools/eval/tracker_run.h): with 120 frames
 // the p99 is the second-slowest frame. One thread (cv::setNumThreads(1)).
 #include <algorithm>
 #include <cmath>
@@ -30,11 +30,11 @@
 #include "server/core/pipeline/tracking_pipeline.h"
 #include "server/core/util/timing.h"
 #include "tests/bench/bench_command.h"
-#include "tests/eval/opencv_vo_baseline.h"
-#include "tests/eval/tracker_adapters.h"
-#include "tests/eval/tracker_run.h"
-#include "tests/eval/trajectory_metrics.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/eval/opencv_vo_baseline.h"
+#include "tools/eval/tracker_adapters.h"
+#include "tools/eval/tracker_run.h"
+#include "tools/eval/trajectory_metrics.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt::bench {
 namespace {

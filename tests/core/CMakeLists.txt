@@ -43,22 +43,34 @@ marrt_add_test(feature_tracking_test
   DEPS marrt_core_track marrt_synth
   LABELS unit TIMEOUT 60)
 
-# The map's keyframes: retention, released points, covisibility.
-marrt_add_test(keyframe_map_test
-  SRCS pipeline/keyframe_map_test.cc
-  DEPS marrt_core_pipeline
+# The map: keyframe retention, released points, covisibility, rescaling, described copies, ids.
+marrt_add_test(map_test
+  SRCS map/map_test.cc
+  DEPS marrt_core_map
   LABELS unit TIMEOUT 30)
 
 marrt_add_test(map_point_culler_test
-  SRCS pipeline/map_point_culler_test.cc
-  DEPS marrt_core_pipeline
+  SRCS map/map_point_culler_test.cc
+  DEPS marrt_core_map
   LABELS unit TIMEOUT 30)
 
 # Local bundle adjustment on a window with exact ground truth.
 marrt_add_test(local_bundle_adjuster_test
-  SRCS pipeline/local_bundle_adjuster_test.cc
+  SRCS map/local_bundle_adjuster_test.cc
+  DEPS marrt_core_map
+  LABELS unit threads TIMEOUT 60)
+
+# The core Session: a joiner waits across a reset, anchors outside the image, bad options.
+marrt_add_test(session_test
+  SRCS pipeline/session_test.cc
   DEPS marrt_core_pipeline
   LABELS unit TIMEOUT 60)
+
+# The tracker's phases: every transition of the table in tracker_phase.h.
+marrt_add_test(tracker_phase_test
+  SRCS pipeline/tracker_phase_test.cc
+  DEPS marrt_core_pipeline
+  LABELS unit TIMEOUT 30)
 
 # FeEx's Shi-Tomasi on the frame's shared derivatives against cv::goodFeaturesToTrack, on rendered frames.
 marrt_add_test(shi_tomasi_test
@@ -162,7 +174,7 @@ marrt_add_test(rectifier_test
   LABELS unit TIMEOUT 30)
 
 # RaR per session: whole-frame undistortion in the Pre-processor, and tracking through a known
-# lens (rendered frames distorted with tests/synth/lens_distortion.h).
+# lens (rendered frames distorted with tools/synth/lens_distortion.h).
 marrt_add_test(frame_preprocessor_test
   SRCS pipeline/frame_preprocessor_test.cc
   DEPS marrt_core_pipeline marrt_synth opencv_calib3d
@@ -195,7 +207,7 @@ marrt_add_test(anchor_placer_test
 marrt_add_test(depth_mapper_test
   SRCS pipeline/depth_mapper_test.cc
   DEPS marrt_core_pipeline marrt_synth
-  LABELS unit TIMEOUT 180)
+  LABELS unit threads TIMEOUT 180)
 
 # Register (thesis 4.5): MoViC's conventions, meshes, and the Inserter on a real EGL context
 # (Mesa's llvmpipe on CI: a missing context fails the test, it does not skip).

@@ -23,11 +23,11 @@
 #include "server/core/util/trajectory_io.h"
 #include "tests/e2e/child_process.h"
 #include "tests/support/test_certificates.h"
-#include "tests/eval/gl_matrices.h"
-#include "tests/eval/trajectory_metrics.h"
-#include "tests/synth/scenario.h"
-#include "tests/synth/scene.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/eval/gl_matrices.h"
+#include "tools/eval/trajectory_metrics.h"
+#include "tools/synth/scenario.h"
+#include "tools/synth/scene.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {

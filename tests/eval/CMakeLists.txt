@@ -1,33 +1,10 @@
-# The trajectory evaluator: Umeyama alignment, timestamp association, ATE/RPE metrics
-# (marrt_eval), the marrt-eval tool that prints them as JSON, and their tests.
-
-marrt_add_library(marrt_eval
-  SRCS alignment.cc association.cc trajectory_metrics.cc
-  DEPS marrt_core_util Eigen3::Eigen absl::status absl::statusor absl::strings)
-
-marrt_add_executable(marrt-eval
-  SRCS eval_main.cc
-  DEPS marrt_eval marrt_version)
+# Tests of the evaluator, the data-set loaders and the tracker runs (tools/eval), and the tracker on
+# the real sets.
 
 marrt_add_test(eval_test
   SRCS eval_test.cc
   DEPS marrt_eval
   LABELS unit TIMEOUT 60)
-
-# Real data sets, one loader per ground-truth convention, each converting to world_from_cam at
-# the edge: KITTI odometry (T_world_from_cam + P0), ViSP simulated sequences (cMo + XML camera),
-# videos without ground truth.
-marrt_add_library(marrt_eval_data
-  SRCS image_sequence.cc kitti_sequence.cc visp_sequence.cc video_sequence.cc
-  DEPS marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
-       absl::status absl::statusor absl::strings)
-
-# Tracker runs for thesis 5.3: the OpenCV-only baseline VO, the timed run of any tracker over a
-# sequence, and the adapters of both trackers (used by marrt-bench tracking and real_data_test).
-marrt_add_library(marrt_eval_tracking
-  SRCS opencv_vo_baseline.cc tracker_run.cc tracker_adapters.cc
-  DEPS marrt_core_pipeline marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_video opencv_calib3d
-       absl::status absl::statusor absl::strings)
 
 # The loaders' conversions: parsing on small files written by the test, and on the real sets
 # (skipped when ../shared/data is absent) that matched features lie on the epipolar lines the

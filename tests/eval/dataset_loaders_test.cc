@@ -14,10 +14,10 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
-#include "tests/eval/image_sequence.h"
-#include "tests/eval/kitti_sequence.h"
-#include "tests/eval/video_sequence.h"
-#include "tests/eval/visp_sequence.h"
+#include "tools/eval/image_sequence.h"
+#include "tools/eval/kitti_sequence.h"
+#include "tools/eval/video_sequence.h"
+#include "tools/eval/visp_sequence.h"
 
 namespace marrt::eval {
 namespace {

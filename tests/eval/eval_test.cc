@@ -13,9 +13,9 @@
 
 #include "server/core/util/rigid3.h"
 #include "server/core/util/trajectory_io.h"
-#include "tests/eval/alignment.h"
-#include "tests/eval/association.h"
-#include "tests/eval/trajectory_metrics.h"
+#include "tools/eval/alignment.h"
+#include "tools/eval/association.h"
+#include "tools/eval/trajectory_metrics.h"
 
 namespace marrt::eval {
 namespace {

@@ -1,16 +1,16 @@
 // The OpenCV-only baseline that marrt-bench tracking and the real-data harness compare against
 // is an honest tracker: it tracks a rendered orbit with a small trajectory error, refuses to
 // initialise from pure rotation, and repeats itself exactly.
-#include "tests/eval/opencv_vo_baseline.h"
+#include "tools/eval/opencv_vo_baseline.h"
 
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
 
-#include "tests/eval/tracker_adapters.h"
-#include "tests/eval/tracker_run.h"
-#include "tests/eval/trajectory_metrics.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/eval/tracker_adapters.h"
+#include "tools/eval/tracker_run.h"
+#include "tools/eval/trajectory_metrics.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt::eval {
 namespace {

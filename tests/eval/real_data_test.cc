@@ -24,14 +24,14 @@
 #include "absl/strings/str_format.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/pipeline/tracking_pipeline.h"
-#include "tests/eval/image_sequence.h"
-#include "tests/eval/kitti_sequence.h"
-#include "tests/eval/opencv_vo_baseline.h"
-#include "tests/eval/tracker_adapters.h"
-#include "tests/eval/tracker_run.h"
-#include "tests/eval/trajectory_metrics.h"
-#include "tests/eval/video_sequence.h"
-#include "tests/eval/visp_sequence.h"
+#include "tools/eval/image_sequence.h"
+#include "tools/eval/kitti_sequence.h"
+#include "tools/eval/opencv_vo_baseline.h"
+#include "tools/eval/tracker_adapters.h"
+#include "tools/eval/tracker_run.h"
+#include "tools/eval/trajectory_metrics.h"
+#include "tools/eval/video_sequence.h"
+#include "tools/eval/visp_sequence.h"
 
 namespace marrt::eval {
 namespace {

@@ -1,5 +1,5 @@
 // RunTracker's bookkeeping and the order statistics the tracking figures quote.
-#include "tests/eval/tracker_run.h"
+#include "tools/eval/tracker_run.h"
 
 #include <cmath>
 

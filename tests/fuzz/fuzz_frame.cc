@@ -11,7 +11,7 @@
 #include "marrt/v1/marrt.pb.h"
 #include "server/core/preprocess/pixel_format.h"
 #include "server/ingest/image_decoder.h"
-#include "server/service/proto_conversion.h"
+#include "server/service/frame_proto.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // protobuf logs every string field that is not UTF-8; at fuzzing rates that is most of the time.

@@ -8,7 +8,7 @@
 
 #include "marrt/v1/marrt.pb.h"
 #include "server/service/calibration_store.h"
-#include "server/service/proto_conversion.h"
+#include "server/service/session_config_proto.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // protobuf logs every string field that is not UTF-8; at fuzzing rates that is most of the time.

@@ -23,9 +23,9 @@
 
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/service/marrt_service.h"
-#include "tests/eval/gl_matrices.h"
-#include "tests/synth/lens_distortion.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/eval/gl_matrices.h"
+#include "tools/synth/lens_distortion.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {

@@ -24,12 +24,12 @@
 #include "server/core/register/egl_context.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/trajectory_io.h"
-#include "tests/synth/gl_scene_renderer.h"
-#include "tests/synth/image_degradation.h"
-#include "tests/synth/scenario.h"
-#include "tests/synth/scene.h"
-#include "tests/synth/sequence_writer.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/synth/gl_scene_renderer.h"
+#include "tools/synth/image_degradation.h"
+#include "tools/synth/scenario.h"
+#include "tools/synth/scene.h"
+#include "tools/synth/sequence_writer.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt::synth {
 namespace {

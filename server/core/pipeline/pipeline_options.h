@@ -1,6 +1,6 @@
 // Options of one session's pipeline: one struct per stage, gathered here, with defaults and a
 // Check() that names the bad field. The session's open message maps onto these one to one
-// (server/service/proto_conversion.cc).
+// (server/service/session_config_proto.cc).
 #pragma once
 
 #include <cstdint>
@@ -8,10 +8,10 @@
 
 #include "absl/status/status.h"
 #include "server/core/pipeline/frame_preprocessor.h"
-#include "server/core/pipeline/local_bundle_adjuster.h"
-#include "server/core/pipeline/map_archive.h"
-#include "server/core/pipeline/map_point_culler.h"
-#include "server/core/pipeline/relocalizer.h"
+#include "server/core/map/local_bundle_adjuster.h"
+#include "server/core/map/map_archive.h"
+#include "server/core/map/map_point_culler.h"
+#include "server/core/map/relocalizer.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"

@@ -1,18 +1,18 @@
 #include "server/core/pipeline/tracking_pipeline.h"
-#include "server/core/util/median.h"
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <optional>
 #include <unordered_set>
 
 #include "absl/strings/str_cat.h"
+#include "server/core/map/map_point_culler.h"
+#include "server/core/map/relocalizer.h"
 #include "server/core/preprocess/disparity_estimator.h"
 #include "server/core/track/orb_describer.h"
-#include "server/core/understand/pose/pose_estimator.h"
 #include "server/core/understand/triangulation.h"
 #include "server/core/util/field_error.h"
+#include "server/core/util/median.h"
 #include "server/core/util/status_macros.h"
 
 namespace marrt {
@@ -86,7 +86,7 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
         o.robust.seed = options.seed;
         return o;
       }()),
-      keyframe_map_(options.max_keyframes),
+      map_(options.max_keyframes),
       archive_(options.map_archive),
       bundle_adjuster_(options.bundle_adjustment.enabled
                            ? std::make_unique<LocalBundleAdjuster>(options.bundle_adjustment)
@@ -97,41 +97,34 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
 std::vector<Eigen::Vector3d> TrackingPipeline::PointsInView() const {
   std::vector<Eigen::Vector3d> points;
   for (const Track& track : tracks_) {
-    if (track.point_id == 0) continue;
-    const auto it = points_world_.find(track.point_id);
-    if (it != points_world_.end()) points.push_back(it->second);
+    if (track.point_id != 0 && map_.HasPoint(track.point_id)) points.push_back(map_.Point(track.point_id));
   }
   return points;
 }
 
+void TrackingPipeline::Apply(TrackerEvent event) { phase_ = NextPhase(phase_, event); }
+
 void TrackingPipeline::Reset() {
   preprocessor_.Reset();
-  new_shot_ = false;
   archive_.Clear();
   frames_since_archive_try_ = 0;
-  joining_ = false;
-  ResetMap();
+  Apply(TrackerEvent::kReset);
+  ResetMap(MapOrigin::kFirst);
 }
 
-void TrackingPipeline::ResetMap() {
-  initialized_ = false;
-  have_reference_ = false;
-  after_loss_ = false;
+void TrackingPipeline::ResetMap(MapOrigin origin) {
+  origin_ = origin;
   ref_from_world_ = Rigid3d();
   cam_from_world_ = Rigid3d();
   last_median_depth_ = 0.0;
   prev_pyramid_ = ImagePyramid();
   tracks_.clear();
   if (bundle_adjuster_) bundle_adjuster_->Cancel();
-  points_world_.clear();
-  rejections_.clear();
-  keyframe_map_.Clear();
-  keyframes_ = 0;
+  // A new map has a new unit: metric again only when its reference holds on it.
+  map_.Clear();
   window_.clear();
   reference_posed_ = true;
   world_posed_ = false;
-  // A new map has a new unit: metric again only when its reference holds on it.
-  scale_is_metric_ = false;
   pending_scale_ = standing_scale_;
   last_posed_gray_ = cv::Mat();
 }
@@ -157,8 +150,8 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
   if (pre->shot_boundary) {
     report.shot_boundary = true;
     ArchiveCurrentMap();
-    ResetMap();
-    new_shot_ = true;
+    Apply(TrackerEvent::kShotBoundary);
+    ResetMap(MapOrigin::kNewWorld);
   }
   const cv::Mat& gray = pre->gray;
   frame_derivatives_ = std::move(pre->derivatives);  // this frame's, shared by the pyramid and FeEx
@@ -172,26 +165,30 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s
 
   if (TryArchivedMaps(gray, report.shot_boundary, &report)) {
     // Back in a map from before a cut, or joined another camera's.
-  } else if (joining_) {
-    report.state = TrackingState::kInitializing;
-    report.note = absl::StrCat("joining the session's map: waiting for a view it knows (", archive_reason_, ")");
-  } else if (!initialized_) {
-    if (after_loss_ && TryRelocalize(gray, &report)) {
-      // Back in the map.
-    } else if (!have_reference_) {
-      StartReference(gray, &report);
-    } else {
-      TryInitialize(gray, &report);
-    }
   } else {
-    TrackPose(gray, &report);
+    switch (phase_) {
+      case TrackerPhase::kJoining:
+        report.state = TrackingState::kInitializing;
+        report.note = absl::StrCat("joining the session's map: waiting for a view it knows (", archive_reason_, ")");
+        break;
+      case TrackerPhase::kNoReference:
+      case TrackerPhase::kInitializing:
+        if (origin_ == MapOrigin::kAfterLoss && TryRelocalize(gray, &report)) break;  // back in the map
+        if (phase_ == TrackerPhase::kNoReference) {
+          StartReference(gray, &report);
+        } else {
+          TryInitialize(gray, &report);
+        }
+        break;
+      case TrackerPhase::kTracking: TrackPose(gray, &report); break;
+    }
   }
   if (report.has_pose) world_posed_ = true;
-  if (report.has_pose && initialized_) {
+  if (report.has_pose && phase_ == TrackerPhase::kTracking) {
     last_posed_gray_ = gray;
     if (pending_scale_) TryPendingScale(gray, &report);
   }
-  report.scale_is_metric = scale_is_metric_;
+  report.scale_is_metric = map_.scale_is_metric();
   FillCounts(&report);
   return report;
 }
@@ -204,7 +201,7 @@ absl::StatusOr<MetricScale> TrackingPipeline::JudgeScale(const ScaleReference& r
   for (const Track& tr : tracks_) {
     if (tr.point_id == 0) continue;
     frame.pixels.emplace_back(tr.pixel.x, tr.pixel.y);
-    frame.points_world.push_back(points_world_.at(tr.point_id));
+    frame.points_world.push_back(map_.Point(tr.point_id));
   }
   return EstimateMetricScale(reference, frame, options_.scale);
 }
@@ -232,7 +229,7 @@ TrackingPipeline::ScaleOutcome TrackingPipeline::SetScaleReference(const ScaleRe
     outcome.status = s;
     return outcome;
   }
-  if (!initialized_ || last_posed_gray_.empty()) {
+  if (phase_ != TrackerPhase::kTracking || last_posed_gray_.empty()) {
     outcome.status = absl::FailedPreconditionError("there is no map yet: the last frame has no pose");
   } else {
     absl::StatusOr<MetricScale> scale = JudgeScale(reference, last_posed_gray_);
@@ -254,13 +251,11 @@ TrackingPipeline::ScaleOutcome TrackingPipeline::SetScaleReference(const ScaleRe
 void TrackingPipeline::RescaleMap(double metres_per_unit) {
   if (bundle_adjuster_) bundle_adjuster_->Cancel();  // its window is in the old unit
   const double s = metres_per_unit;
-  for (auto& [id, x] : points_world_) x *= s;
+  map_.Rescale(s);
   cam_from_world_.translation *= s;
   ref_from_world_.translation *= s;
   for (Track& tr : tracks_) tr.birth_cam_from_world.translation *= s;
-  keyframe_map_.Rescale(s);
   last_median_depth_ *= s;
-  scale_is_metric_ = true;
 }
 
 void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* report) {
@@ -272,7 +267,7 @@ void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* r
   size_t kept = 0;
   for (size_t i = 0; i < tracks_.size(); ++i) {
     if (!ok[i]) {
-      if (tracks_[i].point_id != 0) ReleasePoint(tracks_[i].point_id);
+      if (tracks_[i].point_id != 0) map_.ReleasePoint(tracks_[i].point_id);
       continue;
     }
     tracks_[kept] = tracks_[i];
@@ -285,21 +280,23 @@ void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* r
 
 void TrackingPipeline::StartReference(const cv::Mat& gray, FrameReport* report) {
   for (const Track& tr : tracks_) {
-    if (tr.point_id != 0) ReleasePoint(tr.point_id);
+    if (tr.point_id != 0) map_.ReleasePoint(tr.point_id);
   }
   tracks_.clear();
   AddFeatures(gray, /*posed=*/false, report);
   for (Track& tr : tracks_) tr.ref_pixel = tr.pixel;
   reference_features_ = static_cast<int>(tracks_.size());
-  have_reference_ = reference_features_ >= options_.initializer.min_correspondences;
+  const bool taken = reference_features_ >= options_.initializer.min_correspondences;
+  Apply(taken ? TrackerEvent::kReferenceTaken : TrackerEvent::kReferenceRefused);
   window_.clear();
-  if (have_reference_) RecordWindowFrame(report->sequence);
-  report->state = after_loss_ ? TrackingState::kLost : TrackingState::kInitializing;
-  report->note = have_reference_ ? "reference frame taken; waiting for parallax"
-                                 : absl::StrCat("only ", reference_features_, " features on the reference frame");
+  if (taken) RecordWindowFrame(report->sequence);
+  const bool after_loss = origin_ == MapOrigin::kAfterLoss;
+  report->state = after_loss ? TrackingState::kLost : TrackingState::kInitializing;
+  report->note = taken ? "reference frame taken; waiting for parallax"
+                       : absl::StrCat("only ", reference_features_, " features on the reference frame");
   // The first reference of a world frame is that frame's origin: its pose is known.
-  if (!world_posed_ && !after_loss_) reference_posed_ = true;
-  if (have_reference_ && RotationOnlyAllowed()) {
+  if (!world_posed_ && !after_loss) reference_posed_ = true;
+  if (taken && RotationOnlyAllowed()) {
     report->state = TrackingState::kRotationOnly;
     report->has_pose = true;
     report->world_from_cam = ref_from_world_.Inverse();
@@ -308,7 +305,7 @@ void TrackingPipeline::StartReference(const cv::Mat& gray, FrameReport* report) 
 }
 
 bool TrackingPipeline::RotationOnlyAllowed() const {
-  return options_.rotation_only_poses && !after_loss_ && reference_posed_;
+  return options_.rotation_only_poses && origin_ != MapOrigin::kAfterLoss && reference_posed_;
 }
 
 void TrackingPipeline::RecordWindowFrame(uint64_t sequence) {
@@ -334,7 +331,7 @@ void TrackingPipeline::ReviseWindowPoses(FrameReport* report) {
     for (const auto& [track_id, pixel] : frame.pixels) {
       const auto it = point_of_track.find(track_id);
       if (it == point_of_track.end()) continue;
-      points.push_back(points_world_.at(it->second));
+      points.push_back(map_.Point(it->second));
       pixels.push_back(pixel);
     }
     std::vector<Eigen::Vector2d> xy;
@@ -345,108 +342,126 @@ void TrackingPipeline::ReviseWindowPoses(FrameReport* report) {
   window_.clear();
 }
 
-void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
-  report->state = after_loss_ ? TrackingState::kLost : TrackingState::kInitializing;
-  std::vector<cv::Point2f> ref_px(tracks_.size()), cur_px(tracks_.size());
+TrackingPipeline::InitCorrespondences TrackingPipeline::CollectInitCorrespondences() const {
+  InitCorrespondences c;
+  c.ref_px.resize(tracks_.size());
+  c.cur_px.resize(tracks_.size());
   for (size_t i = 0; i < tracks_.size(); ++i) {
-    ref_px[i] = tracks_[i].ref_pixel;
-    cur_px[i] = tracks_[i].pixel;
+    c.ref_px[i] = tracks_[i].ref_pixel;
+    c.cur_px[i] = tracks_[i].pixel;
   }
-  std::vector<Eigen::Vector2d> ref_xy, cur_xy;
-  rectifier_.ToNormalized(ref_px, &ref_xy);
-  rectifier_.ToNormalized(cur_px, &cur_xy);
+  rectifier_.ToNormalized(c.ref_px, &c.ref_xy);
+  rectifier_.ToNormalized(c.cur_px, &c.cur_xy);
+  return c;
+}
 
-  // ROTATION_ONLY: does a pure rotation from the reference explain the tracks?
-  std::optional<Rigid3d> rotation_pose;  // this frame's cam_from_world, position held
-  int rotation_inliers = 0;
-  double rotation_parallax_px = 0.0;  // as the initialiser judges parallax: its rank-th best point
-  std::string rotation_reason;
-  if (RotationOnlyAllowed()) {
-    ScopedStageTimer t(&report->timings, "rotation");
-    const PureRotationResult rotation = rotation_.Estimate(ref_xy, cur_xy, rectifier_.intrinsics());
-    if (rotation.success) {
-      rotation_pose = Rigid3d(rotation.cur_from_ref, Eigen::Vector3d::Zero()) * ref_from_world_;
-      rotation_inliers = static_cast<int>(rotation.inliers.size());
-      std::vector<double> parallax = rotation.parallax_px;
-      const size_t rank = std::min<size_t>(PoseEstimatorOptions().parallax_rank, parallax.size() / 2);
-      if (rank > 0) {
-        std::nth_element(parallax.begin(), parallax.begin() + (rank - 1), parallax.end(), std::greater<>());
-        rotation_parallax_px = parallax[rank - 1];
-      }
-    } else {
-      rotation_reason = rotation.reason;
-    }
+TrackingPipeline::RotationCheck TrackingPipeline::CheckRotation(const InitCorrespondences& c,
+                                                                FrameReport* report) const {
+  RotationCheck check;
+  if (!RotationOnlyAllowed()) return check;
+  ScopedStageTimer t(&report->timings, "rotation");
+  const PureRotationResult rotation = rotation_.Estimate(c.ref_xy, c.cur_xy, rectifier_.intrinsics());
+  if (!rotation.success) {
+    check.reason = rotation.reason;
+    return check;
   }
-  const auto report_rotation = [&] {
-    if (!rotation_pose) return;
-    cam_from_world_ = *rotation_pose;
-    report->state = TrackingState::kRotationOnly;
-    report->has_pose = true;
-    report->world_from_cam = rotation_pose->Inverse();
-    report->inliers = rotation_inliers;
-  };
+  check.cam_from_world = Rigid3d(rotation.cur_from_ref, Eigen::Vector3d::Zero()) * ref_from_world_;
+  check.inliers = static_cast<int>(rotation.inliers.size());
+  check.parallax_px = TwoViewInitializer::JudgedParallax(rotation.parallax_px);
+  return check;
+}
 
-  if (static_cast<int>(tracks_.size()) < options_.initializer.min_correspondences ||
-      tracks_.size() < options_.min_init_track_ratio * reference_features_) {
-    if (rotation_pose) {
-      ref_from_world_ = *rotation_pose;  // the new reference carries the orientation on
-    } else if (RotationOnlyAllowed() && world_posed_) {
-      // The orientation chain breaks: the next map gets a fresh world frame (NEW_MAP).
-      reference_posed_ = false;
-      ref_from_world_ = Rigid3d();
-      new_shot_ = true;
-    }
-    StartReference(gray, report);
-    report->note = rotation_pose ? "rotation only: the reference frame lost its features; took a new one"
-                                 : "reference frame lost its features; took a new one";
-    return;
+void TrackingPipeline::ReportRotation(const RotationCheck& rotation, FrameReport* report) {
+  if (!rotation.cam_from_world) return;
+  cam_from_world_ = *rotation.cam_from_world;
+  report->state = TrackingState::kRotationOnly;
+  report->has_pose = true;
+  report->world_from_cam = rotation.cam_from_world->Inverse();
+  report->inliers = rotation.inliers;
+}
+
+bool TrackingPipeline::RenewReferenceIfThin(const RotationCheck& rotation, const cv::Mat& gray, FrameReport* report) {
+  if (static_cast<int>(tracks_.size()) >= options_.initializer.min_correspondences &&
+      tracks_.size() >= options_.min_init_track_ratio * reference_features_) {
+    return false;
   }
-  RecordWindowFrame(report->sequence);
+  if (rotation.cam_from_world) {
+    ref_from_world_ = *rotation.cam_from_world;  // the new reference carries the orientation on
+  } else if (RotationOnlyAllowed() && world_posed_) {
+    // The orientation chain breaks: the next map gets a fresh world frame (NEW_MAP).
+    reference_posed_ = false;
+    ref_from_world_ = Rigid3d();
+    origin_ = MapOrigin::kNewWorld;
+  }
+  StartReference(gray, report);
+  report->note = rotation.cam_from_world ? "rotation only: the reference frame lost its features; took a new one"
+                                         : "reference frame lost its features; took a new one";
+  return true;
+}
+
+bool TrackingPipeline::ParallaxGate(const InitCorrespondences& c, const RotationCheck& rotation,
+                                    const std::string& rotation_note, FrameReport* report) const {
   // DiEst (thesis 4.2.8), its feature form once tracking runs: is there parallax enough?
   ParallaxDecision parallax;
   {
     ScopedStageTimer t(&report->timings, "diest");
-    const absl::StatusOr<FeatureDisplacement> displacement = MedianFeatureDisplacement(ref_px, cur_px);
+    const absl::StatusOr<FeatureDisplacement> displacement = MedianFeatureDisplacement(c.ref_px, c.cur_px);
     DisparityEstimatorOptions diest;
     diest.min_parallax_px = options_.min_init_parallax_px;
     parallax = DecideParallax(displacement.ok() ? displacement->median_px : 0.0, diest);
   }
-  const std::string rotation_note =
-      rotation_pose ? absl::StrCat("rotation only (", rotation_inliers, " of ", tracks_.size(), " tracks); ")
-      : rotation_reason.empty() ? std::string()
-                                : absl::StrCat(rotation_reason, "; ");
   if (!parallax.enough) {
     report->note = absl::StrCat(rotation_note, "waiting for parallax: median displacement ", parallax.disparity_px,
                                 " px < ", parallax.threshold_px, " px (DiEst)");
-    report_rotation();
-    return;
+    return false;
   }
-  // The initialiser refuses a pair whose rank-th best point has less parallax than
-  // min_parallax_deg; while the rotation-compensated displacements are far below that, it is
-  // not run (half the bound: a rotation fit absorbs some of a small translation's parallax).
-  const double needed_px = 0.5 * focal_px_ * std::tan(options_.initializer.MinParallaxDeg(focal_px_) * M_PI / 180.0);
-  if (rotation_pose && rotation_parallax_px < needed_px) {
-    report->note = absl::StrCat(rotation_note, "waiting for parallax: ", rotation_parallax_px,
+  // The initialiser refuses a pair whose judged parallax is below its bound; while the
+  // rotation-compensated displacements are far below that, it is not run (half the bound: a
+  // rotation fit absorbs some of a small translation's parallax).
+  const double needed_px = 0.5 * initializer_.MinParallaxPx(focal_px_);
+  if (rotation.cam_from_world && rotation.parallax_px < needed_px) {
+    report->note = absl::StrCat(rotation_note, "waiting for parallax: ", rotation.parallax_px,
                                 " px after the rotation < ", needed_px, " px");
-    report_rotation();
+    return false;
+  }
+  return true;
+}
+
+void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
+  report->state = origin_ == MapOrigin::kAfterLoss ? TrackingState::kLost : TrackingState::kInitializing;
+  const InitCorrespondences c = CollectInitCorrespondences();
+  // ROTATION_ONLY: does a pure rotation from the reference explain the tracks?
+  const RotationCheck rotation = CheckRotation(c, report);
+  if (RenewReferenceIfThin(rotation, gray, report)) return;
+  RecordWindowFrame(report->sequence);
+  const std::string rotation_note =
+      rotation.cam_from_world ? absl::StrCat("rotation only (", rotation.inliers, " of ", tracks_.size(), " tracks); ")
+      : rotation.reason.empty() ? std::string()
+                                : absl::StrCat(rotation.reason, "; ");
+  if (!ParallaxGate(c, rotation, rotation_note, report)) {
+    ReportRotation(rotation, report);
     return;
   }
-
   TwoViewResult two_view;
   {
     ScopedStageTimer t(&report->timings, "init");
-    two_view = initializer_.Initialize(ref_xy, cur_xy, rectifier_.intrinsics());
+    two_view = initializer_.Initialize(c.ref_xy, c.cur_xy, rectifier_.intrinsics());
   }
   if (!two_view.success) {
     report->note = absl::StrCat(rotation_note, "initialisation refused: ", two_view.reason);
-    report_rotation();
+    ReportRotation(rotation, report);
     return;
   }
+  CreateMap(two_view, c, gray, report);
+}
 
+void TrackingPipeline::CreateMap(const TwoViewResult& two_view, const InitCorrespondences& c, const cv::Mat& gray,
+                                 FrameReport* report) {
   // Scale: 1 for the first map; after a loss, carried over from the scene depth so the chained
   // trajectory keeps roughly the same units.
+  const bool after_loss = origin_ == MapOrigin::kAfterLoss;
   double scale = 1.0;
-  if (after_loss_ && last_median_depth_ > 0.0) {
+  if (after_loss && last_median_depth_ > 0.0) {
     std::vector<double> depths;
     for (const auto& x : two_view.points_ref) depths.push_back(x.z());
     const double d = Median(depths);
@@ -458,26 +473,23 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
 
   std::vector<uint64_t> new_ids(tracks_.size(), 0);
   for (size_t k = 0; k < two_view.point_indices.size(); ++k) {
-    const uint64_t id = next_point_id_++;
-    points_world_[id] = world_from_ref * (scale * two_view.points_ref[k]);
-    new_ids[two_view.point_indices[k]] = id;
+    new_ids[two_view.point_indices[k]] = map_.AddPoint(world_from_ref * (scale * two_view.points_ref[k]));
   }
   for (size_t i = 0; i < tracks_.size(); ++i) {
     Track& tr = tracks_[i];
     tr.point_id = new_ids[i];
     // Unmatched tracks keep their reference observation as their birth: the longest baseline.
-    tr.birth_xy = ref_xy[i];
+    tr.birth_xy = c.ref_xy[i];
     tr.birth_cam_from_world = ref_from_world_;
     tr.birth_posed = true;
   }
   cam_from_world_ = cur_from_ref * ref_from_world_;
-  initialized_ = true;
-  keyframes_ += 2;
-  report->state = after_loss_ || new_shot_ ? TrackingState::kNewMap : TrackingState::kTracking;
-  new_shot_ = false;
+  Apply(TrackerEvent::kMapInitialized);
+  map_.CountKeyframes(2);
+  report->state = origin_ == MapOrigin::kFirst ? TrackingState::kTracking : TrackingState::kNewMap;
+  origin_ = MapOrigin::kFirst;
   report->note = absl::StrCat("initialised: ", two_view.inliers, " inliers, parallax ",
                               two_view.parallax_deg, " deg");
-  after_loss_ = false;
   report->has_pose = true;
   report->world_from_cam = cam_from_world_.Inverse();
   report->inliers = two_view.inliers;
@@ -485,7 +497,7 @@ void TrackingPipeline::TryInitialize(const cv::Mat& gray, FrameReport* report) {
   ReviseWindowPoses(report);
   AddKeyframe(gray, report);
   if (bundle_adjuster_) AdjustLocalBundle(report);
-  AddFeatures(gray, /*posed=*/true, report, keyframe_map_.keyframes().back().id);
+  AddFeatures(gray, /*posed=*/true, report, map_.keyframes().back().id);
 }
 
 void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
@@ -495,7 +507,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   for (size_t i = 0; i < tracks_.size(); ++i) {
     if (tracks_[i].point_id == 0) continue;
     with_point.push_back(i);
-    points.push_back(points_world_.at(tracks_[i].point_id));
+    points.push_back(map_.Point(tracks_[i].point_id));
     pixels.push_back(tracks_[i].pixel);
   }
   PnpResult pnp;
@@ -511,8 +523,8 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
     for (const auto& x : points) depths.push_back((cam_from_world_ * x).z());
     last_median_depth_ = Median(depths);
     ref_from_world_ = cam_from_world_;
-    initialized_ = false;
-    after_loss_ = true;
+    Apply(TrackerEvent::kLost);
+    origin_ = MapOrigin::kAfterLoss;
     StartReference(gray, report);
     report->state = TrackingState::kLost;
     report->note = absl::StrCat("tracking lost: ", pnp.reason);
@@ -534,8 +546,8 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   size_t kept = 0;
   for (size_t i = 0; i < tracks_.size(); ++i) {
     if (drop[i]) {
-      if (keyframe_map_.References(tracks_[i].point_id)) ++rejections_[tracks_[i].point_id];
-      ReleasePoint(tracks_[i].point_id);
+      map_.CountRejection(tracks_[i].point_id);
+      map_.ReleasePoint(tracks_[i].point_id);
       continue;
     }
     tracks_[kept++] = tracks_[i];
@@ -547,8 +559,8 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   int with_points = 0;
   for (const Track& tr : tracks_) with_points += tr.point_id != 0;
   bool moved_on = false;
-  if (options_.keyframe_baseline_ratio > 0.0 && !keyframe_map_.empty()) {
-    const Rigid3d& key = keyframe_map_.keyframes().back().cam_from_world;
+  if (options_.keyframe_baseline_ratio > 0.0 && !map_.empty()) {
+    const Rigid3d& key = map_.keyframes().back().cam_from_world;
     const double baseline = (cam_from_world_.Inverse().translation - key.Inverse().translation).norm();
     std::vector<double> depths;
     depths.reserve(points.size());
@@ -562,9 +574,9 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
     AddKeyframe(gray, report);
     CullPoints(report);
     if (bundle_adjuster_) AdjustLocalBundle(report);
-    AddFeatures(gray, /*posed=*/true, report, keyframe_map_.keyframes().back().id);
+    AddFeatures(gray, /*posed=*/true, report, map_.keyframes().back().id);
     report->keyframe = true;
-    ++keyframes_;
+    map_.CountKeyframes(1);
   }
 }
 
@@ -581,8 +593,7 @@ void TrackingPipeline::TriangulateNewPoints(FrameReport* report) {
     }
     const auto x = TriangulateChecked(tr.birth_cam_from_world, cam_from_world_, tr.birth_xy, xy, checks);
     if (!x) continue;
-    tr.point_id = next_point_id_++;
-    points_world_[tr.point_id] = *x;
+    tr.point_id = map_.AddPoint(*x);
   }
 }
 
@@ -607,25 +618,13 @@ void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport*
   }
 }
 
-void TrackingPipeline::ReleasePoint(uint64_t point_id) {
-  if (!keyframe_map_.References(point_id)) {
-    points_world_.erase(point_id);
-    rejections_.erase(point_id);
-  }
-}
-
 void TrackingPipeline::CullPoints(FrameReport* report) {
   ScopedStageTimer t(&report->timings, "cull");
-  const CullDecision bad = FindBadPoints(keyframe_map_, points_world_, rejections_, focal_px_, options_.culling);
+  const CullDecision bad = CullBadPoints(focal_px_, options_.culling, &map_);
   if (bad.points.empty()) return;
-  keyframe_map_.Forget(bad.points);
   const std::unordered_set<uint64_t> culled(bad.points.begin(), bad.points.end());
   for (Track& tr : tracks_) {
     if (culled.count(tr.point_id)) tr.point_id = 0;  // the track may triangulate afresh
-  }
-  for (uint64_t id : bad.points) {
-    points_world_.erase(id);
-    rejections_.erase(id);
   }
   report->culled_points = static_cast<int>(bad.points.size());
 }
@@ -650,12 +649,7 @@ void TrackingPipeline::AddKeyframe(const cv::Mat& gray, FrameReport* report) {
   // Points only the dropped oldest keyframe described, and no track follows, leave the map.
   std::unordered_set<uint64_t> tracked;
   for (const Track& tr : tracks_) tracked.insert(tr.point_id);
-  for (uint64_t released : keyframe_map_.Add(std::move(keyframe))) {
-    if (!tracked.count(released)) {
-      points_world_.erase(released);
-      rejections_.erase(released);
-    }
-  }
+  map_.AddKeyframe(std::move(keyframe), tracked);
 }
 
 void TrackingPipeline::CollectLocalBundle(FrameReport* report) {
@@ -665,68 +659,29 @@ void TrackingPipeline::CollectLocalBundle(FrameReport* report) {
   if (!done) return;
   report->timings.Add("ba", done->micros);
   if (!done->usable) return;
-  for (const auto& [id, x] : done->points_world) {
-    auto it = points_world_.find(id);
-    if (it != points_world_.end()) it->second = x;
-  }
-  std::unordered_map<uint64_t, const Rigid3d*> moved;
-  for (size_t k = 0; k < done->keyframe_ids.size(); ++k) {
-    if (Keyframe* keyframe = keyframe_map_.Find(done->keyframe_ids[k])) {
-      keyframe->cam_from_world = done->cam_from_world[k];
-      moved[keyframe->id] = &done->cam_from_world[k];
-    }
-  }
+  const std::unordered_map<uint64_t, Rigid3d> moved = ApplyBundle(*done, &map_);
   // Tracks born in an adjusted keyframe triangulate from its adjusted pose.
   for (Track& tr : tracks_) {
     const auto it = moved.find(tr.birth_keyframe);
-    if (it != moved.end()) tr.birth_cam_from_world = *it->second;
+    if (it != moved.end()) tr.birth_cam_from_world = it->second;
   }
 }
 
 void TrackingPipeline::AdjustLocalBundle(FrameReport* report) {
   CollectLocalBundle(report);
-  // The newest window's keyframes, the map points two or more of them describe (one view leaves
-  // a point free to slide along its ray), and every observation of those points, in or before
-  // the window. Keyframes before the window and the window's oldest are held fixed: a point
-  // keeps the long baseline it was triangulated on, and the gauge is held (ORB-SLAM's local
-  // bundle). Without the older observations the points refit to the window's short baselines:
-  // KITTI 0.10 -> 0.09 % and Castle 0.33 -> 0.39 % of the path, against 0.04 % and 0.18 % with them.
-  const std::deque<Keyframe>& keyframes = keyframe_map_.keyframes();
-  const LocalBundleAdjusterOptions& o = options_.bundle_adjustment;
-  if (static_cast<int>(keyframes.size()) <= o.fixed_keyframes) return;
-  const size_t first = keyframes.size() > static_cast<size_t>(o.window_keyframes) ? keyframes.size() - o.window_keyframes : 0;
-  std::unordered_map<uint64_t, int> views;
-  for (size_t k = first; k < keyframes.size(); ++k) {
-    for (uint64_t id : keyframes[k].point_ids) ++views[id];
+  // The newest window with every observation of its points, the older keyframes held fixed: a
+  // point keeps the long baseline it was triangulated on, and the gauge is held.
+  if (std::optional<BundleProblem> window = LocalBundleWindow(map_, options_.bundle_adjustment, focal_px_)) {
+    bundle_adjuster_->Submit(std::move(*window));
   }
-  BundleProblem problem;
-  problem.focal_px = focal_px_;
-  for (size_t k = 0; k < keyframes.size(); ++k) {
-    const Keyframe& keyframe = keyframes[k];
-    const int index = static_cast<int>(problem.keyframe_ids.size());
-    const size_t before = problem.observations.size();
-    for (size_t i = 0; i < keyframe.point_ids.size(); ++i) {
-      const auto seen = views.find(keyframe.point_ids[i]);
-      if (seen == views.end() || seen->second < 2) continue;
-      const auto point = points_world_.find(seen->first);
-      if (point == points_world_.end()) continue;
-      problem.points_world.emplace(point->first, point->second);
-      problem.observations.push_back({index, point->first, keyframe.xy[i]});
-    }
-    if (problem.observations.size() == before) continue;
-    problem.keyframe_ids.push_back(keyframe.id);
-    problem.cam_from_world.push_back(keyframe.cam_from_world);
-    problem.fixed.push_back(k < first + o.fixed_keyframes);
-  }
-  bundle_adjuster_->Submit(std::move(problem));
 }
 
 bool TrackingPipeline::TryRelocalize(const cv::Mat& gray, FrameReport* report) {
-  if (keyframe_map_.empty()) return false;
+  if (map_.empty()) return false;
   Relocalization found;
   {
     ScopedStageTimer t(&report->timings, "reloc");
-    found = Relocalize(gray, keyframe_map_, points_world_, reloc_extractor_, rectifier_, pnp_, options_.relocalizer);
+    found = Relocalize(gray, map_, reloc_extractor_, rectifier_, pnp_, options_.relocalizer);
   }
   if (!found.success) {
     report->note = found.reason;
@@ -740,7 +695,7 @@ bool TrackingPipeline::TryRelocalize(const cv::Mat& gray, FrameReport* report) {
 
 void TrackingPipeline::ResumeAt(const Relocalization& found, const cv::Mat& gray, FrameReport* report) {
   for (const Track& tr : tracks_) {
-    if (tr.point_id != 0) ReleasePoint(tr.point_id);
+    if (tr.point_id != 0) map_.ReleasePoint(tr.point_id);
   }
   tracks_.clear();
   cam_from_world_ = found.cam_from_world;
@@ -756,9 +711,8 @@ void TrackingPipeline::ResumeAt(const Relocalization& found, const cv::Mat& gray
     tr.track_id = next_track_id_++;
     tracks_.push_back(tr);
   }
-  initialized_ = true;
-  after_loss_ = false;
-  have_reference_ = false;
+  Apply(TrackerEvent::kRelocalized);
+  origin_ = MapOrigin::kFirst;
   report->state = TrackingState::kRelocalized;
   report->has_pose = true;
   report->world_from_cam = cam_from_world_.Inverse();
@@ -768,26 +722,17 @@ void TrackingPipeline::ResumeAt(const Relocalization& found, const cv::Mat& gray
 
 void TrackingPipeline::ArchiveCurrentMap() {
   if (bundle_adjuster_) bundle_adjuster_->Cancel();  // its window is in this map
-  ArchivedMap map;
   // Only the points a keyframe describes: nothing else could be matched against later.
-  for (auto& [id, x] : points_world_) {
-    if (keyframe_map_.References(id)) map.points_world.emplace(id, x);
-  }
-  map.keyframe_map = std::move(keyframe_map_);
-  map.scale_is_metric = scale_is_metric_;
-  map.keyframes = keyframes_;
-  archive_.Add(std::move(map));
-  keyframe_map_ = KeyframeMap(options_.max_keyframes);
-  points_world_.clear();
-  rejections_.clear();
+  archive_.Add(map_.Described());
+  map_.Clear();
   tracks_.clear();
-  keyframes_ = 0;
 }
 
 bool TrackingPipeline::TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, FrameReport* report) {
   if (archive_.empty()) return false;
   // Untracked frames always try (they have nothing else); tracked ones every every_frames-th.
-  const bool due = shot_boundary || !initialized_ || ++frames_since_archive_try_ >= options_.map_archive.every_frames;
+  const bool tracking = phase_ == TrackerPhase::kTracking;
+  const bool due = shot_boundary || !tracking || ++frames_since_archive_try_ >= options_.map_archive.every_frames;
   if (!due) return false;
   frames_since_archive_try_ = 0;
   ArchiveRelocalization found;
@@ -795,57 +740,45 @@ bool TrackingPipeline::TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, 
     ScopedStageTimer t(&report->timings, "reloc_archive");
     // A frame with a pose of its own can wait for a better view, so it is described as the
     // tracker detects (cheaper); a lost or joining frame gets the denser corners.
-    found = archive_.Relocalize(DescribeFrame(gray, initialized_ ? extractor_ : reloc_extractor_), rectifier_, pnp_);
+    found = archive_.Relocalize(DescribeFrame(gray, tracking ? extractor_ : reloc_extractor_), rectifier_, pnp_);
   }
   if (found.index < 0) {  // the frame's own stages say what it is
     archive_reason_ = found.relocalization.reason;
     return false;
   }
   // The archived map becomes current; the one it replaces (if it has keyframes) is archived.
-  ArchivedMap map = archive_.Take(found.index);
-  const uint64_t map_id = map.id;
+  Map map = archive_.Take(found.index);
+  const uint64_t map_id = map.archive_id;
+  const bool joined = phase_ == TrackerPhase::kJoining;
   ArchiveCurrentMap();
-  keyframe_map_ = std::move(map.keyframe_map);
-  points_world_ = std::move(map.points_world);
   // Another camera's map numbers its points itself: new points here must not reuse its ids.
-  for (const auto& [id, x] : points_world_) next_point_id_ = std::max(next_point_id_, id + 1);
-  keyframes_ = map.keyframes;
-  scale_is_metric_ = map.scale_is_metric;
-  pending_scale_ = scale_is_metric_ ? std::nullopt : standing_scale_;
-  new_shot_ = false;
+  map_.Adopt(std::move(map));
+  pending_scale_ = map_.scale_is_metric() ? std::nullopt : standing_scale_;
   ref_from_world_ = Rigid3d();
   last_median_depth_ = 0.0;
   ResumeAt(found.relocalization, gray, report);
-  report->note = absl::StrCat(joining_ ? "joined the session's map" : "relocalised into the map before the cut",
+  report->note = absl::StrCat(joined ? "joined the session's map" : "relocalised into the map before the cut",
                               " (archived map ", map_id, ", keyframe ", found.relocalization.keyframe_id, "): ",
                               found.relocalization.pixels.size(), " of ", found.relocalization.matches,
                               " matched map points");
-  joining_ = false;
   return true;
 }
 
-std::shared_ptr<const ArchivedMap> TrackingPipeline::SnapshotMap() const {
-  if (keyframe_map_.empty()) return nullptr;
-  auto map = std::make_shared<ArchivedMap>();
-  for (const auto& [id, x] : points_world_) {
-    if (keyframe_map_.References(id)) map->points_world.emplace(id, x);
-  }
-  map->keyframe_map = keyframe_map_;
-  map->scale_is_metric = scale_is_metric_;
-  map->keyframes = keyframes_;
-  return map;
+std::shared_ptr<const Map> TrackingPipeline::SnapshotMap() const {
+  if (map_.empty()) return nullptr;
+  return std::make_shared<const Map>(map_.Described());
 }
 
-void TrackingPipeline::JoinSharedMap(const ArchivedMap& map) {
-  if (!joining_) return;  // joined already, or never asked to
+void TrackingPipeline::JoinSharedMap(const Map& map) {
+  if (phase_ != TrackerPhase::kJoining) return;  // joined already, or never asked to
   archive_.Clear();
   archive_.Add(map);
 }
 
 void TrackingPipeline::FillCounts(FrameReport* report) const {
   report->features = static_cast<int>(tracks_.size());
-  report->map_points = static_cast<int>(points_world_.size());
-  report->keyframes = keyframes_;
+  report->map_points = map_.num_points();
+  report->keyframes = map_.keyframes_made();
   report->tracks.resize(tracks_.size());
   for (size_t i = 0; i < tracks_.size(); ++i) report->tracks[i] = {tracks_[i].pixel, tracks_[i].point_id};
 }

@@ -7,15 +7,16 @@
 //   → init (two-view E + triangulation, once DiEst sees parallax enough) or pnp (robust PnP + LM refinement)
 //   → triangulate (new map points from tracks with enough parallax) → feex (new corners at keyframes)
 //   → scal (SCal, while a metric reference waits: scale_calibrator.h); at keyframes, orb (the
-//   ORB descriptors of the tracked map points, kept in the keyframe map) and cull (map points
-//   the keyframes disagree with, or PnP kept rejecting, leave the map: map_point_culler.h). After a loss every
-//   frame first tries reloc (relocalizer.h: ORB matches against the newest keyframes + PnP;
+//   ORB descriptors of the tracked map points, kept with the keyframe in the map: map/map.h) and
+//   cull (map points the keyframes disagree with, or PnP kept rejecting, leave the map:
+//   map/map_point_culler.h). After a loss every frame first tries reloc (map/relocalizer.h: ORB
+//   matches against the newest keyframes + PnP;
 //   state RELOCALIZED, map kept) and, while that fails, re-initialises a map chained to the last
 //   pose (NEW_MAP). Every keyframe also collects the previous local bundle adjustment (ba: its
 //   solve time on the adjuster's thread; ba_wait: the time this thread waited for it) and
-//   submits the newest window (local_bundle_adjuster.h).
+//   submits the newest window (map/local_bundle_adjuster.h).
 // Before them, the session's Pre-processor (frame_preprocessor.h) may deinterlace, equalise and
-// drop the frame (blurred, no motion); a shot boundary archives the map (map_archive.h) and
+// drop the frame (blurred, no motion); a shot boundary archives the map (map/map_archive.h) and
 // starts a new one in a fresh world frame (state NEW_MAP at its initialisation). While maps are
 // archived, a frame first tries reloc_archive (at a shot boundary, on every frame without a map
 // pose, on every `map_archive.every_frames`-th tracked frame): relocalising into an archived map; on success the session carries on in that
@@ -23,6 +24,8 @@
 // the map it leaves is archived in turn. Every pose is in the world frame of the current map's
 // first initialised reference camera (OCoST), with the first baseline of length 1 unless a
 // metric reference says otherwise.
+// Which of these a frame goes through is the tracker's phase (tracker_phase.h): one state, its
+// transitions in one table.
 //
 // Not thread-safe: a session runs its pipeline on one worker thread.
 #pragma once
@@ -31,6 +34,7 @@
 #include <deque>
 #include <utility>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -41,11 +45,12 @@
 #include "absl/status/statusor.h"
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/camera/point_rectifier.h"
-#include "server/core/pipeline/keyframe_map.h"
-#include "server/core/pipeline/local_bundle_adjuster.h"
-#include "server/core/pipeline/map_archive.h"
+#include "server/core/map/local_bundle_adjuster.h"
+#include "server/core/map/map.h"
+#include "server/core/map/map_archive.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/pipeline/scale_calibrator.h"
+#include "server/core/pipeline/tracker_phase.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
 #include "server/core/understand/pnp_estimator.h"
@@ -150,18 +155,19 @@ class TrackingPipeline {
   // World positions of the map points tracked in the last frame (the Register's hit tests).
   std::vector<Eigen::Vector3d> PointsInView() const;
 
-  // Several cameras in one session (shared_map.h). The current map as another camera can join
-  // it (its keyframes with their descriptors and the points they describe); null before the
-  // first keyframe.
-  std::shared_ptr<const ArchivedMap> SnapshotMap() const;
+  // Several cameras in one session (map/shared_map.h). The current map as another camera can
+  // join it (Map::Described(): its keyframes with their descriptors and the points they
+  // describe); null before the first keyframe.
+  std::shared_ptr<const Map> SnapshotMap() const;
   // Join `map` (another camera's snapshot; a newer one replaces the older): until a frame
   // relocalises into it, no map of this camera's own is started (state INITIALIZING, the note
   // says it waits); then every pose is in that map's world frame (state RELOCALIZED once).
-  void JoinSharedMap(const ArchivedMap& map);
+  void JoinSharedMap(const Map& map);
   // A camera that joins a session: no map of its own is started while it waits for the first
-  // snapshot (JoinSharedMap) and for a view the snapshot knows.
-  void ExpectSharedMap() { joining_ = true; }
-  bool joining() const { return joining_; }
+  // snapshot (JoinSharedMap) and for a view the snapshot knows (phase kJoining).
+  void ExpectSharedMap() { Apply(TrackerEvent::kJoin); }
+  bool joining() const { return phase_ == TrackerPhase::kJoining; }
+  TrackerPhase phase() const { return phase_; }
 
  private:
   struct Track {
@@ -180,12 +186,43 @@ class TrackingPipeline {
     std::vector<std::pair<uint64_t, cv::Point2f>> pixels;  // (track_id, pixel)
   };
 
+  // The tracks' reference and current positions, pixels and normalised (initialisation's input).
+  struct InitCorrespondences {
+    std::vector<cv::Point2f> ref_px, cur_px;
+    std::vector<Eigen::Vector2d> ref_xy, cur_xy;
+  };
+  // Whether a pure rotation from the reference explains the tracks (ROTATION_ONLY).
+  struct RotationCheck {
+    std::optional<Rigid3d> cam_from_world;  // this frame's, the position held at the reference's
+    int inliers = 0;
+    double parallax_px = 0.0;  // rotation-compensated, as the initialiser judges parallax
+    std::string reason;        // why not, when it was tried
+  };
+
   TrackingPipeline(const CameraIntrinsics& intrinsics, const PipelineOptions& options, FramePreprocessor preprocessor);
 
-  void ResetMap();
+  // The one place the phase changes (tracker_phase.h).
+  void Apply(TrackerEvent event);
+  // Drops the current map (not the archived ones); the next map begins as `origin` says.
+  void ResetMap(MapOrigin origin);
   void TrackFeatures(const ImagePyramid& pyramid, FrameReport* report);
   void StartReference(const cv::Mat& gray, FrameReport* report);
+  // kInitializing, one frame: the rotation check, the parallax gates, then two-view
+  // initialisation and the new map.
   void TryInitialize(const cv::Mat& gray, FrameReport* report);
+  InitCorrespondences CollectInitCorrespondences() const;
+  RotationCheck CheckRotation(const InitCorrespondences& c, FrameReport* report) const;
+  // The reference kept too few of its features: a new reference is taken (true).
+  bool RenewReferenceIfThin(const RotationCheck& rotation, const cv::Mat& gray, FrameReport* report);
+  // DiEst and the rotation-compensated parallax: true when the initialiser is worth running;
+  // otherwise the note says what it waits for.
+  bool ParallaxGate(const InitCorrespondences& c, const RotationCheck& rotation, const std::string& rotation_note,
+                    FrameReport* report) const;
+  // The two-view result becomes the new map (its points, the tracks' births, the first keyframes).
+  void CreateMap(const TwoViewResult& two_view, const InitCorrespondences& c, const cv::Mat& gray,
+                 FrameReport* report);
+  // While initialising, a frame a pure rotation explains is reported ROTATION_ONLY.
+  void ReportRotation(const RotationCheck& rotation, FrameReport* report);
   // ROTATION_ONLY poses are reported: before the first map of a world frame (not after a loss),
   // while the reference frame's orientation is known.
   bool RotationOnlyAllowed() const;
@@ -209,16 +246,14 @@ class TrackingPipeline {
   // tracked frame): matches the frame against the archived maps; true when it relocalised into
   // one, which is then the current map.
   bool TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, FrameReport* report);
-  // Moves the current map (keyframes, the points they describe, its scale flag) into the
-  // archive; the pipeline is left without keyframes, points or tracks.
+  // Moves the current map (Map::Described()) into the archive; the pipeline is left without
+  // keyframes, points or tracks.
   void ArchiveCurrentMap();
   // Local BA: applies the finished window's result (waiting for it), then submits the newest window.
   void AdjustLocalBundle(FrameReport* report);
   // Waits for the window being adjusted and applies its result to the map and the keyframes.
   void CollectLocalBundle(FrameReport* report);
-  // Forgets a map point unless a keyframe still describes it (relocalisation needs it).
-  void ReleasePoint(uint64_t point_id);
-  // At a keyframe: removes the points the keyframes disagree with (map_point_culler.h).
+  // At a keyframe: removes the points the keyframes disagree with (map/map_point_culler.h).
   void CullPoints(FrameReport* report);
   // Judges the pending reference on this frame (it has a pose) and applies it when it holds.
   void TryPendingScale(const cv::Mat& gray, FrameReport* report);
@@ -238,10 +273,8 @@ class TrackingPipeline {
   PnpEstimator pnp_;
   PureRotationEstimator rotation_;
 
-  bool initialized_ = false;
-  bool have_reference_ = false;
-  bool after_loss_ = false;
-  bool new_shot_ = false;  // a shot boundary reset the map; the next initialisation is a NEW_MAP
+  TrackerPhase phase_ = TrackerPhase::kNoReference;
+  MapOrigin origin_ = MapOrigin::kFirst;
   int reference_features_ = 0;
   Rigid3d ref_from_world_;   // pose of the reference frame when re-initialising after a loss
   double last_median_depth_ = 0.0;
@@ -249,15 +282,11 @@ class TrackingPipeline {
   ImagePyramid prev_pyramid_;
   FrameDerivatives frame_derivatives_;  // the current frame's (Pre-processor, stage igrac)
   std::vector<Track> tracks_;
-  std::unordered_map<uint64_t, Eigen::Vector3d> points_world_;
-  std::unordered_map<uint64_t, int> rejections_;  // PnP rejections of points a keyframe describes
-  KeyframeMap keyframe_map_;
+  Map map_;
   MapArchive archive_;
   int frames_since_archive_try_ = 0;
   std::string archive_reason_;  // why the last try against the archived maps found none
-  bool joining_ = false;  // waiting to relocalise into another camera's map (JoinSharedMap)
   std::unique_ptr<LocalBundleAdjuster> bundle_adjuster_;  // null when disabled
-  uint64_t next_point_id_ = 1;
   uint64_t next_track_id_ = 1;
   uint64_t sequence_ = 0;  // the next frame's FrameReport::sequence
   std::deque<WindowFrame> window_;
@@ -265,12 +294,10 @@ class TrackingPipeline {
   // pose has been reported in the current world frame.
   bool reference_posed_ = true;
   bool world_posed_ = false;
-  int keyframes_ = 0;
 
   // SCal state: the reference waiting for a view, the one re-armed for every new map, and the
   // last frame with a pose (what a control's known distance refers to).
   std::optional<ScaleReference> pending_scale_, standing_scale_;
-  bool scale_is_metric_ = false;
   cv::Mat last_posed_gray_;
 };
 

@@ -59,6 +59,125 @@ struct PairOrientation {
   }
 };
 
+// Both images of the camera's size, `other_from_key` finite; a pair that cannot be rectified
+// usefully (no baseline, baseline along the optical axis) is refused. Returns the baseline.
+absl::StatusOr<double> CheckPair(const cv::Mat& key_gray, const cv::Mat& other_gray, const Rigid3d& other_from_key,
+                                 const CameraIntrinsics& camera, double min_lateral_fraction) {
+  if (absl::Status s = CheckImage(key_gray, camera, "key_gray"); !s.ok()) return s;
+  if (absl::Status s = CheckImage(other_gray, camera, "other_gray"); !s.ok()) return s;
+  const Eigen::Vector3d t = other_from_key.translation;
+  if (!t.allFinite() || !other_from_key.rotation.coeffs().allFinite()) {
+    return InvalidField("other_from_key", "is not finite");
+  }
+  const double baseline = t.norm();
+  if (!(baseline > 0.0)) return absl::FailedPreconditionError("the two views have no baseline");
+  // The second camera's centre in the key camera: its direction against the optical axis.
+  const Eigen::Vector3d centre = -(other_from_key.rotation.conjugate() * t);
+  const double lateral = centre.head<2>().norm() / baseline;
+  if (lateral < min_lateral_fraction) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "the baseline runs along the optical axis (lateral fraction %.2f < %.2f): no useful rectification", lateral,
+        min_lateral_fraction));
+  }
+  return baseline;
+}
+
+// The pair at working size, and the camera scaled to it.
+struct WorkingPair {
+  cv::Mat key, other;
+  CameraIntrinsics camera;
+};
+
+WorkingPair ResizeToWorking(const cv::Mat& key_gray, const cv::Mat& other_gray, const CameraIntrinsics& camera,
+                            int working_width) {
+  WorkingPair pair{key_gray, other_gray, camera};
+  if (working_width > 0 && working_width != camera.width) {
+    const int w = working_width;
+    const int h = std::max(1, static_cast<int>(std::lround(static_cast<double>(camera.height) * w / camera.width)));
+    pair.camera = camera.Resized(w, h);
+    cv::resize(key_gray, pair.key, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+    cv::resize(other_gray, pair.other, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  }
+  return pair;
+}
+
+// The rectified pair and the rectification of the key view: r1 rotates key-camera rays into the
+// rectified key camera, p1 / p2 project the rectified cameras.
+struct RectifiedPair {
+  cv::Mat key, other;
+  cv::Mat r1, p1, p2;
+};
+
+// The working pair rectified for `other_from_key` (OpenCV's R, T map the first camera's points
+// into the second's); lens distortion is removed on the way.
+absl::StatusOr<RectifiedPair> Rectify(const WorkingPair& pair, const Rigid3d& other_from_key) {
+  const Eigen::Vector3d t = other_from_key.translation;
+  const cv::Size size(pair.camera.width, pair.camera.height);
+  const cv::Mat k = cv::Mat(pair.camera.CvK());
+  const cv::Mat dist = pair.camera.CvDistortion();
+  RectifiedPair rect;
+  cv::Mat r2, q;
+  const cv::Mat r = ToCv(other_from_key.RotationMatrix());
+  const cv::Mat tv = (cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z());
+  try {
+    cv::stereoRectify(k, dist, k, dist, size, r, tv, rect.r1, r2, rect.p1, rect.p2, q, cv::CALIB_ZERO_DISPARITY, 1.0,
+                      size);
+  } catch (const cv::Exception& e) {
+    return absl::FailedPreconditionError(absl::StrCat("stereo rectification failed: ", e.what()));
+  }
+  cv::Mat map1x, map1y, map2x, map2y;
+  cv::initUndistortRectifyMap(k, dist, rect.r1, rect.p1, size, CV_32FC1, map1x, map1y);
+  cv::initUndistortRectifyMap(k, dist, r2, rect.p2, size, CV_32FC1, map2x, map2y);
+  cv::remap(pair.key, rect.key, map1x, map1y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+  cv::remap(pair.other, rect.other, map2x, map2y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+  return rect;
+}
+
+// Every key pixel takes the depth (and point) of the rectified pixel its ray meets, when that
+// pixel's disparity is at least `min_disparity_px` and the point lies in front of the key camera;
+// also the valid fraction and the median disparity of those pixels.
+void BackmapDepth(const cv::Mat& disparity_rect, const RectifiedPair& rect, double f_b, const cv::Size& size,
+                  const std::vector<cv::Point2f>& rays, double min_disparity_px, KeyframeDepth* out) {
+  const double f_rect = rect.p1.at<double>(0, 0);
+  const Eigen::Matrix3d rect_from_key =
+      Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(rect.r1.ptr<double>());
+  const Eigen::Matrix3d key_from_rect = rect_from_key.transpose();
+  const double cx_rect = rect.p1.at<double>(0, 2), cy_rect = rect.p1.at<double>(1, 2);
+  const double min_d16 = 16.0 * min_disparity_px;
+
+  out->depth = cv::Mat::zeros(size, CV_32F);
+  out->points = cv::Mat::zeros(size, CV_32FC3);
+  std::vector<float> disparities;
+  int valid = 0;
+  for (int y = 0; y < size.height; ++y) {
+    float* row = out->depth.ptr<float>(y);
+    for (int x = 0; x < size.width; ++x) {
+      const cv::Point2f& ray = rays[static_cast<size_t>(y) * size.width + x];
+      const Eigen::Vector3d in_rect = rect_from_key * Eigen::Vector3d(ray.x, ray.y, 1.0);
+      const cv::Point2d p(f_rect * in_rect.x() / in_rect.z() + cx_rect, f_rect * in_rect.y() / in_rect.z() + cy_rect);
+      const int u = static_cast<int>(std::lround(p.x)), v = static_cast<int>(std::lround(p.y));
+      if (u < 0 || v < 0 || u >= size.width || v >= size.height) continue;
+      const int16_t d16 = disparity_rect.at<int16_t>(v, u);
+      if (d16 <= 0 || d16 < min_d16) continue;
+      const double z_rect = 16.0 * f_b / d16;
+      const Eigen::Vector3d x_rect(z_rect * (p.x - cx_rect) / f_rect, z_rect * (p.y - cy_rect) / f_rect, z_rect);
+      const Eigen::Vector3d x_key = key_from_rect * x_rect;
+      if (!(x_key.z() > 0.0)) continue;
+      row[x] = static_cast<float>(x_key.z());
+      out->points.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(x_key.x()), static_cast<float>(x_key.y()),
+                                                  static_cast<float>(x_key.z()));
+      disparities.push_back(d16 / 16.0f);
+      ++valid;
+    }
+  }
+  out->valid_fraction = static_cast<double>(valid) / size.area();
+  if (!disparities.empty()) {
+    auto mid = disparities.begin() + disparities.size() / 2;
+    std::nth_element(disparities.begin(), mid, disparities.end());
+    out->median_disparity_px = *mid;
+  }
+}
+
 }  // namespace
 
 absl::Status DepthEstimatorOptions::Check() const {
@@ -113,123 +232,50 @@ cv::Mat DepthEstimator::MatchRectified(const cv::Mat& left_gray, const cv::Mat& 
   return disparity16.colRange(pad, disparity16.cols).clone();
 }
 
+const std::vector<cv::Point2f>& DepthEstimator::WorkingRays(const CameraIntrinsics& work) const {
+  // Normalised, undistorted: the same for every pair of this camera, so computed once.
+  if (rays_camera_.width != work.width || rays_camera_.fx != work.fx || rays_camera_.cx != work.cx ||
+      rays_camera_.distortion != work.distortion) {
+    std::vector<cv::Point2f> pixels;
+    pixels.reserve(static_cast<size_t>(work.width) * work.height);
+    for (int y = 0; y < work.height; ++y) {
+      for (int x = 0; x < work.width; ++x) pixels.emplace_back(static_cast<float>(x), static_cast<float>(y));
+    }
+    cv::undistortPoints(pixels, rays_, cv::Mat(work.CvK()), work.CvDistortion());
+    rays_camera_ = work;
+  }
+  return rays_;
+}
+
 absl::StatusOr<KeyframeDepth> DepthEstimator::Estimate(const cv::Mat& key_gray, const cv::Mat& other_gray,
                                                        const Rigid3d& other_from_key,
                                                        const CameraIntrinsics& camera) const {
-  if (absl::Status s = CheckImage(key_gray, camera, "key_gray"); !s.ok()) return s;
-  if (absl::Status s = CheckImage(other_gray, camera, "other_gray"); !s.ok()) return s;
-  const Eigen::Vector3d t = other_from_key.translation;
-  if (!t.allFinite() || !other_from_key.rotation.coeffs().allFinite()) {
-    return InvalidField("other_from_key", "is not finite");
-  }
-  const double baseline = t.norm();
-  if (!(baseline > 0.0)) return absl::FailedPreconditionError("the two views have no baseline");
-  // The second camera's centre in the key camera: its direction against the optical axis.
-  const Eigen::Vector3d centre = -(other_from_key.rotation.conjugate() * t);
-  const double lateral = centre.head<2>().norm() / baseline;
-  if (lateral < options_.min_lateral_fraction) {
-    return absl::FailedPreconditionError(absl::StrFormat(
-        "the baseline runs along the optical axis (lateral fraction %.2f < %.2f): no useful rectification", lateral,
-        options_.min_lateral_fraction));
-  }
+  absl::StatusOr<double> baseline =
+      CheckPair(key_gray, other_gray, other_from_key, camera, options_.min_lateral_fraction);
+  if (!baseline.ok()) return baseline.status();
 
   KeyframeDepth out;
   Stopwatch watch;
-  // Working size.
-  cv::Mat key = key_gray, other = other_gray;
-  CameraIntrinsics work = camera;
-  if (options_.working_width > 0 && options_.working_width != camera.width) {
-    const int w = options_.working_width;
-    const int h = std::max(1, static_cast<int>(std::lround(static_cast<double>(camera.height) * w / camera.width)));
-    work = camera.Resized(w, h);
-    cv::resize(key_gray, key, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-    cv::resize(other_gray, other, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-  }
+  const WorkingPair work = ResizeToWorking(key_gray, other_gray, camera, options_.working_width);
   out.timings.Add("resize", watch.ElapsedMicros());
   watch = Stopwatch();
-  const cv::Size size(work.width, work.height);
-  const cv::Mat k = cv::Mat(work.CvK());
-  const cv::Mat dist = work.CvDistortion();
-
-  // Rectification (OpenCV's R, T map the first camera's points into the second's).
-  cv::Mat r1, r2, p1, p2, q;
-  const cv::Mat r = ToCv(other_from_key.RotationMatrix());
-  const cv::Mat tv = (cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z());
-  try {
-    cv::stereoRectify(k, dist, k, dist, size, r, tv, r1, r2, p1, p2, q, cv::CALIB_ZERO_DISPARITY, 1.0, size);
-  } catch (const cv::Exception& e) {
-    return absl::FailedPreconditionError(absl::StrCat("stereo rectification failed: ", e.what()));
-  }
-  cv::Mat map1x, map1y, map2x, map2y, key_rect, other_rect;
-  cv::initUndistortRectifyMap(k, dist, r1, p1, size, CV_32FC1, map1x, map1y);
-  cv::initUndistortRectifyMap(k, dist, r2, p2, size, CV_32FC1, map2x, map2y);
-  cv::remap(key, key_rect, map1x, map1y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
-  cv::remap(other, other_rect, map2x, map2y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
-
+  absl::StatusOr<RectifiedPair> rect = Rectify(work, other_from_key);
+  if (!rect.ok()) return rect.status();
   out.timings.Add("rectify", watch.ElapsedMicros());
   watch = Stopwatch();
-  const double f_rect = p1.at<double>(0, 0);
-  const double tx = p2.at<double>(0, 3), ty = p2.at<double>(1, 3);
+  const double tx = rect->p2.at<double>(0, 3), ty = rect->p2.at<double>(1, 3);
   PairOrientation orientation;
   orientation.transpose = std::abs(ty) > std::abs(tx);
   orientation.flip = (orientation.transpose ? ty : tx) > 0.0;
   const double f_b = std::abs(orientation.transpose ? ty : tx);  // f·B in rectified pixels
-
   const cv::Mat disparity_rect =
-      orientation.Undo(MatchRectified(orientation.Apply(key_rect), orientation.Apply(other_rect)));
-
+      orientation.Undo(MatchRectified(orientation.Apply(rect->key), orientation.Apply(rect->other)));
   out.timings.Add("match", watch.ElapsedMicros());
   watch = Stopwatch();
-  // Every key pixel's ray (normalised, undistorted: the same for every pair of this camera, so
-  // computed once) and its position in the rectified key view.
-  if (rays_camera_.width != work.width || rays_camera_.fx != work.fx || rays_camera_.cx != work.cx ||
-      rays_camera_.distortion != work.distortion) {
-    std::vector<cv::Point2f> pixels;
-    pixels.reserve(static_cast<size_t>(size.area()));
-    for (int y = 0; y < size.height; ++y) {
-      for (int x = 0; x < size.width; ++x) pixels.emplace_back(static_cast<float>(x), static_cast<float>(y));
-    }
-    cv::undistortPoints(pixels, rays_, k, dist);
-    rays_camera_ = work;
-  }
-  const Eigen::Matrix3d rect_from_key = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r1.ptr<double>());
-  const Eigen::Matrix3d key_from_rect = rect_from_key.transpose();
-  const double cx_rect = p1.at<double>(0, 2), cy_rect = p1.at<double>(1, 2);
-  const double min_d16 = 16.0 * options_.min_disparity_px;
-
-  out.intrinsics = work;
-  out.baseline = baseline;
-  out.depth = cv::Mat::zeros(size, CV_32F);
-  out.points = cv::Mat::zeros(size, CV_32FC3);
-  std::vector<float> disparities;
-  int valid = 0;
-  for (int y = 0; y < size.height; ++y) {
-    float* row = out.depth.ptr<float>(y);
-    for (int x = 0; x < size.width; ++x) {
-      const cv::Point2f& ray = rays_[static_cast<size_t>(y) * size.width + x];
-      const Eigen::Vector3d in_rect = rect_from_key * Eigen::Vector3d(ray.x, ray.y, 1.0);
-      const cv::Point2d p(f_rect * in_rect.x() / in_rect.z() + cx_rect, f_rect * in_rect.y() / in_rect.z() + cy_rect);
-      const int u = static_cast<int>(std::lround(p.x)), v = static_cast<int>(std::lround(p.y));
-      if (u < 0 || v < 0 || u >= size.width || v >= size.height) continue;
-      const int16_t d16 = disparity_rect.at<int16_t>(v, u);
-      if (d16 <= 0 || d16 < min_d16) continue;
-      const double z_rect = 16.0 * f_b / d16;
-      const Eigen::Vector3d x_rect(z_rect * (p.x - cx_rect) / f_rect, z_rect * (p.y - cy_rect) / f_rect, z_rect);
-      const Eigen::Vector3d x_key = key_from_rect * x_rect;
-      if (!(x_key.z() > 0.0)) continue;
-      row[x] = static_cast<float>(x_key.z());
-      out.points.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(x_key.x()), static_cast<float>(x_key.y()),
-                                                 static_cast<float>(x_key.z()));
-      disparities.push_back(d16 / 16.0f);
-      ++valid;
-    }
-  }
-  out.valid_fraction = static_cast<double>(valid) / size.area();
-  if (!disparities.empty()) {
-    auto mid = disparities.begin() + disparities.size() / 2;
-    std::nth_element(disparities.begin(), mid, disparities.end());
-    out.median_disparity_px = *mid;
-  }
+  out.intrinsics = work.camera;
+  out.baseline = *baseline;
+  const cv::Size size(work.camera.width, work.camera.height);
+  BackmapDepth(disparity_rect, *rect, f_b, size, WorkingRays(work.camera), options_.min_disparity_px, &out);
   out.timings.Add("backmap", watch.ElapsedMicros());
   return out;
 }

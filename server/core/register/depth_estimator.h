@@ -83,6 +83,10 @@ class DepthEstimator {
   const DepthEstimatorOptions& options() const { return options_; }
 
  private:
+  // The normalised undistorted rays of `work`'s pixels, row by row; recomputed only when the
+  // camera changes.
+  const std::vector<cv::Point2f>& WorkingRays(const CameraIntrinsics& work) const;
+
   DepthEstimatorOptions options_;
   // Normalised undistorted rays of the working pixels, for the camera they were computed for.
   mutable CameraIntrinsics rays_camera_;

@@ -1,6 +1,6 @@
 // Register (thesis 4.5.3, the Inserter's drawing surface): a headless EGL + OpenGL ES 3 context
 // with no window and no default framebuffer; callers render into their own framebuffer objects.
-// Used by the AR compositor and by the synthetic scene renderer (tests/synth); it knows nothing
+// Used by the AR compositor and by the synthetic scene renderer (tools/synth); it knows nothing
 // about what is drawn.
 //
 // Display choice, first that yields a GLES 3 context wins (a later platform is not even queried):

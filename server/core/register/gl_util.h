@@ -1,6 +1,6 @@
 // Register, the Inserter's drawing surface (thesis 4.5.3): the few OpenGL ES 3 chores every
 // renderer here repeats (shader programs, error checks, render targets), written once. Used by
-// the Inserter and by the synthetic scene renderer (tests/synth). All need a current context
+// the Inserter and by the synthetic scene renderer (tools/synth). All need a current context
 // (egl_context.h) on the calling thread.
 #pragma once
 

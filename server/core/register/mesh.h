@@ -32,6 +32,11 @@ struct MeshLimits {
   absl::Status Check() const;
 };
 
+// For the readers (obj_reader.h, ply_reader.h): the colour of a vertex whose file gives it none,
+// and the error for input above `limits`: "<where>: more than <limit> <what> (limits.<field>)".
+inline const Eigen::Vector3f kDefaultMeshColor(0.8f, 0.8f, 0.8f);
+absl::Status MeshLimitError(absl::string_view where, absl::string_view what, int limit, absl::string_view field);
+
 // OK when the arrays agree in size, indices are in range, values are finite and the mesh is
 // within `limits`; the error names the field ("mesh.indices: index 9 at 4 out of range ...").
 absl::Status ValidateMesh(const Mesh& mesh, const MeshLimits& limits = {});
@@ -40,6 +45,9 @@ absl::Status ValidateMesh(const Mesh& mesh, const MeshLimits& limits = {});
 // `missing` is empty); a vertex on no triangle (or only degenerate ones) gets +z.
 void ComputeNormals(Mesh* mesh, const std::vector<bool>& missing = {});
 
+// Both parsers check `limits` before the reader of their format (obj_reader.h, ply_reader.h) runs
+// and validate its mesh after (ValidateMesh).
+//
 // Wavefront OBJ: `v x y z [r g b]`, `vn`, `f` with `v`, `v/vt`, `v//vn`, `v/vt/vn` corners,
 // negative (relative) indices, polygons fanned into triangles, `usemtl` naming a material of
 // `mtl_text` whose `Kd` colours the faces after it (default grey 0.8 without one). Other

@@ -5,7 +5,7 @@
 // with OpenCV's continuous pixel coordinates (pixel (i, j)'s centre at (i, j); GL window centres
 // sit at +0.5 and the projections absorb the shift):
 //
-//  * Internal (the Inserter, tests/synth): the model-view is cam_from_model itself, in OpenCV
+//  * Internal (the Inserter, tools/synth): the model-view is cam_from_model itself, in OpenCV
 //    camera axes (x right, y down, z forward), and GlProjectionFromIntrinsics maps v onto GL's
 //    window y, so GL window row y = v + 0.5: glReadPixels' first row is image row 0 (the TOP row)
 //    and no flip is needed. The y mapping mirrors the window, so triangle winding flips: draw

@@ -1,6 +1,7 @@
 #include "server/core/understand/two_view_initializer.h"
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -24,6 +25,17 @@ absl::Status TwoViewInitializerOptions::Check() const {
 
 double TwoViewInitializerOptions::MinParallaxDeg(double focal_px) const {
   return std::max(min_parallax_deg, std::atan(min_parallax_px / focal_px) * 180.0 / M_PI);
+}
+
+double TwoViewInitializer::MinParallaxPx(double focal_px) const {
+  return focal_px * std::tan(options_.MinParallaxDeg(focal_px) * M_PI / 180.0);
+}
+
+double TwoViewInitializer::JudgedParallax(std::vector<double> parallax) {
+  const size_t rank = std::min<size_t>(PoseEstimatorOptions().parallax_rank, parallax.size() / 2);
+  if (rank == 0) return 0.0;
+  std::nth_element(parallax.begin(), parallax.begin() + (rank - 1), parallax.end(), std::greater<>());
+  return parallax[rank - 1];
 }
 
 TwoViewResult TwoViewInitializer::Initialize(const std::vector<Eigen::Vector2d>& ref,

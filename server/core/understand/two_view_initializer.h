@@ -70,6 +70,14 @@ class TwoViewInitializer {
   TwoViewResult Initialize(const std::vector<Eigen::Vector2d>& ref, const std::vector<Eigen::Vector2d>& cur,
                            const CameraIntrinsics& camera) const;
 
+  // The initialiser's parallax bound (MinParallaxDeg) as a displacement in pixels at `focal_px`:
+  // what a caller's cheaper gate compares image motion with before running Initialize.
+  double MinParallaxPx(double focal_px) const;
+  // The parallax a pair is judged by, from per-point parallaxes (any unit): the
+  // PoseEstimatorOptions::parallax_rank-th largest, or the median-rank one of fewer than twice
+  // as many points; 0 for fewer than two.
+  static double JudgedParallax(std::vector<double> parallax);
+
  private:
   TwoViewInitializerOptions options_;
 };

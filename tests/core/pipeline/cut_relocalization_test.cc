@@ -11,10 +11,10 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "server/core/pipeline/map_archive.h"
+#include "server/core/map/map_archive.h"
 #include "server/core/pipeline/tracking_pipeline.h"
-#include "tests/eval/alignment.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/eval/alignment.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {
@@ -194,10 +194,9 @@ TEST(CutRelocalization, AnotherSceneNeverRelocalisesIntoTheFirstMap) {
   std::printf("reloc_archive on B's %d frames: mean %.2f ms, max %.2f ms\n", tries, total_ms / tries, worst_ms);
 }
 
-ArchivedMap MapWithKeyframes(int keyframes) {
-  ArchivedMap map;
-  map.keyframe_map = KeyframeMap(4);
-  for (int k = 0; k < keyframes; ++k) map.keyframe_map.Add(Keyframe());
+Map MapWithKeyframes(int keyframes) {
+  Map map(4);
+  for (int k = 0; k < keyframes; ++k) map.AddKeyframe(Keyframe(), {});
   return map;
 }
 
@@ -211,13 +210,13 @@ TEST(MapArchive, KeepsTheNewestMapsThatHaveKeyframes) {
   archive.Add(MapWithKeyframes(2));
   archive.Add(MapWithKeyframes(3));
   ASSERT_EQ(archive.maps().size(), 2u);
-  EXPECT_EQ(archive.maps()[0].id, 2u);  // the oldest (id 1) dropped
-  EXPECT_EQ(archive.maps()[1].id, 3u);
-  const ArchivedMap taken = archive.Take(0);
-  EXPECT_EQ(taken.id, 2u);
-  EXPECT_EQ(taken.keyframe_map.keyframes().size(), 2u);
+  EXPECT_EQ(archive.maps()[0].archive_id, 2u);  // the oldest (id 1) dropped
+  EXPECT_EQ(archive.maps()[1].archive_id, 3u);
+  const Map taken = archive.Take(0);
+  EXPECT_EQ(taken.archive_id, 2u);
+  EXPECT_EQ(taken.keyframes().size(), 2u);
   ASSERT_EQ(archive.maps().size(), 1u);
-  EXPECT_EQ(archive.maps()[0].id, 3u);
+  EXPECT_EQ(archive.maps()[0].archive_id, 3u);
 }
 
 TEST(MapArchive, OffKeepsNothing) {

@@ -14,7 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "server/core/pipeline/tracking_pipeline.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {

@@ -1,5 +1,5 @@
 // Tracking through a distorted lens (RaR, thesis 4.1.3): a rendered orbit seen through a known
-// barrel lens (tests/synth/lens_distortion.h, up to ~15 px at the corners) is tracked to the
+// barrel lens (tools/synth/lens_distortion.h, up to ~15 px at the corners) is tracked to the
 // ground truth both with whole-frame undistortion (undistort_frames: frames remapped once per
 // frame, pinhole tracking) and with the default feature-point undistortion. Tracking the same
 // frames as if the lens were a pinhole shows what undoing the distortion is worth: a larger
@@ -10,10 +10,10 @@
 #include <string>
 
 #include "server/core/pipeline/tracking_pipeline.h"
-#include "tests/eval/tracker_adapters.h"
-#include "tests/eval/tracker_run.h"
-#include "tests/eval/trajectory_metrics.h"
-#include "tests/synth/lens_distortion.h"
+#include "tools/eval/tracker_adapters.h"
+#include "tools/eval/tracker_run.h"
+#include "tools/eval/trajectory_metrics.h"
+#include "tools/synth/lens_distortion.h"
 
 namespace marrt {
 namespace {

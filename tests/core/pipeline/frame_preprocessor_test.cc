@@ -3,7 +3,7 @@
 // session), the tracker is handed the pinhole camera, the stage is timed as `rar`, and it runs
 // after ViDein and before HEqual. Without it, or for a camera without distortion, frames pass
 // untouched. The distorted input is a rendered frame seen through a known barrel lens
-// (tests/synth/lens_distortion.h), so the undistorted frame can also be checked against the
+// (tools/synth/lens_distortion.h), so the undistorted frame can also be checked against the
 // pinhole rendering itself. The frame's derivatives (stage `igrac`) are computed once, on the
 // frame as the later stages see it (after ViDein, RaR and HEqual, before FraDe), equal a
 // stand-alone computation, and are what the decimator measures: its notes equal a stand-alone
@@ -24,8 +24,8 @@
 
 #include "server/core/pipeline/tracking_pipeline.h"
 #include "server/core/util/field_error.h"
-#include "tests/synth/lens_distortion.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/synth/lens_distortion.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {

@@ -15,9 +15,9 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "server/core/pipeline/relocalizer.h"
+#include "server/core/map/relocalizer.h"
 #include "server/core/pipeline/tracking_pipeline.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {
@@ -62,7 +62,7 @@ std::vector<Joined> JoinFrom(int width, int height, int mapped, const std::vecto
   if (!creator.ok()) return out;
   std::map<int, Rigid3d> creator_pose;
   std::vector<int> keyframes;
-  std::shared_ptr<const ArchivedMap> snapshot;
+  std::shared_ptr<const Map> snapshot;
   int last_keyframes = 0;
   for (int i = 0; i < frames; ++i) {
     const FrameReport r = (*creator)->Process(gray[i], i / 30.0);
@@ -75,9 +75,9 @@ std::vector<Joined> JoinFrom(int width, int height, int mapped, const std::vecto
   EXPECT_TRUE(creator_pose.count(0) && creator_pose.count(mapped - 1));
   if (!snapshot || !creator_pose.count(0) || !creator_pose.count(mapped - 1)) return out;
   const double path = (creator_pose[mapped - 1].translation - creator_pose[0].translation).norm();
-  const size_t kept = snapshot->keyframe_map.keyframes().size();
+  const size_t kept = snapshot->keyframes().size();
   std::printf("orbit %dx%d: frames 0..%d mapped, %zu keyframes made, the newest %zu in the snapshot (%zu points)\n",
-              width, height, mapped - 1, keyframes.size(), kept, snapshot->points_world.size());
+              width, height, mapped - 1, keyframes.size(), kept, snapshot->points_world().size());
   for (int j : queries) {
     Joined o;
     o.frame = j;

@@ -12,8 +12,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "tests/eval/trajectory_metrics.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/eval/trajectory_metrics.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {

@@ -1,4 +1,4 @@
-// Grey frames of the project's synthetic renderer (tests/synth/synthetic_sequence.h) for the
+// Grey frames of the project's synthetic renderer (tools/synth/synthetic_sequence.h) for the
 // Pre-processor tests: small (320x240 by default) so each test renders in well under a second.
 #pragma once
 
@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt::preprocess_test {
 

@@ -15,10 +15,10 @@
 
 #include "server/core/util/field_error.h"
 #include "server/core/util/timing.h"
-#include "tests/synth/gl_scene_renderer.h"
-#include "tests/synth/scenario.h"
-#include "tests/synth/scene.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/synth/gl_scene_renderer.h"
+#include "tools/synth/scenario.h"
+#include "tools/synth/scene.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {

@@ -15,7 +15,7 @@
 #include "server/core/register/jpeg_encoder.h"
 #include "server/core/register/model_view.h"
 #include "server/core/util/field_error.h"
-#include "tests/synth/synthetic_sequence.h"
+#include "tools/synth/synthetic_sequence.h"
 
 namespace marrt {
 namespace {
@@ -254,7 +254,7 @@ double RayBoxDepth(const CameraIntrinsics& k, const Eigen::Matrix4d& cam_from_mo
   return t0 <= t1 ? t0 : std::nan("");
 }
 
-// A realistic case: a cube half sunk into the rendered room (tests/synth), occluded by the
+// A realistic case: a cube half sunk into the rendered room (tools/synth), occluded by the
 // room's exact depth map, against a ray cast of the cube at every pixel centre.
 TEST(InserterTest, RenderedRoomHidesTheSunkenHalfOfACube) {
   synth::SynthOptions so;

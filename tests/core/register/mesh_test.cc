@@ -179,6 +179,24 @@ TEST(PlyTest, LimitsAreCheckedOnTheHeaderCounts) {
   EXPECT_EQ(ParsePly(kAsciiPly, limits).status().message(), "ply header: 5 vertices, above limits.max_vertices 4");
 }
 
+// An element of no properties costs no bytes a row: its count alone must not make the reader
+// loop (a header naming 10^18 of them is refused at once), nor may a repeated element name hide
+// an earlier count.
+TEST(PlyTest, EveryElementCountIsHeldToTheLimits) {
+  const std::string empty_rows =
+      "ply\nformat ascii 1.0\nelement junk 1000000000000000000\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  EXPECT_EQ(ParsePly(empty_rows, MeshLimits()).status().message(),
+            "ply header: element 'junk' has 1000000000000000000 rows, above limits.max_vertices and "
+            "limits.max_triangles");
+  const std::string repeated =
+      "ply\nformat ascii 1.0\nelement vertex 1000000000000\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  EXPECT_THAT(std::string(ParsePly(repeated, MeshLimits()).status().message()), HasSubstr("element 'vertex' has"));
+}
+
 // Every triangle of a closed primitive winds counter-clockwise seen from outside, and agrees
 // with its vertices' normals.
 void ExpectOutwardTriangles(const Mesh& mesh, const Eigen::Vector3f& centre) {

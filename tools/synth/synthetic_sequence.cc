@@ -1,0 +1,91 @@
+#include "tools/synth/synthetic_sequence.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "server/core/util/field_error.h"
+#include "server/core/util/status_macros.h"
+#include "tools/synth/image_degradation.h"
+#include "tools/synth/splitmix64.h"
+
+namespace marrt::synth {
+namespace {
+
+constexpr int kMinSize = 16;
+constexpr int kMaxSize = 4096;
+constexpr int kMaxFrames = 1000000;
+constexpr double kHorizontalFovDeg = 60.0;
+
+absl::Status NonNegativeFinite(const char* field, double value) {
+  if (!std::isfinite(value) || value < 0.0) return InvalidField(field, absl::StrCat("must be finite and >= 0, got ", value));
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status SynthOptions::Check() const {
+  MARRT_RETURN_IF_ERROR(ParseScenario(scenario).status());
+  if (frames < 1 || frames > kMaxFrames) {
+    return InvalidField("frames", absl::StrCat("must be in [1, ", kMaxFrames, "], got ", frames));
+  }
+  if (width < kMinSize || width > kMaxSize) {
+    return InvalidField("width", absl::StrCat("must be in [", kMinSize, ", ", kMaxSize, "], got ", width));
+  }
+  if (height < kMinSize || height > kMaxSize) {
+    return InvalidField("height", absl::StrCat("must be in [", kMinSize, ", ", kMaxSize, "], got ", height));
+  }
+  MARRT_RETURN_IF_ERROR(NonNegativeFinite("noise_sigma", noise_sigma));
+  MARRT_RETURN_IF_ERROR(NonNegativeFinite("blur_sigma", blur_sigma));
+  if (!std::isfinite(fps) || fps <= 0.0) return InvalidField("fps", absl::StrCat("must be positive, got ", fps));
+  GlRenderOptions render;
+  render.supersample = supersample;
+  return render.Check();  // "supersample: must be odd ..."
+}
+
+CameraIntrinsics SynthIntrinsics(int width, int height) {
+  CameraIntrinsics k;
+  k.width = width;
+  k.height = height;
+  k.fx = k.fy = 0.5 * width / std::tan(0.5 * kHorizontalFovDeg * 3.14159265358979323846 / 180.0);
+  k.cx = 0.5 * width;
+  k.cy = 0.5 * height;
+  return k;
+}
+
+absl::StatusOr<std::unique_ptr<SyntheticSequence>> SyntheticSequence::Create(const SynthOptions& options) {
+  MARRT_RETURN_IF_ERROR(options.Check());
+  std::unique_ptr<SyntheticSequence> seq(new SyntheticSequence());
+  seq->options_ = options;
+  MARRT_ASSIGN_OR_RETURN(seq->scenario_, ParseScenario(options.scenario));
+  seq->intrinsics_ = SynthIntrinsics(options.width, options.height);
+  seq->scene_ = BuildScene(options.seed);
+  seq->ground_truth_.reserve(options.frames);
+  for (int i = 0; i < options.frames; ++i) {
+    seq->ground_truth_.push_back(
+        {i / options.fps, ScenarioWorldFromCam(seq->scenario_, seq->scene_, options.seed, i, options.frames)});
+  }
+  GlRenderOptions render;
+  render.supersample = options.supersample;
+  MARRT_ASSIGN_OR_RETURN(seq->renderer_, GlSceneRenderer::Create(seq->scene_, seq->intrinsics_, render));
+  for (SceneQuad& q : seq->scene_.quads) q.texture.release();  // the GL copy is all that is needed now
+  return seq;
+}
+
+absl::StatusOr<SynthFrame> SyntheticSequence::Render(int index) {
+  if (index < 0 || index >= options_.frames) {
+    return absl::OutOfRangeError(absl::StrCat("frame index ", index, " outside [0, ", options_.frames, ")"));
+  }
+  SynthFrame frame;
+  frame.index = index;
+  frame.timestamp_s = ground_truth_[index].timestamp_s;
+  frame.world_from_cam = ground_truth_[index].world_from_cam;
+  MARRT_ASSIGN_OR_RETURN(RenderedView view, renderer_->Render(frame.world_from_cam));
+  frame.image = DegradeImage(view.bgr, options_.blur_sigma, options_.noise_sigma,
+                             MixSeed(MixSeed(options_.seed, 0x6E6F697365ull), static_cast<uint64_t>(index)));
+  frame.depth_m = std::move(view.depth_m);
+  return frame;
+}
+
+Trajectory SyntheticSequence::GroundTruth() const { return ground_truth_; }
+
+}  // namespace marrt::synth
