@@ -41,7 +41,8 @@ absl::StatusOr<v1::CalibrateResponse> CalibrateOverGrpc(std::shared_ptr<grpc::Ch
   const grpc::Status status = writer->Finish();
   if (!source_status.ok()) return source_status;
   if (!status.ok()) {
-    return absl::Status(static_cast<absl::StatusCode>(status.error_code()), absl::StrCat("server: ", status.error_message()));
+    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
+                        absl::StrCat("server: ", status.error_message()));
   }
   return result;
 }

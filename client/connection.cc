@@ -71,12 +71,16 @@ absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> Credentials(const Conn
 absl::Status ConnectionOptions::Check() const {
   if (address.empty()) return absl::InvalidArgumentError("--server is empty");
   if (!(connect_timeout_s > 0.0)) return absl::InvalidArgumentError("connect timeout must be positive");
-  if (tls_cert_file.empty() != tls_key_file.empty()) return absl::InvalidArgumentError("--tls-cert and --tls-key go together");
-  if (!tls_cert_file.empty() && !tls()) return absl::InvalidArgumentError("--tls-cert needs --tls-ca (mutual TLS is TLS)");
+  if (tls_cert_file.empty() != tls_key_file.empty())
+    return absl::InvalidArgumentError("--tls-cert and --tls-key go together");
+  if (!tls_cert_file.empty() && !tls())
+    return absl::InvalidArgumentError("--tls-cert needs --tls-ca (mutual TLS is TLS)");
   if (!tls_server_name.empty() && !tls()) return absl::InvalidArgumentError("--tls-server-name needs --tls-ca");
-  if (max_receive_mb < 1 || max_receive_mb > 1024) return absl::InvalidArgumentError("--max-receive-mb must lie in [1, 1024]");
+  if (max_receive_mb < 1 || max_receive_mb > 1024)
+    return absl::InvalidArgumentError("--max-receive-mb must lie in [1, 1024]");
   if (!(keepalive_time_s == 0.0 || (keepalive_time_s >= 10.0 && keepalive_time_s <= 86400.0))) {
-    return absl::InvalidArgumentError("--keepalive-s must be 0 (off) or lie in [10, 86400] (servers refuse faster pings)");
+    return absl::InvalidArgumentError(
+        "--keepalive-s must be 0 (off) or lie in [10, 86400] (servers refuse faster pings)");
   }
   return absl::OkStatus();
 }

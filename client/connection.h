@@ -16,8 +16,8 @@ namespace marrt::client {
 struct ConnectionOptions {
   std::string address = "127.0.0.1:50051";
   double connect_timeout_s = 10.0;
-  std::string tls_ca_file;      // PEM CA that signed the server's certificate: use TLS
-  std::string tls_cert_file;    // PEM client certificate (mutual TLS), with tls_key_file
+  std::string tls_ca_file;    // PEM CA that signed the server's certificate: use TLS
+  std::string tls_cert_file;  // PEM client certificate (mutual TLS), with tls_key_file
   std::string tls_key_file;
   std::string tls_server_name;  // the name the server's certificate must carry (default: the host)
   std::string token_file;       // the first non-comment line is the bearer token

@@ -26,9 +26,10 @@ absl::Status EncodeFrame(const cv::Mat& image, const FrameEncoderOptions& option
     case FrameEncoding::kPng: {
       std::vector<uchar> bytes;
       const bool jpeg = options.encoding == FrameEncoding::kJpeg;
-      const std::vector<int> params =
-          jpeg ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality} : std::vector<int>{cv::IMWRITE_PNG_COMPRESSION, 1};
-      if (!cv::imencode(jpeg ? ".jpg" : ".png", image, bytes, params)) return absl::InternalError("image encoding failed");
+      const std::vector<int> params = jpeg ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality}
+                                           : std::vector<int>{cv::IMWRITE_PNG_COMPRESSION, 1};
+      if (!cv::imencode(jpeg ? ".jpg" : ".png", image, bytes, params))
+        return absl::InternalError("image encoding failed");
       frame->mutable_encoded()->set_encoding(jpeg ? v1::IMAGE_ENCODING_JPEG : v1::IMAGE_ENCODING_PNG);
       frame->mutable_encoded()->set_data(bytes.data(), bytes.size());
       return absl::OkStatus();
@@ -38,9 +39,15 @@ absl::Status EncodeFrame(const cv::Mat& image, const FrameEncoderOptions& option
       const bool gray = options.encoding == FrameEncoding::kRawGray;
       cv::Mat converted;
       if (gray) {
-        if (image.channels() == 3) cv::cvtColor(image, converted, cv::COLOR_BGR2GRAY); else converted = image;
+        if (image.channels() == 3)
+          cv::cvtColor(image, converted, cv::COLOR_BGR2GRAY);
+        else
+          converted = image;
       } else {
-        if (image.channels() == 1) cv::cvtColor(image, converted, cv::COLOR_GRAY2BGR); else converted = image;
+        if (image.channels() == 1)
+          cv::cvtColor(image, converted, cv::COLOR_GRAY2BGR);
+        else
+          converted = image;
       }
       if (!converted.isContinuous()) converted = converted.clone();
       v1::RawImage* raw = frame->mutable_raw();

@@ -13,7 +13,8 @@ absl::Status IngestOverGrpc(std::shared_ptr<grpc::Channel> channel, const v1::In
   while (reader->Read(&response)) on_response(response);
   const grpc::Status status = reader->Finish();
   if (!status.ok()) {
-    return absl::Status(static_cast<absl::StatusCode>(status.error_code()), absl::StrCat("server: ", status.error_message()));
+    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
+                        absl::StrCat("server: ", status.error_message()));
   }
   return absl::OkStatus();
 }

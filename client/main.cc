@@ -4,10 +4,10 @@
 // client/run_recorder.h for the files).
 #include <cstdio>
 #include <fstream>
-#include <sstream>
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,17 +25,17 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "client/calibrate_client.h"
+#include "client/connection.h"
 #include "client/frame_source.h"
 #include "client/ingest_client.h"
 #include "client/progress_line.h"
 #include "client/run_recorder.h"
-#include "client/video_writer.h"
-#include "client/connection.h"
 #include "client/track_client.h"
+#include "client/video_writer.h"
 #include "server/core/camera/calibration_io.h"
 #include "server/core/util/dashed_flags.h"
-#include "server/core/util/version.h"
 #include "server/core/util/timing.h"
+#include "server/core/util/version.h"
 
 ABSL_FLAG(std::string, server, "127.0.0.1:50051", "marrt-server address HOST:PORT");
 ABSL_FLAG(std::string, source, "synthetic:orbit",
@@ -66,8 +66,10 @@ ABSL_FLAG(double, connect_timeout, 10.0, "seconds to wait for the server");
 ABSL_FLAG(std::string, tls_ca, "", "PEM CA that signed the server's certificate: connect with TLS");
 ABSL_FLAG(std::string, tls_cert, "", "PEM client certificate for mutual TLS (with --tls-key)");
 ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls-cert");
-ABSL_FLAG(std::string, tls_server_name, "", "the name the server's certificate must carry (default: the --server host)");
-ABSL_FLAG(std::string, token_file, "", "file whose first line is the bearer token the server asks for (never on the command line)");
+ABSL_FLAG(std::string, tls_server_name, "",
+          "the name the server's certificate must carry (default: the --server host)");
+ABSL_FLAG(std::string, token_file, "",
+          "file whose first line is the bearer token the server asks for (never on the command line)");
 ABSL_FLAG(int, max_receive_mb, 64, "largest response accepted, MiB");
 ABSL_FLAG(std::string, open, "",
           "a SessionOpen as protobuf JSON, merged over what the flags set (any pipeline option, e.g. "
@@ -99,7 +101,8 @@ ABSL_FLAG(std::string, tap, "",
           "pose (default with --model: the image centre)");
 ABSL_FLAG(std::string, composite_video, "",
           "also write the composited frames to a video through GStreamer: .mp4 (H.264) or .avi (MJPEG as sent)");
-ABSL_FLAG(bool, show, false, "show the composited frames in a window as they arrive (needs a display; implies --composite)");
+ABSL_FLAG(bool, show, false,
+          "show the composited frames in a window as they arrive (needs a display; implies --composite)");
 ABSL_FLAG(bool, check_health, false, "only ask the server's grpc.health.v1 service; exit 0 when SERVING");
 
 namespace {
@@ -115,7 +118,8 @@ absl::StatusOr<CameraIntrinsics> ResolveCamera(const std::optional<CameraIntrins
     double v[4];
     if (parts.size() != 4) return absl::InvalidArgumentError("--intrinsics must be fx,fy,cx,cy");
     for (int i = 0; i < 4; ++i) {
-      if (!absl::SimpleAtod(parts[i], &v[i])) return absl::InvalidArgumentError("--intrinsics must be four numbers fx,fy,cx,cy");
+      if (!absl::SimpleAtod(parts[i], &v[i]))
+        return absl::InvalidArgumentError("--intrinsics must be four numbers fx,fy,cx,cy");
     }
     CameraIntrinsics cam;
     cam.width = width;
@@ -124,7 +128,8 @@ absl::StatusOr<CameraIntrinsics> ResolveCamera(const std::optional<CameraIntrins
     cam.fy = v[1];
     cam.cx = v[2];
     cam.cy = v[3];
-    if (absl::Status st = cam.Check(); !st.ok()) return absl::InvalidArgumentError(absl::StrCat("--intrinsics: ", st.message()));
+    if (absl::Status st = cam.Check(); !st.ok())
+      return absl::InvalidArgumentError(absl::StrCat("--intrinsics: ", st.message()));
     return cam;
   }
   if (known) return *known;
@@ -254,8 +259,8 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
   if (!scale_reference.ok()) return scale_reference.status();
   options.scale_reference = *std::move(scale_reference);
   options.depth = absl::GetFlag(FLAGS_depth);
-  options.composite = absl::GetFlag(FLAGS_composite) || !absl::GetFlag(FLAGS_composite_video).empty() ||
-                      absl::GetFlag(FLAGS_show);
+  options.composite =
+      absl::GetFlag(FLAGS_composite) || !absl::GetFlag(FLAGS_composite_video).empty() || absl::GetFlag(FLAGS_show);
   if (absl::GetFlag(FLAGS_show) && getenv("DISPLAY") == nullptr && getenv("WAYLAND_DISPLAY") == nullptr) {
     return absl::InvalidArgumentError("--show needs a display: neither DISPLAY nor WAYLAND_DISPLAY is set");
   }
@@ -336,8 +341,8 @@ int RunCalibrate(marrt::client::FrameSource* source) {
     std::printf("view %u rejected: %s\n", rejected.index(), rejected.reason().c_str());
   }
   const auto& cam = result->camera();
-  std::printf("calibrated from %u views: fx %.2f fy %.2f cx %.2f cy %.2f, RMS %.3f px\n", result->views_used(), cam.fx(),
-              cam.fy(), cam.cx(), cam.cy(), result->rms_px());
+  std::printf("calibrated from %u views: fx %.2f fy %.2f cx %.2f cy %.2f, RMS %.3f px\n", result->views_used(),
+              cam.fx(), cam.fy(), cam.cx(), cam.cy(), result->rms_px());
   std::ofstream file(out);
   file << result->yaml();
   if (!file) return Fail(absl::UnavailableError(absl::StrCat("cannot write ", out)));

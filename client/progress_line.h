@@ -31,8 +31,8 @@ class ProgressLine {
     printed_ = true;
     const auto& c = r.counts();
     std::fprintf(stderr, "%s[%4d/%d] %-13s features %4u inliers %4u map %5u  %5.1f fps%s", tty_ ? "\r" : "", answered,
-                 total_, v1::TrackingState_Name(r.state()).substr(15).c_str(), c.features(), c.inliers(), c.map_points(),
-                 answered / std::max(now, 1e-6), tty_ ? "   " : "\n");
+                 total_, v1::TrackingState_Name(r.state()).substr(15).c_str(), c.features(), c.inliers(),
+                 c.map_points(), answered / std::max(now, 1e-6), tty_ ? "   " : "\n");
   }
 
   void Done() {

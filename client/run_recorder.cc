@@ -128,8 +128,9 @@ std::string RunRecorder::SummaryText(double wall_s, int frames_sent) const {
   for (const std::string& stage : stage_order_) row(stage, stage_ms_.at(stage));
   row("total", total_ms_);
   if (!latency_ms_.empty()) {
-    absl::StrAppend(&s, absl::StrFormat("end-to-end latency (frame sent -> answer received): median %.1f ms, p99 %.1f ms\n",
-                                        Percentile(latency_ms_, 0.5), Percentile(latency_ms_, 0.99)));
+    absl::StrAppend(&s,
+                    absl::StrFormat("end-to-end latency (frame sent -> answer received): median %.1f ms, p99 %.1f ms\n",
+                                    Percentile(latency_ms_, 0.5), Percentile(latency_ms_, 0.99)));
   }
   return s;
 }

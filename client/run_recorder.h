@@ -1,10 +1,10 @@
 // Records a run's responses for the user: `poses.tum` (world_from_cam of every frame with a
 // pose: the newest one, so a revised pose sent once the map initialised replaces the live one or
-// poses a frame that had none; written at the end of the run), `frames.jsonl` (every frame response, all fields except images), `groundtruth.tum` when
-// the source has ground truth, and `summary.json`; the Register's images as they arrive:
-// `depth/NNNNNN.png` (16-bit, as sent) or `depth/NNNNNN.f32` (raw float32) and
-// `composite/NNNNNN.jpg`, NNNNNN the frame index; plus the running counts behind the progress
-// line and the end-of-run summary (states, frames per second, per-stage timing medians).
+// poses a frame that had none; written at the end of the run), `frames.jsonl` (every frame response, all fields except
+// images), `groundtruth.tum` when the source has ground truth, and `summary.json`; the Register's images as they
+// arrive: `depth/NNNNNN.png` (16-bit, as sent) or `depth/NNNNNN.f32` (raw float32) and `composite/NNNNNN.jpg`, NNNNNN
+// the frame index; plus the running counts behind the progress line and the end-of-run summary (states, frames per
+// second, per-stage timing medians).
 #pragma once
 
 #include <fstream>

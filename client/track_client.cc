@@ -77,9 +77,9 @@ bool IsFrameResponse(const v1::TrackResponse& r) { return !r.has_started() && !r
 struct StreamState {
   std::mutex mu;
   std::condition_variable answered_cv;
-  int answered = 0;          // frame responses received (guarded by mu)
-  bool reader_done = false;  // guarded by mu
-  std::vector<v1::TrackRequest> controls;  // waiting for the writer (guarded by mu)
+  int answered = 0;                                                   // frame responses received (guarded by mu)
+  bool reader_done = false;                                           // guarded by mu
+  std::vector<v1::TrackRequest> controls;                             // waiting for the writer (guarded by mu)
   std::map<uint64_t, std::chrono::steady_clock::time_point> sent_at;  // by client_sequence (guarded by mu)
 };
 

@@ -25,12 +25,14 @@ absl::StatusOr<std::unique_ptr<VideoWriter>> VideoWriter::Open(const std::string
   const std::filesystem::path parent = std::filesystem::path(path).parent_path();
   std::error_code ec;
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-  if (ec) return absl::UnavailableError(absl::StrCat("--composite_video: cannot create ", parent.string(), ": ", ec.message()));
+  if (ec)
+    return absl::UnavailableError(
+        absl::StrCat("--composite_video: cannot create ", parent.string(), ": ", ec.message()));
   std::unique_ptr<VideoWriter> writer(new VideoWriter());
   writer->path_ = path;
   writer->fps_ = fps;
-  const std::string description =
-      absl::StrCat("appsrc name=src format=time is-live=false block=true ! jpegparse ! ", tail, " ! filesink name=sink");
+  const std::string description = absl::StrCat("appsrc name=src format=time is-live=false block=true ! jpegparse ! ",
+                                               tail, " ! filesink name=sink");
   GError* error = nullptr;
   writer->pipeline_ = gst_parse_launch(description.c_str(), &error);
   if (error != nullptr) {
@@ -38,14 +40,15 @@ absl::StatusOr<std::unique_ptr<VideoWriter>> VideoWriter::Open(const std::string
     g_error_free(error);
     if (writer->pipeline_ != nullptr) gst_object_unref(writer->pipeline_);
     writer->pipeline_ = nullptr;
-    return absl::UnavailableError(absl::StrCat("--composite_video: GStreamer cannot build '", description, "': ", message));
+    return absl::UnavailableError(
+        absl::StrCat("--composite_video: GStreamer cannot build '", description, "': ", message));
   }
   GstElement* sink = gst_bin_get_by_name(GST_BIN(writer->pipeline_), "sink");
   g_object_set(sink, "location", path.c_str(), nullptr);
   gst_object_unref(sink);
   writer->appsrc_ = gst_bin_get_by_name(GST_BIN(writer->pipeline_), "src");
-  GstCaps* caps = gst_caps_new_simple("image/jpeg", "framerate", GST_TYPE_FRACTION, static_cast<int>(fps * 1000), 1000,
-                                      nullptr);
+  GstCaps* caps =
+      gst_caps_new_simple("image/jpeg", "framerate", GST_TYPE_FRACTION, static_cast<int>(fps * 1000), 1000, nullptr);
   gst_app_src_set_caps(GST_APP_SRC(writer->appsrc_), caps);
   gst_caps_unref(caps);
   if (gst_element_set_state(writer->pipeline_, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE) {

@@ -17,12 +17,11 @@
 #include "absl/flags/reflection.h"
 #include "absl/flags/usage.h"
 #include "absl/flags/usage_config.h"
-#include "absl/strings/str_cat.h"
 #include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_replace.h"
-#include "absl/strings/strip.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "server/core/register/egl_context.h"
@@ -138,7 +137,8 @@ absl::StatusOr<marrt::ServiceOptions> ServiceOptionsFromFlags(const marrt::Serve
   if (!(options.idle_timeout_s >= 0.0)) return absl::InvalidArgumentError("--idle-timeout-s must be >= 0");
 
   marrt::SourcePolicyOptions ingest;
-  absl::StatusOr<std::set<std::string>> schemes = marrt::SourcePolicyOptions::ParseSchemes(absl::GetFlag(FLAGS_ingest_allow));
+  absl::StatusOr<std::set<std::string>> schemes =
+      marrt::SourcePolicyOptions::ParseSchemes(absl::GetFlag(FLAGS_ingest_allow));
   if (!schemes.ok()) return schemes.status();
   ingest.allowed_schemes = *schemes;
   ingest.file_root = absl::GetFlag(FLAGS_ingest_root);
@@ -178,15 +178,15 @@ void LogLimits(const marrt::ServiceOptions& o, const marrt::GrpcServerOptions& g
             << ", calibrations " << o.max_calibrations << ", frame " << o.limits.image.max_width << "x"
             << o.limits.image.max_height << ", message " << g.max_message_mb << " MiB, models " << o.limits.max_models
             << ", mesh " << (o.limits.max_mesh_bytes >> 20) << " MiB, frame " << (o.limits.max_frame_bytes >> 20)
-            << " MiB, fps/session "
-            << (o.max_fps_per_session > 0 ? absl::StrCat(o.max_fps_per_session) : "unlimited") << ", idle timeout "
-            << (o.idle_timeout_s > 0 ? absl::StrCat(o.idle_timeout_s, " s") : "none") << ", keepalive "
-            << g.keepalive_time_s << " s + " << g.keepalive_timeout_s << " s";
-  LOG(INFO) << "security: " << (g.tls() ? (g.tls_client_ca_file.empty() ? "TLS" : "mutual TLS") : "plaintext")
-            << ", " << (o.tokens ? absl::StrCat(o.tokens->size(), " bearer token(s)") : "no tokens")
-            << "; Ingest may open " << absl::StrJoin(o.ingest_policy.options().allowed_schemes, ",")
-            << (o.ingest_policy.options().file_root.empty() ? ""
-                                                            : absl::StrCat(" (file: under ", o.ingest_policy.options().file_root, ")"));
+            << " MiB, fps/session " << (o.max_fps_per_session > 0 ? absl::StrCat(o.max_fps_per_session) : "unlimited")
+            << ", idle timeout " << (o.idle_timeout_s > 0 ? absl::StrCat(o.idle_timeout_s, " s") : "none")
+            << ", keepalive " << g.keepalive_time_s << " s + " << g.keepalive_timeout_s << " s";
+  LOG(INFO) << "security: " << (g.tls() ? (g.tls_client_ca_file.empty() ? "TLS" : "mutual TLS") : "plaintext") << ", "
+            << (o.tokens ? absl::StrCat(o.tokens->size(), " bearer token(s)") : "no tokens") << "; Ingest may open "
+            << absl::StrJoin(o.ingest_policy.options().allowed_schemes, ",")
+            << (o.ingest_policy.options().file_root.empty()
+                    ? ""
+                    : absl::StrCat(" (file: under ", o.ingest_policy.options().file_root, ")"));
   if (o.tokens && !g.tls()) LOG(WARNING) << "bearer tokens travel in plaintext: use --tls-cert/--tls-key off loopback";
 }
 
@@ -224,7 +224,8 @@ int main(int argc, char** argv) {
     }
     file = *std::move(loaded);
   }
-  if (absl::Status st = marrt::SetUpLogging(absl::GetFlag(FLAGS_log_level), absl::GetFlag(FLAGS_log_format)); !st.ok()) {
+  if (absl::Status st = marrt::SetUpLogging(absl::GetFlag(FLAGS_log_level), absl::GetFlag(FLAGS_log_format));
+      !st.ok()) {
     std::cerr << "marrt-server: " << st.message() << "\n";
     return 2;
   }
@@ -267,7 +268,8 @@ int main(int argc, char** argv) {
       return 1;
     }
     metrics = *std::move(exporter);
-    std::printf("marrt-server metrics on %s:%d/metrics\n", listen.substr(0, listen.rfind(':')).c_str(), metrics->port());
+    std::printf("marrt-server metrics on %s:%d/metrics\n", listen.substr(0, listen.rfind(':')).c_str(),
+                metrics->port());
   }
   std::printf("marrt-server listening on %s\n", running->address.c_str());
   std::fflush(stdout);

@@ -3,10 +3,10 @@
 #include <gio/gio.h>
 #include <cstring>
 
+#include <glog/logging.h>
 #include <gst/app/gstappsink.h>
 #include <gst/gst.h>
 #include <gst/video/video.h>
-#include <glog/logging.h>
 
 #include <algorithm>
 #include <chrono>
@@ -106,8 +106,8 @@ absl::Status ExplainHttpFailure(const SourceUri& uri, const absl::Status& generi
       g_socket_client_connect_to_uri(client, uri.location.c_str(), default_port, nullptr, &error);
   absl::Status explained = generic;
   if (connection == nullptr && error != nullptr) {
-    explained = absl::UnavailableError(
-        absl::StrCat("the HTTP server cannot be reached: ", error->message, " (GStreamer says: ", generic.message(), ")"));
+    explained = absl::UnavailableError(absl::StrCat("the HTTP server cannot be reached: ", error->message,
+                                                    " (GStreamer says: ", generic.message(), ")"));
   }
   if (error != nullptr) g_error_free(error);
   if (connection != nullptr) g_object_unref(connection);
@@ -176,8 +176,9 @@ const char* FormatOf(DecodeTarget target) { return target == DecodeTarget::kGray
 
 // The common end of every pipeline. Queue and appsink are tuned for liveness once it is known.
 std::string Tail(DecodeTarget target) {
-  return absl::StrCat("queue name=ingest_queue ! videoconvert name=convert ! capsfilter name=ingest_caps caps=video/x-raw,format=",
-                      FormatOf(target), " ! appsink name=sink sync=false");
+  return absl::StrCat(
+      "queue name=ingest_queue ! videoconvert name=convert ! capsfilter name=ingest_caps caps=video/x-raw,format=",
+      FormatOf(target), " ! appsink name=sink sync=false");
 }
 
 // The elements of Tail(), by name: the server's own, exempt from a gst: pipeline's allow-list
@@ -194,7 +195,8 @@ bool HasSourceAncestor(GstElement* element) {
   for (GstObject* parent = GST_OBJECT_PARENT(element); parent != nullptr && GST_IS_ELEMENT(parent);
        parent = GST_OBJECT_PARENT(parent)) {
     GstElementFactory* factory = gst_element_get_factory(GST_ELEMENT(parent));
-    const gchar* klass = factory != nullptr ? gst_element_factory_get_metadata(factory, GST_ELEMENT_METADATA_KLASS) : nullptr;
+    const gchar* klass =
+        factory != nullptr ? gst_element_factory_get_metadata(factory, GST_ELEMENT_METADATA_KLASS) : nullptr;
     if (klass != nullptr && std::strstr(klass, "Source") != nullptr) return true;
   }
   return false;
@@ -206,12 +208,14 @@ bool HasSourceAncestor(GstElement* element) {
 // opens a file or a socket, and the pipeline is failed.
 void RefuseDynamicSinks(GstBin* bin, GstBin* /*sub_bin*/, GstElement* element, gpointer /*data*/) {
   GstElementFactory* factory = gst_element_get_factory(element);
-  const gchar* klass = factory != nullptr ? gst_element_factory_get_metadata(factory, GST_ELEMENT_METADATA_KLASS) : nullptr;
+  const gchar* klass =
+      factory != nullptr ? gst_element_factory_get_metadata(factory, GST_ELEMENT_METADATA_KLASS) : nullptr;
   const bool sink = klass != nullptr && std::strstr(klass, "Sink") != nullptr;
   if (!sink || GST_IS_APP_SINK(element) || HasSourceAncestor(element)) return;
   gst_element_set_locked_state(element, TRUE);
-  const std::string text = absl::StrCat("the element '", GST_OBJECT_NAME(factory),
-                                        "' (added while the pipeline ran) is not allowed in gst: pipelines on this server");
+  const std::string text =
+      absl::StrCat("the element '", GST_OBJECT_NAME(factory),
+                   "' (added while the pipeline ran) is not allowed in gst: pipelines on this server");
   GError* error = g_error_new_literal(GST_CORE_ERROR, GST_CORE_ERROR_FAILED, text.c_str());
   gst_element_post_message(GST_ELEMENT(bin), gst_message_new_error(GST_OBJECT(bin), error, text.c_str()));
   g_error_free(error);
@@ -223,13 +227,12 @@ bool HasOwnAppsink(const SourceUri& uri) {
 
 std::string DescriptionOf(const SourceUri& uri, const SourceOptions& options) {
   switch (uri.kind) {
-    case SourceKind::kV4l2:
-      return absl::StrCat("v4l2src name=src ! decodebin ! ", Tail(options.target));
+    case SourceKind::kV4l2: return absl::StrCat("v4l2src name=src ! decodebin ! ", Tail(options.target));
     case SourceKind::kRtsp:
-      return absl::StrCat("rtspsrc name=src latency=", options.rtsp_latency_ms, " ! decodebin ! ", Tail(options.target));
+      return absl::StrCat("rtspsrc name=src latency=", options.rtsp_latency_ms, " ! decodebin ! ",
+                          Tail(options.target));
     case SourceKind::kFile:
-    case SourceKind::kHttp:
-      return absl::StrCat("uridecodebin name=src ! ", Tail(options.target));
+    case SourceKind::kHttp: return absl::StrCat("uridecodebin name=src ! ", Tail(options.target));
     case SourceKind::kTestPattern: {
       const TestPatternSpec& t = uri.test;
       return absl::StrCat("videotestsrc name=src is-live=", t.live ? "true" : "false", " pattern=", t.pattern,
@@ -299,8 +302,8 @@ absl::Status CheckElements(GstBin* bin, const SourcePolicy& policy, bool with_ta
         GstElementFactory* factory = gst_element_get_factory(child);
         const std::string name = factory != nullptr ? GST_OBJECT_NAME(factory) : "(no factory)";
         if (!(with_tail && IsTailElement(child)) && !policy.AllowsElement(name)) {
-          status = absl::PermissionDeniedError(
-              absl::StrCat("the element '", name, "' is not allowed in gst: pipelines on this server (--ingest-gst-elements)"));
+          status = absl::PermissionDeniedError(absl::StrCat(
+              "the element '", name, "' is not allowed in gst: pipelines on this server (--ingest-gst-elements)"));
         }
         g_value_reset(&item);
         break;
@@ -387,16 +390,18 @@ absl::StatusOr<CapturedFrame> FrameOfSample(GstSample* sample, GstElement* pipel
   if (!gst_video_frame_map(&video, &info, buffer, GST_MAP_READ)) return absl::InternalError("cannot map a frame");
   const int type = target == DecodeTarget::kGray ? CV_8UC1 : CV_8UC3;
   CapturedFrame frame;
-  frame.image = cv::Mat(GST_VIDEO_FRAME_HEIGHT(&video), GST_VIDEO_FRAME_WIDTH(&video), type,
-                        GST_VIDEO_FRAME_PLANE_DATA(&video, 0), static_cast<size_t>(GST_VIDEO_FRAME_PLANE_STRIDE(&video, 0)))
-                    .clone();
+  frame.image =
+      cv::Mat(GST_VIDEO_FRAME_HEIGHT(&video), GST_VIDEO_FRAME_WIDTH(&video), type,
+              GST_VIDEO_FRAME_PLANE_DATA(&video, 0), static_cast<size_t>(GST_VIDEO_FRAME_PLANE_STRIDE(&video, 0)))
+          .clone();
   gst_video_frame_unmap(&video);
   const GstClockTime pts = GST_BUFFER_PTS(buffer);
   if (GST_CLOCK_TIME_IS_VALID(pts)) {
     GstClockTime t = pts;
     if (live) {
       const GstSegment* segment = gst_sample_get_segment(sample);
-      const GstClockTime running = segment != nullptr ? gst_segment_to_running_time(segment, GST_FORMAT_TIME, pts) : pts;
+      const GstClockTime running =
+          segment != nullptr ? gst_segment_to_running_time(segment, GST_FORMAT_TIME, pts) : pts;
       if (GST_CLOCK_TIME_IS_VALID(running)) t = running + gst_element_get_base_time(pipeline);
     }
     frame.timestamp_s = static_cast<double>(t) / GST_SECOND;
@@ -446,10 +451,10 @@ struct GstFrameSource::Impl {
     if (uri.kind == SourceKind::kHttp && IsGenericFlowError(message)) error = ExplainHttpFailure(uri, error);
     gst_message_unref(message);
     if (absl::StrContains(error.message(), "not-negotiated")) {
-      error = absl::Status(error.code(), absl::StrCat("the frames cannot be negotiated within the maximum ",
-                                                      options.limits.max_width, "x", options.limits.max_height,
-                                                      " (larger, or a format that cannot be converted): ",
-                                                      error.message()));
+      error = absl::Status(error.code(),
+                           absl::StrCat("the frames cannot be negotiated within the maximum ", options.limits.max_width,
+                                        "x", options.limits.max_height,
+                                        " (larger, or a format that cannot be converted): ", error.message()));
     }
     return true;
   }
@@ -496,11 +501,12 @@ struct GstFrameSource::Impl {
     }
     if (!options.live_reconnect) return Fail(cause);
     if (options.max_consecutive_reconnects > 0 && consecutive_attempts >= options.max_consecutive_reconnects) {
-      return Fail(absl::UnavailableError(absl::StrCat("gave up after ", consecutive_attempts,
-                                                      " reconnect attempts; last error: ", cause.message())));
+      return Fail(absl::UnavailableError(
+          absl::StrCat("gave up after ", consecutive_attempts, " reconnect attempts; last error: ", cause.message())));
     }
-    const double backoff = std::min(options.reconnect_backoff_max_s,
-                                    options.reconnect_backoff_initial_s * std::pow(2.0, std::min(consecutive_attempts, 30)));
+    const double backoff =
+        std::min(options.reconnect_backoff_max_s,
+                 options.reconnect_backoff_initial_s * std::pow(2.0, std::min(consecutive_attempts, 30)));
     ++consecutive_attempts;
     next_attempt = now + Seconds(backoff);
     phase = Phase::kWaitingToReconnect;
@@ -584,7 +590,8 @@ struct GstFrameSource::Impl {
   absl::Status TimedOut(double timeout_s) const {
     return absl::DeadlineExceededError(absl::StrCat(
         "source '", uri.uri, "': no frame within ", timeout_s, " s",
-        phase == Phase::kWaitingToReconnect ? absl::StrCat(" (reconnecting, attempt ", consecutive_attempts, ")") : ""));
+        phase == Phase::kWaitingToReconnect ? absl::StrCat(" (reconnecting, attempt ", consecutive_attempts, ")")
+                                            : ""));
   }
 
   // Open's wait for the first frame: no reconnects, every failure is final.
@@ -593,7 +600,8 @@ struct GstFrameSource::Impl {
     while (true) {
       CapturedFrame frame;
       absl::Status error;
-      switch (PollOnce(std::min<Clock::duration>(deadline - Clock::now(), std::chrono::milliseconds(50)), frame, error)) {
+      switch (
+          PollOnce(std::min<Clock::duration>(deadline - Clock::now(), std::chrono::milliseconds(50)), frame, error)) {
         case Poll::kFrame: pending = Deliver(std::move(frame)); return absl::OkStatus();
         case Poll::kEnd:
           if (stats.live) return Fail(absl::UnavailableError("the live stream ended before its first frame"));
@@ -622,9 +630,9 @@ absl::StatusOr<std::unique_ptr<GstFrameSource>> GstFrameSource::Open(const std::
   MARRT_ASSIGN_OR_RETURN(SourceUri parsed, ParseSourceUri(uri));
   if (parsed.kind == SourceKind::kTestPattern &&
       (parsed.test.width > options.limits.max_width || parsed.test.height > options.limits.max_height)) {
-    return WithUri(uri, absl::InvalidArgumentError(absl::StrCat("frame size ", parsed.test.width, "x", parsed.test.height,
-                                                                " exceeds the maximum ", options.limits.max_width, "x",
-                                                                options.limits.max_height)));
+    return WithUri(uri, absl::InvalidArgumentError(absl::StrCat(
+                            "frame size ", parsed.test.width, "x", parsed.test.height, " exceeds the maximum ",
+                            options.limits.max_width, "x", options.limits.max_height)));
   }
   auto impl = std::make_unique<Impl>(std::move(parsed), options);
   if (absl::Status started = impl->Start(); !started.ok()) return WithUri(uri, started);

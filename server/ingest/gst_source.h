@@ -31,15 +31,15 @@
 namespace marrt {
 
 struct SourceOptions {
-  ImageLimits limits;                            // larger frames are an error (not reconnected)
-  DecodeTarget target = DecodeTarget::kGray;     // GRAY8 for tracking, BGR for compositing
-  double first_frame_timeout_s = 10.0;           // Open() fails when no frame came by then
-  bool live_reconnect = true;                    // rebuild a live source after an error, EOS or stall
-  double reconnect_backoff_initial_s = 0.5;      // the first wait; doubles per failed attempt
-  double reconnect_backoff_max_s = 8.0;          // the cap of the doubling
-  int max_consecutive_reconnects = 20;           // attempts without a frame before giving up; 0: never give up
-  double live_stall_timeout_s = 5.0;             // a live source with no frame for this long is reconnected
-  int rtsp_latency_ms = 50;                      // rtspsrc jitter-buffer latency
+  ImageLimits limits;                         // larger frames are an error (not reconnected)
+  DecodeTarget target = DecodeTarget::kGray;  // GRAY8 for tracking, BGR for compositing
+  double first_frame_timeout_s = 10.0;        // Open() fails when no frame came by then
+  bool live_reconnect = true;                 // rebuild a live source after an error, EOS or stall
+  double reconnect_backoff_initial_s = 0.5;   // the first wait; doubles per failed attempt
+  double reconnect_backoff_max_s = 8.0;       // the cap of the doubling
+  int max_consecutive_reconnects = 20;        // attempts without a frame before giving up; 0: never give up
+  double live_stall_timeout_s = 5.0;          // a live source with no frame for this long is reconnected
+  int rtsp_latency_ms = 50;                   // rtspsrc jitter-buffer latency
   // The elements a gst: pipeline may hold (checked once it is built, before it starts);
   // nullptr: any. Not owned.
   const SourcePolicy* policy = nullptr;
@@ -48,21 +48,21 @@ struct SourceOptions {
 };
 
 struct CapturedFrame {
-  cv::Mat image;             // CV_8UC1 (kGray) or CV_8UC3 BGR (kBgr), owned
+  cv::Mat image;  // CV_8UC1 (kGray) or CV_8UC3 BGR (kBgr), owned
   // Finite sources: the buffer PTS in stream time. Live sources: the PTS on the pipeline clock
   // (CLOCK_MONOTONIC), so timestamps keep increasing across reconnects.
   double timestamp_s = 0.0;
-  int64_t index = 0;         // 0, 1, 2, … over the life of the source
-  int connection = 0;        // 0 for the first pipeline, +1 per successful reconnect
+  int64_t index = 0;   // 0, 1, 2, … over the life of the source
+  int connection = 0;  // 0 for the first pipeline, +1 per successful reconnect
 };
 
 struct SourceStats {
   bool live = false;
   int64_t frames_delivered = 0;
-  int64_t reconnect_attempts = 0;    // pipelines rebuilt after the first
-  int64_t reconnects = 0;            // attempts that delivered a frame again
-  double last_outage_s = 0.0;        // from the failure to the first frame after it
-  std::string last_error;            // the latest error, EOS or stall that caused a reconnect
+  int64_t reconnect_attempts = 0;  // pipelines rebuilt after the first
+  int64_t reconnects = 0;          // attempts that delivered a frame again
+  double last_outage_s = 0.0;      // from the failure to the first frame after it
+  std::string last_error;          // the latest error, EOS or stall that caused a reconnect
 };
 
 class GstFrameSource {

@@ -54,8 +54,8 @@ absl::StatusOr<cv::Mat> DecodeJpeg(const uint8_t* data, size_t size, int width, 
   const int pixel_format = target == DecodeTarget::kGray ? TJPF_GRAY : TJPF_BGR;
   // Warnings (a truncated stream, corrupt entropy data) fail the frame too: a half-decoded
   // frame would feed the tracker invented pixels.
-  if (tjDecompress2(tj.get(), data, static_cast<unsigned long>(size), out.data, width, static_cast<int>(out.step), height,
-                    pixel_format, TJFLAG_STOPONWARNING) != 0) {
+  if (tjDecompress2(tj.get(), data, static_cast<unsigned long>(size), out.data, width, static_cast<int>(out.step),
+                    height, pixel_format, TJFLAG_STOPONWARNING) != 0) {
     return InvalidField(field, absl::StrCat("corrupt or truncated JPEG (", tjGetErrorStr2(tj.get()), ")"));
   }
   return out;
@@ -79,7 +79,8 @@ absl::StatusOr<cv::Mat> DecodePng(const uint8_t* data, size_t size, int width, i
 
 }  // namespace
 
-absl::StatusOr<ImageHeader> PeekImageHeader(ImageCodec codec, const uint8_t* data, size_t size, const std::string& field) {
+absl::StatusOr<ImageHeader> PeekImageHeader(ImageCodec codec, const uint8_t* data, size_t size,
+                                            const std::string& field) {
   if (data == nullptr || size == 0) return InvalidField(field, "is empty");
   return codec == ImageCodec::kJpeg ? PeekJpeg(data, size, field) : PeekPng(data, size, field);
 }
@@ -88,8 +89,9 @@ absl::StatusOr<cv::Mat> DecodeImage(ImageCodec codec, const uint8_t* data, size_
                                     const ImageLimits& limits, const std::string& field) {
   MARRT_ASSIGN_OR_RETURN(const ImageHeader header, PeekImageHeader(codec, data, size, field));
   if (header.width > limits.max_width || header.height > limits.max_height) {
-    return InvalidField(field, absl::StrCat("image ", header.width, "x", header.height, " exceeds the server's maximum ",
-                                            limits.max_width, "x", limits.max_height));
+    return InvalidField(field,
+                        absl::StrCat("image ", header.width, "x", header.height, " exceeds the server's maximum ",
+                                     limits.max_width, "x", limits.max_height));
   }
   return codec == ImageCodec::kJpeg ? DecodeJpeg(data, size, header.width, header.height, target, field)
                                     : DecodePng(data, size, header.width, header.height, target, field);

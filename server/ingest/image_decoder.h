@@ -25,7 +25,8 @@ struct ImageHeader {
 };
 
 // Reads only the header: the declared size.
-absl::StatusOr<ImageHeader> PeekImageHeader(ImageCodec codec, const uint8_t* data, size_t size, const std::string& field);
+absl::StatusOr<ImageHeader> PeekImageHeader(ImageCodec codec, const uint8_t* data, size_t size,
+                                            const std::string& field);
 
 // Decodes; `limits` bound the declared size before decoding. `field` prefixes error messages.
 absl::StatusOr<cv::Mat> DecodeImage(ImageCodec codec, const uint8_t* data, size_t size, DecodeTarget target,

@@ -82,9 +82,9 @@ std::set<std::string> SourcePolicyOptions::DefaultGstElements() {
   // writes files, opens devices or sockets, or runs other code.
   // No queue (its limits are the caller's to lift), no videoscale (it would let a huge frame be
   // made upstream of the server's size limit), no network source (rtsp: has its own scheme).
-  return {"videotestsrc", "capsfilter",   "videoconvert", "videorate",    "videoflip",  "identity",
-          "jpegdec",      "pngdec",       "decodebin",    "h264parse",    "h265parse",  "avdec_h264",
-          "avdec_h265",   "openh264dec",  "rtph264depay", "rtph265depay", "rtpjpegdepay", "appsink"};
+  return {"videotestsrc", "capsfilter",  "videoconvert", "videorate",    "videoflip",    "identity",
+          "jpegdec",      "pngdec",      "decodebin",    "h264parse",    "h265parse",    "avdec_h264",
+          "avdec_h265",   "openh264dec", "rtph264depay", "rtph265depay", "rtpjpegdepay", "appsink"};
 }
 
 absl::StatusOr<std::set<std::string>> SourcePolicyOptions::ParseSchemes(const std::string& csv) {
@@ -92,8 +92,8 @@ absl::StatusOr<std::set<std::string>> SourcePolicyOptions::ParseSchemes(const st
   for (absl::string_view item : absl::StrSplit(csv, ',', absl::SkipWhitespace())) {
     const std::string scheme(absl::StripAsciiWhitespace(item));
     if (KnownSchemes().count(scheme) == 0) {
-      return absl::InvalidArgumentError(absl::StrCat("--ingest-allow: unknown scheme '", scheme, "' (known: ",
-                                                     absl::StrJoin(KnownSchemes(), ","), ")"));
+      return absl::InvalidArgumentError(absl::StrCat("--ingest-allow: unknown scheme '", scheme,
+                                                     "' (known: ", absl::StrJoin(KnownSchemes(), ","), ")"));
     }
     schemes.insert(scheme);
   }
@@ -102,7 +102,8 @@ absl::StatusOr<std::set<std::string>> SourcePolicyOptions::ParseSchemes(const st
 
 absl::Status SourcePolicyOptions::Check() const {
   for (const std::string& s : allowed_schemes) {
-    if (KnownSchemes().count(s) == 0) return absl::InvalidArgumentError(absl::StrCat("--ingest-allow: unknown scheme '", s, "'"));
+    if (KnownSchemes().count(s) == 0)
+      return absl::InvalidArgumentError(absl::StrCat("--ingest-allow: unknown scheme '", s, "'"));
   }
   if (allowed_schemes.count("file") != 0 && file_root.empty()) {
     return absl::InvalidArgumentError("--ingest-allow lists file but --ingest-root is not set");
@@ -161,7 +162,8 @@ absl::StatusOr<std::string> SourcePolicy::Resolve(const std::string& uri) const 
   if (!IsUnder(resolved, root)) {
     return Denied(uri, absl::StrCat("the path leads outside --ingest-root ", canonical_root_, " (through a link)"));
   }
-  if (!fs::is_regular_file(resolved, ec)) return absl::NotFoundError(absl::StrCat("source '", uri, "': not a regular file"));
+  if (!fs::is_regular_file(resolved, ec))
+    return absl::NotFoundError(absl::StrCat("source '", uri, "': not a regular file"));
   return FileUri(resolved.string());
 }
 

@@ -35,7 +35,8 @@ absl::Status ParseTestPattern(const std::string& uri, absl::string_view params, 
     int number = 0;
     const bool is_number = absl::SimpleAtoi(value, &number);
     if (key == "pattern") {
-      if (!IsPatternNick(value)) return BadUri(uri, absl::StrCat("testsrc pattern '", value, "' is not a pattern name"));
+      if (!IsPatternNick(value))
+        return BadUri(uri, absl::StrCat("testsrc pattern '", value, "' is not a pattern name"));
       spec.pattern = std::string(value);
     } else if (key == "live") {
       if (value != "true" && value != "false") return BadUri(uri, "testsrc live must be true or false");

@@ -67,8 +67,8 @@ void CalibrateReactor::Reap(std::chrono::steady_clock::time_point now, double ti
   if (!mu_.TryLock()) return;
   if (!reads_done_ && !cancelled_ && !pending_ && std::chrono::duration<double>(now - last_read_).count() > timeout_s) {
     context_->metrics.streams_idle_ended++;
-    error_ = grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                          absl::StrCat("the stream sent nothing for ", timeout_s, " s (the server's --idle-timeout-s)"));
+    error_ = grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, absl::StrCat("the stream sent nothing for ", timeout_s,
+                                                                            " s (the server's --idle-timeout-s)"));
     reads_done_ = true;  // the worker finishes the stream with error_
   }
   mu_.Unlock();
@@ -88,7 +88,8 @@ void CalibrateReactor::OnReadDone(bool ok) {
       reads_done_ = true;
       return;
     }
-    GuardReaction("request.config", [&] { Configure(request_.config()); }, &error_);
+    GuardReaction(
+        "request.config", [&] { Configure(request_.config()); }, &error_);
     if (error_) {
       reads_done_ = true;
       return;
@@ -137,8 +138,9 @@ void CalibrateReactor::Run() {
     const uint32_t index = frames_++;
     absl::StatusOr<cv::Mat> gray = absl::UnknownError("not decoded");
     std::optional<grpc::Status> failed;
-    GuardReaction("request.frame", [&] { gray = FrameToImage(*frame, context_->options.limits.image, DecodeTarget::kGray); },
-                  &failed);
+    GuardReaction(
+        "request.frame", [&] { gray = FrameToImage(*frame, context_->options.limits.image, DecodeTarget::kGray); },
+        &failed);
     if (failed) gray = absl::InternalError(failed->error_message());
     if (!gray.ok()) {
       context_->metrics.CountRejection(ErrorField(gray.status()));
@@ -148,7 +150,8 @@ void CalibrateReactor::Run() {
       // Keep the calibrator's view numbering in step with the stream's.
       calibrator_->AddView(cv::Mat());
     } else {
-      GuardReaction("request.frame", [&] { calibrator_->AddView(*gray); }, &failed);
+      GuardReaction(
+          "request.frame", [&] { calibrator_->AddView(*gray); }, &failed);
       if (failed) {
         absl::MutexLock lock(&mu_);
         if (!error_) error_ = failed;
@@ -167,7 +170,8 @@ void CalibrateReactor::Run() {
   }
   if (!error) {
     grpc::Status result;
-    GuardReaction("calibration", [&] { result = Calibrate(); }, &error);
+    GuardReaction(
+        "calibration", [&] { result = Calibrate(); }, &error);
     if (!error) error = result;
   }
   Finish(*error);

@@ -64,17 +64,17 @@ absl::Status ValidateFrame(const v1::Frame& frame, const CameraIntrinsics& camer
   const bool encoded = frame.image_case() == v1::Frame::kEncoded;
   const size_t bytes = encoded ? frame.encoded().data().size() : frame.raw().data().size();
   if (static_cast<int64_t>(bytes) > limits.max_frame_bytes) {
-    return FieldError(absl::StatusCode::kResourceExhausted, encoded ? "frame.encoded.data" : "frame.raw.data",
-                      absl::StrCat(bytes, " bytes, above the server's limit of ", limits.max_frame_bytes,
-                                   " bytes (--max-frame-mb)"));
+    return FieldError(
+        absl::StatusCode::kResourceExhausted, encoded ? "frame.encoded.data" : "frame.raw.data",
+        absl::StrCat(bytes, " bytes, above the server's limit of ", limits.max_frame_bytes, " bytes (--max-frame-mb)"));
   }
   switch (frame.image_case()) {
     case v1::Frame::kEncoded: {
       MARRT_ASSIGN_OR_RETURN(const ImageCodec codec, CodecFromProto(frame.encoded().encoding()));
       const std::string& data = frame.encoded().data();
-      MARRT_ASSIGN_OR_RETURN(const ImageHeader header,
-                             PeekImageHeader(codec, reinterpret_cast<const uint8_t*>(data.data()), data.size(),
-                                             "frame.encoded.data"));
+      MARRT_ASSIGN_OR_RETURN(
+          const ImageHeader header,
+          PeekImageHeader(codec, reinterpret_cast<const uint8_t*>(data.data()), data.size(), "frame.encoded.data"));
       return CheckSize(header.width, header.height, camera, "frame.encoded.data");
     }
     case v1::Frame::kRaw: {
@@ -95,7 +95,8 @@ absl::StatusOr<cv::Mat> FrameToImage(const v1::Frame& frame, const ImageLimits& 
   }
   if (frame.image_case() == v1::Frame::kRaw) {
     MARRT_ASSIGN_OR_RETURN(const RawImageView view, RawView(frame.raw()));
-    return target == DecodeTarget::kGray ? ConvertToGray(view, limits, "frame.raw") : ConvertToBgr(view, limits, "frame.raw");
+    return target == DecodeTarget::kGray ? ConvertToGray(view, limits, "frame.raw")
+                                         : ConvertToBgr(view, limits, "frame.raw");
   }
   return InvalidField("frame.image", "holds neither `encoded` nor `raw` pixels");
 }

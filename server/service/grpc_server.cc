@@ -81,7 +81,8 @@ absl::Status GrpcServerOptions::Check() const {
   if (!tls_client_ca_file.empty() && !tls()) {
     return absl::InvalidArgumentError("--tls-client-ca needs --tls-cert and --tls-key (mutual TLS is TLS)");
   }
-  if (max_message_mb < 1 || max_message_mb > 1024) return absl::InvalidArgumentError("--max-message-mb must lie in [1, 1024]");
+  if (max_message_mb < 1 || max_message_mb > 1024)
+    return absl::InvalidArgumentError("--max-message-mb must lie in [1, 1024]");
   if (!(keepalive_time_s >= 1.0 && keepalive_time_s <= 86400.0)) {
     return absl::InvalidArgumentError("--keepalive-time-s must lie in [1, 86400]");
   }

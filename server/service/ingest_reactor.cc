@@ -28,7 +28,8 @@ IngestReactor::IngestReactor(ServiceContext* context, grpc::CallbackServerContex
     : context_(context), call_(call), caller_(std::move(caller)), outbox_(context->options.max_queued_responses) {
   absl::MutexLock lock(&mu_);
   std::optional<grpc::Status> failed;
-  GuardReaction("request", [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS { Start(request); }, &failed);
+  GuardReaction(
+      "request", [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS { Start(request); }, &failed);
   if (failed) {
     context_->metrics.CountRejection("internal");
     if (!source_thread_.joinable()) source_done_ = true;  // the thread never started
@@ -55,7 +56,8 @@ void IngestReactor::Reap(std::chrono::steady_clock::time_point now, double timeo
 void IngestReactor::Start(const v1::IngestRequest& request) {
   if (request.source().empty()) {
     context_->metrics.CountRejection("request.source");
-    EndLocked(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "request.source: is empty (v4l2:///dev/videoN, rtsp://…, file:///…, gst:…)"));
+    EndLocked(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                           "request.source: is empty (v4l2:///dev/videoN, rtsp://…, file:///…, gst:…)"));
     return;
   }
   if (request.source().size() > 4096) {
@@ -72,17 +74,16 @@ void IngestReactor::Start(const v1::IngestRequest& request) {
     EndLocked(ToGrpcStatus(PrefixField(source.status(), "request.source")));
     return;
   }
-  absl::StatusOr<SessionConfig> config = SessionConfigFromProto(
-      request.session(), context_->options.pipeline_defaults, context_->calibrations, context_->options.limits);
+  absl::StatusOr<SessionConfig> config = SessionConfigFromProto(request.session(), context_->options.pipeline_defaults,
+                                                                context_->calibrations, context_->options.limits);
   if (!config.ok()) {
     context_->metrics.streams_refused++;
     context_->metrics.CountRejection(ErrorField(config.status()));
     EndLocked(ToGrpcStatus(PrefixField(config.status(), "request.session")));
     return;
   }
-  absl::StatusOr<SessionRegistry::Admission> admission =
-      context_->registry.Admit(config->session_id, config->camera_id, /*require_new=*/true, /*require_existing=*/false,
-                               caller_.principal);
+  absl::StatusOr<SessionRegistry::Admission> admission = context_->registry.Admit(
+      config->session_id, config->camera_id, /*require_new=*/true, /*require_existing=*/false, caller_.principal);
   if (!admission.ok()) {
     context_->metrics.streams_refused++;
     EndLocked(ToGrpcStatus(admission.status()));
@@ -103,7 +104,9 @@ void IngestReactor::RunSource(v1::IngestRequest request) {
   absl::Status end;
   const absl::Status guarded = RunGuarded("ingest", [&] { end = ReadSource(request); });
   if (!guarded.ok()) end = guarded;
-  if (!end.ok()) LOG(WARNING) << LogTag(config_.session_id, config_.camera_id, caller_) << " ingest " << request.source() << ": " << end;
+  if (!end.ok())
+    LOG(WARNING) << LogTag(config_.session_id, config_.camera_id, caller_) << " ingest " << request.source() << ": "
+                 << end;
   absl::MutexLock lock(&mu_);
   source_done_ = true;
   EndLocked(ToGrpcStatus(end));
@@ -150,9 +153,10 @@ absl::Status IngestReactor::ReadSource(const v1::IngestRequest& request) {
         if (!captured->has_value()) break;  // the end of a file
         const cv::Mat& image = (**captured).image;
         if (image.cols != config_.intrinsics.width || image.rows != config_.intrinsics.height) {
-          end = InvalidField("request.session.camera",
-                             absl::StrCat("the source gives ", image.cols, "x", image.rows, " frames but the camera is ",
-                                          config_.intrinsics.width, "x", config_.intrinsics.height));
+          end =
+              InvalidField("request.session.camera",
+                           absl::StrCat("the source gives ", image.cols, "x", image.rows, " frames but the camera is ",
+                                        config_.intrinsics.width, "x", config_.intrinsics.height));
           break;
         }
         context_->metrics.frames_received++;

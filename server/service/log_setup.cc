@@ -48,8 +48,9 @@ class JsonSink final : public google::LogSink {
     static constexpr const char* kLevels[] = {"info", "warning", "error", "fatal"};
     const std::string ts = absl::StrFormat("%04d-%02d-%02dT%02d:%02d:%02d.%06dZ", time.year() + 1900, time.month() + 1,
                                            time.day(), time.hour(), time.min(), time.sec(), time.usec());
-    const std::string out = JsonLogLine(kLevels[severity < 4 ? severity : 3], ts, absl::StrCat(base_filename, ":", line),
-                                        std::string(message, message_len)) + "\n";
+    const std::string out = JsonLogLine(kLevels[severity < 4 ? severity : 3], ts,
+                                        absl::StrCat(base_filename, ":", line), std::string(message, message_len)) +
+                            "\n";
     std::lock_guard<std::mutex> lock(mu_);
     std::fwrite(out.data(), 1, out.size(), stderr);
     std::fflush(stderr);
@@ -90,7 +91,8 @@ absl::Status SetUpLogging(const std::string& level, const std::string& format) {
     FLAGS_logtostderr = true;
     return absl::OkStatus();
   }
-  if (format != "json") return absl::InvalidArgumentError(absl::StrCat("--log-format: '", format, "' is not text or json"));
+  if (format != "json")
+    return absl::InvalidArgumentError(absl::StrCat("--log-format: '", format, "' is not text or json"));
   // glog writes nothing itself (no stderr, no files); the sink writes every line.
   FLAGS_logtostderr = false;
   FLAGS_alsologtostderr = false;

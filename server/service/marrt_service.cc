@@ -85,7 +85,8 @@ absl::StatusOr<Caller> MarrtService::Accept(grpc::CallbackServerContext* context
   return caller;
 }
 
-grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>* MarrtService::Track(grpc::CallbackServerContext* context) {
+grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>* MarrtService::Track(
+    grpc::CallbackServerContext* context) {
   using Refused = RefusedReactor<grpc::ServerBidiReactor<v1::TrackRequest, v1::TrackResponse>>;
   absl::MutexLock lock(&context_.streams_mu);
   absl::StatusOr<Caller> caller = Accept(context);
@@ -107,17 +108,17 @@ grpc::ServerWriteReactor<v1::TrackResponse>* MarrtService::Ingest(grpc::Callback
 }
 
 grpc::ServerReadReactor<v1::CalibrateRequest>* MarrtService::Calibrate(grpc::CallbackServerContext* context,
-                                                                         v1::CalibrateResponse* result) {
+                                                                       v1::CalibrateResponse* result) {
   using Refused = RefusedReactor<grpc::ServerReadReactor<v1::CalibrateRequest>>;
   absl::MutexLock lock(&context_.streams_mu);
   absl::StatusOr<Caller> caller = Accept(context);
   if (!caller.ok()) return new Refused(ToGrpcStatus(caller.status()));
   if (context_.calibrate_streams >= context_.options.max_calibrations) {
     context_.metrics.streams_refused++;
-    return new Refused(grpc::Status(
-        grpc::StatusCode::RESOURCE_EXHAUSTED,
-        absl::StrCat("the server runs its maximum of ", context_.options.max_calibrations,
-                     " calibrations at once (--max-calibrations); try again when one ends")));
+    return new Refused(
+        grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                     absl::StrCat("the server runs its maximum of ", context_.options.max_calibrations,
+                                  " calibrations at once (--max-calibrations); try again when one ends")));
   }
   ++context_.calibrate_streams;
   auto* reactor = new CalibrateReactor(&context_, result);

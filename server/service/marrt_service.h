@@ -20,7 +20,7 @@ class MarrtService final : public v1::MarrtService::CallbackService {
   grpc::ServerWriteReactor<v1::TrackResponse>* Ingest(grpc::CallbackServerContext* context,
                                                       const v1::IngestRequest* request) override;
   grpc::ServerReadReactor<v1::CalibrateRequest>* Calibrate(grpc::CallbackServerContext* context,
-                                                             v1::CalibrateResponse* result) override;
+                                                           v1::CalibrateResponse* result) override;
 
   // Refuses new streams and ends the open ones after their pending frames are answered.
   void BeginShutdown();
@@ -36,7 +36,8 @@ class MarrtService final : public v1::MarrtService::CallbackService {
   // The caller of an rpc, or UNAUTHENTICATED when tokens are required and this one's is wrong.
   absl::StatusOr<Caller> Identify(grpc::CallbackServerContext* context);
   // Identify, and refused while the server shuts down.
-  absl::StatusOr<Caller> Accept(grpc::CallbackServerContext* context) ABSL_EXCLUSIVE_LOCKS_REQUIRED(context_.streams_mu);
+  absl::StatusOr<Caller> Accept(grpc::CallbackServerContext* context)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(context_.streams_mu);
   // Ends Track streams idle for longer than options.idle_timeout_s, until the service goes.
   void ReapIdleStreams();
 

@@ -43,11 +43,13 @@ class ServiceCollectable final : public prometheus::Collectable {
     for (const auto& [key, n] : snap.outcomes) {
       outcomes.push_back(Counter({{"outcome", key.first}, {"reason", key.second}}, static_cast<double>(n)));
     }
-    out.push_back(Family("marrt_frames_total", "Frames by outcome: tracked, initializing, lost, dropped (reason), "
-                                               "rejected (reason: the field).",
+    out.push_back(Family("marrt_frames_total",
+                         "Frames by outcome: tracked, initializing, lost, dropped (reason), "
+                         "rejected (reason: the field).",
                          MetricType::Counter, std::move(outcomes)));
     std::vector<ClientMetric> rejections;
-    for (const auto& [field, n] : snap.rejections) rejections.push_back(Counter({{"field", field}}, static_cast<double>(n)));
+    for (const auto& [field, n] : snap.rejections)
+      rejections.push_back(Counter({{"field", field}}, static_cast<double>(n)));
     out.push_back(Family("marrt_rejections_total", "Rejected requests, frames and controls by the field at fault.",
                          MetricType::Counter, std::move(rejections)));
     out.push_back(Family("marrt_controls_total", "Control messages received.", MetricType::Counter,
@@ -106,7 +108,7 @@ class ServiceCollectable final : public prometheus::Collectable {
 };
 
 absl::StatusOr<std::unique_ptr<MetricsExporter>> MetricsExporter::Start(const std::string& listen,
-                                                                         MarrtService* service) {
+                                                                        MarrtService* service) {
   std::unique_ptr<MetricsExporter> exporter(new MetricsExporter());
   try {
     // civetweb takes "host:port"; it throws when it cannot bind.

@@ -96,9 +96,9 @@ void FillResponse(const FrameReport& report, bool send_features, v1::TrackRespon
   response->set_state(ToProto(report.state));
   if (report.drop == DropCause::kBlurred) response->set_drop_reason(v1::DROP_REASON_BLURRED);
   if (report.drop == DropCause::kNoMotion) response->set_drop_reason(v1::DROP_REASON_NO_MOTION);
-  response->set_note(report.scale_note.empty()    ? report.note
-                     : report.note.empty()        ? report.scale_note
-                                                  : absl::StrCat(report.note, "; ", report.scale_note));
+  response->set_note(report.scale_note.empty() ? report.note
+                     : report.note.empty()     ? report.scale_note
+                                               : absl::StrCat(report.note, "; ", report.scale_note));
   response->set_shot_boundary(report.shot_boundary);
   response->set_has_pose(report.has_pose);
   if (report.has_pose) {

@@ -43,7 +43,8 @@ v1::TrackResponse DroppedResponse(const SessionConfig& config, uint64_t frame_in
 // Fills pose, state, counts, timings (and features if asked) of `response` from `report`.
 void FillResponse(const FrameReport& report, bool send_features, v1::TrackResponse* response);
 // Adds the Register's part: model views, depth map, composited frame, their timings and note.
-void FillRegisterResponse(const RegisterReport& report, DepthEncoding encoding, bool metric, v1::TrackResponse* response);
+void FillRegisterResponse(const RegisterReport& report, DepthEncoding encoding, bool metric,
+                          v1::TrackResponse* response);
 
 // Sets state REJECTED and the error (code, field, message) from `status`.
 void FillFrameError(const absl::Status& status, v1::TrackResponse* response);

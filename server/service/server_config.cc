@@ -6,9 +6,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/match.h"
 #include "absl/strings/str_replace.h"
 #include "absl/strings/strip.h"
 #include "server/core/util/bounded_file.h"
@@ -97,12 +97,14 @@ absl::StatusOr<ServerConfigFile> ParseServerConfigNodes(absl::string_view yaml_t
   }
   ServerConfigFile file;
   if (root.IsNull()) return file;
-  if (!root.IsMap()) return absl::InvalidArgumentError(absl::StrCat(origin, ": the top level must be a mapping of keys"));
+  if (!root.IsMap())
+    return absl::InvalidArgumentError(absl::StrCat(origin, ": the top level must be a mapping of keys"));
   for (const auto& item : root) {
     if (!item.first.IsScalar()) return absl::InvalidArgumentError(absl::StrCat(origin, ": a key is not a plain name"));
     const std::string key = item.first.Scalar();
     if (key == "session_defaults" || key == "session-defaults") {
-      if (!item.second.IsMap()) return absl::InvalidArgumentError(absl::StrCat(origin, ": ", key, ": must be a mapping"));
+      if (!item.second.IsMap())
+        return absl::InvalidArgumentError(absl::StrCat(origin, ": ", key, ": must be a mapping"));
       MARRT_ASSIGN_OR_RETURN(const std::string json, ToJson(item.second, key, 0));
       google::protobuf::util::JsonParseOptions options;
       options.ignore_unknown_fields = false;

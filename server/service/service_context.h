@@ -24,10 +24,10 @@ class IngestReactor;
 class CalibrateReactor;
 
 struct ServiceOptions {
-  int max_sessions = 16;             // Track and Ingest sessions together (--max-sessions)
-  int max_cameras_per_session = 4;   // streams in one session, the creator's included
-  int max_calibrations = 2;          // Calibrate streams at once (each holds a worker thread)
-  OpenLimits limits;                 // what one open may ask for (frame size, models, meshes)
+  int max_sessions = 16;            // Track and Ingest sessions together (--max-sessions)
+  int max_cameras_per_session = 4;  // streams in one session, the creator's included
+  int max_calibrations = 2;         // Calibrate streams at once (each holds a worker thread)
+  OpenLimits limits;                // what one open may ask for (frame size, models, meshes)
   // Frames one stream may send per second; faster ones are answered DROPPED (RATE_LIMITED).
   // A second's worth may come in a burst. 0: no limit.
   double max_fps_per_session = 240.0;
@@ -56,8 +56,7 @@ struct Caller {
 std::string LogTag(const std::string& session_id, const std::string& camera_id, const Caller& caller);
 
 struct ServiceContext {
-  explicit ServiceContext(const ServiceOptions& o)
-      : options(o), registry(o.max_sessions, o.max_cameras_per_session) {}
+  explicit ServiceContext(const ServiceOptions& o) : options(o), registry(o.max_sessions, o.max_cameras_per_session) {}
 
   const ServiceOptions options;
   SessionRegistry registry;

@@ -20,7 +20,7 @@ namespace marrt {
 // histograms have them.
 struct DurationHistogram {
   static constexpr std::array<double, 13> kBounds = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05,
-                                                     0.1,    0.25,  0.5,    1.0,   2.5,   10.0};
+                                                     0.1,    0.25,  0.5,    1.0,   2.5,  10.0};
   std::array<uint64_t, kBounds.size() + 1> counts{};  // per bucket, not cumulative
   uint64_t count = 0;
   double sum_s = 0.0;
@@ -54,8 +54,8 @@ class ServiceMetrics {
   void ObserveFrameLatency(double seconds);
 
   struct Snapshot {
-    std::map<std::string, int64_t> rejections;                           // field -> count
-    std::map<std::pair<std::string, std::string>, int64_t> outcomes;     // (outcome, reason) -> count
+    std::map<std::string, int64_t> rejections;                        // field -> count
+    std::map<std::pair<std::string, std::string>, int64_t> outcomes;  // (outcome, reason) -> count
     std::map<std::string, DurationHistogram> stages;
     DurationHistogram frame_latency;
   };

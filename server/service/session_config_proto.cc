@@ -23,10 +23,12 @@ absl::Status NotServed(const std::string& field, const std::string& what) {
 }
 
 absl::Status ApplyTrackerOptions(const v1::TrackerOptions& in, PipelineOptions* out) {
-  if (in.has_max_features()) out->features.max_features = static_cast<int>(std::min<uint32_t>(in.max_features(), 1u << 20));
+  if (in.has_max_features())
+    out->features.max_features = static_cast<int>(std::min<uint32_t>(in.max_features(), 1u << 20));
   if (in.has_min_feature_distance_px()) out->features.min_distance_px = in.min_feature_distance_px();
   if (in.has_min_init_parallax_px()) out->min_init_parallax_px = in.min_init_parallax_px();
-  if (in.has_klt_window_px()) out->matcher.window_px = static_cast<int>(std::min<uint32_t>(in.klt_window_px(), 1u << 20));
+  if (in.has_klt_window_px())
+    out->matcher.window_px = static_cast<int>(std::min<uint32_t>(in.klt_window_px(), 1u << 20));
   if (in.has_klt_levels()) out->matcher.levels = static_cast<int>(std::min<uint32_t>(in.klt_levels(), 1u << 20));
   if (in.has_bundle_adjustment()) out->bundle_adjustment.enabled = in.bundle_adjustment();
   if (in.has_rotation_only_poses()) out->rotation_only_poses = in.rotation_only_poses();
@@ -58,7 +60,8 @@ absl::Status ApplyEstimatorOptions(const v1::EstimatorOptions& in, PipelineOptio
       case v1::SAMPLER_KIND_UNSPECIFIED: break;
       case v1::SAMPLER_KIND_UNIFORM: robust->sampler = SamplerChoice::kUniform; break;
       case v1::SAMPLER_KIND_VALEN: robust->sampler = SamplerChoice::kValen; break;
-      case v1::SAMPLER_KIND_WEIGHTED: return NotServed(p + ".sampler", "weighted sampling (no match scores on tracks yet)");
+      case v1::SAMPLER_KIND_WEIGHTED:
+        return NotServed(p + ".sampler", "weighted sampling (no match scores on tracks yet)");
       default: return InvalidField(p + ".sampler", "unknown sampler");
     }
     if (in.has_hypotheses()) robust->hypotheses = static_cast<int>(std::min<uint32_t>(in.hypotheses(), 1u << 20));
@@ -84,7 +87,8 @@ absl::Status ApplyEstimatorOptions(const v1::EstimatorOptions& in, PipelineOptio
 absl::Status ApplyPreprocessOptions(const v1::PreprocessOptions& in, FramePreprocessorOptions* out) {
   const std::string p = "open.options.preprocess";
   if (in.has_undistort_frames()) out->undistort_frames = in.undistort_frames();
-  if (in.equalize_histogram() && in.clahe()) return InvalidField(p + ".clahe", "choose equalize_histogram or clahe, not both");
+  if (in.equalize_histogram() && in.clahe())
+    return InvalidField(p + ".clahe", "choose equalize_histogram or clahe, not both");
   if (in.equalize_histogram()) out->equalizer.method = EqualizationMethod::kGlobal;
   if (in.clahe()) out->equalizer.method = EqualizationMethod::kClahe;
   if (in.has_drop_blurred()) out->decimate = in.drop_blurred();
@@ -158,7 +162,8 @@ absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, const OpenLimits&
     case v1::DEPTH_ENCODING_UNSPECIFIED:
     case v1::DEPTH_ENCODING_PNG16_MM: config->outputs.depth_encoding = DepthEncoding::kPng16Mm; break;
     case v1::DEPTH_ENCODING_FLOAT32_M: config->outputs.depth_encoding = DepthEncoding::kFloat32; break;
-    default: return InvalidField("open.outputs.depth_encoding", absl::StrCat("unknown encoding ", outputs.depth_encoding()));
+    default:
+      return InvalidField("open.outputs.depth_encoding", absl::StrCat("unknown encoding ", outputs.depth_encoding()));
   }
   config->outputs.composite = outputs.composite().enabled();
   config->outputs.composite_every =
@@ -173,14 +178,15 @@ absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, const OpenLimits&
     const std::string field = absl::StrCat("open.anchors[", i, "]");
     const v1::Anchor& anchor = open.anchors(i);
     if (anchor.anchor_id().empty()) return InvalidField(field + ".anchor_id", "is empty");
-    MARRT_ASSIGN_OR_RETURN(const Rigid3d world_from_anchor, FromProto(anchor.world_from_anchor(), field + ".world_from_anchor"));
+    MARRT_ASSIGN_OR_RETURN(const Rigid3d world_from_anchor,
+                           FromProto(anchor.world_from_anchor(), field + ".world_from_anchor"));
     config->anchors.emplace_back(anchor.anchor_id(), world_from_anchor);
   }
   const int max_models = std::min(config->register_options.inserter.max_models, limits.max_models);
   if (open.models_size() > max_models) {
-    return FieldError(absl::StatusCode::kResourceExhausted, "open.models",
-                      absl::StrCat(open.models_size(), " models, above the server's limit of ", max_models,
-                                   " (--max-models)"));
+    return FieldError(
+        absl::StatusCode::kResourceExhausted, "open.models",
+        absl::StrCat(open.models_size(), " models, above the server's limit of ", max_models, " (--max-models)"));
   }
   int64_t mesh_bytes = 0;
   for (const v1::VirtualModel& model : open.models()) mesh_bytes += static_cast<int64_t>(model.mesh_data().size());
@@ -210,7 +216,8 @@ absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, const OpenLimits&
                                       absl::StrCat("open.anchors[", i, "]")));
   }
   for (size_t i = 0; i < config->models.size(); ++i) {
-    MARRT_RETURN_IF_ERROR(PrefixField(scene.AddModel(config->models[i].placement), absl::StrCat("open.models[", i, "]")));
+    MARRT_RETURN_IF_ERROR(
+        PrefixField(scene.AddModel(config->models[i].placement), absl::StrCat("open.models[", i, "]")));
   }
   return absl::OkStatus();
 }
@@ -234,8 +241,7 @@ absl::StatusOr<ScaleReference> ScaleReferenceFromProto(const v1::ScaleReference&
     case v1::ScaleReference::kCameraHeight:
       reference.kind = CameraHeightReference{in.camera_height().height_m()};
       break;
-    default:
-      return InvalidField(prefix, "must hold `chessboard`, `known_distance` or `camera_height`");
+    default: return InvalidField(prefix, "must hold `chessboard`, `known_distance` or `camera_height`");
   }
   if (absl::Status s = reference.Check(camera.width, camera.height); !s.ok()) return PrefixField(s, prefix);
   return reference;
@@ -281,7 +287,8 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   }
 
   if (!open.calibration_name().empty()) {
-    if (open.has_camera()) return InvalidField("open.calibration_name", "give either `camera` or `calibration_name`, not both");
+    if (open.has_camera())
+      return InvalidField("open.calibration_name", "give either `camera` or `calibration_name`, not both");
     const std::optional<CameraIntrinsics> stored = calibrations.Get(open.calibration_name());
     if (!stored) {
       return InvalidField("open.calibration_name",
@@ -294,7 +301,8 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
     const v1::CameraModel& cam = open.camera();
     if (cam.distortion_model() != v1::DISTORTION_MODEL_UNSPECIFIED &&
         cam.distortion_model() != v1::DISTORTION_MODEL_RADIAL_TANGENTIAL) {
-      return InvalidField("open.camera.distortion_model", absl::StrCat("unknown distortion model ", cam.distortion_model()));
+      return InvalidField("open.camera.distortion_model",
+                          absl::StrCat("unknown distortion model ", cam.distortion_model()));
     }
     config.intrinsics.width = static_cast<int>(std::min<uint32_t>(cam.width(), 1u << 20));
     config.intrinsics.height = static_cast<int>(std::min<uint32_t>(cam.height(), 1u << 20));

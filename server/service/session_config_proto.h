@@ -39,9 +39,9 @@ struct SessionConfig {
 // What one open message may ask for: the server's flags, named in the errors. Checked before
 // anything sized by the request is allocated.
 struct OpenLimits {
-  ImageLimits image;                  // the camera's size (--max-width, --max-height)
-  int max_models = 16;                // --max-models
-  int64_t max_mesh_bytes = 16 << 20;  // --max-mesh-mb: the mesh_data of one open together
+  ImageLimits image;                   // the camera's size (--max-width, --max-height)
+  int max_models = 16;                 // --max-models
+  int64_t max_mesh_bytes = 16 << 20;   // --max-mesh-mb: the mesh_data of one open together
   int64_t max_frame_bytes = 16 << 20;  // --max-frame-mb: one frame's encoded or raw pixels
   absl::Status Check() const;
 };

@@ -18,7 +18,8 @@ absl::StatusOr<SessionRegistry::Admission> SessionRegistry::Admit(const std::str
   }
   auto it = sessions_.find(admission.session_id);
   if (it == sessions_.end()) {
-    if (require_existing) return absl::NotFoundError(absl::StrCat("session '", admission.session_id, "' does not exist"));
+    if (require_existing)
+      return absl::NotFoundError(absl::StrCat("session '", admission.session_id, "' does not exist"));
     if (static_cast<int>(sessions_.size()) >= max_sessions_) {
       return absl::ResourceExhaustedError(
           absl::StrCat("the server holds its maximum of ", max_sessions_, " sessions (--max-sessions)"));

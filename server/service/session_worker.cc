@@ -5,7 +5,6 @@
 
 #include <opencv2/imgproc.hpp>
 
-
 #include "server/core/util/field_error.h"
 #include "server/core/util/timing.h"
 #include "server/service/frame_proto.h"
@@ -16,7 +15,8 @@ namespace marrt {
 
 absl::StatusOr<std::unique_ptr<SessionWorker>> SessionWorker::Create(SessionConfig config, ImageLimits limits,
                                                                      ServiceMetrics* metrics, ResponseSink* sink,
-                                                                     std::shared_ptr<SharedMap> shared_map, bool joins) {
+                                                                     std::shared_ptr<SharedMap> shared_map,
+                                                                     bool joins) {
   SessionSetup setup;
   setup.pipeline = config.pipeline;
   setup.register_options = config.register_options;

@@ -5,9 +5,9 @@
 // since it is heavy, and so does the wire: the Session's reports become TrackResponses here.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <deque>
-#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>

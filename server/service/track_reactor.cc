@@ -39,7 +39,8 @@ void TrackReactor::OnReadDone(bool ok) {
     return;
   }
   std::optional<grpc::Status> failed;
-  GuardReaction("request", [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS { HandleRequest(); }, &failed);
+  GuardReaction(
+      "request", [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS { HandleRequest(); }, &failed);
   if (failed) {
     context_->metrics.CountRejection("internal");
     EndStream(*failed, /*discard_pending=*/true);
@@ -82,9 +83,9 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
     EndStream(ToGrpcStatus(config.status()), true);
     return;
   }
-  absl::StatusOr<SessionRegistry::Admission> admission = context_->registry.Admit(
-      config->session_id, config->camera_id, open.join_mode() == v1::JOIN_MODE_CREATE,
-      open.join_mode() == v1::JOIN_MODE_JOIN, caller_.principal);
+  absl::StatusOr<SessionRegistry::Admission> admission =
+      context_->registry.Admit(config->session_id, config->camera_id, open.join_mode() == v1::JOIN_MODE_CREATE,
+                               open.join_mode() == v1::JOIN_MODE_JOIN, caller_.principal);
   if (!admission.ok()) {
     context_->metrics.streams_refused++;
     EndStream(ToGrpcStatus(admission.status()), true);
@@ -234,8 +235,8 @@ void TrackReactor::Reap(std::chrono::steady_clock::time_point now, double timeou
   } else if (!final_status_ && reading_ && std::chrono::duration<double>(now - last_read_).count() > timeout_s) {
     context_->metrics.streams_idle_ended++;
     LOG(INFO) << LogTag() << " idle for more than " << timeout_s << " s; ending the stream";
-    EndStream(grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                           absl::StrCat("the stream sent nothing for ", timeout_s, " s (the server's --idle-timeout-s)")),
+    EndStream(grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, absl::StrCat("the stream sent nothing for ", timeout_s,
+                                                                             " s (the server's --idle-timeout-s)")),
               /*discard_pending=*/true);
   }
   mu_.Unlock();
@@ -303,8 +304,8 @@ void TrackReactor::MaybeFinishLocked() {
   // Free the session's slot before the client learns the stream ended, so it can open again.
   if (opened_) {
     context_->registry.Leave(config_.session_id, config_.camera_id);
-    LOG(INFO) << LogTag() << " closed (" << (final_status_->ok() ? "OK" : final_status_->error_message()) << "): "
-              << tally_.frames << " frames, " << tally_.posed << " posed, " << tally_.lost << " lost, "
+    LOG(INFO) << LogTag() << " closed (" << (final_status_->ok() ? "OK" : final_status_->error_message())
+              << "): " << tally_.frames << " frames, " << tally_.posed << " posed, " << tally_.lost << " lost, "
               << tally_.dropped << " dropped, " << tally_.rejected << " rejected in "
               << std::chrono::duration<double>(std::chrono::steady_clock::now() - opened_at_).count() << " s";
   }

@@ -66,7 +66,8 @@ int PrintThesis() {
   std::printf("%s\n", FormatPreemptionTableByObservations(d1, "Table D.1")->c_str());
   std::string error;
   std::printf("%s\n", Schedule(2000, 500, NisterPreemption(222), "Table D.2", &error).c_str());
-  std::printf("%s", Schedule(2000, 500, BrumaPreemption({64, 70, 72, 80, 96, 192, 320, 1106}), "Table D.3", &error).c_str());
+  std::printf("%s",
+              Schedule(2000, 500, BrumaPreemption({64, 70, 72, 80, 96, 192, 320, 1106}), "Table D.3", &error).c_str());
   std::printf(
       "Note: the thesis prints 474 and 794 as the consumed observations of steps 6 and 7 of table D.3;\n"
       "its blocks add up to 574 and 894 (and 2,000 - 894 = 1,106 is its last block).\n");
@@ -100,10 +101,12 @@ int RunPreemption(int argc, char** argv) {
     } else if (flag == "--thesis") {
       thesis = true;
     } else if (flag == "--observations") {
-      if (!next_value() || !positive_int(&n)) return Fail(absl::StrCat("--observations: expected an integer >= 1, got '", value, "'"));
+      if (!next_value() || !positive_int(&n))
+        return Fail(absl::StrCat("--observations: expected an integer >= 1, got '", value, "'"));
       have_n = true;
     } else if (flag == "--hypotheses") {
-      if (!next_value() || !positive_int(&m)) return Fail(absl::StrCat("--hypotheses: expected an integer >= 1, got '", value, "'"));
+      if (!next_value() || !positive_int(&m))
+        return Fail(absl::StrCat("--hypotheses: expected an integer >= 1, got '", value, "'"));
       have_m = true;
     } else if (flag == "--block") {
       if (!next_value() || !positive_int(&options.block_size)) {
@@ -143,7 +146,8 @@ int RunPreemption(int argc, char** argv) {
   }
   if (!have_n) return Fail("--observations: required");
   if (!have_m) return Fail("--hypotheses: required");
-  if (schedule_flags.empty()) return Fail("--block: one of --block, --blocks, --cover-all, --breadth-first is required");
+  if (schedule_flags.empty())
+    return Fail("--block: one of --block, --blocks, --cover-all, --breadth-first is required");
   if (schedule_flags.size() > 1) {
     return Fail(absl::StrCat(schedule_flags[1], ": cannot be combined with ", schedule_flags[0]));
   }

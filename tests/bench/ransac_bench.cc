@@ -95,9 +95,9 @@ int Fail(const std::string& message) {
 // Problems.
 
 struct Problem {
-  Rigid3d cur_from_ref;                        // ground truth, unit baseline
-  std::vector<Eigen::Vector2d> ref, cur;       // normalised coordinates
-  std::vector<Eigen::Vector2d> ref_px, cur_px; // pixels
+  Rigid3d cur_from_ref;                         // ground truth, unit baseline
+  std::vector<Eigen::Vector2d> ref, cur;        // normalised coordinates
+  std::vector<Eigen::Vector2d> ref_px, cur_px;  // pixels
   // The current positions clamped to the image (noise can push a border feature out by a
   // fraction of a pixel; a tracker's features are always inside): VALEN's partition input.
   std::vector<Eigen::Vector2d> cur_positions_px;
@@ -234,8 +234,8 @@ Outcome RunOracle(const Problem& p, double threshold_px, uint64_t /*seed*/) {
   RobustOptions robust;
   robust.evaluator.inlier_threshold = threshold;
   RobustReport<Eigen::Matrix3d> report;
-  FinalizeWinner(estimator, robust, HypothesisEvaluator(robust.evaluator), Eigen::Matrix3d(skew * p.cur_from_ref.rotation),
-                 &report);
+  FinalizeWinner(estimator, robust, HypothesisEvaluator(robust.evaluator),
+                 Eigen::Matrix3d(skew * p.cur_from_ref.rotation), &report);
   o.estimate_ms = Ms(t0, Clock::now());
   o.inliers = static_cast<int>(report.inliers.size());
   PoseEstimatorOptions pose_options;
@@ -336,7 +336,8 @@ std::vector<Method> AllMethods() {
        [](const Problem& p, double t, uint64_t s) { return RunOpenCv(cv::RANSAC, p, t, s); }},
       {"opencv-magsac", "cv::findEssentialMat(USAC_MAGSAC, 0.999) + cv::recoverPose",
        [](const Problem& p, double t, uint64_t s) { return RunOpenCv(cv::USAC_MAGSAC, p, t, s); }},
-      {"oracle", "reference, not a method: the true E through the same inlier selection, refinement and PosEst", RunOracle},
+      {"oracle", "reference, not a method: the true E through the same inlier selection, refinement and PosEst",
+       RunOracle},
   };
 }
 
@@ -450,12 +451,13 @@ std::string MarkdownTable(const std::vector<Result>& results) {
       "med inliers (true) | med tests | med ms E | med ms E+pose | x OpenCV RANSAC |\n"
       "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const Result& r : results) {
-    absl::StrAppend(&s, absl::StrFormat("| %s | %d | %d%% | %.1f | %s | %.1f%% | %.1f%% | %s | %s | %.0f (%.0f) | %s | %s | %s | %s |\n",
-                                        SceneName(r.cell.planar), r.cell.n, r.cell.outlier_pct, r.cell.noise_px,
-                                        r.method, 100.0 * r.success, 100.0 * r.no_pose, Num(r.rot_deg, 3),
-                                        Num(r.trans_deg, 3), r.inliers, r.true_inliers,
-                                        r.tests < 0 ? std::string("-") : absl::StrFormat("%.0f", r.tests),
-                                        Num(r.estimate_ms, 2), Num(r.total_ms, 2), Num(r.ratio, 2)));
+    absl::StrAppend(
+        &s, absl::StrFormat(
+                "| %s | %d | %d%% | %.1f | %s | %.1f%% | %.1f%% | %s | %s | %.0f (%.0f) | %s | %s | %s | %s |\n",
+                SceneName(r.cell.planar), r.cell.n, r.cell.outlier_pct, r.cell.noise_px, r.method, 100.0 * r.success,
+                100.0 * r.no_pose, Num(r.rot_deg, 3), Num(r.trans_deg, 3), r.inliers, r.true_inliers,
+                r.tests < 0 ? std::string("-") : absl::StrFormat("%.0f", r.tests), Num(r.estimate_ms, 2),
+                Num(r.total_ms, 2), Num(r.ratio, 2)));
   }
   return s;
 }
@@ -483,9 +485,10 @@ std::string GoalLines(const std::vector<Result>& results) {
       }
     }
     if (meet.empty() && miss.empty()) continue;
-    absl::StrAppend(&s, absl::StrFormat("Goal (N = 500, 50%% outliers, noise %.1f px, non-planar: median E+pose <= %.0f ms "
-                                        "and success >= %.0f%%, %d trials):\n",
-                                        noise, kGoalMs, 100.0 * kGoalSuccess, results.front().trials));
+    absl::StrAppend(&s,
+                    absl::StrFormat("Goal (N = 500, 50%% outliers, noise %.1f px, non-planar: median E+pose <= %.0f ms "
+                                    "and success >= %.0f%%, %d trials):\n",
+                                    noise, kGoalMs, 100.0 * kGoalSuccess, results.front().trials));
     absl::StrAppend(&s, "  meet: ", meet.empty() ? std::string("none") : absl::StrJoin(meet, "; "), "\n");
     absl::StrAppend(&s, "  fall short: ", miss.empty() ? std::string("none") : absl::StrJoin(miss, "; "), "\n");
     absl::StrAppend(&s, ceiling);
@@ -496,22 +499,23 @@ std::string GoalLines(const std::vector<Result>& results) {
 std::string JsonNum(double v) { return std::isfinite(v) ? absl::StrFormat("%.6g", v) : std::string("null"); }
 
 std::string Json(const std::vector<Result>& results, int trials, uint64_t seed) {
-  std::string s = absl::StrFormat("{\n  \"trials\": %d,\n  \"seed\": %d,\n  \"focal_px\": %.0f,\n  \"width\": %d,\n"
-                                  "  \"height\": %d,\n  \"results\": [\n",
-                                  trials, seed, kFocal, kWidth, kHeight);
+  std::string s = absl::StrFormat(
+      "{\n  \"trials\": %d,\n  \"seed\": %d,\n  \"focal_px\": %.0f,\n  \"width\": %d,\n"
+      "  \"height\": %d,\n  \"results\": [\n",
+      trials, seed, kFocal, kWidth, kHeight);
   for (size_t i = 0; i < results.size(); ++i) {
     const Result& r = results[i];
-    absl::StrAppend(&s, absl::StrFormat(
-                            "    {\"scene\": \"%s\", \"n\": %d, \"outlier_pct\": %d, \"noise_px\": %.2f, \"method\": \"%s\", "
-                            "\"trials\": %d, \"success\": %s, \"no_pose\": %s, \"median_rotation_deg\": %s, "
-                            "\"median_translation_deg\": %s, \"median_inliers\": %s, \"true_inliers\": %s, "
-                            "\"median_tests\": %s, \"median_estimate_ms\": %s, \"median_total_ms\": %s, "
-                            "\"ratio_to_opencv_ransac\": %s}%s\n",
-                            SceneName(r.cell.planar), r.cell.n, r.cell.outlier_pct, r.cell.noise_px, r.method, r.trials,
-                            JsonNum(r.success), JsonNum(r.no_pose), JsonNum(r.rot_deg), JsonNum(r.trans_deg),
-                            JsonNum(r.inliers), JsonNum(r.true_inliers), r.tests < 0 ? "null" : JsonNum(r.tests),
-                            JsonNum(r.estimate_ms), JsonNum(r.total_ms), JsonNum(r.ratio),
-                            i + 1 < results.size() ? "," : ""));
+    absl::StrAppend(
+        &s, absl::StrFormat(
+                "    {\"scene\": \"%s\", \"n\": %d, \"outlier_pct\": %d, \"noise_px\": %.2f, \"method\": \"%s\", "
+                "\"trials\": %d, \"success\": %s, \"no_pose\": %s, \"median_rotation_deg\": %s, "
+                "\"median_translation_deg\": %s, \"median_inliers\": %s, \"true_inliers\": %s, "
+                "\"median_tests\": %s, \"median_estimate_ms\": %s, \"median_total_ms\": %s, "
+                "\"ratio_to_opencv_ransac\": %s}%s\n",
+                SceneName(r.cell.planar), r.cell.n, r.cell.outlier_pct, r.cell.noise_px, r.method, r.trials,
+                JsonNum(r.success), JsonNum(r.no_pose), JsonNum(r.rot_deg), JsonNum(r.trans_deg), JsonNum(r.inliers),
+                JsonNum(r.true_inliers), r.tests < 0 ? "null" : JsonNum(r.tests), JsonNum(r.estimate_ms),
+                JsonNum(r.total_ms), JsonNum(r.ratio), i + 1 < results.size() ? "," : ""));
   }
   absl::StrAppend(&s, "  ]\n}\n");
   return s;
@@ -559,21 +563,26 @@ int RunRansacBench(int argc, char** argv) {
     }
     if (!next_value()) return Fail(absl::StrCat(flag, ": expected a value"));
     if (flag == "--trials") {
-      if (!absl::SimpleAtoi(value, &trials) || trials < 1) return Fail(absl::StrCat("--trials: expected an integer >= 1, got '", value, "'"));
+      if (!absl::SimpleAtoi(value, &trials) || trials < 1)
+        return Fail(absl::StrCat("--trials: expected an integer >= 1, got '", value, "'"));
     } else if (flag == "--seed") {
-      if (!absl::SimpleAtoi(value, &seed)) return Fail(absl::StrCat("--seed: expected an unsigned integer, got '", value, "'"));
+      if (!absl::SimpleAtoi(value, &seed))
+        return Fail(absl::StrCat("--seed: expected an unsigned integer, got '", value, "'"));
     } else if (flag == "--json") {
       json_path = value;
     } else if (flag == "--sizes") {
-      if (!ParseList<int>(value, &sizes, [](const std::string& s, int* v) { return absl::SimpleAtoi(s, v) && *v >= 8; })) {
+      if (!ParseList<int>(value, &sizes,
+                          [](const std::string& s, int* v) { return absl::SimpleAtoi(s, v) && *v >= 8; })) {
         return Fail(absl::StrCat("--sizes: expected integers >= 8 separated by commas, got '", value, "'"));
       }
     } else if (flag == "--outliers") {
-      if (!ParseList<int>(value, &outliers, [](const std::string& s, int* v) { return absl::SimpleAtoi(s, v) && *v >= 0 && *v <= 90; })) {
+      if (!ParseList<int>(value, &outliers,
+                          [](const std::string& s, int* v) { return absl::SimpleAtoi(s, v) && *v >= 0 && *v <= 90; })) {
         return Fail(absl::StrCat("--outliers: expected percentages in [0, 90] separated by commas, got '", value, "'"));
       }
     } else if (flag == "--noise") {
-      if (!ParseList<double>(value, &noises, [](const std::string& s, double* v) { return absl::SimpleAtod(s, v) && *v > 0.0; })) {
+      if (!ParseList<double>(value, &noises,
+                             [](const std::string& s, double* v) { return absl::SimpleAtod(s, v) && *v > 0.0; })) {
         return Fail(absl::StrCat("--noise: expected positive pixel sigmas separated by commas, got '", value, "'"));
       }
     } else if (flag == "--scenes") {
@@ -609,17 +618,19 @@ int RunRansacBench(int argc, char** argv) {
         for (double noise : noises) {
           const Cell cell{planar, n, outlier_pct, noise};
           std::vector<Result> r = RunCell(cell, methods, trials, seed);
-          std::fprintf(stderr, "done: %s N=%d outliers=%d%% noise=%.1f\n", SceneName(planar).c_str(), n, outlier_pct, noise);
+          std::fprintf(stderr, "done: %s N=%d outliers=%d%% noise=%.1f\n", SceneName(planar).c_str(), n, outlier_pct,
+                       noise);
           results.insert(results.end(), r.begin(), r.end());
         }
       }
     }
   }
-  std::printf("marrt-bench ransac: %d trials per cell, seed %llu, f = %.0f px, %dx%d, inlier threshold 2 sigma px, "
-              "success: rotation < %.1f deg and translation direction < %.1f deg; medians count a trial without a "
-              "pose as 180 deg; one thread\n\n",
-              trials, static_cast<unsigned long long>(seed), kFocal, kWidth, kHeight, kMaxRotationErrorDeg,
-              kMaxTranslationErrorDeg);
+  std::printf(
+      "marrt-bench ransac: %d trials per cell, seed %llu, f = %.0f px, %dx%d, inlier threshold 2 sigma px, "
+      "success: rotation < %.1f deg and translation direction < %.1f deg; medians count a trial without a "
+      "pose as 180 deg; one thread\n\n",
+      trials, static_cast<unsigned long long>(seed), kFocal, kWidth, kHeight, kMaxRotationErrorDeg,
+      kMaxTranslationErrorDeg);
   std::fputs(MarkdownTable(results).c_str(), stdout);
   std::printf("\n%s", GoalLines(results).c_str());
   if (!json_path.empty()) {
@@ -633,6 +644,7 @@ int RunRansacBench(int argc, char** argv) {
 
 }  // namespace
 
-MARRT_BENCH_COMMAND(ransac, "robust two-view estimation: ours (RANSAC, Nister, BRUMA, VALEN) vs OpenCV", RunRansacBench);
+MARRT_BENCH_COMMAND(ransac, "robust two-view estimation: ours (RANSAC, Nister, BRUMA, VALEN) vs OpenCV",
+                    RunRansacBench);
 
 }  // namespace marrt::bench

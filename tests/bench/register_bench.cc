@@ -15,9 +15,9 @@
 // frame is timed once per variant, interleaved (ours, whole frame, OpenCV, ...). Percentiles by
 // nearest rank (tools/eval/tracker_run.h). llvmpipe uses its own threads (LP_NUM_THREADS);
 // OpenCV runs with cv::setNumThreads(1), as the JPEG encode does anyway.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <algorithm>
 #include <functional>
 #include <map>
 #include <memory>
@@ -204,7 +204,8 @@ int RunInsertSection(const BenchConfig& config) {
     const synth::SynthFrame& f = frames[i % frames.size()];
     const Rigid3d cam_from_world = f.world_from_cam.Inverse();
     std::vector<ModelDraw> draws;
-    for (const PlacedModel& pm : models) draws.push_back({pm.id, GlModelView(cam_from_world, pm.world_from_model, pm.scale)});
+    for (const PlacedModel& pm : models)
+      draws.push_back({pm.id, GlModelView(cam_from_world, pm.world_from_model, pm.scale)});
 
     InsertReport report;
     Stopwatch a;
@@ -236,24 +237,28 @@ int RunInsertSection(const BenchConfig& config) {
   const eval::TimeSummary o = eval::Summarize(ours_ms), w = eval::Summarize(whole_ms), c = eval::Summarize(cv_ms);
   std::printf("## insert: Inserter render + composite + JPEG vs OpenCV overlay + JPEG\n\n");
   std::printf("renderer: %s\n", (*ours)->RendererName().c_str());
-  std::printf("frames: %d x %d, %d timed per variant over %d rendered room frames; %zu models (%zu triangles), "
-              "%.2f drawn per frame on average; JPEG quality %d; real depth occlusion on\n\n",
-              k.width, k.height, config.frames, config.rendered, models.size(), triangles,
-              double(models_drawn) / config.frames, config.quality);
+  std::printf(
+      "frames: %d x %d, %d timed per variant over %d rendered room frames; %zu models (%zu triangles), "
+      "%.2f drawn per frame on average; JPEG quality %d; real depth occlusion on\n\n",
+      k.width, k.height, config.frames, config.rendered, models.size(), triangles, double(models_drawn) / config.frames,
+      config.quality);
   std::string table = kTimeHeader;
   absl::StrAppend(&table, TimeRow("Inserter (scissored to the models)", ours_ms),
-                  TimeRow("Inserter, whole frame", whole_ms), TimeRow("OpenCV overlay (projectPoints + fillConvexPoly)", cv_ms));
-  absl::StrAppend(&table, absl::StrFormat("| ratio Inserter / OpenCV | | %s | %s | %s | %s | %s |\n",
-                                          Ms(o.median / c.median), Ms(o.p90 / c.p90), Ms(o.p99 / c.p99),
-                                          Ms(o.max / c.max), Ms(o.mean / c.mean)));
-  absl::StrAppend(&table, absl::StrFormat("| ratio whole frame / scissored | | %s | %s | %s | %s | %s |\n",
-                                          Ms(w.median / o.median), Ms(w.p90 / o.p90), Ms(w.p99 / o.p99),
-                                          Ms(w.max / o.max), Ms(w.mean / o.mean)));
+                  TimeRow("Inserter, whole frame", whole_ms),
+                  TimeRow("OpenCV overlay (projectPoints + fillConvexPoly)", cv_ms));
+  absl::StrAppend(&table,
+                  absl::StrFormat("| ratio Inserter / OpenCV | | %s | %s | %s | %s | %s |\n", Ms(o.median / c.median),
+                                  Ms(o.p90 / c.p90), Ms(o.p99 / c.p99), Ms(o.max / c.max), Ms(o.mean / c.mean)));
+  absl::StrAppend(
+      &table, absl::StrFormat("| ratio whole frame / scissored | | %s | %s | %s | %s | %s |\n", Ms(w.median / o.median),
+                              Ms(w.p90 / o.p90), Ms(w.p99 / o.p99), Ms(w.max / o.max), Ms(w.mean / o.mean)));
   std::printf("%s\n", table.c_str());
   std::string stages = "| Inserter stage | median ms | p99 ms |\n|---|---:|---:|\n";
-  for (const auto& [name, ms] : std::vector<std::pair<std::string, const std::vector<double>*>>{
-           {"upload real depth (region)", &upload_ms}, {"render + read back (region)", &render_ms},
-           {"frame copy + blend", &blend_ms}, {"JPEG encode", &encode_ms}}) {
+  for (const auto& [name, ms] :
+       std::vector<std::pair<std::string, const std::vector<double>*>>{{"upload real depth (region)", &upload_ms},
+                                                                       {"render + read back (region)", &render_ms},
+                                                                       {"frame copy + blend", &blend_ms},
+                                                                       {"JPEG encode", &encode_ms}}) {
     const eval::TimeSummary s = eval::Summarize(*ms);
     absl::StrAppend(&stages, absl::StrFormat("| %s | %s | %s |\n", name, Ms(s.median), Ms(s.p99)));
   }
@@ -265,7 +270,6 @@ int RunInsertSection(const BenchConfig& config) {
               o.median <= kGoalMedianMs ? "met" : "NOT met", o.median);
   return 0;
 }
-
 
 // ---------------------------------------------------------------------------------------------
 // Section "depth" (DeEst, 4.5.1): per keyframe pair of the rendered orbit, DeEst at its working
@@ -297,7 +301,7 @@ cv::Mat OpenCvFullSgbm(const cv::Mat& key, const cv::Mat& other, const Rigid3d& 
                        const CameraIntrinsics& k, int disparities) {
   const Eigen::Matrix3d r = other_from_key.RotationMatrix();
   cv::Mat rm(3, 3, CV_64F), t = (cv::Mat_<double>(3, 1) << other_from_key.translation.x(),
-                                  other_from_key.translation.y(), other_from_key.translation.z());
+                                 other_from_key.translation.y(), other_from_key.translation.z());
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) rm.at<double>(i, j) = r(i, j);
   }
@@ -358,8 +362,9 @@ int RunDepthSection(const BenchConfig& config) {
     pairs.push_back(std::move(pair));
   }
   const DepthEstimator estimator;
-  const int full_disparities = 16 * ((estimator.options().num_disparities * config.width /
-                                      std::max(1, estimator.options().working_width) + 15) / 16);
+  const int full_disparities =
+      16 *
+      ((estimator.options().num_disparities * config.width / std::max(1, estimator.options().working_width) + 15) / 16);
   std::vector<double> ours_ms, cv_ms, ours_err, cv_err, ours_valid, cv_valid;
   std::map<std::string, std::vector<double>> stages;
   const int rounds = std::max(1, config.frames / static_cast<int>(pairs.size()) / 4);
@@ -383,21 +388,25 @@ int RunDepthSection(const BenchConfig& config) {
     }
   }
   const eval::TimeSummary o = eval::Summarize(ours_ms), c = eval::Summarize(cv_ms);
-  std::printf("## depth: DeEst per keyframe pair, %dx%d frames, working width %d, %d disparities (%zu pairs x %d rounds)\n\n",
-              config.width, config.height, estimator.options().working_width, estimator.options().num_disparities,
-              pairs.size(), rounds);
+  std::printf(
+      "## depth: DeEst per keyframe pair, %dx%d frames, working width %d, %d disparities (%zu pairs x %d rounds)\n\n",
+      config.width, config.height, estimator.options().working_width, estimator.options().num_disparities, pairs.size(),
+      rounds);
   std::printf("%s", kTimeHeader);
   std::printf("%s", TimeRow("DeEst (320 wide, rectify + SGBM + back into the key view)", ours_ms).c_str());
-  std::printf("%s", TimeRow(absl::StrFormat("OpenCV full-size rectify + SGBM (%d disparities)", full_disparities), cv_ms).c_str());
+  std::printf(
+      "%s",
+      TimeRow(absl::StrFormat("OpenCV full-size rectify + SGBM (%d disparities)", full_disparities), cv_ms).c_str());
   std::printf("\nDeEst stages (median ms):");
   for (const auto& [stage, ms] : stages) std::printf(" %s %.2f", stage.c_str(), eval::Summarize(ms).median);
   std::printf("\nratio DeEst / OpenCV full size: %.2f (median)\n", o.median / c.median);
-  std::printf("accuracy vs rendered depth (median over pairs): DeEst %.2f %% error, %.1f %% valid; OpenCV full size "
-              "%.2f %% error, %.1f %% valid (in its rectified view)\n",
-              eval::Summarize(ours_err).median, eval::Summarize(ours_valid).median, eval::Summarize(cv_err).median,
-              eval::Summarize(cv_valid).median);
-  std::printf("goal: DeEst median <= 15 ms per keyframe at 320x240: %s (%.2f ms)\n\n", o.median <= 15.0 ? "met" : "NOT met",
-              o.median);
+  std::printf(
+      "accuracy vs rendered depth (median over pairs): DeEst %.2f %% error, %.1f %% valid; OpenCV full size "
+      "%.2f %% error, %.1f %% valid (in its rectified view)\n",
+      eval::Summarize(ours_err).median, eval::Summarize(ours_valid).median, eval::Summarize(cv_err).median,
+      eval::Summarize(cv_valid).median);
+  std::printf("goal: DeEst median <= 15 ms per keyframe at 320x240: %s (%.2f ms)\n\n",
+              o.median <= 15.0 ? "met" : "NOT met", o.median);
   return 0;
 }
 
@@ -441,13 +450,15 @@ int RunRegisterBench(int argc, char** argv) {
     } else if (flag == "--models") {
       if (!positive(&config.models)) return Fail(absl::StrCat("--models: expected an integer >= 1, got '", value, "'"));
     } else if (flag == "--rendered") {
-      if (!positive(&config.rendered)) return Fail(absl::StrCat("--rendered: expected an integer >= 1, got '", value, "'"));
+      if (!positive(&config.rendered))
+        return Fail(absl::StrCat("--rendered: expected an integer >= 1, got '", value, "'"));
     } else if (flag == "--quality") {
       if (!positive(&config.quality) || config.quality > 100) {
         return Fail(absl::StrCat("--quality: expected an integer in [1, 100], got '", value, "'"));
       }
     } else if (flag == "--seed") {
-      if (!absl::SimpleAtoi(value, &config.seed)) return Fail(absl::StrCat("--seed: expected an unsigned integer, got '", value, "'"));
+      if (!absl::SimpleAtoi(value, &config.seed))
+        return Fail(absl::StrCat("--seed: expected an unsigned integer, got '", value, "'"));
     } else {
       return Fail(absl::StrCat("unknown flag '", flag, "'"));
     }

@@ -388,13 +388,14 @@ std::string Table(const std::vector<MethodResult>& results, int count, uint64_t 
     const bool first = r.problem != last;
     if (first && !last.empty()) absl::StrAppend(&text, "\n");
     last = r.problem;
-    absl::StrAppend(&text, absl::StrFormat("%-12s %-36s %10.2f %9.2f %9.2fx %7.2f%% %11.1e %6.2f\n",
-                                           first ? r.problem : "", r.method, r.median_us, r.p90_us, r.ratio,
-                                           100.0 * r.found / r.us.size(), Percentile(r.best_errors, 0.5),
-                                           static_cast<double>(r.solutions) / r.us.size()));
+    absl::StrAppend(&text,
+                    absl::StrFormat("%-12s %-36s %10.2f %9.2f %9.2fx %7.2f%% %11.1e %6.2f\n", first ? r.problem : "",
+                                    r.method, r.median_us, r.p90_us, r.ratio, 100.0 * r.found / r.us.size(),
+                                    Percentile(r.best_errors, 0.5), static_cast<double>(r.solutions) / r.us.size()));
   }
-  absl::StrAppend(&text, "\nvs marrt: the method's median time / marrt's median time on the same problems "
-                         "(> 1: marrt is faster).\n");
+  absl::StrAppend(&text,
+                  "\nvs marrt: the method's median time / marrt's median time on the same problems "
+                  "(> 1: marrt is faster).\n");
   return text;
 }
 
@@ -406,14 +407,14 @@ std::string Json(const std::vector<MethodResult>& results, int count, uint64_t s
   for (size_t k = 0; k < results.size(); ++k) {
     const MethodResult& r = results[k];
     const double median_error = Percentile(r.best_errors, 0.5);
-    absl::StrAppend(&json, absl::StrFormat("    {\"problem\": \"%s\", \"method\": \"%s\", \"median_us\": %.4f, "
-                                           "\"p90_us\": %.4f, \"ratio_vs_marrt\": %.4f, \"found_fraction\": %.5f, "
-                                           "\"median_error\": %s, \"mean_solutions\": %.4f}%s\n",
-                                           r.problem, r.method, r.median_us, r.p90_us, r.ratio,
-                                           static_cast<double>(r.found) / r.us.size(),
-                                           std::isfinite(median_error) ? absl::StrFormat("%.4g", median_error) : "null",
-                                           static_cast<double>(r.solutions) / r.us.size(),
-                                           k + 1 < results.size() ? "," : ""));
+    absl::StrAppend(
+        &json,
+        absl::StrFormat("    {\"problem\": \"%s\", \"method\": \"%s\", \"median_us\": %.4f, "
+                        "\"p90_us\": %.4f, \"ratio_vs_marrt\": %.4f, \"found_fraction\": %.5f, "
+                        "\"median_error\": %s, \"mean_solutions\": %.4f}%s\n",
+                        r.problem, r.method, r.median_us, r.p90_us, r.ratio, static_cast<double>(r.found) / r.us.size(),
+                        std::isfinite(median_error) ? absl::StrFormat("%.4g", median_error) : "null",
+                        static_cast<double>(r.solutions) / r.us.size(), k + 1 < results.size() ? "," : ""));
   }
   absl::StrAppend(&json, "  ]\n}\n");
   return json;

@@ -91,9 +91,9 @@ int Fail(const std::string& message) {
 // One tracker's figures on the sequence.
 struct TrackerFigures {
   std::string name;
-  eval::TrackerRun run;                  // the first repeat (poses, states); times replaced below
-  std::vector<double> frame_ms;          // per-frame minimum over the repeats
-  std::vector<StageTimings> stages;      // per-frame, per-stage minimum over the repeats
+  eval::TrackerRun run;              // the first repeat (poses, states); times replaced below
+  std::vector<double> frame_ms;      // per-frame minimum over the repeats
+  std::vector<StageTimings> stages;  // per-frame, per-stage minimum over the repeats
   eval::TimeSummary time;
   std::vector<eval::StageSummary> stage_summary;
   eval::TrajectoryReport accuracy;
@@ -150,15 +150,13 @@ std::string MainTable(const TrackerFigures& ours, const TrackerFigures& cv) {
       "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const TrackerFigures* f : {&ours, &cv}) {
     const int live = static_cast<int>(f->run.live_estimate.size());
-    absl::StrAppend(&s, absl::StrFormat("| %s | %d / %d (%d + %d) | %s | %.3f | %s | %s | %s / %s | %s | %s | %s | %s | %s |\n",
-                                        f->name, f->frames_with_pose, f->run.frames, live,
-                                        f->frames_with_pose - live, FirstPose(f->run),
-                                        f->accuracy.tracked_fraction, Num(f->accuracy.ate_sim3.rmse, 4),
-                                        Num(f->accuracy.ate_sim3_percent_of_path, 2),
-                                        Num(f->accuracy.ate_rotation_deg.rmse, 3), Num(f->accuracy.ate_rotation_deg.max, 3),
-                                        Num(f->time.median, 2),
-                                        Num(f->time.p90, 2), Num(f->time.p99, 2), Num(f->time.max, 2),
-                                        Num(f->time.mean, 2)));
+    absl::StrAppend(
+        &s, absl::StrFormat("| %s | %d / %d (%d + %d) | %s | %.3f | %s | %s | %s / %s | %s | %s | %s | %s | %s |\n",
+                            f->name, f->frames_with_pose, f->run.frames, live, f->frames_with_pose - live,
+                            FirstPose(f->run), f->accuracy.tracked_fraction, Num(f->accuracy.ate_sim3.rmse, 4),
+                            Num(f->accuracy.ate_sim3_percent_of_path, 2), Num(f->accuracy.ate_rotation_deg.rmse, 3),
+                            Num(f->accuracy.ate_rotation_deg.max, 3), Num(f->time.median, 2), Num(f->time.p90, 2),
+                            Num(f->time.p99, 2), Num(f->time.max, 2), Num(f->time.mean, 2)));
   }
   absl::StrAppend(&s, absl::StrFormat("| ratio ours / OpenCV | | | | | | | %s | %s | %s | %s | %s |\n",
                                       Num(ours.time.median / cv.time.median, 2), Num(ours.time.p90 / cv.time.p90, 2),
@@ -169,9 +167,9 @@ std::string MainTable(const TrackerFigures& ours, const TrackerFigures& cv) {
 
 // Our stages next to the baseline's stage doing the same job.
 const std::map<std::string, std::string>& CounterpartStage() {
-  static const std::map<std::string, std::string> m = {{"pyramid", "pyramid"}, {"feam", "klt"},
-                                                       {"init", "init"},       {"pnp", "pnp"},
-                                                       {"triangulate", "triangulate"}, {"feex", "detect"}};
+  static const std::map<std::string, std::string> m = {
+      {"pyramid", "pyramid"},         {"feam", "klt"},   {"init", "init"}, {"pnp", "pnp"},
+      {"triangulate", "triangulate"}, {"feex", "detect"}};
   return m;
 }
 
@@ -217,17 +215,19 @@ std::string BaLine(const TrackerFigures& ours) {
   if (ba == nullptr) {
     return "Local bundle adjustment per keyframe: none ran (--no-ba, or no map with two keyframes to adjust)\n";
   }
-  return absl::StrFormat("Local bundle adjustment per keyframe: median %.2f ms, p90 %.2f ms, max %.2f ms over %d keyframes\n",
-                         ba->ms.median, ba->ms.p90, ba->ms.max, ba->ms.count);
+  return absl::StrFormat(
+      "Local bundle adjustment per keyframe: median %.2f ms, p90 %.2f ms, max %.2f ms over %d keyframes\n",
+      ba->ms.median, ba->ms.p90, ba->ms.max, ba->ms.count);
 }
 
 bool GoalMet(const TrackerFigures& ours) { return ours.time.median <= kGoalMedianMs && ours.time.p99 <= kGoalP99Ms; }
 
 std::string GoalLine(const TrackerFigures& ours) {
   const bool median_ok = ours.time.median <= kGoalMedianMs, p99_ok = ours.time.p99 <= kGoalP99Ms;
-  return absl::StrFormat("Goal (ours, per frame: median <= %.0f ms and p99 <= %.0f ms): %s: median %.2f ms (%s), p99 %.2f ms (%s)\n",
-                         kGoalMedianMs, kGoalP99Ms, GoalMet(ours) ? "MET" : "NOT MET", ours.time.median,
-                         median_ok ? "met" : "too slow", ours.time.p99, p99_ok ? "met" : "too slow");
+  return absl::StrFormat(
+      "Goal (ours, per frame: median <= %.0f ms and p99 <= %.0f ms): %s: median %.2f ms (%s), p99 %.2f ms (%s)\n",
+      kGoalMedianMs, kGoalP99Ms, GoalMet(ours) ? "MET" : "NOT MET", ours.time.median, median_ok ? "met" : "too slow",
+      ours.time.p99, p99_ok ? "met" : "too slow");
 }
 
 std::string PerFrameTable(const TrackerFigures& ours, const TrackerFigures& cv) {
@@ -235,10 +235,10 @@ std::string PerFrameTable(const TrackerFigures& ours, const TrackerFigures& cv) 
       "| frame | ours state | ms | tracked | inliers | note | OpenCV state | ms | tracked | inliers | note |\n"
       "|---:|---|---:|---:|---:|---|---|---:|---:|---:|---|\n";
   for (int i = 0; i < ours.run.frames && i < cv.run.frames; ++i) {
-    absl::StrAppend(&s, absl::StrFormat("| %d | %s | %.2f | %d | %d | %s | %s | %.2f | %d | %d | %s |\n", i,
-                                        ours.run.states[i], ours.frame_ms[i], ours.run.tracked[i], ours.run.inliers[i],
-                                        ours.run.notes[i], cv.run.states[i], cv.frame_ms[i], cv.run.tracked[i],
-                                        cv.run.inliers[i], cv.run.notes[i]));
+    absl::StrAppend(
+        &s, absl::StrFormat("| %d | %s | %.2f | %d | %d | %s | %s | %.2f | %d | %d | %s |\n", i, ours.run.states[i],
+                            ours.frame_ms[i], ours.run.tracked[i], ours.run.inliers[i], ours.run.notes[i],
+                            cv.run.states[i], cv.frame_ms[i], cv.run.tracked[i], cv.run.inliers[i], cv.run.notes[i]));
   }
   return s;
 }
@@ -257,9 +257,9 @@ std::string TrackerJson(const TrackerFigures& f) {
       "\"first_pose_index\": %d, "
       "\"repeats_agree\": %s, \"median_ms\": %s, \"p90_ms\": %s, \"p99_ms\": %s, \"max_ms\": %s, \"mean_ms\": %s, "
       "\"stages\": [%s], \"accuracy\": %s}",
-      f.name, f.run.frames, f.frames_with_pose, static_cast<int>(f.run.live_estimate.size()), f.run.first_pose_index, f.repeats_agree ? "true" : "false",
-      JsonNum(f.time.median), JsonNum(f.time.p90), JsonNum(f.time.p99), JsonNum(f.time.max), JsonNum(f.time.mean),
-      stages, eval::ToJson(f.accuracy));
+      f.name, f.run.frames, f.frames_with_pose, static_cast<int>(f.run.live_estimate.size()), f.run.first_pose_index,
+      f.repeats_agree ? "true" : "false", JsonNum(f.time.median), JsonNum(f.time.p90), JsonNum(f.time.p99),
+      JsonNum(f.time.max), JsonNum(f.time.mean), stages, eval::ToJson(f.accuracy));
 }
 
 int RunTrackingBench(int argc, char** argv) {
@@ -295,16 +295,19 @@ int RunTrackingBench(int argc, char** argv) {
     if (flag == "--scenario") {
       so.scenario = value;
     } else if (flag == "--frames") {
-      if (!absl::SimpleAtoi(value, &so.frames)) return Fail(absl::StrCat("--frames: expected an integer, got '", value, "'"));
+      if (!absl::SimpleAtoi(value, &so.frames))
+        return Fail(absl::StrCat("--frames: expected an integer, got '", value, "'"));
     } else if (flag == "--size") {
       const std::vector<std::string> wh = absl::StrSplit(value, 'x');
       if (wh.size() != 2 || !absl::SimpleAtoi(wh[0], &so.width) || !absl::SimpleAtoi(wh[1], &so.height)) {
         return Fail(absl::StrCat("--size: expected WxH, e.g. 640x480, got '", value, "'"));
       }
     } else if (flag == "--seed") {
-      if (!absl::SimpleAtoi(value, &so.seed)) return Fail(absl::StrCat("--seed: expected an unsigned integer, got '", value, "'"));
+      if (!absl::SimpleAtoi(value, &so.seed))
+        return Fail(absl::StrCat("--seed: expected an unsigned integer, got '", value, "'"));
     } else if (flag == "--noise") {
-      if (!absl::SimpleAtod(value, &so.noise_sigma)) return Fail(absl::StrCat("--noise: expected a number, got '", value, "'"));
+      if (!absl::SimpleAtod(value, &so.noise_sigma))
+        return Fail(absl::StrCat("--noise: expected a number, got '", value, "'"));
     } else if (flag == "--repeats") {
       if (!absl::SimpleAtoi(value, &repeats) || repeats < 1) {
         return Fail(absl::StrCat("--repeats: expected an integer >= 1, got '", value, "'"));
@@ -322,7 +325,8 @@ int RunTrackingBench(int argc, char** argv) {
   const Stopwatch render_watch;
   auto seq = synth::SyntheticSequence::Create(so);
   if (!seq.ok()) {
-    std::fprintf(stderr, "marrt-bench tracking: cannot create the sequence: %s\n", std::string(seq.status().message()).c_str());
+    std::fprintf(stderr, "marrt-bench tracking: cannot create the sequence: %s\n",
+                 std::string(seq.status().message()).c_str());
     return 1;
   }
   std::vector<cv::Mat> frames;
@@ -367,8 +371,8 @@ int RunTrackingBench(int argc, char** argv) {
     }
     for (TrackerFigures* f : {&ours, &cv_vo}) {
       const bool is_ours = f == &ours;
-      auto run = eval::RunTracker(is_ours ? eval::TrackWith(pipeline->get()) : eval::TrackWith(baseline->get()), frame_fn,
-                                  stamp_fn, n);
+      auto run = eval::RunTracker(is_ours ? eval::TrackWith(pipeline->get()) : eval::TrackWith(baseline->get()),
+                                  frame_fn, stamp_fn, n);
       if (!run.ok()) {
         std::fprintf(stderr, "marrt-bench tracking: %s\n", std::string(run.status().message()).c_str());
         return 1;
@@ -398,18 +402,20 @@ int RunTrackingBench(int argc, char** argv) {
     f->accuracy = *accuracy;
   }
 
-  std::printf("marrt-bench tracking: %s, %d frames %dx%d, seed %llu, noise %.1f; per-frame time of Process() only "
-              "(frames rendered to grey in memory first), minimum over %d interleaved repeats; one thread; "
-              "ATE after Sim(3) alignment to the exact ground truth (path %.2f m)%s\n\n",
-              so.scenario.c_str(), n, so.width, so.height, static_cast<unsigned long long>(so.seed), so.noise_sigma,
-              repeats, ours.accuracy.path_length,
-              ours.repeats_agree && cv_vo.repeats_agree ? "" : "; WARNING: repeats gave different poses");
+  std::printf(
+      "marrt-bench tracking: %s, %d frames %dx%d, seed %llu, noise %.1f; per-frame time of Process() only "
+      "(frames rendered to grey in memory first), minimum over %d interleaved repeats; one thread; "
+      "ATE after Sim(3) alignment to the exact ground truth (path %.2f m)%s\n\n",
+      so.scenario.c_str(), n, so.width, so.height, static_cast<unsigned long long>(so.seed), so.noise_sigma, repeats,
+      ours.accuracy.path_length,
+      ours.repeats_agree && cv_vo.repeats_agree ? "" : "; WARNING: repeats gave different poses");
   std::fputs(MainTable(ours, cv_vo).c_str(), stdout);
   std::printf("\nStages (median over the frames each ran on; ours from FrameReport timings):\n\n");
   std::fputs(StageTable(ours, cv_vo).c_str(), stdout);
   std::printf("\n%s", BaLine(ours).c_str());
   std::printf("%s", GoalLine(ours).c_str());
-  if (per_frame) std::printf("\nPer frame (times: minimum over the repeats):\n\n%s", PerFrameTable(ours, cv_vo).c_str());
+  if (per_frame)
+    std::printf("\nPer frame (times: minimum over the repeats):\n\n%s", PerFrameTable(ours, cv_vo).c_str());
 
   if (!json_path.empty()) {
     std::FILE* f = std::fopen(json_path.c_str(), "w");

@@ -100,7 +100,8 @@ TEST(ClientFrameSource, FileUriAndPlainVideoPathReadTheSameClip) {
 TEST(ClientFrameSource, FoldersAndSyntheticScenesStillWork) {
   const std::filesystem::path dir = testing::MakeTempDir();
   for (int i : {2, 0, 1}) {
-    ASSERT_TRUE(cv::imwrite((dir / absl::StrCat("frame", i, ".png")).string(), cv::Mat(48, 64, CV_8UC1, cv::Scalar(10 * i))));
+    ASSERT_TRUE(
+        cv::imwrite((dir / absl::StrCat("frame", i, ".png")).string(), cv::Mat(48, 64, CV_8UC1, cv::Scalar(10 * i))));
   }
   auto folder = OpenFrameSource(dir.string(), SourceOptions());
   ASSERT_TRUE(folder.ok()) << folder.status();

@@ -8,14 +8,14 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <set>
 #include <fstream>
+#include <set>
 #include <thread>
 
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
-#include <opencv2/imgcodecs.hpp>
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "absl/status/statusor.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -106,8 +106,8 @@ TEST_F(EndToEnd, OrbitOverGrpcMatchesGroundTruthAndServerStopsCleanly) {
   EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::SERVING);
 
   const std::string out = dir_ + "/orbit";
-  const auto code = RunClient({"--source", "synthetic:orbit", "--frames", "120", "--max-rate", "--out", out}, 300.0,
-                              "client.log");
+  const auto code =
+      RunClient({"--source", "synthetic:orbit", "--frames", "120", "--max-rate", "--out", out}, 300.0, "client.log");
   ASSERT_TRUE(code.has_value()) << "marrt-client timed out";
   ASSERT_EQ(*code, 0) << "marrt-client failed; see " << dir_ << "/client.log";
 
@@ -224,9 +224,20 @@ TEST_F(EndToEnd, DemoCompositesShowTheModelFixedOnItsAnchor) {
 
 TEST_F(EndToEnd, SigtermFinishesOpenStreamsAndExitsZero) {
   // A client streaming slowly is mid-session when the server is told to stop.
-  std::vector<std::string> argv = {kBin + "marrt-client", "--server", address_, "--quiet", "--source",
-                                   "synthetic:orbit", "--frames", "200", "--size", "320x240", "--fps", "5",
-                                   "--out", dir_ + "/slow"};
+  std::vector<std::string> argv = {kBin + "marrt-client",
+                                   "--server",
+                                   address_,
+                                   "--quiet",
+                                   "--source",
+                                   "synthetic:orbit",
+                                   "--frames",
+                                   "200",
+                                   "--size",
+                                   "320x240",
+                                   "--fps",
+                                   "5",
+                                   "--out",
+                                   dir_ + "/slow"};
   auto client = ChildProcess::Start(argv, dir_ + "/client_slow.log");
   ASSERT_TRUE(client.has_value());
   // Wait until the session has answered a few frames.
@@ -285,9 +296,9 @@ TEST_F(EndToEnd, ReflectionListsTheServices) {
 
 TEST_F(EndToEnd, ImageFolderWithCalibrationStreamsAndBadIntrinsicsAreReported) {
   // A folder of rendered images with its calibration file, as a user would have.
-  auto synth = ChildProcess::Start({kBin + "marrt-synth", "--scenario", "orbit", "--frames", "2", "--size",
-                                          "640x480", "--out", dir_ + "/seq"},
-                                         dir_ + "/synth.log");
+  auto synth = ChildProcess::Start(
+      {kBin + "marrt-synth", "--scenario", "orbit", "--frames", "2", "--size", "640x480", "--out", dir_ + "/seq"},
+      dir_ + "/synth.log");
   ASSERT_TRUE(synth.has_value());
   ASSERT_EQ(synth->Wait(60.0).value_or(-1), 0);
   const auto ok = RunClient({"--source", dir_ + "/seq/images", "--calibration", dir_ + "/seq/calibration.yaml",
@@ -295,7 +306,8 @@ TEST_F(EndToEnd, ImageFolderWithCalibrationStreamsAndBadIntrinsicsAreReported) {
                             60.0, "client_ok.log");
   EXPECT_EQ(ok.value_or(-1), 0);
 
-  const auto bad = RunClient({"--source", dir_ + "/seq/images", "--intrinsics", "500,500,900,240"}, 30.0, "client_bad.log");
+  const auto bad =
+      RunClient({"--source", dir_ + "/seq/images", "--intrinsics", "500,500,900,240"}, 30.0, "client_bad.log");
   ASSERT_TRUE(bad.has_value());
   EXPECT_NE(*bad, 0);
   std::ifstream log(dir_ + "/client_bad.log");
@@ -332,8 +344,8 @@ TEST_F(EndToEnd, ClientCapturesAGStreamerSourceAndStreamsIt) {
   EXPECT_NE(text.find("GStreamer testsrc:"), std::string::npos) << text;
 
   // A source that cannot open: a clear error naming it, a non-zero exit, the server unharmed.
-  const auto bad = RunClient({"--source", "v4l2:///dev/video99", "--intrinsics", "277,277,160,120"}, 60.0,
-                             "client_bad_source.log");
+  const auto bad =
+      RunClient({"--source", "v4l2:///dev/video99", "--intrinsics", "277,277,160,120"}, 60.0, "client_bad_source.log");
   ASSERT_TRUE(bad.has_value());
   EXPECT_NE(*bad, 0);
   std::ifstream bad_log(dir_ + "/client_bad_source.log");
@@ -369,8 +381,8 @@ TEST_F(EndToEnd, TlsAndTokensFromTheCommandLine) {
   EXPECT_EQ(*health, 0) << ReadText(dir_ + "/client_health.log");
 
   const std::string out = dir_ + "/tls_run";
-  const std::vector<std::string> stream = {"--source", "synthetic:orbit", "--frames", "12", "--size", "320x240",
-                                           "--max-rate", "--tls-ca", c.Path("ca.pem")};
+  const std::vector<std::string> stream = {"--source",   "synthetic:orbit", "--frames",      "12", "--size", "320x240",
+                                           "--max-rate", "--tls-ca",        c.Path("ca.pem")};
   std::vector<std::string> with_token = stream;
   with_token.insert(with_token.end(), {"--token-file", token_file, "--out", out});
   const auto ok = RunClient(with_token, 120.0, "client_tls.log");
@@ -402,8 +414,18 @@ TEST_F(EndToEnd, TlsAndTokensFromTheCommandLine) {
 // A client killed mid-stream costs its slot only until the server notices, not for good.
 TEST_F(EndToEnd, AKilledClientFreesItsSlot) {
   StartServer({"--max-sessions", "1"});
-  std::vector<std::string> argv = {kBin + "marrt-client", "--server", address_, "--quiet", "--source",
-                                   "synthetic:orbit", "--frames", "300", "--size", "320x240", "--fps", "10"};
+  std::vector<std::string> argv = {kBin + "marrt-client",
+                                   "--server",
+                                   address_,
+                                   "--quiet",
+                                   "--source",
+                                   "synthetic:orbit",
+                                   "--frames",
+                                   "300",
+                                   "--size",
+                                   "320x240",
+                                   "--fps",
+                                   "10"};
   auto victim = ChildProcess::Start(argv, dir_ + "/client_killed.log");
   ASSERT_TRUE(victim.has_value());
   // Wait until its session holds the one slot (a second session is refused), then kill it.
@@ -416,8 +438,8 @@ TEST_F(EndToEnd, AKilledClientFreesItsSlot) {
   victim->Signal(SIGKILL);
   victim->Wait(5);
   const auto start = std::chrono::steady_clock::now();
-  const auto next = RunClient({"--source", "synthetic:orbit", "--frames", "6", "--size", "320x240", "--max-rate"},
-                              60.0, "client_after_kill.log");
+  const auto next = RunClient({"--source", "synthetic:orbit", "--frames", "6", "--size", "320x240", "--max-rate"}, 60.0,
+                              "client_after_kill.log");
   ASSERT_TRUE(next.has_value());
   EXPECT_EQ(*next, 0) << ReadText(dir_ + "/client_after_kill.log");
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 30.0);
@@ -443,9 +465,10 @@ TEST_F(EndToEnd, ConfigFileJsonLogsAndOpenFile) {
   std::ofstream(config) << "max-sessions: 3\nmax-fps-per-session: 100\nlog-format: json\n"
                            "session_defaults:\n  tracker:\n    max_features: 60\n";
   const std::string printed = dir_ + "/print_config.txt";
-  ASSERT_EQ(std::system((kBin + "marrt-server --config " + config + " --max-sessions 5 --print-config > " + printed +
-                         " 2>&1").c_str()),
-            0)
+  ASSERT_EQ(
+      std::system((kBin + "marrt-server --config " + config + " --max-sessions 5 --print-config > " + printed + " 2>&1")
+                      .c_str()),
+      0)
       << ReadText(printed);
   const std::string effective = ReadText(printed);
   EXPECT_NE(effective.find("max-sessions: \"5\""), std::string::npos) << "the flag wins: " << effective;
@@ -480,8 +503,8 @@ TEST_F(EndToEnd, ConfigFileJsonLogsAndOpenFile) {
 
   const std::string bad_open = dir_ + "/bad_open.json";
   std::ofstream(bad_open) << R"({"options": {"tracker": {"max_featres": 40}}})";
-  const auto bad = RunClient({"--source", "synthetic:orbit", "--frames", "3", "--open", bad_open}, 60.0,
-                             "client_bad_open.log");
+  const auto bad =
+      RunClient({"--source", "synthetic:orbit", "--frames", "3", "--open", bad_open}, 60.0, "client_bad_open.log");
   ASSERT_TRUE(bad.has_value());
   EXPECT_NE(*bad, 0);
   EXPECT_NE(ReadText(dir_ + "/client_bad_open.log").find("max_featres"), std::string::npos)

@@ -29,8 +29,7 @@ const std::string kData = std::string(MARRT_SOURCE_DIR) + "/../shared/data";
 // A fresh folder for one test's files.
 std::string TestDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path dir =
-      fs::path(::testing::TempDir()) / (std::string(info->test_suite_name()) + "_" + info->name());
+  const fs::path dir = fs::path(::testing::TempDir()) / (std::string(info->test_suite_name()) + "_" + info->name());
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir.string();
@@ -226,15 +225,13 @@ TEST(KittiSequence, RealPosesAgreeWithTheImages) {
   const Rigid3d& first = seq->ground_truth[0].world_from_cam;
   EXPECT_LT(first.translation.norm(), 1e-9);
   EXPECT_LT(RotationAngleDeg(first.rotation, Eigen::Quaterniond::Identity()), 1e-6);
-  const Eigen::Vector3d centre1_in_cam0 =
-      (first.Inverse() * seq->ground_truth[1].world_from_cam).translation;
+  const Eigen::Vector3d centre1_in_cam0 = (first.Inverse() * seq->ground_truth[1].world_from_cam).translation;
   EXPECT_GT(centre1_in_cam0.z(), 1.0);
   EXPECT_LT(std::abs(centre1_in_cam0.x()) + std::abs(centre1_in_cam0.y()), 0.2);
   for (int i : {0, 20, 40}) {
     auto a = ReadGrayFrame(*seq, i), b = ReadGrayFrame(*seq, i + 1);
     ASSERT_TRUE(a.ok() && b.ok());
-    const Rigid3d b_from_a =
-        seq->ground_truth[i + 1].world_from_cam.Inverse() * seq->ground_truth[i].world_from_cam;
+    const Rigid3d b_from_a = seq->ground_truth[i + 1].world_from_cam.Inverse() * seq->ground_truth[i].world_from_cam;
     const EpipolarCheck c = MedianEpipolarDistance(*a, *b, seq->intrinsics, b_from_a);
     std::printf("KITTI frames %d-%d: %d matches, median epipolar distance %.3f px\n", i, i + 1, c.matches, c.median_px);
     EXPECT_GE(c.matches, 50);

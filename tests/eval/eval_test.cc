@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "server/core/util/rigid3.h"
 #include "server/core/util/trajectory_io.h"
@@ -30,7 +30,7 @@ class Rng {
   explicit Rng(uint64_t seed) : engine_(seed) {}
   double Uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }  // [0, 1)
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
-  double Normal() {  // Box-Muller
+  double Normal() {                     // Box-Muller
     const double u1 = 1.0 - Uniform();  // (0, 1]
     const double u2 = Uniform();
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
@@ -250,8 +250,9 @@ Trajectory GroundTruth(int frames) {
   for (int i = 0; i < frames; ++i) {
     const double a = 2.0 * kPi * i / frames;
     const Eigen::Vector3d centre(2.0 * std::cos(a), 0.5 * std::sin(2.0 * a), 3.0 * std::sin(a));
-    const Eigen::Quaterniond world_from_cam_rotation(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()) *
-                                                     Eigen::AngleAxisd(0.2 * std::sin(3.0 * a), Eigen::Vector3d::UnitX()));
+    const Eigen::Quaterniond world_from_cam_rotation(
+        Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()) *
+        Eigen::AngleAxisd(0.2 * std::sin(3.0 * a), Eigen::Vector3d::UnitX()));
     gt.push_back({100.0 + i / 30.0, Rigid3d(world_from_cam_rotation, centre)});
   }
   return gt;
@@ -264,8 +265,8 @@ Trajectory EstimateOf(const Trajectory& gt, const Sim3d& est_from_gt, double cen
   const Eigen::Quaterniond r(est_from_gt.rotation);
   for (const StampedPose& p : gt) {
     const Eigen::Vector3d centre = p.world_from_cam.translation + rng.NormalVector(centre_noise_gt_units);
-    est.push_back({p.timestamp_s + rng.Uniform(-0.004, 0.004),
-                   Rigid3d(r * p.world_from_cam.rotation, est_from_gt * centre)});
+    est.push_back(
+        {p.timestamp_s + rng.Uniform(-0.004, 0.004), Rigid3d(r * p.world_from_cam.rotation, est_from_gt * centre)});
   }
   return est;
 }
@@ -434,10 +435,10 @@ TEST(ToJson, WritesEveryKeyAsOneFlatObjectWithFiniteNumbersOrNull) {
   EXPECT_EQ(json.back(), '}');
   EXPECT_EQ(json.find('{', 1), std::string::npos);  // flat: no nested objects or arrays
   EXPECT_EQ(json.find('['), std::string::npos);
-  for (const char* key : {"gt_frames", "est_frames", "matched", "tracked_fraction", "ate_sim3_rmse", "ate_sim3_median",
-                          "ate_sim3_max", "ate_se3_rmse", "ate_se3_median", "ate_se3_max", "sim3_scale", "path_length",
-                          "ate_sim3_percent_of_path", "rpe_delta", "rpe_pairs", "rpe_translation_rmse",
-                          "rpe_rotation_rmse_deg", "max_time_diff_s", "note"}) {
+  for (const char* key :
+       {"gt_frames", "est_frames", "matched", "tracked_fraction", "ate_sim3_rmse", "ate_sim3_median", "ate_sim3_max",
+        "ate_se3_rmse", "ate_se3_median", "ate_se3_max", "sim3_scale", "path_length", "ate_sim3_percent_of_path",
+        "rpe_delta", "rpe_pairs", "rpe_translation_rmse", "rpe_rotation_rmse_deg", "max_time_diff_s", "note"}) {
     EXPECT_THAT(json, HasSubstr(std::string("\"") + key + "\": ")) << key;
   }
   EXPECT_THAT(json, HasSubstr("\"gt_frames\": 40"));

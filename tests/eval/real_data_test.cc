@@ -86,9 +86,10 @@ Outcome RunSequence(bool ours, const ImageSequence& seq) {
 std::string Num(double v, int precision) { return std::isfinite(v) ? absl::StrFormat("%.*f", precision, v) : "-"; }
 
 void PrintTable(const std::string& set, const std::vector<const Outcome*>& outcomes) {
-  std::printf("\n%s\n| tracker | frames with pose | first pose (frame, s) | tracked fraction | ATE Sim(3) RMSE | "
-              "ATE %% of path | RPE trans / rot deg | median ms | p99 ms |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
-              set.c_str());
+  std::printf(
+      "\n%s\n| tracker | frames with pose | first pose (frame, s) | tracked fraction | ATE Sim(3) RMSE | "
+      "ATE %% of path | RPE trans / rot deg | median ms | p99 ms |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+      set.c_str());
   for (const Outcome* o : outcomes) {
     const TrajectoryReport& a = o->accuracy;
     std::printf("| %s | %zu / %d | %s | %.3f | %s | %s | %s / %s | %s | %s |\n", o->tracker.c_str(),
@@ -135,8 +136,9 @@ void PrintFrames(const Outcome& o, const Trajectory& ground_truth) {
   const std::vector<double> rot_err = RelativeRotationErrorsDeg(o, ground_truth);
   std::printf("%s per frame: index state tracked inliers map_points ms rot_err_deg note\n", o.tracker.c_str());
   for (int i = 0; i < o.run.frames; ++i) {
-    std::printf("  %3d %-12s %4d %4d %5d %6.1f %7s %s\n", i, o.run.states[i].c_str(), o.run.tracked[i], o.run.inliers[i],
-                o.run.map_points[i], o.run.frame_ms[i], Num(rot_err[i], 2).c_str(), o.run.notes[i].c_str());
+    std::printf("  %3d %-12s %4d %4d %5d %6.1f %7s %s\n", i, o.run.states[i].c_str(), o.run.tracked[i],
+                o.run.inliers[i], o.run.map_points[i], o.run.frame_ms[i], Num(rot_err[i], 2).c_str(),
+                o.run.notes[i].c_str());
   }
   std::printf("%s: largest rotation error relative to the first posed frame %.2f deg\n", o.tracker.c_str(),
               MaxFinite(rot_err));
@@ -149,7 +151,8 @@ void PrintStateCounts(const Outcome& o) {
     ++states[o.run.states[i]];
     std::string note;
     for (char c : o.run.notes[i].substr(0, 110)) {
-      const bool digit = std::isdigit(static_cast<unsigned char>(c)) || (c == '.' && !note.empty() && note.back() == '#');
+      const bool digit =
+          std::isdigit(static_cast<unsigned char>(c)) || (c == '.' && !note.empty() && note.back() == '#');
       if (!digit) {
         note.push_back(c);
       } else if (note.empty() || note.back() != '#') {

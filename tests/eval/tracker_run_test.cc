@@ -72,7 +72,8 @@ TEST(RunTracker, RecordsPosesFromTheFirstPoseOnAndStopsAtOutOfRange) {
     return f;
   };
   const FrameFunction frame = NumberedFrames(5);
-  auto run = RunTracker(track, frame, [](int i) { return 0.1 * i; }, 100);
+  auto run = RunTracker(
+      track, frame, [](int i) { return 0.1 * i; }, 100);
   ASSERT_TRUE(run.ok()) << run.status();
   EXPECT_EQ(run->frames, 5);
   EXPECT_EQ(run->first_pose_index, 2);
@@ -104,7 +105,8 @@ TEST(RunTracker, RevisedPosesReplaceOrAddToTheLiveOnes) {
     return f;
   };
   const FrameFunction frame = NumberedFrames(5);
-  auto run = RunTracker(track, frame, [](int i) { return 0.1 * i; }, 100);
+  auto run = RunTracker(
+      track, frame, [](int i) { return 0.1 * i; }, 100);
   ASSERT_TRUE(run.ok()) << run.status();
   ASSERT_EQ(run->live_estimate.size(), 3u);
   ASSERT_EQ(run->estimate.size(), 5u);
@@ -125,7 +127,8 @@ TEST(RunTracker, PassesOnAFrameError) {
     if (i == 2) return absl::NotFoundError("cannot read frame 2");
     return cv::Mat(4, 4, CV_8UC1, cv::Scalar(0));
   };
-  auto run = RunTracker(track, frame, [](int) { return 0.0; }, 10);
+  auto run = RunTracker(
+      track, frame, [](int) { return 0.0; }, 10);
   EXPECT_EQ(run.status().code(), absl::StatusCode::kNotFound);
 }
 

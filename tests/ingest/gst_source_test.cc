@@ -48,9 +48,10 @@ class LoopbackRtspServer {
     gst_rtsp_server_set_service(server_, std::to_string(port).c_str());
     GstRTSPMountPoints* mounts = gst_rtsp_server_get_mount_points(server_);
     GstRTSPMediaFactory* factory = gst_rtsp_media_factory_new();
-    gst_rtsp_media_factory_set_launch(factory,
-                                      "( videotestsrc is-live=true pattern=smpte ! "
-                                      "video/x-raw,format=I420,width=320,height=240,framerate=30/1 ! jpegenc ! rtpjpegpay name=pay0 pt=96 )");
+    gst_rtsp_media_factory_set_launch(
+        factory,
+        "( videotestsrc is-live=true pattern=smpte ! "
+        "video/x-raw,format=I420,width=320,height=240,framerate=30/1 ! jpegenc ! rtpjpegpay name=pay0 pt=96 )");
     gst_rtsp_media_factory_set_shared(factory, TRUE);
     gst_rtsp_mount_points_add_factory(mounts, "/test", factory);
     g_object_unref(mounts);
@@ -285,9 +286,9 @@ TEST_F(GstSourceTest, RtspSourceReceivesFramesAndReconnectsAfterTheServerRestart
   const SourceStats& stats = (*source)->stats();
   EXPECT_EQ(stats.reconnects, 1);
   EXPECT_GE(stats.reconnect_attempts, 2);
-  std::cout << "rtsp: open " << open_s << " s; outage " << stats.last_outage_s << " s; first 10 frames "
-            << reconnect_s << " s after the restart; " << stats.reconnect_attempts << " attempts; "
-            << stats.frames_delivered << " frames; last error: " << stats.last_error << "\n";
+  std::cout << "rtsp: open " << open_s << " s; outage " << stats.last_outage_s << " s; first 10 frames " << reconnect_s
+            << " s after the restart; " << stats.reconnect_attempts << " attempts; " << stats.frames_delivered
+            << " frames; last error: " << stats.last_error << "\n";
 }
 
 TEST_F(GstSourceTest, LiveSourceThatEndsIsRebuilt) {
@@ -383,8 +384,7 @@ TEST_F(GstSourceTest, UnknownSchemeIsRejected) {
 }
 
 TEST_F(GstSourceTest, MissingCameraIsAnErrorNamingTheDevice) {
-  absl::StatusOr<std::unique_ptr<GstFrameSource>> source =
-      GstFrameSource::Open("v4l2:///dev/video99", SourceOptions{});
+  absl::StatusOr<std::unique_ptr<GstFrameSource>> source = GstFrameSource::Open("v4l2:///dev/video99", SourceOptions{});
   ASSERT_FALSE(source.ok());
   EXPECT_THAT(source.status().message(), HasSubstr("/dev/video99"));
   std::cout << source.status() << "\n";

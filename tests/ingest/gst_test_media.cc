@@ -42,8 +42,8 @@ std::filesystem::path MakeTempDir() {
 
 std::string EncodeTestClip(const std::filesystem::path& file, int frames, int width, int height) {
   return RunToEos(absl::StrCat("videotestsrc num-buffers=", frames, " pattern=smpte ! video/x-raw,width=", width,
-                               ",height=", height, ",framerate=30/1 ! jpegenc quality=95 ! avimux ! filesink location=",
-                               file.string()),
+                               ",height=", height,
+                               ",framerate=30/1 ! jpegenc quality=95 ! avimux ! filesink location=", file.string()),
                   20.0);
 }
 

@@ -69,7 +69,8 @@ TEST(ImageDecoder, OversizedHeaderIsRefusedBeforeDecoding) {
   const auto jpeg = Encode(".jpg", TestImage());
   ImageLimits limits;
   limits.max_width = 100;
-  auto gray = DecodeImage(ImageCodec::kJpeg, jpeg.data(), jpeg.size(), DecodeTarget::kGray, limits, "frame.encoded.data");
+  auto gray =
+      DecodeImage(ImageCodec::kJpeg, jpeg.data(), jpeg.size(), DecodeTarget::kGray, limits, "frame.encoded.data");
   ASSERT_FALSE(gray.ok());
   EXPECT_THAT(std::string(gray.status().message()), HasSubstr("exceeds the server's maximum"));
 }

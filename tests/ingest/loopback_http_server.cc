@@ -83,8 +83,8 @@ std::optional<ByteRange> ParseRange(absl::string_view header, size_t size) {
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<LoopbackHttpServer>> LoopbackHttpServer::Start(std::string body,
-                                                                               const LoopbackHttpServerOptions& options) {
+absl::StatusOr<std::unique_ptr<LoopbackHttpServer>> LoopbackHttpServer::Start(
+    std::string body, const LoopbackHttpServerOptions& options) {
   const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return absl::InternalError(absl::StrCat("socket: ", std::strerror(errno)));
   sockaddr_in addr{};
@@ -98,7 +98,8 @@ absl::StatusOr<std::unique_ptr<LoopbackHttpServer>> LoopbackHttpServer::Start(st
     close(fd);
     return absl::InternalError(absl::StrCat("cannot listen on 127.0.0.1: ", why));
   }
-  return std::unique_ptr<LoopbackHttpServer>(new LoopbackHttpServer(std::move(body), options, fd, ntohs(addr.sin_port)));
+  return std::unique_ptr<LoopbackHttpServer>(
+      new LoopbackHttpServer(std::move(body), options, fd, ntohs(addr.sin_port)));
 }
 
 LoopbackHttpServer::LoopbackHttpServer(std::string body, const LoopbackHttpServerOptions& options, int listen_fd,
@@ -180,8 +181,9 @@ void LoopbackHttpServer::Serve(int fd) {
         record.status = 206;
         first = range->first;
         count = range->last - range->first + 1;
-        headers = absl::StrCat("Content-Type: ", options_.content_type, "\r\nAccept-Ranges: bytes\r\nContent-Range: bytes ",
-                               range->first, "-", range->last, "/", body_.size(), "\r\nContent-Length: ", count, "\r\n");
+        headers =
+            absl::StrCat("Content-Type: ", options_.content_type, "\r\nAccept-Ranges: bytes\r\nContent-Range: bytes ",
+                         range->first, "-", range->last, "/", body_.size(), "\r\nContent-Length: ", count, "\r\n");
       } else {
         record.status = 416;
         headers = absl::StrCat("Content-Range: bytes */", body_.size(), "\r\nContent-Length: 0\r\n");
@@ -189,8 +191,8 @@ void LoopbackHttpServer::Serve(int fd) {
     } else {
       record.status = 200;
       count = body_.size();
-      headers = absl::StrCat("Content-Type: ", options_.content_type, "\r\nAccept-Ranges: bytes\r\nContent-Length: ",
-                             count, "\r\n");
+      headers = absl::StrCat("Content-Type: ", options_.content_type,
+                             "\r\nAccept-Ranges: bytes\r\nContent-Length: ", count, "\r\n");
     }
     const char* reason = record.status == 200   ? "OK"
                          : record.status == 206 ? "Partial Content"
@@ -205,7 +207,8 @@ void LoopbackHttpServer::Serve(int fd) {
       } else if (count > 0) {
         // In pieces, so a client that stops reading (a seek) ends the transfer early.
         size_t sent = 0;
-        while (sent < count && SendAll(fd, body_.data() + first + sent, std::min<size_t>(count - sent, 16 * 1024), stop_)) {
+        while (sent < count &&
+               SendAll(fd, body_.data() + first + sent, std::min<size_t>(count - sent, 16 * 1024), stop_)) {
           sent += std::min<size_t>(count - sent, 16 * 1024);
         }
         record.body_bytes_sent = sent;

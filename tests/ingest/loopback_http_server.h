@@ -23,11 +23,11 @@
 namespace marrt::testing {
 
 struct LoopbackHttpServerOptions {
-  std::string path = "/clip.avi";             // the one path served
+  std::string path = "/clip.avi";  // the one path served
   std::string content_type = "video/x-msvideo";
-  double io_timeout_s = 5.0;                  // per socket read / write
-  double lifetime_s = 60.0;                   // no connection is accepted after this
-  int max_connections = 64;                   // later ones are closed unanswered
+  double io_timeout_s = 5.0;  // per socket read / write
+  double lifetime_s = 60.0;   // no connection is accepted after this
+  int max_connections = 64;   // later ones are closed unanswered
 };
 
 // One answered request, for tests to see what the client asked for.

@@ -10,7 +10,8 @@ namespace {
 using ::testing::HasSubstr;
 
 TEST(SourceUriTest, TestPatternParametersAreParsed) {
-  absl::StatusOr<SourceUri> uri = ParseSourceUri("testsrc:pattern=ball,width=320,height=200,fps=15,num-buffers=7,live=false");
+  absl::StatusOr<SourceUri> uri =
+      ParseSourceUri("testsrc:pattern=ball,width=320,height=200,fps=15,num-buffers=7,live=false");
   ASSERT_TRUE(uri.ok()) << uri.status();
   EXPECT_EQ(uri->kind, SourceKind::kTestPattern);
   EXPECT_EQ(uri->test.pattern, "ball");
@@ -38,8 +39,8 @@ TEST(SourceUriTest, SchemesMapToKindsAndLiveness) {
 }
 
 TEST(SourceUriTest, SchemesAreToldFromPlainPaths) {
-  for (const char* uri : {"v4l2:///dev/video0", "rtsp://h/p", "file:///a.mp4", "http://h/a", "https://h/a", "testsrc:",
-                          "gst:videotestsrc", "v4l2:/dev/video0"}) {
+  for (const char* uri : {"v4l2:///dev/video0", "rtsp://h/p", "file:///a.mp4", "http://h/a", "https://h/a",
+                          "testsrc:", "gst:videotestsrc", "v4l2:/dev/video0"}) {
     EXPECT_TRUE(HasSourceUriScheme(uri)) << uri;
   }
   for (const char* path : {"/data/clip.mp4", "clip.mp4", "images/", "synthetic:orbit", "webcam:0", ""}) {

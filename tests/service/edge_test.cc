@@ -251,7 +251,6 @@ TEST_F(EdgeTest, TokensAreRequiredForEveryRpcButHealth) {
   writer->WritesDone();
   EXPECT_EQ(writer->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
   EXPECT_EQ(service_->metrics().streams_unauthenticated.load(), 4);
-
 }
 
 TEST(TokenTableTest, ParsingNamesTheLine) {
@@ -792,7 +791,8 @@ TEST_F(EdgeTest, ErrorTextsNameTheirFieldOnce) {
 // ---------------------------------------------------------------------------------------------
 // Ingest, closed by default
 
-grpc::Status RunIngest(const std::shared_ptr<grpc::Channel>& channel, const std::string& source, int* frames = nullptr) {
+grpc::Status RunIngest(const std::shared_ptr<grpc::Channel>& channel, const std::string& source,
+                       int* frames = nullptr) {
   auto stub = v1::MarrtService::NewStub(channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
@@ -825,12 +825,15 @@ TEST_F(EdgeTest, IngestFilesOnlyUnderTheRootAndGstOnlyFromAllowedElements) {
   const fs::path root = TempDir("edge_ingest_root");
   const fs::path outside = TempDir("edge_ingest_outside");
   // A clip under the root, one outside it, and a link from the root to the outside one.
-  const std::string encode = " ! video/x-raw,width=320,height=240,framerate=30/1 ! jpegenc ! avimux ! filesink location=";
-  ASSERT_EQ(std::system(("gst-launch-1.0 -q videotestsrc num-buffers=4 pattern=ball" + encode + (root / "in.avi").string() +
-                         " > /dev/null 2>&1").c_str()),
+  const std::string encode =
+      " ! video/x-raw,width=320,height=240,framerate=30/1 ! jpegenc ! avimux ! filesink location=";
+  ASSERT_EQ(std::system(("gst-launch-1.0 -q videotestsrc num-buffers=4 pattern=ball" + encode +
+                         (root / "in.avi").string() + " > /dev/null 2>&1")
+                            .c_str()),
             0);
   ASSERT_EQ(std::system(("gst-launch-1.0 -q videotestsrc num-buffers=4" + encode + (outside / "out.avi").string() +
-                         " > /dev/null 2>&1").c_str()),
+                         " > /dev/null 2>&1")
+                            .c_str()),
             0);
   fs::create_symlink(outside / "out.avi", root / "link.avi");
 
@@ -874,7 +877,8 @@ TEST_F(EdgeTest, GstPipelinesStayWithinTheSizeLimitAndTheirOwnElementList) {
   options.limits.image.max_width = options.limits.image.max_height = 2048;
   Start(options);
   int frames = 0;
-  grpc::Status st = RunIngest(Plaintext(), "gst:videotestsrc num-buffers=3 ! video/x-raw,width=320,height=240", &frames);
+  grpc::Status st =
+      RunIngest(Plaintext(), "gst:videotestsrc num-buffers=3 ! video/x-raw,width=320,height=240", &frames);
   EXPECT_TRUE(st.ok()) << "the server's own tail is not the caller's to list: " << st.error_message();
   EXPECT_EQ(frames, 3);
   // A frame larger than --max-width/--max-height cannot even be negotiated.
@@ -883,7 +887,8 @@ TEST_F(EdgeTest, GstPipelinesStayWithinTheSizeLimitAndTheirOwnElementList) {
   EXPECT_FALSE(st.ok()) << frames << " frames";
   EXPECT_THAT(st.error_message(), HasSubstr("cannot be negotiated within the maximum 2048x2048"));
   EXPECT_LT(ResidentMib() - before_mib, 200.0);
-  st = RunIngest(Plaintext(), "gst:videotestsrc num-buffers=3 ! queue max-size-buffers=0 ! video/x-raw,width=320,height=240");
+  st = RunIngest(Plaintext(),
+                 "gst:videotestsrc num-buffers=3 ! queue max-size-buffers=0 ! video/x-raw,width=320,height=240");
   EXPECT_EQ(st.error_code(), grpc::StatusCode::PERMISSION_DENIED) << st.error_message();
   EXPECT_THAT(st.error_message(), HasSubstr("'queue'"));
 }
@@ -898,8 +903,9 @@ TEST_F(EdgeTest, IngestDecodesCommonVideoFiles) {
   ServiceOptions options;
   options.ingest_policy = *SourcePolicy::Create(ingest);
   Start(options);
-  const std::string head = "gst-launch-1.0 -q videotestsrc num-buffers=10 pattern=ball ! "
-                           "video/x-raw,width=320,height=240,framerate=30/1 ! videoconvert ! ";
+  const std::string head =
+      "gst-launch-1.0 -q videotestsrc num-buffers=10 pattern=ball ! "
+      "video/x-raw,width=320,height=240,framerate=30/1 ! videoconvert ! ";
   const std::vector<std::pair<std::string, std::string>> clips = {
       {"mpeg4.avi", "avenc_mpeg4 ! avimux"},
       {"h264.mp4", "openh264enc ! h264parse ! mp4mux"},

@@ -15,7 +15,7 @@ TEST(RateLimiterTest, ABurstOfOneSecondThenTheRate) {
   for (int i = 0; i < 30; ++i) allowed += limiter.Allow(t0);
   EXPECT_EQ(allowed, 10);
   EXPECT_FALSE(limiter.Allow(t0 + milliseconds(50)));
-  EXPECT_TRUE(limiter.Allow(t0 + milliseconds(110)));   // 1.1 tokens refilled
+  EXPECT_TRUE(limiter.Allow(t0 + milliseconds(110)));  // 1.1 tokens refilled
   EXPECT_FALSE(limiter.Allow(t0 + milliseconds(150)));
   // Paced at the rate, every event passes.
   for (int i = 1; i <= 50; ++i) EXPECT_TRUE(limiter.Allow(t0 + milliseconds(110 + 100 * i))) << i;

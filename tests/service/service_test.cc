@@ -165,7 +165,8 @@ class ServiceTest : public ::testing::Test {
 TEST_F(ServiceTest, GoodFramesAreTracked) {
   const Frames& f = Frames::Get();
   std::vector<v1::TrackRequest> frames;
-  for (int i = 0; i < f.size(); ++i) frames.push_back(i % 2 ? JpegFrame(f.gray(i), i / 30.0) : RawFrame(f.gray(i), i / 30.0));
+  for (int i = 0; i < f.size(); ++i)
+    frames.push_back(i % 2 ? JpegFrame(f.gray(i), i / 30.0) : RawFrame(f.gray(i), i / 30.0));
   grpc::Status status;
   const auto responses = RunLockstep(Open(f.camera()), frames, &status);
   EXPECT_TRUE(status.ok()) << status.error_message();
@@ -370,11 +371,11 @@ TEST_F(ServiceTest, PreprocessorDropsBlurredAndStaticFramesAndDeinterlaces) {
   for (int i = 0; i < 8; ++i) frames.push_back(RawFrame(f.gray(i), i / 30.0));
   cv::Mat blurred;
   cv::GaussianBlur(f.gray(8), blurred, cv::Size(0, 0), 4.0);
-  frames.push_back(RawFrame(blurred, 8 / 30.0));        // 8: blurred
+  frames.push_back(RawFrame(blurred, 8 / 30.0));  // 8: blurred
   frames.push_back(RawFrame(f.gray(9), 9 / 30.0));
-  frames.push_back(RawFrame(f.gray(9), 10 / 30.0));     // 10: the same picture again
+  frames.push_back(RawFrame(f.gray(9), 10 / 30.0));  // 10: the same picture again
   v1::TrackRequest interlaced = RawFrame(f.gray(11), 11 / 30.0);
-  interlaced.mutable_frame()->set_interlaced(true);     // 11: deinterlaced, then tracked
+  interlaced.mutable_frame()->set_interlaced(true);  // 11: deinterlaced, then tracked
   frames.push_back(interlaced);
   grpc::Status status;
   const auto r = RunLockstep(open, frames, &status);
@@ -397,7 +398,8 @@ TEST_F(ServiceTest, PreprocessorDropsBlurredAndStaticFramesAndDeinterlaces) {
 }
 
 // Runs an Ingest stream to its end; returns the frame responses.
-std::vector<v1::TrackResponse> RunIngest(v1::MarrtService::Stub* stub, const v1::IngestRequest& request, grpc::Status* status) {
+std::vector<v1::TrackResponse> RunIngest(v1::MarrtService::Stub* stub, const v1::IngestRequest& request,
+                                         grpc::Status* status) {
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
   auto reader = stub->Ingest(&ctx, request);
@@ -436,7 +438,8 @@ TEST_F(ServiceTest, IngestTracksARenderedVideoFile) {
   const std::string video = dir + "/orbit.avi";
   const std::string cmd = "gst-launch-1.0 -q multifilesrc location=" + dir +
                           "/%06d.png index=0 caps=image/png,framerate=30/1 ! pngdec ! videoconvert ! "
-                          "jpegenc quality=98 ! avimux ! filesink location=" + video + " > /dev/null 2>&1";
+                          "jpegenc quality=98 ! avimux ! filesink location=" +
+                          video + " > /dev/null 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
 
   v1::IngestRequest request;
@@ -560,7 +563,8 @@ TEST_F(ServiceTest, ClientThatVanishesCostsNothing) {
   const auto r = RunLockstep(Open(f.camera()), {RawFrame(f.gray(0), 0)}, &status);
   EXPECT_TRUE(status.ok());
   EXPECT_EQ(r.size(), 1u);
-  for (int i = 0; i < 100 && service_->active_streams() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  for (int i = 0; i < 100 && service_->active_streams() > 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   EXPECT_EQ(service_->active_streams(), 0);
 }
 
@@ -589,8 +593,9 @@ TEST_F(ServiceTest, CalibrateMatchesTheReferenceAndStoresTheResultForTrack) {
   auto writer = stub_->Calibrate(&ctx, &result);
   ASSERT_TRUE(writer->Write(ChessboardConfig("left")));
   for (int i : {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14}) {
-    const cv::Mat view = cv::imread(std::string(MARRT_SOURCE_DIR) + cv::format("/tests/data/calib_chessboard/left%02d.jpg", i),
-                                    cv::IMREAD_GRAYSCALE);
+    const cv::Mat view =
+        cv::imread(std::string(MARRT_SOURCE_DIR) + cv::format("/tests/data/calib_chessboard/left%02d.jpg", i),
+                   cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(view.empty());
     ASSERT_TRUE(writer->Write(PngView(view)));
   }
@@ -773,7 +778,6 @@ TEST_F(ServiceTest, SetScaleMakesTheMapMetricAndNamesBadFields) {
   EXPECT_TRUE(stream->Finish().ok());
 }
 
-
 // The Register over gRPC: a tap places an anchor, the model on it comes back as model-view and
 // projection matrices that put it where it was tapped, depth maps arrive as 16-bit PNG of the
 // frame's view, and composited frames are JPEGs of the frame with the model drawn in.
@@ -800,13 +804,13 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
   bool placed = false;
   int depth_maps = 0, composites = 0, model_views = 0;
   Eigen::Vector3d tapped_world;  // ground truth: the surface point under the tap
-  int drawn = 0, hidden = 0;      // frames where the model is seen / hidden by the real scene
+  int drawn = 0, hidden = 0;     // frames where the model is seen / hidden by the real scene
   // Pixels around the model's origin where ground truth has it in view / behind a real surface,
   // and how many of them show the model. Judged over the run: at a real edge the estimated
   // depth's edge lies a few pixels off, frame by frame.
   int visible_pixels = 0, visible_coloured = 0, hidden_pixels = 0, hidden_coloured = 0;
   double cube_half_diagonal_m = 0.0;
-  Rigid3d last_world_from_cam;    // tracked, map units
+  Rigid3d last_world_from_cam;  // tracked, map units
   std::vector<double> errors;
   for (int i = 0; i < f.size(); ++i) {
     ASSERT_TRUE(stream->Write(RawFrame(f.gray(i), i / 30.0)));
@@ -815,8 +819,8 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
     if (r.has_composite()) {
       ++composites;
       const std::string& jpeg = r.composite().data();
-      const cv::Mat image = cv::imdecode(cv::Mat(1, static_cast<int>(jpeg.size()), CV_8U, const_cast<char*>(jpeg.data())),
-                                         cv::IMREAD_COLOR);
+      const cv::Mat image = cv::imdecode(
+          cv::Mat(1, static_cast<int>(jpeg.size()), CV_8U, const_cast<char*>(jpeg.data())), cv::IMREAD_COLOR);
       ASSERT_EQ(image.cols, f.camera().width);
       ASSERT_EQ(image.rows, f.camera().height);
       if (r.model_views_size() == 1) {
@@ -837,7 +841,8 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
             // Ground truth: a real surface in front of the whole cube along this pixel's ray and
             // those 3 px around it (the pose and the depth edges are good to a pixel or two).
             bool blocked = true;
-            for (const cv::Point d : {cv::Point(0, 0), cv::Point(3, 0), cv::Point(-3, 0), cv::Point(0, 3), cv::Point(0, -3)}) {
+            for (const cv::Point d :
+                 {cv::Point(0, 0), cv::Point(3, 0), cv::Point(-3, 0), cv::Point(0, 3), cv::Point(0, -3)}) {
               const Eigen::Vector2d xy = f.camera().PixelToNormalized({x + d.x, y + d.y});
               const Eigen::Vector3d dir =
                   f.world_from_cam(i).rotation * Eigen::Vector3d(xy.x(), xy.y(), 1.0).normalized();
@@ -889,7 +894,8 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
     if (r.has_pose()) {
       const auto& q = r.world_from_cam().rotation();
       const auto& t = r.world_from_cam().translation();
-      last_world_from_cam = Rigid3d(Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()), Eigen::Vector3d(t.x(), t.y(), t.z()));
+      last_world_from_cam =
+          Rigid3d(Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()), Eigen::Vector3d(t.x(), t.y(), t.z()));
     }
     // The tap waits for the third depth map: the map initialised on frame 1 of this fast orbit
     // is locally off by several per cent for its first frames (measured: 11 % at the tap on
@@ -911,12 +917,13 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
       const auto hit = f.scene().RayCast(world_from_cam.translation,
                                          world_from_cam.rotation * Eigen::Vector3d(ray.x(), ray.y(), 1.0));
       ASSERT_TRUE(hit.has_value());
-      tapped_world = world_from_cam.translation +
-                     hit->t * (world_from_cam.rotation * Eigen::Vector3d(ray.x(), ray.y(), 1.0));
+      tapped_world =
+          world_from_cam.translation + hit->t * (world_from_cam.rotation * Eigen::Vector3d(ray.x(), ray.y(), 1.0));
       // The map's unit in metres, from the tap's distance in both: the cube's size in metres.
       const auto& a = r.control().anchor_placed().world_from_anchor().translation();
       const double map_distance = (Eigen::Vector3d(a.x(), a.y(), a.z()) - last_world_from_cam.translation).norm();
-      cube_half_diagonal_m = 0.5 * 0.5 * std::sqrt(3.0) * (tapped_world - world_from_cam.translation).norm() / map_distance;
+      cube_half_diagonal_m =
+          0.5 * 0.5 * std::sqrt(3.0) * (tapped_world - world_from_cam.translation).norm() / map_distance;
     }
   }
   stream->WritesDone();
@@ -1087,9 +1094,10 @@ TEST_F(ServiceTest, ASecondCameraJoinsTheSessionsMapAndWorldFrame) {
   // the map a few frames later).
   std::sort(translation_gap.begin(), translation_gap.end());
   std::sort(rotation_gap_deg.begin(), rotation_gap_deg.end());
-  std::printf("joined at frame %d after %d frames; same view, two cameras: median %.4f units (max %.4f), %.3f deg (max %.3f)\n",
-              joined_at, waited, translation_gap[translation_gap.size() / 2], translation_gap.back(),
-              rotation_gap_deg[rotation_gap_deg.size() / 2], rotation_gap_deg.back());
+  std::printf(
+      "joined at frame %d after %d frames; same view, two cameras: median %.4f units (max %.4f), %.3f deg (max %.3f)\n",
+      joined_at, waited, translation_gap[translation_gap.size() / 2], translation_gap.back(),
+      rotation_gap_deg[rotation_gap_deg.size() / 2], rotation_gap_deg.back());
   EXPECT_LE(translation_gap.back(), 0.2);
   EXPECT_LE(rotation_gap_deg.back(), 1.0);
   // Camera ids are unique in a session.

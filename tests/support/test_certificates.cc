@@ -28,9 +28,9 @@ TestCertificates::TestCertificates() {
   const std::string key = "-newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes";
   const std::string sign = "-days 2 -CAcreateserial";
   const std::string script =
-      "set -e; cd '" + dir_.string() + "'; " +
-      "openssl req -x509 " + key + " -keyout ca.key -out ca.pem -days 2 -subj '/CN=marrt test CA'; " +
-      "openssl req " + key + " -keyout server.key -out server.csr -subj '/CN=localhost'; " +
+      "set -e; cd '" + dir_.string() + "'; " + "openssl req -x509 " + key +
+      " -keyout ca.key -out ca.pem -days 2 -subj '/CN=marrt test CA'; " + "openssl req " + key +
+      " -keyout server.key -out server.csr -subj '/CN=localhost'; " +
       "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key " + sign + " -out server.pem -extfile server.ext; " +
       "openssl req " + key + " -keyout client.key -out client.csr -subj '/CN=marrt test client'; " +
       "openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key " + sign + " -out client.pem; " +
@@ -38,7 +38,9 @@ TestCertificates::TestCertificates() {
       "openssl req " + key + " -keyout other.key -out other.csr -subj '/CN=stranger'; " +
       "openssl x509 -req -in other.csr -CA other_ca.pem -CAkey other_ca.key " + sign + " -out other.pem";
   std::ofstream(dir_ / "make.sh") << script << "\n";
-  ok_ = std::system(("bash '" + (dir_ / "make.sh").string() + "' > '" + (dir_ / "openssl.log").string() + "' 2>&1").c_str()) == 0;
+  ok_ =
+      std::system(
+          ("bash '" + (dir_ / "make.sh").string() + "' > '" + (dir_ / "openssl.log").string() + "' 2>&1").c_str()) == 0;
 }
 
 }  // namespace marrt::testing

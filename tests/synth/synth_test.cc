@@ -261,8 +261,8 @@ TEST(GlSceneRenderer, AntiAliasedCoverageMatchesTheProjectedPolygon) {
               perimeter, (moment / sum - centroid).norm());
   ASSERT_GT(area, 5000.0);  // a sizeable polygon, well inside the image
   EXPECT_NEAR(sum, area, 0.02 * perimeter) << "area " << area << " perimeter " << perimeter;
-  EXPECT_NEAR((moment / sum - centroid).norm(), 0.0, 0.02) << "rendered centroid " << (moment / sum).transpose()
-                                                           << " analytic " << centroid.transpose();
+  EXPECT_NEAR((moment / sum - centroid).norm(), 0.0, 0.02)
+      << "rendered centroid " << (moment / sum).transpose() << " analytic " << centroid.transpose();
 
   // Depth inside the rectangle is the analytic plane depth.
   const DepthCheck depth = CheckDepthAgainstRayCast(scene, k, world_from_cam, view->depth_m);
@@ -280,7 +280,8 @@ TEST(SyntheticSequence, DepthEqualsTheAnalyticRayCastEverywhere) {
   for (int index : {0, 77}) {
     const SynthFrame frame = MustRender(*seq, index);
     ASSERT_EQ(frame.depth_m.type(), CV_32F);
-    const DepthCheck check = CheckDepthAgainstRayCast(seq->scene(), seq->intrinsics(), frame.world_from_cam, frame.depth_m);
+    const DepthCheck check =
+        CheckDepthAgainstRayCast(seq->scene(), seq->intrinsics(), frame.world_from_cam, frame.depth_m);
     std::printf("frame %d: %d pixels checked (%d floor), mean |dz| %.3g mm, max %.3g mm (floor %.3g mm)\n", index,
                 check.checked, check.floor_checked, 1e3 * check.sum_error_m / check.checked, 1e3 * check.max_error_m,
                 1e3 * check.max_floor_error_m);
@@ -311,7 +312,8 @@ TEST(SyntheticSequence, DepthUnprojectsToPointsThatReprojectIntoAnotherFrame) {
       double z_b = 0.0;
       const Eigen::Vector2d p = Project(k, b.world_from_cam, x_world, &z_b);
       if (z_b <= 0.0 || p.x() < 0 || p.y() < 0 || p.x() > k.width - 1 || p.y() > k.height - 1) continue;
-      const auto hit = seq->scene().RayCast(b.world_from_cam.translation, RayThroughPixel(k, b.world_from_cam, p.x(), p.y()));
+      const auto hit =
+          seq->scene().RayCast(b.world_from_cam.translation, RayThroughPixel(k, b.world_from_cam, p.x(), p.y()));
       ASSERT_TRUE(hit.has_value());
       if (hit->t < z_b - 0.01) continue;  // occluded in b
       ++visible;
@@ -435,9 +437,10 @@ TEST(Scenario, EveryPathIsFiniteSmoothInsideTheRoomAndAimsAtTheScene) {
       EXPECT_LT(m.max_accel_m, 0.01);
       EXPECT_LT(m.max_accel_deg, scenario == Scenario::kHandheld ? 1.0 : 0.5);  // handheld shakes by design
       if (seed == 1) {
-        std::printf("%-9s step mean %.1f mm max %.1f mm, rotation mean %.2f deg max %.2f deg, accel max %.1f mm %.2f deg\n",
-                    ScenarioName(scenario), 1e3 * m.mean_step_m, 1e3 * m.max_step_m, m.mean_step_deg, m.max_step_deg,
-                    1e3 * m.max_accel_m, m.max_accel_deg);
+        std::printf(
+            "%-9s step mean %.1f mm max %.1f mm, rotation mean %.2f deg max %.2f deg, accel max %.1f mm %.2f deg\n",
+            ScenarioName(scenario), 1e3 * m.mean_step_m, 1e3 * m.max_step_m, m.mean_step_deg, m.max_step_deg,
+            1e3 * m.max_accel_m, m.max_accel_deg);
       }
     }
   }
@@ -504,7 +507,8 @@ TEST(SyntheticSequence, EveryScenarioHasCornersAllOverTheImage) {
       std::vector<cv::Point2f> corners;
       cv::goodFeaturesToTrack(grey, corners, 3000, 0.01, 7);
       int cells[4][4] = {};
-      for (const auto& c : corners) ++cells[std::min(3, int(c.y * 4 / grey.rows))][std::min(3, int(c.x * 4 / grey.cols))];
+      for (const auto& c : corners)
+        ++cells[std::min(3, int(c.y * 4 / grey.rows))][std::min(3, int(c.x * 4 / grey.cols))];
       int emptiest = 1 << 30;
       for (const auto& row : cells) emptiest = std::min(emptiest, *std::min_element(row, row + 4));
       double nearest_m = 0.0, farthest_m = 0.0;

@@ -39,15 +39,15 @@ Shape Classify(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d
 
 absl::Status CheckFinite(const std::vector<Eigen::Vector3d>& points, const char* name) {
   for (size_t i = 0; i < points.size(); ++i) {
-    if (!points[i].allFinite()) return absl::InvalidArgumentError(absl::StrCat("Umeyama: ", name, "[", i, "] is not finite"));
+    if (!points[i].allFinite())
+      return absl::InvalidArgumentError(absl::StrCat("Umeyama: ", name, "[", i, "] is not finite"));
   }
   return absl::OkStatus();
 }
 
 absl::Status CheckShape(Shape shape, const char* name, const UmeyamaOptions& options, bool is_src) {
   switch (shape) {
-    case Shape::kGeneral:
-      return absl::OkStatus();
+    case Shape::kGeneral: return absl::OkStatus();
     case Shape::kCollinear:
       if (options.allow_non_unique_rotation) return absl::OkStatus();
       return absl::InvalidArgumentError(

@@ -15,11 +15,11 @@
 #include <string_view>
 #include <vector>
 
-#include "server/core/util/version.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "server/core/util/trajectory_io.h"
+#include "server/core/util/version.h"
 #include "tools/eval/trajectory_metrics.h"
 
 namespace {
@@ -57,7 +57,8 @@ int UsageError(const std::string& message) {
 
 // Returns the exit code on a bad command line, -1 when `args` is complete.
 int ParseAteArgs(const std::vector<std::string>& argv, Args* args) {
-  const std::vector<std::string> known = {"--gt", "--gt-format", "--est", "--est-format", "--fps", "--max-dt", "--rpe-delta"};
+  const std::vector<std::string> known = {"--gt",  "--gt-format", "--est",      "--est-format",
+                                          "--fps", "--max-dt",    "--rpe-delta"};
   std::map<std::string, std::string> values;
   for (size_t i = 0; i < argv.size(); ++i) {
     std::string flag = argv[i], value;
@@ -90,13 +91,14 @@ int ParseAteArgs(const std::vector<std::string>& argv, Args* args) {
       return UsageError(absl::StrCat(flag, " must be tum or kitti, got '", format, "'"));
     }
   }
-  if (values.count("--fps") && (!absl::SimpleAtod(values["--fps"], &args->fps) || !std::isfinite(args->fps) || args->fps <= 0.0)) {
+  if (values.count("--fps") &&
+      (!absl::SimpleAtod(values["--fps"], &args->fps) || !std::isfinite(args->fps) || args->fps <= 0.0)) {
     return UsageError(absl::StrCat("--fps must be a positive number, got '", values["--fps"], "'"));
   }
-  if (values.count("--max-dt") &&
-      (!absl::SimpleAtod(values["--max-dt"], &args->eval.max_time_diff_s) ||
-       !std::isfinite(args->eval.max_time_diff_s) || args->eval.max_time_diff_s < 0.0)) {
-    return UsageError(absl::StrCat("--max-dt must be a non-negative number of seconds, got '", values["--max-dt"], "'"));
+  if (values.count("--max-dt") && (!absl::SimpleAtod(values["--max-dt"], &args->eval.max_time_diff_s) ||
+                                   !std::isfinite(args->eval.max_time_diff_s) || args->eval.max_time_diff_s < 0.0)) {
+    return UsageError(
+        absl::StrCat("--max-dt must be a non-negative number of seconds, got '", values["--max-dt"], "'"));
   }
   if (values.count("--rpe-delta") &&
       (!absl::SimpleAtoi(values["--rpe-delta"], &args->eval.rpe_delta) || args->eval.rpe_delta < 1)) {
@@ -125,7 +127,8 @@ int RunAte(const std::vector<std::string>& argv) {
   }
   absl::StatusOr<marrt::eval::TrajectoryReport> report = marrt::eval::EvaluateTrajectory(*gt, *est, args.eval);
   if (!report.ok()) {
-    std::cerr << "marrt-eval: evaluating '" << args.est << "' against '" << args.gt << "': " << report.status().message() << "\n";
+    std::cerr << "marrt-eval: evaluating '" << args.est << "' against '" << args.gt
+              << "': " << report.status().message() << "\n";
     return kExitError;
   }
   std::cout << marrt::eval::ToJson(*report) << std::endl;

@@ -13,7 +13,8 @@ namespace marrt::eval {
 
 absl::StatusOr<cv::Mat> ReadGrayFrame(const ImageSequence& sequence, int index) {
   if (index < 0 || index >= sequence.num_frames()) {
-    return absl::OutOfRangeError(absl::StrCat(sequence.name, ": frame ", index, " outside [0, ", sequence.num_frames(), ")"));
+    return absl::OutOfRangeError(
+        absl::StrCat(sequence.name, ": frame ", index, " outside [0, ", sequence.num_frames(), ")"));
   }
   const std::string& path = sequence.image_paths[index];
   cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);

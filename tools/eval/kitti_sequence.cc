@@ -28,9 +28,9 @@ absl::StatusOr<CameraIntrinsics> ReadKittiIntrinsics(const std::string& calib_pa
     }
   }
   // P0 = K [I | 0]: no skew, last row (0 0 1 0), no translation (the left camera is the reference).
-  const bool k_form = std::abs(p[1]) < 1e-9 && std::abs(p[4]) < 1e-9 && std::abs(p[8]) < 1e-9 && std::abs(p[9]) < 1e-9 &&
-                      std::abs(p[10] - 1.0) < 1e-9 && std::abs(p[3]) < 1e-9 && std::abs(p[7]) < 1e-9 &&
-                      std::abs(p[11]) < 1e-9;
+  const bool k_form = std::abs(p[1]) < 1e-9 && std::abs(p[4]) < 1e-9 && std::abs(p[8]) < 1e-9 &&
+                      std::abs(p[9]) < 1e-9 && std::abs(p[10] - 1.0) < 1e-9 && std::abs(p[3]) < 1e-9 &&
+                      std::abs(p[7]) < 1e-9 && std::abs(p[11]) < 1e-9;
   if (!k_form) return absl::InvalidArgumentError(absl::StrCat(calib_path, ":1: P0 is not of the form K [I | 0]"));
   CameraIntrinsics k;
   k.fx = p[0];
@@ -53,8 +53,8 @@ absl::StatusOr<ImageSequence> LoadKittiSequence(const std::string& dir, double f
   MARRT_RETURN_IF_ERROR(seq.intrinsics.Check());
   MARRT_ASSIGN_OR_RETURN(seq.ground_truth, ReadKittiTrajectory(dir + "/poses.txt", fps));
   if (seq.ground_truth.size() != seq.image_paths.size()) {
-    return absl::InvalidArgumentError(absl::StrCat(dir, ": ", seq.ground_truth.size(), " poses but ",
-                                                   seq.image_paths.size(), " images in image_l/"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(dir, ": ", seq.ground_truth.size(), " poses but ", seq.image_paths.size(), " images in image_l/"));
   }
   return seq;
 }

@@ -11,8 +11,8 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "server/core/util/status_macros.h"
 #include "server/core/util/median.h"
+#include "server/core/util/status_macros.h"
 
 namespace marrt::eval {
 namespace {
@@ -42,12 +42,14 @@ Rigid3d FromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
 
 absl::Status OpenCvVoOptions::Check() const {
   if (max_features < 8) return absl::InvalidArgumentError("max_features: must be at least 8");
-  if (!(quality_level > 0.0 && quality_level < 1.0)) return absl::InvalidArgumentError("quality_level: must lie in (0, 1)");
+  if (!(quality_level > 0.0 && quality_level < 1.0))
+    return absl::InvalidArgumentError("quality_level: must lie in (0, 1)");
   if (!(min_distance_px >= 0.0)) return absl::InvalidArgumentError("min_distance_px: must be >= 0");
   if (block_size < 3) return absl::InvalidArgumentError("block_size: must be at least 3");
   if (window_px < 5 || window_px % 2 == 0) return absl::InvalidArgumentError("window_px: must be odd and >= 5");
   if (levels < 0 || levels > 8) return absl::InvalidArgumentError("levels: must lie in [0, 8]");
-  if (max_iterations < 1 || !(epsilon > 0.0)) return absl::InvalidArgumentError("max_iterations, epsilon: must be positive");
+  if (max_iterations < 1 || !(epsilon > 0.0))
+    return absl::InvalidArgumentError("max_iterations, epsilon: must be positive");
   if (!(max_forward_backward_px > 0.0)) return absl::InvalidArgumentError("max_forward_backward_px: must be positive");
   if (!(min_init_parallax_px >= 0.0)) return absl::InvalidArgumentError("min_init_parallax_px: must be >= 0");
   if (!(min_init_track_ratio >= 0.0 && min_init_track_ratio <= 1.0)) {
@@ -59,11 +61,13 @@ absl::Status OpenCvVoOptions::Check() const {
     return absl::InvalidArgumentError("essential_confidence: must lie in (0, 1)");
   }
   if (min_init_inliers < 5) return absl::InvalidArgumentError("min_init_inliers: must be at least 5");
-  if (!(min_init_median_parallax_deg >= 0.0)) return absl::InvalidArgumentError("min_init_median_parallax_deg: must be >= 0");
+  if (!(min_init_median_parallax_deg >= 0.0))
+    return absl::InvalidArgumentError("min_init_median_parallax_deg: must be >= 0");
   if (!(max_reprojection_px > 0.0)) return absl::InvalidArgumentError("max_reprojection_px: must be positive");
   if (pnp_iterations < 1) return absl::InvalidArgumentError("pnp_iterations: must be positive");
   if (!(pnp_reprojection_px > 0.0)) return absl::InvalidArgumentError("pnp_reprojection_px: must be positive");
-  if (!(pnp_confidence > 0.0 && pnp_confidence < 1.0)) return absl::InvalidArgumentError("pnp_confidence: must lie in (0, 1)");
+  if (!(pnp_confidence > 0.0 && pnp_confidence < 1.0))
+    return absl::InvalidArgumentError("pnp_confidence: must lie in (0, 1)");
   if (min_pnp_inliers < 4) return absl::InvalidArgumentError("min_pnp_inliers: must be at least 4");
   if (!(min_triangulation_parallax_deg >= 0.0)) {
     return absl::InvalidArgumentError("min_triangulation_parallax_deg: must be >= 0");
@@ -128,7 +132,8 @@ void OpenCvVoBaseline::TrackFeatures(const std::vector<cv::Mat>& pyramid, OpenCv
   std::vector<unsigned char> fwd_ok, bwd_ok;
   std::vector<float> err;
   const cv::Size win(options_.window_px, options_.window_px);
-  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations, options_.epsilon);
+  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
+                              options_.epsilon);
   cv::calcOpticalFlowPyrLK(prev_pyramid_, pyramid, prev, cur, fwd_ok, err, win, options_.levels, term);
   back = prev;
   cv::calcOpticalFlowPyrLK(pyramid, prev_pyramid_, cur, back, bwd_ok, err, win, options_.levels, term,
@@ -139,8 +144,8 @@ void OpenCvVoBaseline::TrackFeatures(const std::vector<cv::Mat>& pyramid, OpenCv
   for (size_t i = 0; i < tracks_.size(); ++i) {
     const cv::Point2f& p = cur[i];
     const cv::Point2f d = back[i] - prev[i];
-    const bool ok = fwd_ok[i] && bwd_ok[i] && p.x >= 0.f && p.y >= 0.f && p.x <= w && p.y <= h &&
-                    d.x * d.x + d.y * d.y <= max_fb2;
+    const bool ok =
+        fwd_ok[i] && bwd_ok[i] && p.x >= 0.f && p.y >= 0.f && p.x <= w && p.y <= h && d.x * d.x + d.y * d.y <= max_fb2;
     if (!ok) continue;
     tracks_[kept] = tracks_[i];
     tracks_[kept].pixel = p;
@@ -180,7 +185,8 @@ void OpenCvVoBaseline::StartReference(const cv::Mat& gray, OpenCvVoFrame* frame)
   frame->note = have_reference_ ? "reference frame taken" : "too few features on the reference frame";
 }
 
-std::vector<Eigen::Vector3d> OpenCvVoBaseline::Triangulate(const Rigid3d& cam1_from_world, const Rigid3d& cam2_from_world,
+std::vector<Eigen::Vector3d> OpenCvVoBaseline::Triangulate(const Rigid3d& cam1_from_world,
+                                                           const Rigid3d& cam2_from_world,
                                                            const std::vector<cv::Point2f>& px1,
                                                            const std::vector<cv::Point2f>& px2) const {
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -286,8 +292,8 @@ bool OpenCvVoBaseline::Initialize(const std::vector<cv::Point2f>& ref_px, const 
   const double median_parallax = Median(parallax);
   if (static_cast<int>(parallax.size()) < options_.min_init_inliers ||
       median_parallax < options_.min_init_median_parallax_deg) {
-    frame->note = absl::StrCat("initialisation refused: ", parallax.size(), " points, median parallax ",
-                               median_parallax, " deg");
+    frame->note =
+        absl::StrCat("initialisation refused: ", parallax.size(), " points, median parallax ", median_parallax, " deg");
     return false;
   }
   // Scale 1 for the first map; after a loss, chained with the scale carried over from the depth.

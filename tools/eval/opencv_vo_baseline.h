@@ -115,7 +115,8 @@ class OpenCvVoBaseline {
   // Triangulated points (world) of pixel pairs seen from two posed views; NaN where a point is
   // behind a camera or reprojects worse than max_reprojection_px.
   std::vector<Eigen::Vector3d> Triangulate(const Rigid3d& cam1_from_world, const Rigid3d& cam2_from_world,
-                                           const std::vector<cv::Point2f>& px1, const std::vector<cv::Point2f>& px2) const;
+                                           const std::vector<cv::Point2f>& px1,
+                                           const std::vector<cv::Point2f>& px2) const;
   Eigen::Vector2d Normalized(const cv::Point2f& px) const;
 
   CameraIntrinsics intrinsics_;

@@ -49,12 +49,12 @@ struct TrackerRun {
   Trajectory estimate;
   // ... and only the poses reported live, on the frame itself.
   Trajectory live_estimate;
-  int revised_frames = 0;  // frames whose pose a later frame revised
-  std::vector<std::optional<Rigid3d>> poses;  // per frame: its newest pose, as in `estimate`
-  std::vector<double> frame_ms;             // wall time of each tracker call
-  std::vector<StageTimings> stage_timings;  // per frame
-  std::vector<bool> has_pose;               // per frame
-  std::vector<std::string> states, notes;   // per frame
+  int revised_frames = 0;                         // frames whose pose a later frame revised
+  std::vector<std::optional<Rigid3d>> poses;      // per frame: its newest pose, as in `estimate`
+  std::vector<double> frame_ms;                   // wall time of each tracker call
+  std::vector<StageTimings> stage_timings;        // per frame
+  std::vector<bool> has_pose;                     // per frame
+  std::vector<std::string> states, notes;         // per frame
   std::vector<int> tracked, inliers, map_points;  // per frame
   int first_pose_index = -1;
   double first_pose_time_s = -1.0;  // timestamp of the first frame with a pose, -1: none

@@ -129,8 +129,9 @@ absl::StatusOr<TrajectoryReport> EvaluateTrajectory(const Trajectory& gt_in, con
     notes.push_back("the estimated trajectory has no poses (tracking never initialised?)");
   } else if (2 * matches->size() < est.size()) {
     // Most estimated poses found no partner: far more likely a wrong time base than lost frames.
-    const auto [est_first, est_last] = std::minmax_element(
-        est.begin(), est.end(), [](const StampedPose& a, const StampedPose& b) { return a.timestamp_s < b.timestamp_s; });
+    const auto [est_first, est_last] =
+        std::minmax_element(est.begin(), est.end(),
+                            [](const StampedPose& a, const StampedPose& b) { return a.timestamp_s < b.timestamp_s; });
     notes.push_back(absl::StrCat("only ", matches->size(), " of ", est.size(),
                                  " estimated poses lie within max_time_diff_s=", options.max_time_diff_s,
                                  " s of a ground-truth pose (ground truth ", gt.front().timestamp_s, "..",
@@ -138,7 +139,8 @@ absl::StatusOr<TrajectoryReport> EvaluateTrajectory(const Trajectory& gt_in, con
                                  est_last->timestamp_s, " s); check the time base, e.g. --fps for KITTI"));
   }
   if (report.path_length == 0.0) {
-    notes.push_back("the ground-truth camera does not move: Sim(3) alignment may shrink the estimate to a point, read ate_se3");
+    notes.push_back(
+        "the ground-truth camera does not move: Sim(3) alignment may shrink the estimate to a point, read ate_se3");
   }
 
   std::vector<Eigen::Vector3d> gt_centres, est_centres;

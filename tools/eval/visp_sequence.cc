@@ -68,7 +68,8 @@ absl::StatusOr<Rigid3d> ReadVispCamFromWorld(const std::string& pose_path) {
   // The files print single-precision rotations: orthonormal to ~1e-6.
   const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
   if ((r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-4 || r.determinant() < 0.0) {
-    return absl::InvalidArgumentError(absl::StrCat(pose_path, ": the upper 3x3 is not a rotation (orthonormal, det +1)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(pose_path, ": the upper 3x3 is not a rotation (orthonormal, det +1)"));
   }
   return Rigid3d(r, Eigen::Vector3d(m.topRightCorner<3, 1>()));
 }

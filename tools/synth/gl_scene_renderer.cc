@@ -1,6 +1,7 @@
 #include "tools/synth/gl_scene_renderer.h"
 
 #include <GLES3/gl3.h>
+// gl2ext.h needs gl3.h's types first.
 #include <GLES2/gl2ext.h>
 
 #include <algorithm>
@@ -78,8 +79,9 @@ void main() {
 
 absl::Status GlRenderOptions::Check() const {
   if (supersample < 1 || supersample > 7 || supersample % 2 == 0) {
-    return InvalidField("supersample",
-                        absl::StrCat("must be odd and in [1, 7] (odd puts a sample on each pixel centre), got ", supersample));
+    return InvalidField(
+        "supersample",
+        absl::StrCat("must be odd and in [1, 7] (odd puts a sample on each pixel centre), got ", supersample));
   }
   if (!(near_m > 0.0) || !std::isfinite(near_m)) {
     return InvalidField("near_m", absl::StrCat("must be positive, got ", near_m));
@@ -120,7 +122,8 @@ absl::StatusOr<std::unique_ptr<GlSceneRenderer>> GlSceneRenderer::Create(const S
 
 absl::Status GlSceneRenderer::InitPrograms() {
   MARRT_ASSIGN_OR_RETURN(scene_program_, LinkGlProgram(kSceneVertexShader, kSceneFragmentShader, "scene shader"));
-  MARRT_ASSIGN_OR_RETURN(resolve_program_, LinkGlProgram(kResolveVertexShader, kResolveFragmentShader, "resolve shader"));
+  MARRT_ASSIGN_OR_RETURN(resolve_program_,
+                         LinkGlProgram(kResolveVertexShader, kResolveFragmentShader, "resolve shader"));
   glGenVertexArrays(1, &empty_vao_);
   return GlCheck("shader setup");
 }
@@ -240,7 +243,8 @@ absl::StatusOr<RenderedView> GlSceneRenderer::Render(const Rigid3d& world_from_c
   MARRT_RETURN_IF_ERROR(context_->MakeCurrent());
   const int w = camera_.width, h = camera_.height, s = options_.supersample;
   const Eigen::Matrix4f cam_from_world = world_from_cam.Inverse().Matrix4().cast<float>();
-  const Eigen::Matrix4f clip_from_cam = GlProjectionFromIntrinsics(camera_, options_.near_m, options_.far_m).cast<float>();
+  const Eigen::Matrix4f clip_from_cam =
+      GlProjectionFromIntrinsics(camera_, options_.near_m, options_.far_m).cast<float>();
 
   // Pass 1: the scene at s x resolution, colour and camera z.
   glBindFramebuffer(GL_FRAMEBUFFER, hi_fbo_);

@@ -35,8 +35,8 @@
 namespace marrt::synth {
 
 struct GlRenderOptions {
-  int supersample = 3;          // odd, 1..7: samples per pixel side
-  double near_m = 0.1;          // clip planes, metres along the optical axis
+  int supersample = 3;  // odd, 1..7: samples per pixel side
+  double near_m = 0.1;  // clip planes, metres along the optical axis
   double far_m = 60.0;
   double max_anisotropy = 8.0;  // used only where GL_EXT_texture_filter_anisotropic is offered; 1 = off
 

@@ -9,22 +9,23 @@
 
 namespace marrt::synth {
 
-absl::StatusOr<LensDistorter> LensDistorter::Create(const CameraIntrinsics& pinhole, const CameraIntrinsics& distorted) {
+absl::StatusOr<LensDistorter> LensDistorter::Create(const CameraIntrinsics& pinhole,
+                                                    const CameraIntrinsics& distorted) {
   MARRT_RETURN_IF_ERROR(PrefixField(pinhole.Check(), "pinhole"));
   MARRT_RETURN_IF_ERROR(PrefixField(distorted.Check(), "distorted"));
-  if (pinhole.HasDistortion()) return InvalidField("pinhole.distortion", "must be empty: the renderer is a pinhole camera");
+  if (pinhole.HasDistortion())
+    return InvalidField("pinhole.distortion", "must be empty: the renderer is a pinhole camera");
   LensDistorter d;
   d.distorted_ = distorted;
-  cv::initInverseRectificationMap(cv::Mat(distorted.CvK()), distorted.CvDistortion(), cv::Mat(),
-                                  cv::Mat(pinhole.CvK()), cv::Size(distorted.width, distorted.height), CV_32FC1,
-                                  d.map_x_, d.map_y_);
+  cv::initInverseRectificationMap(cv::Mat(distorted.CvK()), distorted.CvDistortion(), cv::Mat(), cv::Mat(pinhole.CvK()),
+                                  cv::Size(distorted.width, distorted.height), CV_32FC1, d.map_x_, d.map_y_);
   double min_x = 0, max_x = 0, min_y = 0, max_y = 0;
   cv::minMaxLoc(d.map_x_, &min_x, &max_x);
   cv::minMaxLoc(d.map_y_, &min_y, &max_y);
   if (min_x < 0.0 || min_y < 0.0 || max_x > pinhole.width - 1.0 || max_y > pinhole.height - 1.0) {
-    return InvalidField("pinhole", absl::StrCat("the distorted camera sees [", min_x, ", ", max_x, "] x [", min_y, ", ",
-                                                max_y, "] of the ", pinhole.width, "x", pinhole.height,
-                                                " pinhole frame: render it larger"));
+    return InvalidField(
+        "pinhole", absl::StrCat("the distorted camera sees [", min_x, ", ", max_x, "] x [", min_y, ", ", max_y,
+                                "] of the ", pinhole.width, "x", pinhole.height, " pinhole frame: render it larger"));
   }
   return d;
 }
@@ -49,9 +50,9 @@ CameraIntrinsics BarrelLensCamera(const CameraIntrinsics& render, int width, int
 
 absl::StatusOr<DistortedSequence> RenderDistortedSequence(const SynthOptions& render, int width, int height) {
   MARRT_ASSIGN_OR_RETURN(std::unique_ptr<SyntheticSequence> sequence, SyntheticSequence::Create(render));
-  MARRT_ASSIGN_OR_RETURN(const LensDistorter lens,
-                         LensDistorter::Create(sequence->intrinsics(),
-                                               BarrelLensCamera(sequence->intrinsics(), width, height)));
+  MARRT_ASSIGN_OR_RETURN(
+      const LensDistorter lens,
+      LensDistorter::Create(sequence->intrinsics(), BarrelLensCamera(sequence->intrinsics(), width, height)));
   DistortedSequence out;
   out.camera = lens.distorted_camera();
   out.ground_truth = sequence->GroundTruth();

@@ -44,10 +44,10 @@ CameraIntrinsics BarrelLensCamera(const CameraIntrinsics& render, int width, int
 // A rendered sequence seen through BarrelLensCamera: `render` is rendered as it is (its size
 // 1.25 times `width` x `height`) and every frame distorted and converted to grey.
 struct DistortedSequence {
-  CameraIntrinsics camera;      // the distorted camera of the frames
-  std::vector<cv::Mat> gray;    // CV_8UC1, camera.width x camera.height
+  CameraIntrinsics camera;    // the distorted camera of the frames
+  std::vector<cv::Mat> gray;  // CV_8UC1, camera.width x camera.height
   std::vector<double> timestamps_s;
-  Trajectory ground_truth;      // world_from_cam of every frame (the lens does not move it)
+  Trajectory ground_truth;  // world_from_cam of every frame (the lens does not move it)
 };
 absl::StatusOr<DistortedSequence> RenderDistortedSequence(const SynthOptions& render, int width, int height);
 

@@ -23,7 +23,9 @@ cv::Scalar RandomColour(SplitMix64& rng) {
   return cv::Scalar(rng.UniformInt(0, 255), rng.UniformInt(0, 255), rng.UniformInt(0, 255));
 }
 
-cv::Point Pt(double x, double y) { return cv::Point(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y))); }
+cv::Point Pt(double x, double y) {
+  return cv::Point(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y)));
+}
 
 void FillRotatedRect(cv::Mat& img, double cx, double cy, double w, double h, double angle, const cv::Scalar& c) {
   const double ca = std::cos(angle), sa = std::sin(angle);
@@ -61,8 +63,8 @@ void DrawPrimitive(cv::Mat& img, SplitMix64& rng, double cx, double cy, double s
       break;
     case 6: {  // thick line
       const double a = rng.Uniform(0.0, CV_PI), r = s / 2;
-      cv::line(img, Pt(cx - r * std::cos(a), cy - r * std::sin(a)), Pt(cx + r * std::cos(a), cy + r * std::sin(a)), colour,
-               thickness, cv::LINE_8);
+      cv::line(img, Pt(cx - r * std::cos(a), cy - r * std::sin(a)), Pt(cx + r * std::cos(a), cy + r * std::sin(a)),
+               colour, thickness, cv::LINE_8);
       break;
     }
     case 7: {  // triangle

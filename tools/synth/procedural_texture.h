@@ -17,7 +17,7 @@ struct TextureSpec {
   int height_px = 256;
   double texel_m = 0.005;  // metres per texel on the surface
   uint64_t seed = 1;
-  double shade = 1.0;      // view-independent (Lambertian) brightness factor baked in, (0, 1]
+  double shade = 1.0;  // view-independent (Lambertian) brightness factor baked in, (0, 1]
 };
 
 // CV_8UC3, BGR, height_px x width_px.

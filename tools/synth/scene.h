@@ -49,8 +49,8 @@ struct RayHit {
 struct Scene {
   std::vector<SceneQuad> quads;
   Eigen::Vector3d look_at = Eigen::Vector3d(0.0, 0.0, 0.45);  // where the scenario cameras aim
-  double front_azimuth_rad = 0.0;  // azimuth (from +x about +z) the camera paths start from
-  double room_half_extent_m = 8.0;  // walls at x, y = +-this
+  double front_azimuth_rad = 0.0;                             // azimuth (from +x about +z) the camera paths start from
+  double room_half_extent_m = 8.0;                            // walls at x, y = +-this
   double room_height_m = 5.0;
 
   // Nearest quad hit at t > 0 along origin + t * direction (direction need not be unit), by

@@ -6,14 +6,14 @@
 #include <string>
 #include <vector>
 
-#include "server/core/util/version.h"
 #include "absl/status/status.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
-#include "absl/strings/strip.h"
 #include "absl/strings/string_view.h"
+#include "absl/strings/strip.h"
 #include "server/core/util/field_error.h"
+#include "server/core/util/version.h"
 #include "tools/synth/scenario.h"
 #include "tools/synth/sequence_writer.h"
 #include "tools/synth/synthetic_sequence.h"
@@ -62,18 +62,22 @@ absl::Status BadValue(absl::string_view flag, absl::string_view text, absl::stri
 }
 
 std::function<absl::Status(absl::string_view)> IntFlag(const char* flag, int* out) {
-  return [=](absl::string_view text) { return absl::SimpleAtoi(text, out) ? absl::OkStatus() : BadValue(flag, text, "an integer"); };
+  return [=](absl::string_view text) {
+    return absl::SimpleAtoi(text, out) ? absl::OkStatus() : BadValue(flag, text, "an integer");
+  };
 }
 std::function<absl::Status(absl::string_view)> DoubleFlag(const char* flag, double* out) {
-  return [=](absl::string_view text) { return absl::SimpleAtod(text, out) ? absl::OkStatus() : BadValue(flag, text, "a number"); };
+  return [=](absl::string_view text) {
+    return absl::SimpleAtod(text, out) ? absl::OkStatus() : BadValue(flag, text, "a number");
+  };
 }
 
 // Which flag sets the field a SynthOptions::Check() error names.
 std::string FlagForField(const absl::Status& status) {
   const std::string field = ErrorField(status);
   static const std::pair<const char*, const char*> kFields[] = {
-      {"scenario", "--scenario"}, {"frames", "--frames"},      {"width", "--size"}, {"height", "--size"},
-      {"noise_sigma", "--noise"}, {"blur_sigma", "--blur"},    {"fps", "--fps"},    {"supersample", "--supersample"}};
+      {"scenario", "--scenario"}, {"frames", "--frames"},   {"width", "--size"}, {"height", "--size"},
+      {"noise_sigma", "--noise"}, {"blur_sigma", "--blur"}, {"fps", "--fps"},    {"supersample", "--supersample"}};
   for (const auto& [f, flag] : kFields) {
     if (field == f) return flag;
   }
@@ -83,20 +87,30 @@ std::string FlagForField(const absl::Status& status) {
 // Parses argv into `options` and `out_dir`; sets `help` for --help.
 absl::Status ParseFlags(int argc, char** argv, SynthOptions* options, std::string* out_dir, bool* help) {
   const std::vector<Flag> flags = {
-      {"--out", [&](absl::string_view v) { *out_dir = std::string(v); return absl::OkStatus(); }},
-      {"--scenario", [&](absl::string_view v) { options->scenario = std::string(v); return absl::OkStatus(); }},
+      {"--out",
+       [&](absl::string_view v) {
+         *out_dir = std::string(v);
+         return absl::OkStatus();
+       }},
+      {"--scenario",
+       [&](absl::string_view v) {
+         options->scenario = std::string(v);
+         return absl::OkStatus();
+       }},
       {"--frames", IntFlag("--frames", &options->frames)},
       {"--size",
        [&](absl::string_view v) {
          const std::vector<absl::string_view> wh = absl::StrSplit(v, absl::ByAnyChar("xX"));
-         if (wh.size() != 2 || !absl::SimpleAtoi(wh[0], &options->width) || !absl::SimpleAtoi(wh[1], &options->height)) {
+         if (wh.size() != 2 || !absl::SimpleAtoi(wh[0], &options->width) ||
+             !absl::SimpleAtoi(wh[1], &options->height)) {
            return BadValue("--size", v, "WxH, e.g. 640x480");
          }
          return absl::OkStatus();
        }},
       {"--seed",
        [&](absl::string_view v) {
-         return absl::SimpleAtoi(v, &options->seed) ? absl::OkStatus() : BadValue("--seed", v, "a non-negative integer");
+         return absl::SimpleAtoi(v, &options->seed) ? absl::OkStatus()
+                                                    : BadValue("--seed", v, "a non-negative integer");
        }},
       {"--noise", DoubleFlag("--noise", &options->noise_sigma)},
       {"--blur", DoubleFlag("--blur", &options->blur_sigma)},

@@ -17,7 +17,8 @@ constexpr int kMaxFrames = 1000000;
 constexpr double kHorizontalFovDeg = 60.0;
 
 absl::Status NonNegativeFinite(const char* field, double value) {
-  if (!std::isfinite(value) || value < 0.0) return InvalidField(field, absl::StrCat("must be finite and >= 0, got ", value));
+  if (!std::isfinite(value) || value < 0.0)
+    return InvalidField(field, absl::StrCat("must be finite and >= 0, got ", value));
   return absl::OkStatus();
 }
 

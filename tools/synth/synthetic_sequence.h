@@ -12,7 +12,8 @@
 //
 // Every frame is a pure function of (options, index): rendering, noise and blur are seeded.
 // Create() takes ~0.7 s (16 Mtexel of textures painted on the CPU and uploaded); Render()
-// 110-170 ms a 640x480 frame on llvmpipe with 2 cores (see gl_scene_renderer.h). Not thread-safe; it owns an EGL context (made current on each Render()).
+// 110-170 ms a 640x480 frame on llvmpipe with 2 cores (see gl_scene_renderer.h). Not thread-safe; it owns an EGL
+// context (made current on each Render()).
 #pragma once
 
 #include <cstdint>

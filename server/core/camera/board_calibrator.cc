@@ -14,12 +14,11 @@
 namespace marrt {
 namespace {
 
-
 // Largest distance between the corners two views share (by id), or infinity if they share none.
 // The largest, not the mean: tilting the board about its centre moves its edges and barely its
 // middle, and such views are what pins the focal length.
 double MaxCornerChange(const std::vector<cv::Point2f>& a, const std::vector<int>& a_ids,
-                        const std::vector<cv::Point2f>& b, const std::vector<int>& b_ids) {
+                       const std::vector<cv::Point2f>& b, const std::vector<int>& b_ids) {
   std::map<int, cv::Point2f> by_id;
   for (size_t i = 0; i < b.size(); ++i) by_id[b_ids[i]] = b[i];
   double largest = -1.0;
@@ -52,8 +51,8 @@ ViewResult BoardCalibrator::AddView(const cv::Mat& image) {
   if (gray.empty() || gray.type() != CV_8UC1) {
     result.reason = "not an 8-bit grey or BGR image";
   } else if (!image_size_.empty() && gray.size() != image_size_) {
-    result.reason = absl::StrCat("size ", gray.cols, "x", gray.rows, " differs from the first view's ", image_size_.width,
-                                 "x", image_size_.height);
+    result.reason = absl::StrCat("size ", gray.cols, "x", gray.rows, " differs from the first view's ",
+                                 image_size_.width, "x", image_size_.height);
   } else {
     BoardDetection detection;
     std::string reason;
@@ -69,7 +68,8 @@ ViewResult BoardCalibrator::AddView(const cv::Mat& image) {
       for (size_t v = 0; v < corners_.size(); ++v) {
         const double change = MaxCornerChange(corners, ids, corners_[v], corner_ids_[v]);
         if (change < options_.min_view_change_px) {
-          result.reason = absl::StrFormat("adds no coverage: corners within %.1f px of view %d", change, view_indices_[v]);
+          result.reason =
+              absl::StrFormat("adds no coverage: corners within %.1f px of view %d", change, view_indices_[v]);
           break;
         }
       }

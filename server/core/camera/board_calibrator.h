@@ -41,9 +41,9 @@ struct ViewResult {
 struct CalibrationReport {
   CameraIntrinsics intrinsics;
   double rms_px = 0.0;
-  std::vector<int> used_views;               // indices of the accepted views
-  std::vector<double> per_view_error_px;     // RMS reprojection error of each used view
-  std::vector<ViewResult> rejected;          // every rejected view, with its reason
+  std::vector<int> used_views;            // indices of the accepted views
+  std::vector<double> per_view_error_px;  // RMS reprojection error of each used view
+  std::vector<ViewResult> rejected;       // every rejected view, with its reason
 };
 
 class BoardCalibrator {

@@ -15,11 +15,16 @@ namespace {
 
 const std::map<std::string, int>& DictionaryNames() {
   static const auto* names = new std::map<std::string, int>{
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},     {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},   {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
-      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},   {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},     {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},   {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
+      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
+      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
+      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
+      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
+      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
+      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
       {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
   };
   return *names;
@@ -29,7 +34,8 @@ const std::map<std::string, int>& DictionaryNames() {
 absl::Status BoardSpec::Check() const {
   const int min_side = board == BoardType::kChessboard ? 2 : 3;
   if (columns < min_side || rows < min_side) {
-    return InvalidField("board.columns/rows", absl::StrCat("must both be at least ", min_side, ", got ", columns, "x", rows));
+    return InvalidField("board.columns/rows",
+                        absl::StrCat("must both be at least ", min_side, ", got ", columns, "x", rows));
   }
   if (!(square_size_m > 0.0) || !std::isfinite(square_size_m)) {
     return InvalidField("board.square_size_m", "must be a positive number of metres");
@@ -70,8 +76,8 @@ bool DetectBoard(const cv::Mat& gray, const BoardSpec& spec, BoardDetection* det
   }
   const cv::Ptr<cv::aruco::Dictionary> dictionary =
       cv::aruco::getPredefinedDictionary(DictionaryNames().at(spec.charuco_dictionary));
-  const cv::Ptr<cv::aruco::CharucoBoard> charuco = cv::aruco::CharucoBoard::create(
-      spec.columns, spec.rows, s, static_cast<float>(spec.marker_size_m), dictionary);
+  const cv::Ptr<cv::aruco::CharucoBoard> charuco =
+      cv::aruco::CharucoBoard::create(spec.columns, spec.rows, s, static_cast<float>(spec.marker_size_m), dictionary);
   std::vector<std::vector<cv::Point2f>> marker_corners;
   std::vector<int> marker_ids;
   cv::aruco::detectMarkers(gray, dictionary, marker_corners, marker_ids);

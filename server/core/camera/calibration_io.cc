@@ -8,8 +8,8 @@
 #include <optional>
 #include <vector>
 
-#include <opencv2/core/persistence.hpp>
 #include <yaml-cpp/yaml.h>
+#include <opencv2/core/persistence.hpp>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
@@ -20,8 +20,7 @@
 
 namespace marrt {
 
-absl::StatusOr<CameraIntrinsics> ReadCalibrationYaml(const std::string& path, int fallback_width,
-                                                     int fallback_height) {
+absl::StatusOr<CameraIntrinsics> ReadCalibrationYaml(const std::string& path, int fallback_width, int fallback_height) {
   MARRT_ASSIGN_OR_RETURN(const std::string text, ReadBoundedFile(path, kMaxCalibrationBytes, "calibration file"));
   return ParseCalibrationYaml(text, path, fallback_width, fallback_height);
 }
@@ -85,9 +84,11 @@ absl::StatusOr<CameraIntrinsics> ParseCalibrationNodes(const std::string& text, 
   } catch (const std::exception& e) {
     return absl::InvalidArgumentError(absl::StrCat("calibration file '", path, "' is not valid YAML: ", e.what()));
   }
-  if (!root.IsMap()) return absl::InvalidArgumentError(absl::StrCat("calibration file '", path, "' is not a YAML mapping"));
+  if (!root.IsMap())
+    return absl::InvalidArgumentError(absl::StrCat("calibration file '", path, "' is not a YAML mapping"));
   int rows = 0, cols = 0;
-  MARRT_ASSIGN_OR_RETURN(const std::optional<std::vector<double>> k, ReadMatrix(root, "camera_matrix", path, &rows, &cols));
+  MARRT_ASSIGN_OR_RETURN(const std::optional<std::vector<double>> k,
+                         ReadMatrix(root, "camera_matrix", path, &rows, &cols));
   if (!k) return absl::InvalidArgumentError(absl::StrCat(path, ": missing `camera_matrix`"));
   if (rows != 3 || cols != 3) return absl::InvalidArgumentError(absl::StrCat(path, ": `camera_matrix` must be 3x3"));
   CameraIntrinsics cam;

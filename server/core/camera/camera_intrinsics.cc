@@ -21,8 +21,10 @@ absl::Status CameraIntrinsics::Check() const {
   }
   if (fx <= 0.0) return InvalidField("camera.fx", absl::StrCat("must be positive, got ", fx));
   if (fy <= 0.0) return InvalidField("camera.fy", absl::StrCat("must be positive, got ", fy));
-  if (cx < 0.0 || cx > width) return InvalidField("camera.cx", absl::StrCat(cx, " lies outside the image width ", width));
-  if (cy < 0.0 || cy > height) return InvalidField("camera.cy", absl::StrCat(cy, " lies outside the image height ", height));
+  if (cx < 0.0 || cx > width)
+    return InvalidField("camera.cx", absl::StrCat(cx, " lies outside the image width ", width));
+  if (cy < 0.0 || cy > height)
+    return InvalidField("camera.cy", absl::StrCat(cy, " lies outside the image height ", height));
   const size_t n = distortion.size();
   if (n != 0 && n != 4 && n != 5 && n != 8) {
     return InvalidField("camera.distortion", absl::StrCat("must have 0, 4, 5 or 8 coefficients, got ", n));

@@ -38,7 +38,9 @@ struct CameraIntrinsics {
   Eigen::Vector2d ProjectNormalized(const Eigen::Vector2d& xy) const;
 
   // Pixel -> normalised image plane (no distortion handling) and back.
-  Eigen::Vector2d PixelToNormalized(const Eigen::Vector2d& px) const { return {(px.x() - cx) / fx, (px.y() - cy) / fy}; }
+  Eigen::Vector2d PixelToNormalized(const Eigen::Vector2d& px) const {
+    return {(px.x() - cx) / fx, (px.y() - cy) / fy};
+  }
   Eigen::Vector2d NormalizedToPixel(const Eigen::Vector2d& xy) const { return {fx * xy.x() + cx, fy * xy.y() + cy}; }
 };
 

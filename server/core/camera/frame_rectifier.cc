@@ -20,8 +20,8 @@ absl::StatusOr<FrameRectifier> FrameRectifier::Create(const CameraIntrinsics& in
 
 absl::StatusOr<cv::Mat> FrameRectifier::Undistort(const cv::Mat& image) const {
   if (image.cols != intrinsics_.width || image.rows != intrinsics_.height) {
-    return InvalidField("image", absl::StrCat("is ", image.cols, "x", image.rows, " but the camera is ", intrinsics_.width,
-                                              "x", intrinsics_.height));
+    return InvalidField("image", absl::StrCat("is ", image.cols, "x", image.rows, " but the camera is ",
+                                              intrinsics_.width, "x", intrinsics_.height));
   }
   if (image.depth() != CV_8U) return InvalidField("image", "must be 8-bit");
   cv::Mat out;

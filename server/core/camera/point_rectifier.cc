@@ -10,7 +10,8 @@ PointRectifier::PointRectifier(const CameraIntrinsics& intrinsics)
   d_ = intrinsics.CvDistortion();
 }
 
-void PointRectifier::ToNormalized(const std::vector<cv::Point2f>& pixels, std::vector<Eigen::Vector2d>* normalized) const {
+void PointRectifier::ToNormalized(const std::vector<cv::Point2f>& pixels,
+                                  std::vector<Eigen::Vector2d>* normalized) const {
   normalized->resize(pixels.size());
   if (pixels.empty()) return;
   if (!distorted_) {

@@ -170,8 +170,8 @@ void LocalBundleAdjuster::Submit(BundleProblem problem) {
 
 std::optional<BundleResult> LocalBundleAdjuster::Collect() {
   absl::MutexLock lock(&mu_);
-  mu_.Await(absl::Condition(+[](LocalBundleAdjuster* a) ABSL_EXCLUSIVE_LOCKS_REQUIRED(a->mu_) { return !a->running_; },
-                            this));
+  mu_.Await(absl::Condition(
+      +[](LocalBundleAdjuster* a) ABSL_EXCLUSIVE_LOCKS_REQUIRED(a->mu_) { return !a->running_; }, this));
   return std::exchange(result_, std::nullopt);
 }
 

@@ -29,7 +29,8 @@ void Map::CountRejection(uint64_t id) {
 void Map::RemovePoints(const std::vector<uint64_t>& ids) {
   const std::unordered_set<uint64_t> forget(ids.begin(), ids.end());
   for (Keyframe& k : keyframes_) {
-    if (std::none_of(k.point_ids.begin(), k.point_ids.end(), [&](uint64_t id) { return forget.count(id) > 0; })) continue;
+    if (std::none_of(k.point_ids.begin(), k.point_ids.end(), [&](uint64_t id) { return forget.count(id) > 0; }))
+      continue;
     size_t kept = 0;
     cv::Mat descriptors;
     for (size_t i = 0; i < k.point_ids.size(); ++i) {

@@ -43,7 +43,7 @@ struct MapArchiveOptions {
 };
 
 struct ArchiveRelocalization {
-  int index = -1;  // into MapArchive::maps(); -1: none
+  int index = -1;                 // into MapArchive::maps(); -1: none
   Relocalization relocalization;  // its reason says why when none
 };
 

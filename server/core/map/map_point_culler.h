@@ -26,7 +26,7 @@ struct MapPointCullerOptions {
 };
 
 struct CullDecision {
-  std::vector<uint64_t> points;  // to remove, ascending
+  std::vector<uint64_t> points;                    // to remove, ascending
   int behind = 0, reprojection = 0, rejected = 0;  // why (a point counts once, first reason)
 };
 

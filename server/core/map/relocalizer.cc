@@ -39,7 +39,8 @@ void TakePose(const PnpResult& result, const Correspondences& c, Relocalization*
 }
 
 Correspondences SearchByProjection(const OrbFeatures& frame, const std::vector<Eigen::Vector2d>& frame_xy,
-                                 const Map& map, const Rigid3d& cam_from_world, double focal_px, double radius_px, int max_distance) {
+                                   const Map& map, const Rigid3d& cam_from_world, double focal_px, double radius_px,
+                                   int max_distance) {
   const Map::PointTable& points_world = map.points_world();
   // The frame's corners on a grid of cells one search radius wide, in normalised coordinates.
   const double cell = radius_px / focal_px;
@@ -68,7 +69,8 @@ Correspondences SearchByProjection(const OrbFeatures& frame, const std::vector<E
     if (x.z() <= 0.0) continue;
     const Eigen::Vector2d xy = x.head<2>() / x.z();
     if (!(xy.cwiseAbs().maxCoeff() < 10.0)) continue;  // far outside any lens's view
-    const int64_t cx = static_cast<int64_t>(std::floor(xy.x() / cell)), cy = static_cast<int64_t>(std::floor(xy.y() / cell));
+    const int64_t cx = static_cast<int64_t>(std::floor(xy.x() / cell)),
+                  cy = static_cast<int64_t>(std::floor(xy.y() / cell));
     int best = max_distance + 1, best_corner = -1;
     for (int64_t gy = cy - 1; gy <= cy + 1; ++gy) {
       for (int64_t gx = cx - 1; gx <= cx + 1; ++gx) {
@@ -142,13 +144,14 @@ OrbFeatures DescribeFrame(const cv::Mat& gray, const FeatureExtractor& extractor
   return DescribePoints(gray, extractor.Detect(gray, {}), nullptr);
 }
 
-Relocalization Relocalize(const cv::Mat& gray, const Map& map, const FeatureExtractor& extractor, const PointRectifier& rectifier, const PnpEstimator& pnp,
-                          const RelocalizerOptions& options) {
+Relocalization Relocalize(const cv::Mat& gray, const Map& map, const FeatureExtractor& extractor,
+                          const PointRectifier& rectifier, const PnpEstimator& pnp, const RelocalizerOptions& options) {
   if (map.empty()) return Relocalize(OrbFeatures(), map, rectifier, pnp, options);
   return Relocalize(DescribeFrame(gray, extractor), map, rectifier, pnp, options);
 }
 
-Relocalization Relocalize(const OrbFeatures& frame, const Map& map, const PointRectifier& rectifier, const PnpEstimator& pnp, const RelocalizerOptions& options) {
+Relocalization Relocalize(const OrbFeatures& frame, const Map& map, const PointRectifier& rectifier,
+                          const PnpEstimator& pnp, const RelocalizerOptions& options) {
   const Map::PointTable& points_world = map.points_world();
   Relocalization best;
   best.reason = "no keyframes";
@@ -169,7 +172,8 @@ Relocalization Relocalize(const OrbFeatures& frame, const Map& map, const PointR
     uint64_t keyframe_id;
   };
   std::unordered_map<int, Pooled> by_corner;
-  const std::vector<int> tried_keyframes = KeyframesTried(static_cast<int>(map.keyframes().size()), options.keyframes_tried);
+  const std::vector<int> tried_keyframes =
+      KeyframesTried(static_cast<int>(map.keyframes().size()), options.keyframes_tried);
   const int tried = static_cast<int>(tried_keyframes.size());
   for (int index : tried_keyframes) {
     const Keyframe& keyframe = map.keyframes()[index];
@@ -230,8 +234,8 @@ Relocalization Relocalize(const OrbFeatures& frame, const Map& map, const PointR
     std::vector<Eigen::Vector2d> frame_xy;
     rectifier.ToNormalized(frame.points, &frame_xy);
     const CameraIntrinsics& k = rectifier.intrinsics();
-    const Correspondences guided = SearchByProjection(frame, frame_xy, map, best.cam_from_world,
-                                              0.5 * (k.fx + k.fy), options.guided_radius_px, options.guided_max_distance);
+    const Correspondences guided = SearchByProjection(frame, frame_xy, map, best.cam_from_world, 0.5 * (k.fx + k.fy),
+                                                      options.guided_radius_px, options.guided_max_distance);
     if (static_cast<int>(guided.points.size()) >= options.min_inliers) {
       std::vector<Eigen::Vector2d> xy;
       rectifier.ToNormalized(guided.pixels, &xy);
@@ -240,11 +244,10 @@ Relocalization Relocalize(const OrbFeatures& frame, const Map& map, const PointR
       const int matches = static_cast<int>(guided.points.size());
       // The guided pose replaces the descriptor one when it passes the checks and that did not,
       // or when it has more inliers.
-      auto passes = [&](int in, int m) {
-        return in >= options.min_inliers && in >= options.min_inlier_ratio * m;
-      };
-      if (result.success && ((passes(inliers, matches) && !passes(best_inliers, best_matches)) ||
-                             (inliers > best_inliers && passes(inliers, matches) == passes(best_inliers, best_matches)))) {
+      auto passes = [&](int in, int m) { return in >= options.min_inliers && in >= options.min_inlier_ratio * m; };
+      if (result.success &&
+          ((passes(inliers, matches) && !passes(best_inliers, best_matches)) ||
+           (inliers > best_inliers && passes(inliers, matches) == passes(best_inliers, best_matches)))) {
         best_inliers = inliers;
         best_matches = matches;
         TakePose(result, guided, &best);

@@ -34,8 +34,8 @@ struct RelocalizerOptions {
   // Keyframes whose descriptors are matched: the newest half of them, the rest spread over the
   // older keyframes (KeyframesTried).
   int keyframes_tried = 8;
-  int min_matches = 25;      // descriptor matches a keyframe needs before PnP is tried
-  int min_inliers = 20;      // PnP inliers to accept the pose
+  int min_matches = 25;  // descriptor matches a keyframe needs before PnP is tried
+  int min_inliers = 20;  // PnP inliers to accept the pose
   // PnP inliers / 2-D–3-D matches of the winning keyframe: random matches (another scene) give
   // a low ratio even when a few of them happen to agree on a pose. 0: not checked.
   double min_inlier_ratio = 0.0;
@@ -72,10 +72,11 @@ std::vector<int> KeyframesTried(int keyframes, int tried);
 // The frame's corners found as the keyframes' were (the tracker's detector), ORB-described.
 OrbFeatures DescribeFrame(const cv::Mat& gray, const FeatureExtractor& extractor);
 
-Relocalization Relocalize(const OrbFeatures& frame, const Map& map, const PointRectifier& rectifier, const PnpEstimator& pnp, const RelocalizerOptions& options);
+Relocalization Relocalize(const OrbFeatures& frame, const Map& map, const PointRectifier& rectifier,
+                          const PnpEstimator& pnp, const RelocalizerOptions& options);
 
 // DescribeFrame, then Relocalize.
-Relocalization Relocalize(const cv::Mat& gray, const Map& map, const FeatureExtractor& extractor, const PointRectifier& rectifier, const PnpEstimator& pnp,
-                          const RelocalizerOptions& options);
+Relocalization Relocalize(const cv::Mat& gray, const Map& map, const FeatureExtractor& extractor,
+                          const PointRectifier& rectifier, const PnpEstimator& pnp, const RelocalizerOptions& options);
 
 }  // namespace marrt

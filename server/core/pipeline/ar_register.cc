@@ -76,8 +76,8 @@ void ArRegister::Rescale(double factor) {
 const cv::Mat& ArRegister::CurrentDepth() {
   if (!current_depth_) {
     const std::shared_ptr<const DepthKeyframe> key = mapper_.Latest();
-    current_depth_ = key ? ReprojectDepth(key->depth, cam_from_world_ * key->cam_from_world.Inverse(), depth_camera_)
-                         : cv::Mat();
+    current_depth_ =
+        key ? ReprojectDepth(key->depth, cam_from_world_ * key->cam_from_world.Inverse(), depth_camera_) : cv::Mat();
   }
   return *current_depth_;
 }

@@ -76,7 +76,7 @@ struct RegisterReport {
   std::optional<std::string> depth;  // encoded per RegisterOutputs::depth_encoding
   int depth_width = 0, depth_height = 0;
   std::optional<std::string> composite_jpeg;
-  std::string note;                  // depth keyframes: the pair or why there is none
+  std::string note;  // depth keyframes: the pair or why there is none
   StageTimings timings;
 };
 
@@ -119,7 +119,7 @@ class ArRegister {
   DepthMapper mapper_;
   VirtualScene scene_;
   std::unique_ptr<Inserter> inserter_;  // null unless composites are asked for
-  bool map_depth_ = false;  // DeEst runs only when depth, composites or models need it
+  bool map_depth_ = false;              // DeEst runs only when depth, composites or models need it
 
   uint64_t frames_ = 0;
   bool posed_ = false;  // the last frame had a pose

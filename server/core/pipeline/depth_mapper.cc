@@ -122,7 +122,8 @@ std::optional<DepthMapper::Job> DepthMapper::PickPair(const cv::Mat& gray, const
   return job;
 }
 
-absl::Status DepthMapper::CheckAgainstMap(const KeyframeDepth& depth, const std::vector<Eigen::Vector3d>& points_key) const {
+absl::Status DepthMapper::CheckAgainstMap(const KeyframeDepth& depth,
+                                          const std::vector<Eigen::Vector3d>& points_key) const {
   std::vector<double> differences;
   for (const Eigen::Vector3d& p : points_key) {
     if (!(p.z() > 0.0)) continue;
@@ -136,9 +137,9 @@ absl::Status DepthMapper::CheckAgainstMap(const KeyframeDepth& depth, const std:
   if (static_cast<int>(checked) < options_.min_check_points) return absl::OkStatus();  // nothing to judge by
   const double median = Median(std::move(differences));
   if (median > options_.max_map_disagreement) {
-    return absl::FailedPreconditionError(absl::StrFormat(
-        "its depths disagree with %zu map points by %.1f %% (median; %.1f %% allowed)", checked,
-        100.0 * median, 100.0 * options_.max_map_disagreement));
+    return absl::FailedPreconditionError(
+        absl::StrFormat("its depths disagree with %zu map points by %.1f %% (median; %.1f %% allowed)", checked,
+                        100.0 * median, 100.0 * options_.max_map_disagreement));
   }
   return absl::OkStatus();
 }

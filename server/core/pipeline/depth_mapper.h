@@ -126,7 +126,7 @@ class DepthMapper {
 
   // Shared with the mapper's thread.
   absl::Mutex mu_;
-  std::optional<Job> job_ ABSL_GUARDED_BY(mu_);                 // submitted, not yet taken
+  std::optional<Job> job_ ABSL_GUARDED_BY(mu_);                               // submitted, not yet taken
   std::optional<absl::StatusOr<DepthKeyframe>> result_ ABSL_GUARDED_BY(mu_);  // finished, not collected
   bool busy_ ABSL_GUARDED_BY(mu_) = false;
   bool stop_ ABSL_GUARDED_BY(mu_) = false;

@@ -19,7 +19,8 @@ absl::Status PipelineOptions::Check() const {
   }
   MARRT_RETURN_IF_ERROR(rotation_only.Check());
   if (max_backfill_frames < 0) return InvalidField("max_backfill_frames", "must be >= 0 (0: none)");
-  if (!(min_triangulation_parallax_deg > 0.0)) return InvalidField("min_triangulation_parallax_deg", "must be positive");
+  if (!(min_triangulation_parallax_deg > 0.0))
+    return InvalidField("min_triangulation_parallax_deg", "must be positive");
   if (!(max_triangulation_reprojection_px > 0.0)) {
     return InvalidField("max_triangulation_reprojection_px", "must be positive");
   }

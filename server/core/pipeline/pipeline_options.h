@@ -7,11 +7,11 @@
 #include <optional>
 
 #include "absl/status/status.h"
-#include "server/core/pipeline/frame_preprocessor.h"
 #include "server/core/map/local_bundle_adjuster.h"
 #include "server/core/map/map_archive.h"
 #include "server/core/map/map_point_culler.h"
 #include "server/core/map/relocalizer.h"
+#include "server/core/pipeline/frame_preprocessor.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"

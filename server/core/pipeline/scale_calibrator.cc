@@ -33,7 +33,8 @@ double RelativeSpread(const std::vector<double>& v, double median) {
 absl::Status CheckPixel(const Eigen::Vector2d& p, int width, int height, absl::string_view field) {
   if (!p.allFinite()) return InvalidField(field, "must be finite");
   if (p.x() < 0 || p.y() < 0 || p.x() >= width || p.y() >= height) {
-    return InvalidField(field, absl::StrFormat("(%.1f, %.1f) lies outside the %dx%d image", p.x(), p.y(), width, height));
+    return InvalidField(field,
+                        absl::StrFormat("(%.1f, %.1f) lies outside the %dx%d image", p.x(), p.y(), width, height));
   }
   return absl::OkStatus();
 }
@@ -74,22 +75,20 @@ absl::StatusOr<MetricScale> FromChessboard(const ChessboardScaleReference& board
     ratios.push_back(z_metric / z_map);
   }
   if (static_cast<int>(ratios.size()) < options.min_board_points) {
-    return NotInView("chessboard",
-                     absl::StrCat("the board is in view but only ", ratios.size(), " map points lie on it, ",
-                                  options.min_board_points, " needed"));
+    return NotInView("chessboard", absl::StrCat("the board is in view but only ", ratios.size(),
+                                                " map points lie on it, ", options.min_board_points, " needed"));
   }
   MetricScale scale;
   scale.metres_per_unit = Median(ratios);
   scale.support = static_cast<int>(ratios.size());
   scale.spread = RelativeSpread(ratios, scale.metres_per_unit);
   if (scale.spread > options.max_spread) {
-    return NotInView("chessboard",
-                     absl::StrFormat("the %d map points on the board disagree (spread %.0f%%)", scale.support,
-                                     100.0 * scale.spread));
+    return NotInView("chessboard", absl::StrFormat("the %d map points on the board disagree (spread %.0f%%)",
+                                                   scale.support, 100.0 * scale.spread));
   }
-  scale.description = absl::StrFormat("chessboard %dx%d of %.3f m, %.2f m away: %d map points on it (spread %.1f%%)",
-                                      board.columns, board.rows, board.square_size_m, t.norm(), scale.support,
-                                      100.0 * scale.spread);
+  scale.description =
+      absl::StrFormat("chessboard %dx%d of %.3f m, %.2f m away: %d map points on it (spread %.1f%%)", board.columns,
+                      board.rows, board.square_size_m, t.norm(), scale.support, 100.0 * scale.spread);
   return scale;
 }
 
@@ -111,10 +110,11 @@ absl::StatusOr<PixelPoint> BackProject(const Eigen::Vector2d& pixel, const Scale
     if ((frame.cam_from_world * frame.points_world[i]).z() > 0.0) near.emplace_back(d2, i);
   }
   if (static_cast<int>(near.size()) < options.min_pixel_neighbours) {
-    return NotInView(field, absl::StrFormat("only %d map points are seen within %.0f px of (%.1f, %.1f), %d needed: mark "
-                                            "points on textured surfaces the map covers",
-                                            static_cast<int>(near.size()), options.neighbour_radius_px, pixel.x(),
-                                            pixel.y(), options.min_pixel_neighbours));
+    return NotInView(field,
+                     absl::StrFormat("only %d map points are seen within %.0f px of (%.1f, %.1f), %d needed: mark "
+                                     "points on textured surfaces the map covers",
+                                     static_cast<int>(near.size()), options.neighbour_radius_px, pixel.x(), pixel.y(),
+                                     options.min_pixel_neighbours));
   }
   std::sort(near.begin(), near.end());
   near.resize(std::min<size_t>(near.size(), options.neighbours));
@@ -172,9 +172,9 @@ absl::StatusOr<MetricScale> FromKnownDistance(const KnownDistanceReference& know
   scale.metres_per_unit = known.distance_m / units;
   scale.support = std::min(a->support, b->support);
   scale.spread = std::max(a->spread, b->spread);
-  scale.description = absl::StrFormat("known distance %.3f m between (%.0f, %.0f) and (%.0f, %.0f): %.4f map units",
-                                      known.distance_m, known.pixel_a.x(), known.pixel_a.y(), known.pixel_b.x(),
-                                      known.pixel_b.y(), units);
+  scale.description =
+      absl::StrFormat("known distance %.3f m between (%.0f, %.0f) and (%.0f, %.0f): %.4f map units", known.distance_m,
+                      known.pixel_a.x(), known.pixel_a.y(), known.pixel_b.x(), known.pixel_b.y(), units);
   return scale;
 }
 
@@ -188,8 +188,8 @@ absl::StatusOr<MetricScale> FromCameraHeight(const CameraHeightReference& height
     depths.push_back(points.back().norm());
   }
   if (static_cast<int>(points.size()) < options.min_ground_points) {
-    return NotInView("camera_height",
-                     absl::StrCat("only ", points.size(), " map points in view, ", options.min_ground_points, " needed"));
+    return NotInView("camera_height", absl::StrCat("only ", points.size(), " map points in view, ",
+                                                   options.min_ground_points, " needed"));
   }
   const double band = options.ground_band * Median(depths);
   const double min_up = std::cos(options.max_ground_tilt_deg * M_PI / 180.0);
@@ -251,12 +251,10 @@ absl::Status ScaleReference::Check(int image_width, int image_height) const {
       return InvalidField("chessboard.square_size_m", "must be a positive number of metres");
     }
   } else if (const auto* known = std::get_if<KnownDistanceReference>(&kind)) {
-    if (absl::Status s = CheckPixel(known->pixel_a, image_width, image_height, "known_distance.pixel_a");
-        !s.ok()) {
+    if (absl::Status s = CheckPixel(known->pixel_a, image_width, image_height, "known_distance.pixel_a"); !s.ok()) {
       return s;
     }
-    if (absl::Status s = CheckPixel(known->pixel_b, image_width, image_height, "known_distance.pixel_b");
-        !s.ok()) {
+    if (absl::Status s = CheckPixel(known->pixel_b, image_width, image_height, "known_distance.pixel_b"); !s.ok()) {
       return s;
     }
     if ((known->pixel_a - known->pixel_b).norm() < 1.0) {
@@ -285,7 +283,8 @@ absl::Status ScaleCalibratorOptions::Check() const {
   if (min_ground_points < 3) return InvalidField("scale.min_ground_points", "must be at least 3");
   if (!(max_spread > 0.0)) return InvalidField("scale.max_spread", "must be positive");
   if (!(neighbour_radius_px > 0.0)) return InvalidField("scale.neighbour_radius_px", "must be positive");
-  if (neighbours < min_pixel_neighbours) return InvalidField("scale.neighbours", "must be at least min_pixel_neighbours");
+  if (neighbours < min_pixel_neighbours)
+    return InvalidField("scale.neighbours", "must be at least min_pixel_neighbours");
   if (!(ground_band > 0.0)) return InvalidField("scale.ground_band", "must be positive");
   if (!(max_ground_tilt_deg > 0.0 && max_ground_tilt_deg <= 90.0)) {
     return InvalidField("scale.max_ground_tilt_deg", "must lie in (0, 90]");
@@ -302,7 +301,8 @@ absl::StatusOr<MetricScale> EstimateMetricScale(const ScaleReference& reference,
   const CameraIntrinsics& intrinsics = frame.rectifier->intrinsics();
   if (absl::Status s = reference.Check(intrinsics.width, intrinsics.height); !s.ok()) return s;
   if (const auto* board = std::get_if<ChessboardScaleReference>(&reference.kind)) {
-    if (frame.gray.empty() || frame.gray.type() != CV_8UC1) return InvalidField("scale_frame.gray", "must be 8-bit grey");
+    if (frame.gray.empty() || frame.gray.type() != CV_8UC1)
+      return InvalidField("scale_frame.gray", "must be 8-bit grey");
     return FromChessboard(*board, frame, options);
   }
   if (const auto* known = std::get_if<KnownDistanceReference>(&reference.kind)) {

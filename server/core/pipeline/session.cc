@@ -89,11 +89,11 @@ TrackingPipeline::ScaleOutcome Session::SetScale(const ScaleReference& reference
 
 absl::StatusOr<AnchorHit> Session::PlaceAnchor(const std::string& anchor_id, double u, double v) {
   if (!(u >= 0.0 && v >= 0.0 && u < camera_.width && v < camera_.height)) {
-    return InvalidField("u", absl::StrFormat("(%g, %g) lies outside the %dx%d image", u, v, camera_.width,
-                                             camera_.height));
+    return InvalidField("u",
+                        absl::StrFormat("(%g, %g) lies outside the %dx%d image", u, v, camera_.width, camera_.height));
   }
-  return register_->PlaceAnchor(anchor_id,
-                                pipeline_->PixelToNormalized(cv::Point2f(static_cast<float>(u), static_cast<float>(v))));
+  return register_->PlaceAnchor(
+      anchor_id, pipeline_->PixelToNormalized(cv::Point2f(static_cast<float>(u), static_cast<float>(v))));
 }
 
 }  // namespace marrt

@@ -216,8 +216,8 @@ void TrackingPipeline::TryPendingScale(const cv::Mat& gray, FrameReport* report)
   RescaleMap(scale->metres_per_unit);
   report->map_rescaled_by = scale->metres_per_unit;
   report->world_from_cam = cam_from_world_.Inverse();
-  report->scale_note = absl::StrCat("metric scale from the ", scale->description, ": 1 map unit was ",
-                                    scale->metres_per_unit, " m");
+  report->scale_note =
+      absl::StrCat("metric scale from the ", scale->description, ": 1 map unit was ", scale->metres_per_unit, " m");
   pending_scale_.reset();
 }
 
@@ -488,8 +488,7 @@ void TrackingPipeline::CreateMap(const TwoViewResult& two_view, const InitCorres
   map_.CountKeyframes(2);
   report->state = origin_ == MapOrigin::kFirst ? TrackingState::kTracking : TrackingState::kNewMap;
   origin_ = MapOrigin::kFirst;
-  report->note = absl::StrCat("initialised: ", two_view.inliers, " inliers, parallax ",
-                              two_view.parallax_deg, " deg");
+  report->note = absl::StrCat("initialised: ", two_view.inliers, " inliers, parallax ", two_view.parallax_deg, " deg");
   report->has_pose = true;
   report->world_from_cam = cam_from_world_.Inverse();
   report->inliers = two_view.inliers;
@@ -588,7 +587,8 @@ void TrackingPipeline::TriangulateNewPoints(FrameReport* report) {
   for (Track& tr : tracks_) {
     if (tr.point_id != 0 || !tr.birth_posed) continue;
     const Eigen::Vector2d xy = rectifier_.ToNormalized(tr.pixel);
-    if (RayAngleDeg(tr.birth_cam_from_world, tr.birth_xy, cam_from_world_, xy) < options_.min_triangulation_parallax_deg) {
+    if (RayAngleDeg(tr.birth_cam_from_world, tr.birth_xy, cam_from_world_, xy) <
+        options_.min_triangulation_parallax_deg) {
       continue;
     }
     const auto x = TriangulateChecked(tr.birth_cam_from_world, cam_from_world_, tr.birth_xy, xy, checks);
@@ -688,8 +688,8 @@ bool TrackingPipeline::TryRelocalize(const cv::Mat& gray, FrameReport* report) {
     return false;
   }
   ResumeAt(found, gray, report);
-  report->note = absl::StrCat("relocalised against keyframe ", found.keyframe_id, ": ", found.pixels.size(),
-                              " map points");
+  report->note =
+      absl::StrCat("relocalised against keyframe ", found.keyframe_id, ": ", found.pixels.size(), " map points");
   return true;
 }
 
@@ -757,10 +757,10 @@ bool TrackingPipeline::TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, 
   ref_from_world_ = Rigid3d();
   last_median_depth_ = 0.0;
   ResumeAt(found.relocalization, gray, report);
-  report->note = absl::StrCat(joined ? "joined the session's map" : "relocalised into the map before the cut",
-                              " (archived map ", map_id, ", keyframe ", found.relocalization.keyframe_id, "): ",
-                              found.relocalization.pixels.size(), " of ", found.relocalization.matches,
-                              " matched map points");
+  report->note =
+      absl::StrCat(joined ? "joined the session's map" : "relocalised into the map before the cut", " (archived map ",
+                   map_id, ", keyframe ", found.relocalization.keyframe_id, "): ", found.relocalization.pixels.size(),
+                   " of ", found.relocalization.matches, " matched map points");
   return true;
 }
 

@@ -19,24 +19,22 @@
 // drop the frame (blurred, no motion); a shot boundary archives the map (map/map_archive.h) and
 // starts a new one in a fresh world frame (state NEW_MAP at its initialisation). While maps are
 // archived, a frame first tries reloc_archive (at a shot boundary, on every frame without a map
-// pose, on every `map_archive.every_frames`-th tracked frame): relocalising into an archived map; on success the session carries on in that
-// map and its world frame (state RELOCALIZED, "relocalised into the map before the cut"), and
-// the map it leaves is archived in turn. Every pose is in the world frame of the current map's
-// first initialised reference camera (OCoST), with the first baseline of length 1 unless a
-// metric reference says otherwise.
-// Which of these a frame goes through is the tracker's phase (tracker_phase.h): one state, its
-// transitions in one table.
+// pose, on every `map_archive.every_frames`-th tracked frame): relocalising into an archived map; on success the
+// session carries on in that map and its world frame (state RELOCALIZED, "relocalised into the map before the cut"),
+// and the map it leaves is archived in turn. Every pose is in the world frame of the current map's first initialised
+// reference camera (OCoST), with the first baseline of length 1 unless a metric reference says otherwise. Which of
+// these a frame goes through is the tracker's phase (tracker_phase.h): one state, its transitions in one table.
 //
 // Not thread-safe: a session runs its pipeline on one worker thread.
 #pragma once
 
 #include <cstdint>
 #include <deque>
-#include <utility>
 #include <memory>
 #include <optional>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -127,7 +125,7 @@ struct FrameReport {
 class TrackingPipeline {
  public:
   static absl::StatusOr<std::unique_ptr<TrackingPipeline>> Create(const CameraIntrinsics& intrinsics,
-                                                                   const PipelineOptions& options);
+                                                                  const PipelineOptions& options);
 
   // `gray` is an 8-bit image of the session's size (the caller validates it); `interlaced`
   // frames are deinterlaced first.
@@ -142,7 +140,7 @@ class TrackingPipeline {
   // and is not yet satisfied stays pending and is tried on every later frame with a pose, and
   // again on every new map; it replaces the session's reference. A known distance is judged once.
   struct ScaleOutcome {
-    absl::Status status;   // why it is not applied (yet); OK when applied
+    absl::Status status;  // why it is not applied (yet); OK when applied
     bool applied = false;
     bool pending = false;  // kept, to be tried on later frames
     MetricScale scale;
@@ -171,14 +169,14 @@ class TrackingPipeline {
 
  private:
   struct Track {
-    cv::Point2f pixel;               // in the current frame
-    cv::Point2f ref_pixel;           // in the initialisation reference frame
-    Eigen::Vector2d birth_xy;        // normalised, in the frame the track was born in
-    Rigid3d birth_cam_from_world;    // that frame's pose, once known
+    cv::Point2f pixel;             // in the current frame
+    cv::Point2f ref_pixel;         // in the initialisation reference frame
+    Eigen::Vector2d birth_xy;      // normalised, in the frame the track was born in
+    Rigid3d birth_cam_from_world;  // that frame's pose, once known
     bool birth_posed = false;
-    uint64_t birth_keyframe = 0;     // the keyframe it was born in (0: none), whose pose BA may move
+    uint64_t birth_keyframe = 0;  // the keyframe it was born in (0: none), whose pose BA may move
     uint64_t point_id = 0;
-    uint64_t track_id = 0;           // unique in the pipeline's life
+    uint64_t track_id = 0;  // unique in the pipeline's life
   };
   // A frame since the initialisation reference, kept for the revised poses: its tracks' pixels.
   struct WindowFrame {
@@ -219,8 +217,7 @@ class TrackingPipeline {
   bool ParallaxGate(const InitCorrespondences& c, const RotationCheck& rotation, const std::string& rotation_note,
                     FrameReport* report) const;
   // The two-view result becomes the new map (its points, the tracks' births, the first keyframes).
-  void CreateMap(const TwoViewResult& two_view, const InitCorrespondences& c, const cv::Mat& gray,
-                 FrameReport* report);
+  void CreateMap(const TwoViewResult& two_view, const InitCorrespondences& c, const cv::Mat& gray, FrameReport* report);
   // While initialising, a frame a pure rotation explains is reported ROTATION_ONLY.
   void ReportRotation(const RotationCheck& rotation, FrameReport* report);
   // ROTATION_ONLY poses are reported: before the first map of a world frame (not after a loss),
@@ -276,16 +273,16 @@ class TrackingPipeline {
   TrackerPhase phase_ = TrackerPhase::kNoReference;
   MapOrigin origin_ = MapOrigin::kFirst;
   int reference_features_ = 0;
-  Rigid3d ref_from_world_;   // pose of the reference frame when re-initialising after a loss
+  Rigid3d ref_from_world_;  // pose of the reference frame when re-initialising after a loss
   double last_median_depth_ = 0.0;
-  Rigid3d cam_from_world_;   // pose of the last frame with a pose
+  Rigid3d cam_from_world_;  // pose of the last frame with a pose
   ImagePyramid prev_pyramid_;
   FrameDerivatives frame_derivatives_;  // the current frame's (Pre-processor, stage igrac)
   std::vector<Track> tracks_;
   Map map_;
   MapArchive archive_;
   int frames_since_archive_try_ = 0;
-  std::string archive_reason_;  // why the last try against the archived maps found none
+  std::string archive_reason_;                            // why the last try against the archived maps found none
   std::unique_ptr<LocalBundleAdjuster> bundle_adjuster_;  // null when disabled
   uint64_t next_track_id_ = 1;
   uint64_t sequence_ = 0;  // the next frame's FrameReport::sequence

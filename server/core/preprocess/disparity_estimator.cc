@@ -31,8 +31,7 @@ struct Candidate {
   double overlap = 0.0;
 };
 
-Candidate SearchAround(const cv::Mat& earlier, const cv::Mat& later, cv::Point centre, int radius,
-                       double min_overlap) {
+Candidate SearchAround(const cv::Mat& earlier, const cv::Mat& later, cv::Point centre, int radius, double min_overlap) {
   Candidate best;
   const double area = static_cast<double>(earlier.total());
   for (int dy = -radius; dy <= radius; ++dy) {
@@ -44,8 +43,8 @@ Candidate SearchAround(const cv::Mat& earlier, const cv::Mat& later, cv::Point c
       if (overlap < min_overlap) continue;
       const double mad = cv::norm(earlier(a), later(b), cv::NORM_L1) / a.area();
       // Ties go to the smaller shift, so a flat image reports no motion.
-      const bool better = mad < best.mad - 1e-12 ||
-                          (std::abs(mad - best.mad) <= 1e-12 && s.dot(s) < best.shift.dot(best.shift));
+      const bool better =
+          mad < best.mad - 1e-12 || (std::abs(mad - best.mad) <= 1e-12 && s.dot(s) < best.shift.dot(best.shift));
       if (better) best = Candidate{s, mad, overlap};
     }
   }
@@ -97,9 +96,11 @@ absl::StatusOr<ImageShift> EstimateImageShift(const cv::Mat& earlier, const cv::
     best = SearchAround(pa[level], pb[level], centre, options.search_radius_px, options.min_overlap_fraction);
     if (!std::isfinite(best.mad)) {
       // No admissible shift around the estimate (it ran off the frame): restart from zero here.
-      best = SearchAround(pa[level], pb[level], cv::Point(0, 0), options.search_radius_px, options.min_overlap_fraction);
+      best =
+          SearchAround(pa[level], pb[level], cv::Point(0, 0), options.search_radius_px, options.min_overlap_fraction);
     }
-    if (!std::isfinite(best.mad)) best = Candidate{cv::Point(0, 0), MeanAbsoluteDifference(pa[level], pb[level], {}), 1.0};
+    if (!std::isfinite(best.mad))
+      best = Candidate{cv::Point(0, 0), MeanAbsoluteDifference(pa[level], pb[level], {}), 1.0};
     centre = best.shift * 2;
   }
   ImageShift out;

@@ -38,8 +38,8 @@ struct DisparityEstimatorOptions {
 };
 
 struct ImageShift {
-  cv::Point shift;          // content motion from the earlier to the later frame, pixels
-  double mad = 0.0;         // residual mean absolute difference at `shift`, grey levels
+  cv::Point shift;   // content motion from the earlier to the later frame, pixels
+  double mad = 0.0;  // residual mean absolute difference at `shift`, grey levels
   double overlap_fraction = 0.0;
   int levels_used = 0;
   int64_t micros = 0;

@@ -147,10 +147,10 @@ FrameDecimationReport FrameDecimator::Decide(const FrameMeasurements& measuremen
            absl::StrFormat("no motion: shift (%d, %d) px from the last kept frame, residual MAD %.3f < %.3f", s.shift.x,
                            s.shift.y, s.mad, options_.max_static_mad));
     } else {
-      keep(FrameReason::kOrdinary,
-           measurements.has_shift
-               ? absl::StrFormat("kept: shift (%d, %d) px, MAD %.3f, sharpness %.4g", s.shift.x, s.shift.y, s.mad, sharpness)
-               : absl::StrFormat("kept: sharpness %.4g", sharpness));
+      keep(FrameReason::kOrdinary, measurements.has_shift
+                                       ? absl::StrFormat("kept: shift (%d, %d) px, MAD %.3f, sharpness %.4g", s.shift.x,
+                                                         s.shift.y, s.mad, sharpness)
+                                       : absl::StrFormat("kept: sharpness %.4g", sharpness));
     }
   }
   sharpness_history_.push_back(sharpness);

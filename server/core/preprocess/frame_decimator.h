@@ -47,12 +47,12 @@ const char* FrameReasonName(FrameReason reason);  // "FIRST_FRAME", "BLURRED", .
 struct FrameDecimatorOptions {
   // Gradient energy: the one measure that reuses the frame's shared derivatives.
   SharpnessMeasure sharpness_measure = SharpnessMeasure::kGradientEnergy;
-  double blur_ratio = 0.5;    // (0, 1]
-  int sharpness_window = 15;  // frames in the running median, >= 1
-  int min_history = 3;        // frames needed before a frame may be judged blurred, in [1, window]
-  double min_motion_px = 1.0;     // >= 0
-  double max_static_mad = 1.5;    // grey levels, >= 0
-  SharpnessOptions sharpness;     // only the chosen measure is computed
+  double blur_ratio = 0.5;      // (0, 1]
+  int sharpness_window = 15;    // frames in the running median, >= 1
+  int min_history = 3;          // frames needed before a frame may be judged blurred, in [1, window]
+  double min_motion_px = 1.0;   // >= 0
+  double max_static_mad = 1.5;  // grey levels, >= 0
+  SharpnessOptions sharpness;   // only the chosen measure is computed
   DisparityEstimatorOptions disparity;
   ShotBoundaryDetectorOptions shot_boundary;
   absl::Status Check() const;  // nested fields prefixed "sharpness.", "disparity.", "shot_boundary."

@@ -36,12 +36,11 @@ cv::Mat SmoothingKernel1D(const ConvolverOptions& options) {
   switch (options.kernel) {
     case SmoothingKernel::kNone: return cv::Mat::ones(1, 1, CV_32F);
     case SmoothingKernel::kGaussian: {
-      const int size =
-          options.kernel_size > 0 ? options.kernel_size : 2 * static_cast<int>(std::ceil(3.0 * options.gaussian_sigma)) + 1;
+      const int size = options.kernel_size > 0 ? options.kernel_size
+                                               : 2 * static_cast<int>(std::ceil(3.0 * options.gaussian_sigma)) + 1;
       return cv::getGaussianKernel(size, options.gaussian_sigma, CV_32F);
     }
-    case SmoothingKernel::kBox:
-      return cv::Mat(options.kernel_size, 1, CV_32F, cv::Scalar(1.0 / options.kernel_size));
+    case SmoothingKernel::kBox: return cv::Mat(options.kernel_size, 1, CV_32F, cv::Scalar(1.0 / options.kernel_size));
   }
   return cv::Mat::ones(1, 1, CV_32F);
 }

@@ -32,5 +32,4 @@ inline absl::Status RequireGray8Or32F(const cv::Mat& image, absl::string_view fi
   return absl::OkStatus();
 }
 
-
 }  // namespace marrt

@@ -88,10 +88,11 @@ absl::Status ValidateRawImage(const RawImageView& image, const ImageLimits& limi
   }
   if (image.width > limits.max_width || image.height > limits.max_height) {
     return InvalidField(absl::StrCat(field, image.width > limits.max_width ? ".width" : ".height"),
-                        absl::StrCat(image.width, "x", image.height, " exceeds the server's maximum ",
-                                     limits.max_width, "x", limits.max_height));
+                        absl::StrCat(image.width, "x", image.height, " exceeds the server's maximum ", limits.max_width,
+                                     "x", limits.max_height));
   }
-  const bool needs_even = image.format == PixelFormat::kNv12 || image.format == PixelFormat::kYuyv || IsBayer(image.format);
+  const bool needs_even =
+      image.format == PixelFormat::kNv12 || image.format == PixelFormat::kYuyv || IsBayer(image.format);
   if (needs_even && (image.width % 2 != 0 || (image.format != PixelFormat::kYuyv && image.height % 2 != 0))) {
     return InvalidField(absl::StrCat(field, ".width"),
                         absl::StrCat(PixelFormatName(image.format), " needs an even width",
@@ -109,10 +110,10 @@ absl::Status ValidateRawImage(const RawImageView& image, const ImageLimits& limi
   // The last row need only hold its pixels, not the padding.
   const int64_t required = stride * (rows - 1) + packed;
   if (image.data == nullptr || static_cast<int64_t>(image.size) < required) {
-    return InvalidField(absl::StrCat(field, ".data"),
-                        absl::StrCat("holds ", image.size, " bytes but ", PixelFormatName(image.format), " ",
-                                     image.width, "x", image.height, " with stride ", stride, " needs ", required,
-                                     " (truncated buffer)"));
+    return InvalidField(
+        absl::StrCat(field, ".data"),
+        absl::StrCat("holds ", image.size, " bytes but ", PixelFormatName(image.format), " ", image.width, "x",
+                     image.height, " with stride ", stride, " needs ", required, " (truncated buffer)"));
   }
   return absl::OkStatus();
 }

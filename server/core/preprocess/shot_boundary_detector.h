@@ -36,8 +36,8 @@ struct ShotBoundaryDetectorOptions {
 struct ShotBoundaryReport {
   bool first_frame = false;  // no previous frame: not a cut, the cues are 1 and 0
   bool cut = false;
-  double ncc = 1.0;                  // [-1, 1]
-  double histogram_distance = 0.0;   // Bhattacharyya, [0, 1]
+  double ncc = 1.0;                 // [-1, 1]
+  double histogram_distance = 0.0;  // Bhattacharyya, [0, 1]
   int64_t micros = 0;
 };
 

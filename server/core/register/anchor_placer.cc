@@ -138,8 +138,8 @@ absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitSc
       plane_hit = a;
     }
   } else {
-    plane_note = absl::StrFormat("%zu map points in view, %d needed for a plane", points_cam.size(),
-                                 options.min_plane_points);
+    plane_note =
+        absl::StrFormat("%zu map points in view, %d needed for a plane", points_cam.size(), options.min_plane_points);
   }
 
   std::optional<DepthHit> depth_hit = HitDepth(ray_xy, scene, options.depth_window);
@@ -156,8 +156,8 @@ absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitSc
       const double sparse = Median(along), dense = depth_hit->point_cam.norm();
       if (std::abs(dense - sparse) > options.depth_agreement * sparse) {
         depth_hit->point_cam = sparse * ray;
-        sparse_note = absl::StrFormat(", from %zu map points beside the tap (the dense depth said %.3g)", along.size(),
-                                      dense);
+        sparse_note =
+            absl::StrFormat(", from %zu map points beside the tap (the dense depth said %.3g)", along.size(), dense);
       }
     }
   }
@@ -169,16 +169,17 @@ absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitSc
       a.support = depth_hit->support;
       a.surface = "depth";
       a.world_from_anchor = world_from_cam * Rigid3d(SurfaceAxes(depth_hit->normal_cam), depth_hit->point_cam);
-      a.note = plane_hit ? absl::StrFormat("on the depth surface, %.3g along the ray%s, off the plane hit at %.3g", s,
-                                           sparse_note, plane_hit->distance)
-                         : absl::StrFormat("on the depth surface, %.3g along the ray%s (%s)", s, sparse_note, plane_note);
+      a.note = plane_hit
+                   ? absl::StrFormat("on the depth surface, %.3g along the ray%s, off the plane hit at %.3g", s,
+                                     sparse_note, plane_hit->distance)
+                   : absl::StrFormat("on the depth surface, %.3g along the ray%s (%s)", s, sparse_note, plane_note);
       return a;
     }
   }
   if (plane_hit) return *plane_hit;
-  return absl::FailedPreconditionError(absl::StrFormat("nothing to place the anchor on: %s; %s", plane_note,
-                                                       scene.depth.empty() ? "no depth map yet"
-                                                                           : "no depth at that pixel"));
+  return absl::FailedPreconditionError(
+      absl::StrFormat("nothing to place the anchor on: %s; %s", plane_note,
+                      scene.depth.empty() ? "no depth map yet" : "no depth at that pixel"));
 }
 
 }  // namespace marrt

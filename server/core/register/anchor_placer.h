@@ -35,11 +35,11 @@ struct AnchorPlacerOptions {
   // Plane inlier band and support radius, as fractions of the median depth of the points in view.
   double plane_band = 0.01;
   double support_radius = 0.15;
-  int min_plane_points = 25;     // a dominant plane needs this many map points
-  int min_support_points = 5;    // map points of the plane within the support radius of the hit
+  int min_plane_points = 25;   // a dominant plane needs this many map points
+  int min_support_points = 5;  // map points of the plane within the support radius of the hit
   // The depth point wins when it lies off the plane hit by more than this fraction of its distance.
   double depth_agreement = 0.05;
-  int depth_window = 7;          // odd: the window of depth pixels whose plane gives the normal
+  int depth_window = 7;  // odd: the window of depth pixels whose plane gives the normal
   // Map points within this many depth-map pixels of the tap check the dense depth there; with
   // at least `min_sparse_points` of them, their median distance replaces a dense depth that is
   // off by more than `depth_agreement`.
@@ -54,8 +54,8 @@ struct AnchorPlacerOptions {
 struct HitScene {
   Rigid3d cam_from_world;
   std::vector<Eigen::Vector3d> points_world;  // map points in view
-  cv::Mat depth;                               // CV_32F z in this camera (0: unknown); may be empty
-  CameraIntrinsics depth_camera;               // the camera at the depth map's size
+  cv::Mat depth;                              // CV_32F z in this camera (0: unknown); may be empty
+  CameraIntrinsics depth_camera;              // the camera at the depth map's size
 };
 
 struct AnchorHit {

@@ -38,7 +38,8 @@ absl::StatusOr<std::string> EncodeDepth(const cv::Mat& depth, DepthEncoding enco
   }
   std::vector<uint8_t> png;
   // Fast zlib level: depth maps change every frame.
-  if (!cv::imencode(".png", mm, png, {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE})) {
+  if (!cv::imencode(".png", mm, png,
+                    {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE})) {
     return absl::InternalError("PNG encoding of the depth map failed");
   }
   return std::string(png.begin(), png.end());

@@ -25,8 +25,8 @@ cv::Mat ToCv(const Eigen::Matrix3d& m) {
 absl::Status CheckImage(const cv::Mat& image, const CameraIntrinsics& camera, absl::string_view name) {
   if (image.empty() || image.type() != CV_8UC1) return InvalidField(name, "must be an 8-bit one-channel image");
   if (image.cols != camera.width || image.rows != camera.height) {
-    return InvalidField(name, absl::StrFormat("is %dx%d but the camera is %dx%d", image.cols, image.rows, camera.width,
-                                              camera.height));
+    return InvalidField(
+        name, absl::StrFormat("is %dx%d but the camera is %dx%d", image.cols, image.rows, camera.width, camera.height));
   }
   return absl::OkStatus();
 }
@@ -164,8 +164,8 @@ void BackmapDepth(const cv::Mat& disparity_rect, const RectifiedPair& rect, doub
       const Eigen::Vector3d x_key = key_from_rect * x_rect;
       if (!(x_key.z() > 0.0)) continue;
       row[x] = static_cast<float>(x_key.z());
-      out->points.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(x_key.x()), static_cast<float>(x_key.y()),
-                                                  static_cast<float>(x_key.z()));
+      out->points.at<cv::Vec3f>(y, x) =
+          cv::Vec3f(static_cast<float>(x_key.x()), static_cast<float>(x_key.y()), static_cast<float>(x_key.z()));
       disparities.push_back(d16 / 16.0f);
       ++valid;
     }

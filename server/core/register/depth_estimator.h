@@ -39,12 +39,12 @@ struct DepthEstimatorOptions {
   // directions (MODE_SGBM, one thread); bm: StereoBM. On the rendered orbit 3-way matches 5-way's
   // accuracy (2.1 % median error) in ~3/4 of its time (marrt-bench register --sections depth).
   std::string matcher = "sgbm_3way";
-  int num_disparities = 64;      // search range in working pixels; a multiple of 16
-  int block_size = 5;            // odd; SGBM's block, BM's window (BM needs >= 5)
-  int uniqueness_ratio = 10;     // percent margin of the best cost over the second best
-  int speckle_window = 100;      // speckle filter: region size (0: off) and disparity range
+  int num_disparities = 64;   // search range in working pixels; a multiple of 16
+  int block_size = 5;         // odd; SGBM's block, BM's window (BM needs >= 5)
+  int uniqueness_ratio = 10;  // percent margin of the best cost over the second best
+  int speckle_window = 100;   // speckle filter: region size (0: off) and disparity range
   int speckle_range = 2;
-  int max_left_right_diff = 1;   // left-right consistency in pixels (-1: no check)
+  int max_left_right_diff = 1;  // left-right consistency in pixels (-1: no check)
   // Disparities below this many working pixels are refused: too far for their depth to hold.
   double min_disparity_px = 1.0;
   // The baseline's component across the key view's optical axis, as a fraction of its length,
@@ -56,13 +56,13 @@ struct DepthEstimatorOptions {
 
 // Depth in the key view at working size.
 struct KeyframeDepth {
-  cv::Mat depth;                  // CV_32F, z in the key camera (pose units), 0 where unknown
-  cv::Mat points;                 // CV_32FC3, the 3-D point in the key camera behind each depth
-  CameraIntrinsics intrinsics;    // of `depth` (the key camera scaled to the working size)
-  double valid_fraction = 0.0;    // of the pixels with a depth
+  cv::Mat depth;                // CV_32F, z in the key camera (pose units), 0 where unknown
+  cv::Mat points;               // CV_32FC3, the 3-D point in the key camera behind each depth
+  CameraIntrinsics intrinsics;  // of `depth` (the key camera scaled to the working size)
+  double valid_fraction = 0.0;  // of the pixels with a depth
   double median_disparity_px = 0.0;
-  double baseline = 0.0;          // in pose units
-  StageTimings timings;           // resize, rectify (maps + remap), match, backmap
+  double baseline = 0.0;  // in pose units
+  StageTimings timings;   // resize, rectify (maps + remap), match, backmap
 };
 
 class DepthEstimator {

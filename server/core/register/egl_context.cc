@@ -100,7 +100,7 @@ class DisplayRegistry {
 struct Candidate {
   std::string platform;  // what the error text and Platform() call it
   EGLDisplay display = EGL_NO_DISPLAY;
-  std::string error;     // why no display could be had, if display == EGL_NO_DISPLAY
+  std::string error;  // why no display could be had, if display == EGL_NO_DISPLAY
 };
 
 // The client extensions and eglGetPlatformDisplayEXT, when offered.
@@ -208,7 +208,8 @@ absl::StatusOr<std::unique_ptr<EglContext>> EglContext::OnDisplay(void* egl_disp
   context->display_ = display;
   context->platform_ = platform;
 
-  if (eglBindAPI(EGL_OPENGL_ES_API) != EGL_TRUE) return absl::UnavailableError(EglFailure("eglBindAPI(EGL_OPENGL_ES_API)"));
+  if (eglBindAPI(EGL_OPENGL_ES_API) != EGL_TRUE)
+    return absl::UnavailableError(EglFailure("eglBindAPI(EGL_OPENGL_ES_API)"));
   const char* display_ext = eglQueryString(display, EGL_EXTENSIONS);
   const bool no_config =
       HasToken(display_ext, "EGL_KHR_no_config_context") || HasToken(display_ext, "EGL_MESA_configless_context");
@@ -216,9 +217,17 @@ absl::StatusOr<std::unique_ptr<EglContext>> EglContext::OnDisplay(void* egl_disp
 
   EGLConfig config = EGL_NO_CONFIG_KHR;
   if (!no_config || !surfaceless) {  // a pbuffer stands in for the missing surface, and needs a config
-    const EGLint config_attribs[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE, EGL_OPENGL_ES3_BIT,
-                                     EGL_RED_SIZE,     8,               EGL_GREEN_SIZE,      8,
-                                     EGL_BLUE_SIZE,    8,               EGL_NONE};
+    const EGLint config_attribs[] = {EGL_SURFACE_TYPE,
+                                     EGL_PBUFFER_BIT,
+                                     EGL_RENDERABLE_TYPE,
+                                     EGL_OPENGL_ES3_BIT,
+                                     EGL_RED_SIZE,
+                                     8,
+                                     EGL_GREEN_SIZE,
+                                     8,
+                                     EGL_BLUE_SIZE,
+                                     8,
+                                     EGL_NONE};
     EGLint num_configs = 0;
     if (eglChooseConfig(display, config_attribs, &config, 1, &num_configs) != EGL_TRUE) {
       return absl::UnavailableError(EglFailure("eglChooseConfig(pbuffer, GLES3)"));
@@ -242,7 +251,8 @@ absl::StatusOr<std::unique_ptr<EglContext>> EglContext::OnDisplay(void* egl_disp
   context->renderer_ = GlString(GL_RENDERER);
   context->version_ = GlString(GL_VERSION);
   if (gl_major < 3) {
-    return absl::UnavailableError(absl::StrCat("context reports GL_VERSION '", context->version_, "', need OpenGL ES 3"));
+    return absl::UnavailableError(
+        absl::StrCat("context reports GL_VERSION '", context->version_, "', need OpenGL ES 3"));
   }
   GLint num_ext = 0;
   glGetIntegerv(GL_NUM_EXTENSIONS, &num_ext);

@@ -80,8 +80,10 @@ absl::Status InserterOptions::Check() const {
   if (!std::isfinite(occlusion_tolerance) || occlusion_tolerance < 0.0) {
     return InvalidField("occlusion_tolerance", absl::StrCat("must be finite and >= 0, got ", occlusion_tolerance));
   }
-  if (!std::isfinite(ambient) || ambient < 0.0) return InvalidField("ambient", absl::StrCat("must be >= 0, got ", ambient));
-  if (!std::isfinite(diffuse) || diffuse < 0.0) return InvalidField("diffuse", absl::StrCat("must be >= 0, got ", diffuse));
+  if (!std::isfinite(ambient) || ambient < 0.0)
+    return InvalidField("ambient", absl::StrCat("must be >= 0, got ", ambient));
+  if (!std::isfinite(diffuse) || diffuse < 0.0)
+    return InvalidField("diffuse", absl::StrCat("must be >= 0, got ", diffuse));
   if (!light_direction_cam.allFinite() || light_direction_cam.norm() == 0.0) {
     return InvalidField("light_direction_cam", "must be finite and non-zero");
   }
@@ -179,7 +181,8 @@ absl::Status Inserter::AddModel(const std::string& model_id, const Mesh& mesh) {
   glBindVertexArray(model.vao);
   glGenBuffers(1, &model.vbo);
   glBindBuffer(GL_ARRAY_BUFFER, model.vbo);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(), GL_STATIC_DRAW);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(),
+               GL_STATIC_DRAW);
   glGenBuffers(1, &model.ibo);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, model.ibo);
   glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(mesh.indices.size() * sizeof(uint32_t)),
@@ -204,7 +207,8 @@ absl::Status Inserter::AddModel(const std::string& model_id, const Mesh& mesh) {
 
 absl::Status Inserter::RemoveModel(const std::string& model_id) {
   const auto it = models_.find(model_id);
-  if (it == models_.end()) return FieldError(absl::StatusCode::kNotFound, "model_id", absl::StrCat("no model '", model_id, "'"));
+  if (it == models_.end())
+    return FieldError(absl::StatusCode::kNotFound, "model_id", absl::StrCat("no model '", model_id, "'"));
   MARRT_RETURN_IF_ERROR(context_->MakeCurrent());
   DeleteModel(&it->second);
   models_.erase(it);
@@ -214,11 +218,12 @@ absl::Status Inserter::RemoveModel(const std::string& model_id) {
 absl::Status Inserter::CheckInputs(const cv::Mat& bgr, const cv::Mat& real_depth, const std::vector<ModelDraw>& draws,
                                    double near, double far) const {
   if (bgr.type() != CV_8UC3 || bgr.cols != camera_.width || bgr.rows != camera_.height) {
-    return InvalidField("bgr", absl::StrCat("must be CV_8UC3 ", camera_.width, "x", camera_.height, " (the camera), got ",
-                                            cv::typeToString(bgr.type()), " ", bgr.cols, "x", bgr.rows));
+    return InvalidField("bgr",
+                        absl::StrCat("must be CV_8UC3 ", camera_.width, "x", camera_.height, " (the camera), got ",
+                                     cv::typeToString(bgr.type()), " ", bgr.cols, "x", bgr.rows));
   }
-  if (!real_depth.empty() && (real_depth.type() != CV_32FC1 || real_depth.cols > camera_.width ||
-                              real_depth.rows > camera_.height)) {
+  if (!real_depth.empty() &&
+      (real_depth.type() != CV_32FC1 || real_depth.cols > camera_.width || real_depth.rows > camera_.height)) {
     return InvalidField("real_depth", absl::StrCat("must be empty or CV_32FC1 of at most ", camera_.width, "x",
                                                    camera_.height, ", got ", cv::typeToString(real_depth.type()), " ",
                                                    real_depth.cols, "x", real_depth.rows));
@@ -262,10 +267,12 @@ cv::Rect Inserter::ScreenBounds(const GpuModel& model, const Eigen::Matrix4d& ca
     v_max = std::max(v_max, v);
   }
   if (in_front == 0 || before_far == 0) return {};  // wholly before near or beyond far
-  if (in_front < 8) return frame;  // the near plane cuts the box: its image is unbounded
+  if (in_front < 8) return frame;                   // the near plane cuts the box: its image is unbounded
   // Pixel centres inside the hull of the projected corners, one pixel of margin for rounding.
-  const double lo_u = std::max(std::floor(u_min) - 1.0, -1.0), hi_u = std::min(std::ceil(u_max) + 1.0, double(frame.width));
-  const double lo_v = std::max(std::floor(v_min) - 1.0, -1.0), hi_v = std::min(std::ceil(v_max) + 1.0, double(frame.height));
+  const double lo_u = std::max(std::floor(u_min) - 1.0, -1.0),
+               hi_u = std::min(std::ceil(u_max) + 1.0, double(frame.width));
+  const double lo_v = std::max(std::floor(v_min) - 1.0, -1.0),
+               hi_v = std::min(std::ceil(v_max) + 1.0, double(frame.height));
   if (hi_u < lo_u || hi_v < lo_v) return {};
   const cv::Rect box(static_cast<int>(lo_u), static_cast<int>(lo_v), static_cast<int>(hi_u - lo_u) + 1,
                      static_cast<int>(hi_v - lo_v) + 1);
@@ -364,7 +371,8 @@ absl::StatusOr<cv::Mat> Inserter::Composite(const cv::Mat& bgr, const cv::Mat& r
                      ColumnMajor(GlProjectionFromIntrinsics(camera_, near, far)).data());
   glUniform1i(glGetUniformLocation(program_, "u_real_depth"), 0);
   glUniform1i(glGetUniformLocation(program_, "u_occlusion"), occlude ? 1 : 0);
-  glUniform1f(glGetUniformLocation(program_, "u_occlusion_factor"), static_cast<float>(1.0 + options_.occlusion_tolerance));
+  glUniform1f(glGetUniformLocation(program_, "u_occlusion_factor"),
+              static_cast<float>(1.0 + options_.occlusion_tolerance));
   glUniform3f(glGetUniformLocation(program_, "u_light_cam"), light.x(), light.y(), light.z());
   glUniform1f(glGetUniformLocation(program_, "u_ambient"), static_cast<float>(options_.ambient));
   glUniform1f(glGetUniformLocation(program_, "u_diffuse"), static_cast<float>(options_.diffuse));

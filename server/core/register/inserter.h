@@ -44,10 +44,10 @@ struct InserterOptions {
   int max_models = 64;
   int max_vertices_per_model = 1 << 20;
   int max_triangles_per_model = 1 << 21;
-  int jpeg_quality = 90;                  // 1..100, used by CompositeJpeg
-  bool occlusion = true;                  // hide model fragments behind the real depth
-  double occlusion_tolerance = 0.02;      // relative depth margin, >= 0
-  double ambient = 0.35;                  // colour = vertex colour (ambient + diffuse max(n.l, 0))
+  int jpeg_quality = 90;              // 1..100, used by CompositeJpeg
+  bool occlusion = true;              // hide model fragments behind the real depth
+  double occlusion_tolerance = 0.02;  // relative depth margin, >= 0
+  double ambient = 0.35;              // colour = vertex colour (ambient + diffuse max(n.l, 0))
   double diffuse = 0.65;
   // Towards the light, camera frame (OpenCV axes): from above-left, behind the camera.
   Eigen::Vector3d light_direction_cam = Eigen::Vector3d(-0.3, -0.6, -0.75);
@@ -65,13 +65,13 @@ struct ModelDraw {
 
 // What a Composite call did and where its time went.
 struct InsertReport {
-  cv::Rect region;              // the rendered region of the frame; empty when nothing was drawn
+  cv::Rect region;  // the rendered region of the frame; empty when nothing was drawn
   int models_drawn = 0;
-  int models_outside = 0;       // skipped: entirely behind the near plane, beyond far or off screen
-  int64_t upload_micros = 0;    // real depth region
-  int64_t render_micros = 0;    // draw + read back
-  int64_t blend_micros = 0;     // frame copy + models over it
-  int64_t encode_micros = 0;    // JPEG (CompositeJpeg only)
+  int models_outside = 0;     // skipped: entirely behind the near plane, beyond far or off screen
+  int64_t upload_micros = 0;  // real depth region
+  int64_t render_micros = 0;  // draw + read back
+  int64_t blend_micros = 0;   // frame copy + models over it
+  int64_t encode_micros = 0;  // JPEG (CompositeJpeg only)
 };
 
 class Inserter {

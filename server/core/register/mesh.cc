@@ -63,7 +63,8 @@ absl::Status ValidateMesh(const Mesh& mesh, const MeshLimits& limits) {
   const size_t n = mesh.positions.size();
   if (n == 0) return InvalidField("mesh.positions", "is empty");
   if (n > static_cast<size_t>(limits.max_vertices)) {
-    return InvalidField("mesh.positions", absl::StrCat("has ", n, " vertices, above limits.max_vertices ", limits.max_vertices));
+    return InvalidField("mesh.positions",
+                        absl::StrCat("has ", n, " vertices, above limits.max_vertices ", limits.max_vertices));
   }
   if (mesh.normals.size() != n) {
     return InvalidField("mesh.normals", absl::StrCat("has ", mesh.normals.size(), " entries for ", n, " positions"));
@@ -72,19 +73,22 @@ absl::Status ValidateMesh(const Mesh& mesh, const MeshLimits& limits) {
     return InvalidField("mesh.colors", absl::StrCat("has ", mesh.colors.size(), " entries for ", n, " positions"));
   }
   if (mesh.indices.empty() || mesh.indices.size() % 3 != 0) {
-    return InvalidField("mesh.indices", absl::StrCat("must hold a positive multiple of 3 indices, has ", mesh.indices.size()));
+    return InvalidField("mesh.indices",
+                        absl::StrCat("must hold a positive multiple of 3 indices, has ", mesh.indices.size()));
   }
   if (mesh.TriangleCount() > static_cast<size_t>(limits.max_triangles)) {
-    return InvalidField("mesh.indices", absl::StrCat("has ", mesh.TriangleCount(), " triangles, above limits.max_triangles ",
-                                                     limits.max_triangles));
+    return InvalidField("mesh.indices", absl::StrCat("has ", mesh.TriangleCount(),
+                                                     " triangles, above limits.max_triangles ", limits.max_triangles));
   }
   for (size_t i = 0; i < mesh.indices.size(); ++i) {
     if (mesh.indices[i] >= n) {
-      return InvalidField("mesh.indices", absl::StrCat("index ", mesh.indices[i], " at ", i, " out of range (", n, " vertices)"));
+      return InvalidField("mesh.indices",
+                          absl::StrCat("index ", mesh.indices[i], " at ", i, " out of range (", n, " vertices)"));
     }
   }
   for (size_t i = 0; i < n; ++i) {
-    if (!mesh.positions[i].allFinite()) return InvalidField("mesh.positions", absl::StrCat("vertex ", i, " is not finite"));
+    if (!mesh.positions[i].allFinite())
+      return InvalidField("mesh.positions", absl::StrCat("vertex ", i, " is not finite"));
     if (!mesh.normals[i].allFinite()) return InvalidField("mesh.normals", absl::StrCat("normal ", i, " is not finite"));
     if (!mesh.colors[i].allFinite()) return InvalidField("mesh.colors", absl::StrCat("colour ", i, " is not finite"));
   }
@@ -100,7 +104,8 @@ void ComputeNormals(Mesh* mesh, const std::vector<bool>& missing) {
     const uint32_t a = mesh->indices[t], b = mesh->indices[t + 1], c = mesh->indices[t + 2];
     if (a >= n || b >= n || c >= n) continue;
     // |cross| is twice the triangle's area: larger triangles weigh more.
-    const Eigen::Vector3f face = (mesh->positions[b] - mesh->positions[a]).cross(mesh->positions[c] - mesh->positions[a]);
+    const Eigen::Vector3f face =
+        (mesh->positions[b] - mesh->positions[a]).cross(mesh->positions[c] - mesh->positions[a]);
     for (uint32_t v : {a, b, c}) sum[v] += face;
   }
   for (size_t i = 0; i < n; ++i) {

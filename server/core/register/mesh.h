@@ -6,8 +6,8 @@
 #pragma once
 
 #include <cstdint>
-#include "absl/strings/string_view.h"
 #include <vector>
+#include "absl/strings/string_view.h"
 
 #include <Eigen/Core>
 
@@ -53,7 +53,8 @@ void ComputeNormals(Mesh* mesh, const std::vector<bool>& missing = {});
 // `mtl_text` whose `Kd` colours the faces after it (default grey 0.8 without one). Other
 // statements (vt, o, g, s, mtllib, ...) are ignored. Errors name the line:
 // "obj line 12: face index 40 out of range (30 vertices)".
-absl::StatusOr<Mesh> ParseObj(absl::string_view obj_text, absl::string_view mtl_text = {}, const MeshLimits& limits = {});
+absl::StatusOr<Mesh> ParseObj(absl::string_view obj_text, absl::string_view mtl_text = {},
+                              const MeshLimits& limits = {});
 
 // PLY, ascii or binary_little_endian: element vertex with x y z [nx ny nz] [red green blue
 // (uchar 0..255, or float 0..1)], element face with a list (uchar/int count, int/uint indices)

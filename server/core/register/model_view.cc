@@ -8,7 +8,8 @@
 namespace marrt {
 
 absl::Status CheckClipRange(double near, double far) {
-  if (!std::isfinite(near) || !(near > 0.0)) return InvalidField("near", absl::StrCat("must be positive and finite, got ", near));
+  if (!std::isfinite(near) || !(near > 0.0))
+    return InvalidField("near", absl::StrCat("must be positive and finite, got ", near));
   if (!std::isfinite(far) || !(far > near)) {
     return InvalidField("far", absl::StrCat("must be finite and exceed near (", near, "), got ", far));
   }

@@ -27,9 +27,7 @@ std::vector<absl::string_view> Tokens(absl::string_view line) {
   return absl::StrSplit(line, absl::ByAnyChar(" \t\r"), absl::SkipEmpty());
 }
 
-bool ParseFinite(absl::string_view token, float* out) {
-  return absl::SimpleAtof(token, out) && std::isfinite(*out);
-}
+bool ParseFinite(absl::string_view token, float* out) { return absl::SimpleAtof(token, out) && std::isfinite(*out); }
 
 // `count` floats from tokens[first...]; false if missing or not finite.
 bool ParseFloats(const std::vector<absl::string_view>& tokens, size_t first, int count, float* out) {
@@ -49,7 +47,8 @@ absl::StatusOr<std::map<std::string, Eigen::Vector3f>> ParseMtl(absl::string_vie
     const std::vector<absl::string_view> t = Tokens(StripComment(raw));
     if (t.empty()) continue;
     if (t[0] == "newmtl") {
-      if (t.size() < 2) return absl::InvalidArgumentError(absl::StrCat("mtl line ", line_no, ": newmtl without a name"));
+      if (t.size() < 2)
+        return absl::InvalidArgumentError(absl::StrCat("mtl line ", line_no, ": newmtl without a name"));
       current = std::string(t[1]);
       materials[current] = kDefaultMeshColor;
     } else if (t[0] == "Kd") {
@@ -69,10 +68,12 @@ absl::StatusOr<int> ResolveObjIndex(absl::string_view token, int count, const ch
                                     int line_no) {
   int index = 0;
   if (!absl::SimpleAtoi(token, &index)) {
-    return absl::InvalidArgumentError(absl::StrCat("obj line ", line_no, ": ", what, " index '", token, "' is not an integer"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("obj line ", line_no, ": ", what, " index '", token, "' is not an integer"));
   }
   if (index == 0) {
-    return absl::InvalidArgumentError(absl::StrCat("obj line ", line_no, ": ", what, " index 0 (OBJ indices start at 1)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("obj line ", line_no, ": ", what, " index 0 (OBJ indices start at 1)"));
   }
   const int resolved = index > 0 ? index - 1 : count + index;
   if (resolved < 0 || resolved >= count) {
@@ -107,7 +108,8 @@ absl::StatusOr<Mesh> ReadObj(absl::string_view obj_text, absl::string_view mtl_t
     const std::string where = absl::StrCat("obj line ", line_no);
     if (t[0] == "v") {
       float p[6];
-      if (!ParseFloats(t, 1, 3, p)) return absl::InvalidArgumentError(absl::StrCat(where, ": v needs three finite numbers"));
+      if (!ParseFloats(t, 1, 3, p))
+        return absl::InvalidArgumentError(absl::StrCat(where, ": v needs three finite numbers"));
       if (static_cast<int>(v.size()) >= limits.max_vertices) {
         return MeshLimitError(where, "vertices", limits.max_vertices, "max_vertices");
       }
@@ -120,7 +122,8 @@ absl::StatusOr<Mesh> ReadObj(absl::string_view obj_text, absl::string_view mtl_t
       v_has_color.push_back(colored);
     } else if (t[0] == "vn") {
       float p[3];
-      if (!ParseFloats(t, 1, 3, p)) return absl::InvalidArgumentError(absl::StrCat(where, ": vn needs three finite numbers"));
+      if (!ParseFloats(t, 1, 3, p))
+        return absl::InvalidArgumentError(absl::StrCat(where, ": vn needs three finite numbers"));
       if (static_cast<int>(vn.size()) >= limits.max_vertices) {
         return MeshLimitError(where, "normals", limits.max_vertices, "max_vertices");
       }
@@ -146,12 +149,15 @@ absl::StatusOr<Mesh> ReadObj(absl::string_view obj_text, absl::string_view mtl_t
       for (size_t c = 1; c < t.size(); ++c) {
         const std::vector<absl::string_view> parts = absl::StrSplit(t[c], '/');
         if (parts.size() > 3 || parts[0].empty()) {
-          return absl::InvalidArgumentError(absl::StrCat(where, ": face corner '", t[c], "' is not v, v/vt, v//vn or v/vt/vn"));
+          return absl::InvalidArgumentError(
+              absl::StrCat(where, ": face corner '", t[c], "' is not v, v/vt, v//vn or v/vt/vn"));
         }
-        MARRT_ASSIGN_OR_RETURN(const int pi, ResolveObjIndex(parts[0], static_cast<int>(v.size()), "face", "vertices", line_no));
+        MARRT_ASSIGN_OR_RETURN(const int pi,
+                               ResolveObjIndex(parts[0], static_cast<int>(v.size()), "face", "vertices", line_no));
         int ni = -1;
         if (parts.size() == 3 && !parts[2].empty()) {
-          MARRT_ASSIGN_OR_RETURN(ni, ResolveObjIndex(parts[2], static_cast<int>(vn.size()), "normal", "normals", line_no));
+          MARRT_ASSIGN_OR_RETURN(ni,
+                                 ResolveObjIndex(parts[2], static_cast<int>(vn.size()), "normal", "normals", line_no));
           if (vn[ni].isZero()) ni = -1;  // a zero normal says nothing: computed instead
         }
         const auto key = std::make_tuple(pi, ni, material);

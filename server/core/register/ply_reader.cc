@@ -27,11 +27,11 @@ enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, 
 
 bool PlyTypeFromName(absl::string_view name, PlyType* type) {
   static const std::map<absl::string_view, PlyType> kTypes = {
-      {"char", PlyType::kInt8},     {"int8", PlyType::kInt8},       {"uchar", PlyType::kUint8},
-      {"uint8", PlyType::kUint8},   {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
-      {"ushort", PlyType::kUint16}, {"uint16", PlyType::kUint16},   {"int", PlyType::kInt32},
-      {"int32", PlyType::kInt32},   {"uint", PlyType::kUint32},     {"uint32", PlyType::kUint32},
-      {"float", PlyType::kFloat32}, {"float32", PlyType::kFloat32}, {"double", PlyType::kFloat64},
+      {"char", PlyType::kInt8},      {"int8", PlyType::kInt8},       {"uchar", PlyType::kUint8},
+      {"uint8", PlyType::kUint8},    {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
+      {"ushort", PlyType::kUint16},  {"uint16", PlyType::kUint16},   {"int", PlyType::kInt32},
+      {"int32", PlyType::kInt32},    {"uint", PlyType::kUint32},     {"uint32", PlyType::kUint32},
+      {"float", PlyType::kFloat32},  {"float32", PlyType::kFloat32}, {"double", PlyType::kFloat64},
       {"float64", PlyType::kFloat64}};
   const auto it = kTypes.find(name);
   if (it == kTypes.end()) return false;
@@ -62,11 +62,11 @@ struct PlyHeader {
 struct PlyLayout {
   const PlyElement* vertex = nullptr;
   const PlyElement* face = nullptr;
-  int x = -1, y = -1, z = -1;              // property columns of the vertex element
+  int x = -1, y = -1, z = -1;  // property columns of the vertex element
   int nx = -1, ny = -1, nz = -1;
   int red = -1, green = -1, blue = -1;
   bool has_normals = false, has_colors = false;
-  int face_list = -1;                      // property column of the face's index list
+  int face_list = -1;  // property column of the face's index list
 };
 
 // Reads the body, value by value, ascii tokens or little-endian binary.
@@ -265,8 +265,8 @@ absl::StatusOr<PlyLayout> FindPlyLayout(const PlyHeader& header, const MeshLimit
 
 // Element `i` of `e`: each scalar property into `values` (0 for a list), and the items of the
 // list in column `index_list` (-1: none) into `polygon` as vertex indices below `vertex_count`.
-absl::Status ReadPlyElement(const PlyElement& e, int64_t i, int index_list, int64_t vertex_count,
-                            PlyBodyReader* reader, std::vector<double>* values, std::vector<uint32_t>* polygon) {
+absl::Status ReadPlyElement(const PlyElement& e, int64_t i, int index_list, int64_t vertex_count, PlyBodyReader* reader,
+                            std::vector<double>* values, std::vector<uint32_t>* polygon) {
   auto data_ends = [&] {
     return absl::InvalidArgumentError(absl::StrCat("ply: data ends in element '", e.name, "' ", i, " of ", e.count));
   };
@@ -281,8 +281,8 @@ absl::Status ReadPlyElement(const PlyElement& e, int64_t i, int index_list, int6
     double count = 0;
     if (!reader->Next(p.count_type, &count)) return data_ends();
     if (!(count >= 0 && count <= 1024)) {
-      return absl::InvalidArgumentError(absl::StrCat("ply: element '", e.name, "' ", i, " has a list of ", count,
-                                                     " items (0..1024 accepted)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("ply: element '", e.name, "' ", i, " has a list of ", count, " items (0..1024 accepted)"));
     }
     const bool indices = static_cast<int>(k) == index_list;
     for (int j = 0; j < static_cast<int>(count); ++j) {
@@ -290,8 +290,8 @@ absl::Status ReadPlyElement(const PlyElement& e, int64_t i, int index_list, int6
       if (!reader->Next(p.type, &item)) return data_ends();
       if (!indices) continue;
       if (!(item >= 0 && item < static_cast<double>(vertex_count)) || item != std::floor(item)) {
-        return absl::InvalidArgumentError(absl::StrCat("ply: face ", i, " index ", item, " out of range (",
-                                                       vertex_count, " vertices)"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("ply: face ", i, " index ", item, " out of range (", vertex_count, " vertices)"));
       }
       polygon->push_back(static_cast<uint32_t>(item));
     }

@@ -24,7 +24,8 @@ absl::Status VirtualScene::AddModel(const VirtualModelPlacement& placement) {
   if (!(placement.scale > 0.0) || !std::isfinite(placement.scale)) {
     return InvalidField("scale", "must be positive and finite");
   }
-  if (!placement.anchor_from_model.translation.allFinite() || !placement.anchor_from_model.rotation.coeffs().allFinite()) {
+  if (!placement.anchor_from_model.translation.allFinite() ||
+      !placement.anchor_from_model.rotation.coeffs().allFinite()) {
     return InvalidField("anchor_from_model", "holds a non-finite number");
   }
   models_.push_back(placement);

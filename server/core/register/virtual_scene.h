@@ -21,7 +21,7 @@ struct VirtualModelPlacement {
   std::string model_id;
   std::string anchor_id;  // "" = the world origin
   Rigid3d anchor_from_model;
-  double scale = 1.0;     // uniform, applied before anchor_from_model
+  double scale = 1.0;  // uniform, applied before anchor_from_model
 };
 
 class VirtualScene {

@@ -74,10 +74,12 @@ absl::Status FeatureExtractorOptions::Check() const {
   if (!(min_distance_px >= 1.0 && min_distance_px <= 200.0)) {
     return InvalidField("tracker.min_feature_distance_px", "must lie in [1, 200]");
   }
-  if (!(quality_level > 0.0 && quality_level < 1.0)) return InvalidField("features.quality_level", "must lie in (0, 1)");
+  if (!(quality_level > 0.0 && quality_level < 1.0))
+    return InvalidField("features.quality_level", "must lie in (0, 1)");
   // At most 11: the structure tensor is summed exactly in int32 (shi_tomasi.h).
   if (block_size < 3 || block_size > 11) return InvalidField("features.block_size", "must lie in [3, 11]");
-  if (fast_threshold < 1 || fast_threshold > 254) return InvalidField("features.fast_threshold", "must lie in [1, 254]");
+  if (fast_threshold < 1 || fast_threshold > 254)
+    return InvalidField("features.fast_threshold", "must lie in [1, 254]");
   if (min_fast_threshold < 1 || min_fast_threshold > fast_threshold) {
     return InvalidField("features.min_fast_threshold", "must lie in [1, fast_threshold]");
   }
@@ -92,9 +94,9 @@ absl::Status FeatureExtractorOptions::Check() const {
 std::vector<cv::Point2f> FeatureExtractor::Candidates(const FrameDerivatives& frame, const cv::Mat& mask) const {
   const cv::Mat& gray = frame.gray;
   if (options_.detector == FeatureDetector::kShiTomasi) {
-    std::vector<cv::Point2f> corners = SpacedOut(
-        ShiTomasiCorners(frame.dxdy, options_.block_size, options_.quality_level, mask), options_.min_distance_px,
-        gray.size());
+    std::vector<cv::Point2f> corners =
+        SpacedOut(ShiTomasiCorners(frame.dxdy, options_.block_size, options_.quality_level, mask),
+                  options_.min_distance_px, gray.size());
     const size_t wanted_candidates = static_cast<size_t>(std::min(4 * options_.max_features, 20000));
     if (corners.size() > wanted_candidates) corners.resize(wanted_candidates);
     return corners;
@@ -105,7 +107,8 @@ std::vector<cv::Point2f> FeatureExtractor::Candidates(const FrameDerivatives& fr
     for (int threshold = options_.fast_threshold;; threshold = std::max(options_.min_fast_threshold, threshold / 2)) {
       keypoints.clear();
       cv::FAST(gray, keypoints, threshold, /*nonmaxSuppression=*/true);
-      if (static_cast<int>(keypoints.size()) >= options_.max_features || threshold == options_.min_fast_threshold) break;
+      if (static_cast<int>(keypoints.size()) >= options_.max_features || threshold == options_.min_fast_threshold)
+        break;
     }
   } else {
     // ORB shares its budget among the pyramid levels and keeps corners of one place at several

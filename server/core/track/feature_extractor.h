@@ -70,7 +70,6 @@ class FeatureExtractor {
   const FeatureExtractorOptions& options() const { return options_; }
 
  private:
-
   FeatureExtractorOptions options_;
 };
 

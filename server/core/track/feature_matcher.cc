@@ -60,8 +60,8 @@ ImagePyramid FeatureMatcher::BuildPyramid(const cv::Mat& gray) const {
 }
 
 ImagePyramid FeatureMatcher::BuildPyramid(const FrameDerivatives& frame) const {
-  CHECK(frame.gradient.op == GradientOperator::kScharr) << "KLT needs Scharr derivatives, got "
-                                                        << GradientOperatorName(frame.gradient.op);
+  CHECK(frame.gradient.op == GradientOperator::kScharr)
+      << "KLT needs Scharr derivatives, got " << GradientOperatorName(frame.gradient.op);
   const cv::Mat& image = frame.smoothed;
   CHECK(image.type() == CV_8UC1 && frame.dxdy.type() == CV_16SC2 && frame.dxdy.size() == image.size());
   const int w = options_.window_px;
@@ -82,7 +82,8 @@ ImagePyramid FeatureMatcher::BuildPyramid(const FrameDerivatives& frame) const {
     pyr.levels.push_back(frame.dxdy);
   } else {
     cv::Mat derivatives;
-    cv::copyMakeBorder(frame.dxdy, derivatives, w, w, w, w, cv::BORDER_CONSTANT | cv::BORDER_ISOLATED, cv::Scalar::all(0));
+    cv::copyMakeBorder(frame.dxdy, derivatives, w, w, w, w, cv::BORDER_CONSTANT | cv::BORDER_ISOLATED,
+                       cv::Scalar::all(0));
     pyr.levels.push_back(derivatives(cv::Rect(w, w, image.cols, image.rows)));
   }
   // Levels 1..L: OpenCV's own builder from the half-size image down, with the same stop rule
@@ -98,14 +99,16 @@ ImagePyramid FeatureMatcher::BuildPyramid(const FrameDerivatives& frame) const {
   return pyr;
 }
 
-void FeatureMatcher::Track(const ImagePyramid& prev, const ImagePyramid& cur, const std::vector<cv::Point2f>& prev_points,
-                           std::vector<cv::Point2f>* cur_points, std::vector<unsigned char>* ok) const {
+void FeatureMatcher::Track(const ImagePyramid& prev, const ImagePyramid& cur,
+                           const std::vector<cv::Point2f>& prev_points, std::vector<cv::Point2f>* cur_points,
+                           std::vector<unsigned char>* ok) const {
   cur_points->clear();
   ok->assign(prev_points.size(), 0);
   if (prev_points.empty() || prev.empty() || cur.empty()) return;
 
   const cv::Size win(options_.window_px, options_.window_px);
-  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations, options_.epsilon);
+  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, options_.max_iterations,
+                              options_.epsilon);
   std::vector<unsigned char> fwd_ok, bwd_ok;
   std::vector<float> err;
   cv::calcOpticalFlowPyrLK(prev.levels, cur.levels, prev_points, *cur_points, fwd_ok, err, win, options_.levels, term);

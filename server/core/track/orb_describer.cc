@@ -46,8 +46,8 @@ OrbFeatures DescribePoints(const cv::Mat& gray, const std::vector<cv::Point2f>& 
     index.push_back(static_cast<int>(i));
   }
   if (keypoints.empty()) return out;
-  const cv::Ptr<cv::ORB> orb = cv::ORB::create(static_cast<int>(keypoints.size()), 1.2f, 1, border, 0, 2,
-                                               cv::ORB::HARRIS_SCORE, kPatchSize);
+  const cv::Ptr<cv::ORB> orb =
+      cv::ORB::create(static_cast<int>(keypoints.size()), 1.2f, 1, border, 0, 2, cv::ORB::HARRIS_SCORE, kPatchSize);
   std::vector<cv::KeyPoint> described = keypoints;
   orb->compute(gray, described, out.descriptors);
   // compute() may drop keypoints; map the survivors back by position.

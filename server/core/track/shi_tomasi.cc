@@ -43,7 +43,8 @@ cv::Mat HorizontalSums(const cv::Mat& dxdy, const Window& w) {
   int32_t* __restrict__ xy = xx + extended;
   int32_t* __restrict__ yy = xy + extended;
   std::vector<int> border;  // extended index -> column, for the reflected entries
-  for (int i = 0; i < extended; ++i) border.push_back(cv::borderInterpolate(i - w.before, cols, cv::BORDER_REFLECT_101));
+  for (int i = 0; i < extended; ++i)
+    border.push_back(cv::borderInterpolate(i - w.before, cols, cv::BORDER_REFLECT_101));
   for (int y = 0; y < rows; ++y) {
     const int16_t* __restrict__ g = dxdy.ptr<int16_t>(y);
     for (int x = 0; x < cols; ++x) {

@@ -11,8 +11,7 @@ std::vector<DominantPlane> FindDominantPlanes(std::span<const Eigen::Vector3d> p
   std::vector<DominantPlane> planes;
   std::vector<int> remaining(points.size());
   for (size_t i = 0; i < points.size(); ++i) remaining[i] = static_cast<int>(i);
-  for (int round = 0; round < options.max_planes && static_cast<int>(remaining.size()) >= options.min_points;
-       ++round) {
+  for (int round = 0; round < options.max_planes && static_cast<int>(remaining.size()) >= options.min_points; ++round) {
     std::vector<Eigen::Vector3d> subset;
     subset.reserve(remaining.size());
     for (int i : remaining) subset.push_back(points[i]);

@@ -21,7 +21,7 @@ struct DominantPlaneOptions {
   int min_points = 25;        // a plane needs this many inliers; the search stops below it
   int max_planes = 6;
   int ransac_iterations = 500;
-  uint64_t seed = 1;          // round r uses seed + r
+  uint64_t seed = 1;  // round r uses seed + r
 };
 
 struct DominantPlane {

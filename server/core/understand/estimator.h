@@ -34,8 +34,8 @@ concept RobustEstimator = requires(const E& e, std::span<const int> sample, std:
 };
 
 template <typename E>
-concept RefinableEstimator = RobustEstimator<E> && requires(const E& e, std::span<const int> inliers,
-                                                            typename E::Model* model) {
+concept RefinableEstimator = RobustEstimator<E> &&
+    requires(const E& e, std::span<const int> inliers, typename E::Model* model) {
   { e.Refine(inliers, model) } -> std::convertible_to<bool>;
 };
 

@@ -13,12 +13,9 @@ constexpr double kCauchyCapRatioSquared = 1e6;
 
 const char* CostFunctionName(CostFunction cost) {
   switch (cost) {
-    case CostFunction::kInlierCount:
-      return "inlier-count";
-    case CostFunction::kMsac:
-      return "msac";
-    case CostFunction::kCauchy:
-      return "cauchy";
+    case CostFunction::kInlierCount: return "inlier-count";
+    case CostFunction::kMsac: return "msac";
+    case CostFunction::kCauchy: return "cauchy";
   }
   return "unknown";
 }
@@ -33,8 +30,7 @@ absl::Status HypothesisEvaluatorOptions::Check() const {
   switch (cost) {
     case CostFunction::kInlierCount:
     case CostFunction::kMsac:
-    case CostFunction::kCauchy:
-      return absl::OkStatus();
+    case CostFunction::kCauchy: return absl::OkStatus();
   }
   return InvalidField("cost", absl::StrCat("unknown cost function ", static_cast<int>(cost)));
 }
@@ -46,15 +42,9 @@ HypothesisEvaluator::HypothesisEvaluator(const HypothesisEvaluatorOptions& optio
   cauchy_cap_ = squared_threshold_ * kCauchyCapRatioSquared;
   cauchy_cap_cost_ = std::log1p(kCauchyCapRatioSquared);
   switch (options.cost) {
-    case CostFunction::kInlierCount:
-      outlier_cost_ = 1.0;
-      break;
-    case CostFunction::kMsac:
-      outlier_cost_ = squared_threshold_;
-      break;
-    case CostFunction::kCauchy:
-      outlier_cost_ = cauchy_cap_cost_;
-      break;
+    case CostFunction::kInlierCount: outlier_cost_ = 1.0; break;
+    case CostFunction::kMsac: outlier_cost_ = squared_threshold_; break;
+    case CostFunction::kCauchy: outlier_cost_ = cauchy_cap_cost_; break;
   }
 }
 

@@ -45,10 +45,8 @@ class HypothesisEvaluator {
   double Cost(double squared_residual) const {
     // NaN fails every comparison, so it lands on the outlier branch of each cost.
     switch (options_.cost) {
-      case CostFunction::kInlierCount:
-        return squared_residual <= squared_threshold_ ? 0.0 : 1.0;
-      case CostFunction::kMsac:
-        return squared_residual <= squared_threshold_ ? squared_residual : squared_threshold_;
+      case CostFunction::kInlierCount: return squared_residual <= squared_threshold_ ? 0.0 : 1.0;
+      case CostFunction::kMsac: return squared_residual <= squared_threshold_ ? squared_residual : squared_threshold_;
       case CostFunction::kCauchy:
         return squared_residual <= cauchy_cap_ ? std::log1p(squared_residual / squared_threshold_) : cauchy_cap_cost_;
     }
@@ -62,7 +60,7 @@ class HypothesisEvaluator {
  private:
   HypothesisEvaluatorOptions options_;
   double squared_threshold_;
-  double cauchy_cap_;       // squared residual at which the Cauchy cost stops growing
+  double cauchy_cap_;  // squared residual at which the Cauchy cost stops growing
   double cauchy_cap_cost_;
   double outlier_cost_;
 };
@@ -76,7 +74,8 @@ struct HypothesisScore {
 // Adds the N tests to `tests`.
 template <RobustEstimator E>
 HypothesisScore ScoreOnAllObservations(const E& estimator, const typename E::Model& model,
-                                       const HypothesisEvaluator& evaluator, std::vector<int>* inliers, int64_t* tests) {
+                                       const HypothesisEvaluator& evaluator, std::vector<int>* inliers,
+                                       int64_t* tests) {
   if (inliers != nullptr) inliers->clear();
   HypothesisScore score;
   const int n = estimator.NumObservations();

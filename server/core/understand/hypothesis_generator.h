@@ -25,8 +25,8 @@ namespace marrt {
 
 // An estimator with several minimal solvers, one per generator id (VALEN nodes may differ).
 template <typename E>
-concept MultiGeneratorEstimator = RobustEstimator<E> && requires(const E& e, std::span<const int> sample, int generator,
-                                                                 std::vector<typename E::Model>* models) {
+concept MultiGeneratorEstimator = RobustEstimator<E> &&
+    requires(const E& e, std::span<const int> sample, int generator, std::vector<typename E::Model>* models) {
   e.Estimate(sample, generator, models);
 };
 
@@ -37,8 +37,7 @@ absl::StatusOr<Sampler*> ResolveSampler(const E& estimator, Sampler* given, std:
   const int n = estimator.NumObservations();
   const int s = E::kMinSampleSize;
   if (n < s) {
-    return InvalidField("observations",
-                        absl::StrCat(n, " observations are fewer than the minimal sample of ", s));
+    return InvalidField("observations", absl::StrCat(n, " observations are fewer than the minimal sample of ", s));
   }
   if (given == nullptr) {
     absl::StatusOr<UniformSampler> uniform = UniformSampler::Create(n, s);
@@ -47,7 +46,8 @@ absl::StatusOr<Sampler*> ResolveSampler(const E& estimator, Sampler* given, std:
     return &**storage;
   }
   if (given->NumObservations() != n) {
-    return InvalidField("sampler", absl::StrCat("draws from ", given->NumObservations(), " observations but the estimator has ", n));
+    return InvalidField(
+        "sampler", absl::StrCat("draws from ", given->NumObservations(), " observations but the estimator has ", n));
   }
   if (given->MinSampleSize() < s) {
     return InvalidField("sampler", absl::StrCat("draws samples of ", given->MinSampleSize(),

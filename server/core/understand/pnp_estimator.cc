@@ -13,8 +13,8 @@ absl::Status PnpOptions::Check() const {
   return robust.Check();
 }
 
-PnpResult PnpEstimator::Estimate(const std::vector<Eigen::Vector3d>& points_world, const std::vector<Eigen::Vector2d>& xy,
-                                 const CameraIntrinsics& camera) const {
+PnpResult PnpEstimator::Estimate(const std::vector<Eigen::Vector3d>& points_world,
+                                 const std::vector<Eigen::Vector2d>& xy, const CameraIntrinsics& camera) const {
   PnpResult result;
   if (points_world.size() != xy.size() || static_cast<int>(xy.size()) < options_.min_inliers) {
     result.reason = absl::StrCat("too few map points in view (", xy.size(), " < ", options_.min_inliers, ")");
@@ -29,8 +29,7 @@ PnpResult PnpEstimator::Estimate(const std::vector<Eigen::Vector3d>& points_worl
   const double focal = 0.5 * (camera.fx + camera.fy);
   const double threshold = options_.reprojection_px / focal;
   const AbsolutePoseEstimator estimator(points_world, xy, AbsolutePoseRefinerOptions{threshold, 25});
-  auto report = EstimateRobustly(estimator, options_.robust, threshold, positions_px, camera.width,
-                                 camera.height);
+  auto report = EstimateRobustly(estimator, options_.robust, threshold, positions_px, camera.width, camera.height);
   if (!report.ok()) {
     result.reason = std::string(report.status().message());
     return result;

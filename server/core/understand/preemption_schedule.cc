@@ -31,12 +31,12 @@ absl::Status PreemptionOptions::Check() const {
     case BlockSchedule::kPerStep:
       if (blocks.empty()) return InvalidField("blocks", "a per-step schedule needs at least one block size");
       for (size_t i = 0; i < blocks.size(); ++i) {
-        if (blocks[i] < 1) return InvalidField(absl::StrCat("blocks[", i, "]"), absl::StrCat("must be >= 1, got ", blocks[i]));
+        if (blocks[i] < 1)
+          return InvalidField(absl::StrCat("blocks[", i, "]"), absl::StrCat("must be >= 1, got ", blocks[i]));
       }
       return absl::OkStatus();
     case BlockSchedule::kCoverAll:
-    case BlockSchedule::kBreadthFirst:
-      return absl::OkStatus();
+    case BlockSchedule::kBreadthFirst: return absl::OkStatus();
   }
   return InvalidField("schedule", absl::StrCat("unknown block schedule ", static_cast<int>(schedule)));
 }
@@ -72,14 +72,10 @@ PreemptionOptions BreadthFirstPreemption() {
 
 const char* BlockScheduleName(PreemptionOptions::BlockSchedule schedule) {
   switch (schedule) {
-    case PreemptionOptions::BlockSchedule::kFixed:
-      return "fixed";
-    case PreemptionOptions::BlockSchedule::kPerStep:
-      return "per-step";
-    case PreemptionOptions::BlockSchedule::kCoverAll:
-      return "cover-all";
-    case PreemptionOptions::BlockSchedule::kBreadthFirst:
-      return "breadth-first";
+    case PreemptionOptions::BlockSchedule::kFixed: return "fixed";
+    case PreemptionOptions::BlockSchedule::kPerStep: return "per-step";
+    case PreemptionOptions::BlockSchedule::kCoverAll: return "cover-all";
+    case PreemptionOptions::BlockSchedule::kBreadthFirst: return "breadth-first";
   }
   return "unknown";
 }
@@ -93,7 +89,8 @@ int PreemptionHypotheses(int num_hypotheses, double rejection_factor, int step) 
 absl::StatusOr<PreemptionSchedule> ComputePreemptionSchedule(int num_observations, int num_hypotheses,
                                                              const PreemptionOptions& options) {
   if (absl::Status s = options.Check(); !s.ok()) return s;
-  if (num_observations < 1) return InvalidField("num_observations", absl::StrCat("must be >= 1, got ", num_observations));
+  if (num_observations < 1)
+    return InvalidField("num_observations", absl::StrCat("must be >= 1, got ", num_observations));
   if (num_hypotheses < 1) return InvalidField("num_hypotheses", absl::StrCat("must be >= 1, got ", num_hypotheses));
 
   PreemptionSchedule schedule;
@@ -110,14 +107,12 @@ absl::StatusOr<PreemptionSchedule> ComputePreemptionSchedule(int num_observation
   }
   auto block_for_step = [&](int step, int consumed) -> int {
     switch (options.schedule) {
-      case PreemptionOptions::BlockSchedule::kFixed:
-        return options.block_size;
+      case PreemptionOptions::BlockSchedule::kFixed: return options.block_size;
       case PreemptionOptions::BlockSchedule::kPerStep:
         return options.blocks[std::min<size_t>(step - 1, options.blocks.size() - 1)];
       case PreemptionOptions::BlockSchedule::kCoverAll:
         return step < cover_steps ? cover_block : num_observations - consumed;
-      case PreemptionOptions::BlockSchedule::kBreadthFirst:
-        return num_observations;
+      case PreemptionOptions::BlockSchedule::kBreadthFirst: return num_observations;
     }
     return num_observations;
   };
@@ -143,8 +138,7 @@ absl::StatusOr<PreemptionSchedule> ComputePreemptionSchedule(int num_observation
 std::string DescribeBlocks(const PreemptionSchedule& schedule) {
   const PreemptionOptions& o = schedule.options;
   switch (o.schedule) {
-    case PreemptionOptions::BlockSchedule::kFixed:
-      return absl::StrCat("fixed block ", o.block_size);
+    case PreemptionOptions::BlockSchedule::kFixed: return absl::StrCat("fixed block ", o.block_size);
     case PreemptionOptions::BlockSchedule::kPerStep:
       return absl::StrCat("blocks ", absl::StrJoin(o.blocks, ", "), o.blocks.size() > 1 ? " (last repeats)" : "");
     case PreemptionOptions::BlockSchedule::kCoverAll: {
@@ -156,8 +150,7 @@ std::string DescribeBlocks(const PreemptionSchedule& schedule) {
       for (size_t i = same; i < steps.size(); ++i) absl::StrAppend(&text, ", ", steps[i].block_size);
       return text;
     }
-    case PreemptionOptions::BlockSchedule::kBreadthFirst:
-      return "breadth-first: one block of all N";
+    case PreemptionOptions::BlockSchedule::kBreadthFirst: return "breadth-first: one block of all N";
   }
   return "unknown";
 }

@@ -117,8 +117,8 @@ absl::StatusOr<std::string> FormatPreemptionTableByObservations(std::span<const 
   }
   for (size_t k = 0; k < schedules.size(); ++k) {
     const PreemptionSchedule& s = schedules[k];
-    bool same = s.num_hypotheses == longest->num_hypotheses &&
-                s.options.rejection_factor == longest->options.rejection_factor;
+    bool same =
+        s.num_hypotheses == longest->num_hypotheses && s.options.rejection_factor == longest->options.rejection_factor;
     for (size_t i = 0; same && i < s.steps.size(); ++i) {
       same = s.steps[i].block_size == longest->steps[i].block_size &&
              s.steps[i].hypotheses == longest->steps[i].hypotheses;

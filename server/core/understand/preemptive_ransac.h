@@ -155,20 +155,19 @@ class PreemptiveRansac {
         cost[h] += c;
       }
       consumed += static_cast<int>(block.size());
-      report.step_log.push_back({planned.step, static_cast<int>(block.size()), consumed, static_cast<int>(alive.size()),
-                                 step_tests});
+      report.step_log.push_back(
+          {planned.step, static_cast<int>(block.size()), consumed, static_cast<int>(alive.size()), step_tests});
       report.tests += step_tests;
     }
     report.steps = static_cast<int>(report.step_log.size());
     report.consumed_observations = consumed;
     report.untested_observations = n - consumed;
     report.hypotheses_left = static_cast<int>(alive.size());
-    report.stop = cut_by_budget ? RobustStop::kTimeBudget
+    report.stop = cut_by_budget                                                  ? RobustStop::kTimeBudget
                   : plan->end == PreemptionSchedule::End::kObservationsExhausted ? RobustStop::kObservationsExhausted
-                                                                                   : RobustStop::kHypothesesExhausted;
-    const int winner = *std::min_element(alive.begin(), alive.end(), [&](int a, int b) {
-      return cost[a] < cost[b] || (cost[a] == cost[b] && a < b);
-    });
+                                                                                 : RobustStop::kHypothesesExhausted;
+    const int winner = *std::min_element(
+        alive.begin(), alive.end(), [&](int a, int b) { return cost[a] < cost[b] || (cost[a] == cost[b] && a < b); });
     report.scoring_seconds = scoring.ElapsedSeconds();
 
     // (4) The winner on all observations, refined.

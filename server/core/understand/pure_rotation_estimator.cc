@@ -14,7 +14,8 @@ absl::Status PureRotationOptions::Check() const {
     return InvalidField("rotation_only.min_inlier_ratio", "must lie in (0, 1]");
   }
   if (min_inliers < RotationEstimator::kMinSampleSize) {
-    return InvalidField("rotation_only.min_inliers", absl::StrCat("must be at least ", RotationEstimator::kMinSampleSize));
+    return InvalidField("rotation_only.min_inliers",
+                        absl::StrCat("must be at least ", RotationEstimator::kMinSampleSize));
   }
   return PrefixField(robust.Check(), "rotation_only");
 }
@@ -49,7 +50,8 @@ PureRotationResult PureRotationEstimator::Estimate(const std::vector<Eigen::Vect
   }
   result.inliers = std::move(report->inliers);
   result.inlier_ratio = static_cast<double>(result.inliers.size()) / ref.size();
-  if (static_cast<int>(result.inliers.size()) < options_.min_inliers || result.inlier_ratio < options_.min_inlier_ratio) {
+  if (static_cast<int>(result.inliers.size()) < options_.min_inliers ||
+      result.inlier_ratio < options_.min_inlier_ratio) {
     result.reason = absl::StrCat("a rotation explains only ", result.inliers.size(), " of ", ref.size(),
                                  " tracks: the camera moved");
     return result;

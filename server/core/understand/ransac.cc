@@ -11,8 +11,8 @@ absl::Status RansacOptions::Check() const {
   if (absl::Status s = robust.Check(); !s.ok()) return PrefixField(s, "robust");
   if (max_iterations < 1) return InvalidField("max_iterations", absl::StrCat("must be >= 1, got ", max_iterations));
   if (min_iterations < 0 || min_iterations > max_iterations) {
-    return InvalidField("min_iterations", absl::StrCat("must be in [0, max_iterations = ", max_iterations, "], got ",
-                                                       min_iterations));
+    return InvalidField("min_iterations",
+                        absl::StrCat("must be in [0, max_iterations = ", max_iterations, "], got ", min_iterations));
   }
   if (!(confidence > 0.0 && confidence < 1.0)) {
     return InvalidField("confidence", absl::StrCat("must be in (0, 1), got ", confidence));

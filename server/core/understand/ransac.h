@@ -102,8 +102,9 @@ class Ransac {
     report.steps = iteration;
     report.samples = generator.samples();
     report.degenerate_samples = generator.degenerate_samples();
-    report.stop = iteration >= options_.max_iterations && required >= options_.max_iterations ? RobustStop::kMaxIterations
-                                                                                             : RobustStop::kConverged;
+    report.stop = iteration >= options_.max_iterations && required >= options_.max_iterations
+                      ? RobustStop::kMaxIterations
+                      : RobustStop::kConverged;
     report.generation_seconds = generation_seconds;
     report.scoring_seconds = scoring_seconds;
     if (!best) {

@@ -25,5 +25,4 @@ struct RobustOptions {
   absl::Status Check() const;
 };
 
-
 }  // namespace marrt

@@ -4,18 +4,12 @@ namespace marrt {
 
 const char* RobustStopName(RobustStop stop) {
   switch (stop) {
-    case RobustStop::kConverged:
-      return "converged";
-    case RobustStop::kMaxIterations:
-      return "max-iterations";
-    case RobustStop::kHypothesesExhausted:
-      return "hypotheses-exhausted";
-    case RobustStop::kObservationsExhausted:
-      return "observations-exhausted";
-    case RobustStop::kTimeBudget:
-      return "time-budget";
-    case RobustStop::kNoHypothesis:
-      return "no-hypothesis";
+    case RobustStop::kConverged: return "converged";
+    case RobustStop::kMaxIterations: return "max-iterations";
+    case RobustStop::kHypothesesExhausted: return "hypotheses-exhausted";
+    case RobustStop::kObservationsExhausted: return "observations-exhausted";
+    case RobustStop::kTimeBudget: return "time-budget";
+    case RobustStop::kNoHypothesis: return "no-hypothesis";
   }
   return "unknown";
 }

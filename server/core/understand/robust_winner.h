@@ -32,8 +32,8 @@ void FinalizeWinner(const E& estimator, const RobustOptions& options, const Hypo
   std::vector<int> inliers;
   double cost = ScoreOnAllObservations(estimator, winner, evaluator, &inliers, &report->final_tests).cost;
   if constexpr (RefinableEstimator<E>) {
-    for (int pass = 0; options.refine && pass < options.refine_iterations &&
-                       static_cast<int>(inliers.size()) >= E::kMinSampleSize;
+    for (int pass = 0;
+         options.refine && pass < options.refine_iterations && static_cast<int>(inliers.size()) >= E::kMinSampleSize;
          ++pass) {
       typename E::Model refined = winner;
       if (!estimator.Refine(std::span<const int>(inliers), &refined)) break;

@@ -26,14 +26,15 @@ constexpr int kMaxDuplicateDraws = 32;
 absl::StatusOr<UniformSampler> UniformSampler::Create(int num_observations, int sample_size) {
   if (sample_size < 1) return InvalidField("sample_size", absl::StrCat("must be >= 1, got ", sample_size));
   if (num_observations < sample_size) {
-    return InvalidField("num_observations", absl::StrCat(num_observations,
-                                                         " observations are fewer than the minimal sample of ",
-                                                         sample_size));
+    return InvalidField(
+        "num_observations",
+        absl::StrCat(num_observations, " observations are fewer than the minimal sample of ", sample_size));
   }
   return UniformSampler(num_observations, sample_size);
 }
 
-UniformSampler::UniformSampler(int num_observations, int sample_size) : sample_size_(sample_size), pool_(num_observations) {
+UniformSampler::UniformSampler(int num_observations, int sample_size)
+    : sample_size_(sample_size), pool_(num_observations) {
   std::iota(pool_.begin(), pool_.end(), 0);
 }
 
@@ -60,16 +61,15 @@ absl::StatusOr<WeightedSampler> WeightedSampler::Create(std::span<const double> 
   double total = 0.0;
   for (size_t i = 0; i < weights.size(); ++i) {
     if (!std::isfinite(weights[i]) || weights[i] < 0.0) {
-      return InvalidField(absl::StrCat("weights[", i, "]"),
-                          absl::StrCat("must be finite and >= 0, got ", weights[i]));
+      return InvalidField(absl::StrCat("weights[", i, "]"), absl::StrCat("must be finite and >= 0, got ", weights[i]));
     }
     positive += weights[i] > 0.0;
     total += weights[i];
   }
   if (!std::isfinite(total)) return InvalidField("weights", "their sum overflows");
   if (positive < sample_size) {
-    return InvalidField("weights", absl::StrCat(positive, " positive weights are fewer than the minimal sample of ",
-                                                sample_size));
+    return InvalidField("weights",
+                        absl::StrCat(positive, " positive weights are fewer than the minimal sample of ", sample_size));
   }
   return WeightedSampler(weights, sample_size);
 }

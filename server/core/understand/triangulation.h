@@ -1,7 +1,7 @@
 // Two-view triangulation for the Scene Understander (thesis 4.4.6, PosEst's cheirality test, and
-// map growth): linear (DLT, inhomogeneous least squares) triangulation of one point from two calibrated views, with the checks
-// that decide whether the point is trustworthy — positive depth in both views, reprojection error,
-// and the parallax angle between the two viewing rays. O(1) per point.
+// map growth): linear (DLT, inhomogeneous least squares) triangulation of one point from two calibrated views, with the
+// checks that decide whether the point is trustworthy — positive depth in both views, reprojection error, and the
+// parallax angle between the two viewing rays. O(1) per point.
 #pragma once
 
 #include <optional>

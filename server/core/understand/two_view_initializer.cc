@@ -1,8 +1,8 @@
 #include "server/core/understand/two_view_initializer.h"
 
 #include <algorithm>
-#include <functional>
 #include <cmath>
+#include <functional>
 
 #include "absl/strings/str_cat.h"
 #include "server/core/understand/estimators/correspondence_check.h"
@@ -95,7 +95,8 @@ TwoViewResult TwoViewInitializer::Initialize(const std::vector<Eigen::Vector2d>&
   result.point_indices = std::move(pose->point_indices);
   result.points_ref = std::move(pose->points_ref);
   if (static_cast<int>(result.points_ref.size()) < options_.min_inliers) {
-    result.reason = absl::StrCat("only ", result.points_ref.size(), " points triangulate well (< ", options_.min_inliers, ")");
+    result.reason =
+        absl::StrCat("only ", result.points_ref.size(), " points triangulate well (< ", options_.min_inliers, ")");
     return result;
   }
   result.success = true;

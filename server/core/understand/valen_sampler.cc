@@ -16,7 +16,8 @@ constexpr int kMaxDepthLimit = 24;
 
 // Splits `node` into its four quadrants (top-left, top-right, bottom-left, bottom-right); a
 // feature on a middle line goes to the right or lower quadrant.
-std::vector<LocalEstimationNode> Quadrants(const LocalEstimationNode& node, std::span<const Eigen::Vector2d> positions) {
+std::vector<LocalEstimationNode> Quadrants(const LocalEstimationNode& node,
+                                           std::span<const Eigen::Vector2d> positions) {
   const double x_mid = 0.5 * (node.x_min + node.x_max), y_mid = 0.5 * (node.y_min + node.y_max);
   std::vector<LocalEstimationNode> children(4);
   for (int q = 0; q < 4; ++q) {
@@ -50,8 +51,9 @@ absl::Status ValenOptions::Check() const {
   return absl::OkStatus();
 }
 
-absl::StatusOr<ValenSampler> ValenSampler::Create(const ValenOptions& options, std::span<const Eigen::Vector2d> positions_px,
-                                                  int image_width, int image_height, int sample_size,
+absl::StatusOr<ValenSampler> ValenSampler::Create(const ValenOptions& options,
+                                                  std::span<const Eigen::Vector2d> positions_px, int image_width,
+                                                  int image_height, int sample_size,
                                                   const NodeGeneratorAssigner& assign) {
   if (absl::Status s = options.Check(); !s.ok()) return s;
   if (sample_size < 1) return InvalidField("sample_size", absl::StrCat("must be >= 1, got ", sample_size));
@@ -65,14 +67,15 @@ absl::StatusOr<ValenSampler> ValenSampler::Create(const ValenOptions& options, s
     const Eigen::Vector2d& p = positions_px[i];
     if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || p.x() < 0 || p.y() < 0 || p.x() > image_width ||
         p.y() > image_height) {
-      return InvalidField(absl::StrCat("positions_px[", i, "]"),
-                          absl::StrCat("(", p.x(), ", ", p.y(), ") is not inside the ", image_width, "x",
-                                       image_height, " image"));
+      return InvalidField(
+          absl::StrCat("positions_px[", i, "]"),
+          absl::StrCat("(", p.x(), ", ", p.y(), ") is not inside the ", image_width, "x", image_height, " image"));
     }
   }
   if (static_cast<int>(positions_px.size()) < sample_size) {
-    return InvalidField("positions_px", absl::StrCat(positions_px.size(),
-                                                     " observations are fewer than the minimal sample of ", sample_size));
+    return InvalidField(
+        "positions_px",
+        absl::StrCat(positions_px.size(), " observations are fewer than the minimal sample of ", sample_size));
   }
 
   ValenSampler sampler;
@@ -115,9 +118,10 @@ absl::StatusOr<ValenSampler> ValenSampler::Create(const ValenOptions& options, s
     sampler.nodes_.push_back(std::move(node));
   }
   if (sampler.nodes_.empty()) {
-    return InvalidField("max_node_features",
-                        absl::StrCat("every one of the ", partition.leaves,
-                                     " Local Estimation Nodes holds fewer features than its minimal sample; raise n_max"));
+    return InvalidField(
+        "max_node_features",
+        absl::StrCat("every one of the ", partition.leaves,
+                     " Local Estimation Nodes holds fewer features than its minimal sample; raise n_max"));
   }
   sampler.min_sample_size_ = std::numeric_limits<int>::max();
   int64_t population = 0;

@@ -62,11 +62,11 @@ using NodeGeneratorAssigner = std::function<NodeGenerator(const LocalEstimationN
 
 // How the image was partitioned.
 struct ValenPartition {
-  int leaves = 0;          // nodes after splitting
-  int nodes_kept = 0;      // leaves with enough features for a sample
-  int nodes_dropped = 0;   // leaves with fewer features than their minimal set
-  int observations_sampled = 0;   // features inside kept nodes
-  int observations_dropped = 0;   // features only in dropped nodes (still scored globally)
+  int leaves = 0;                // nodes after splitting
+  int nodes_kept = 0;            // leaves with enough features for a sample
+  int nodes_dropped = 0;         // leaves with fewer features than their minimal set
+  int observations_sampled = 0;  // features inside kept nodes
+  int observations_dropped = 0;  // features only in dropped nodes (still scored globally)
   int deepest_node = 0;
 };
 

@@ -15,7 +15,8 @@ struct Rigid3d {
 
   Rigid3d() = default;
   Rigid3d(const Eigen::Quaterniond& q, const Eigen::Vector3d& t) : rotation(q.normalized()), translation(t) {}
-  Rigid3d(const Eigen::Matrix3d& r, const Eigen::Vector3d& t) : rotation(Eigen::Quaterniond(r).normalized()), translation(t) {}
+  Rigid3d(const Eigen::Matrix3d& r, const Eigen::Vector3d& t)
+      : rotation(Eigen::Quaterniond(r).normalized()), translation(t) {}
 
   static Rigid3d FromMatrix3x4(const Eigen::Matrix<double, 3, 4>& m) {
     return Rigid3d(Eigen::Matrix3d(m.leftCols<3>()), Eigen::Vector3d(m.col(3)));
@@ -47,7 +48,8 @@ struct Rigid3d {
 
 // c_from_a = c_from_b * b_from_a.
 inline Rigid3d operator*(const Rigid3d& c_from_b, const Rigid3d& b_from_a) {
-  return Rigid3d(c_from_b.rotation * b_from_a.rotation, c_from_b.rotation * b_from_a.translation + c_from_b.translation);
+  return Rigid3d(c_from_b.rotation * b_from_a.rotation,
+                 c_from_b.rotation * b_from_a.translation + c_from_b.translation);
 }
 
 // Angle of the rotation between two orientations, in degrees.

@@ -95,7 +95,8 @@ absl::StatusOr<Trajectory> ReadKittiTrajectory(const std::string& path, double f
       }
     }
     if (!AtEnd(ss)) {
-      return absl::InvalidArgumentError(absl::StrCat(path, ":", line_no, ": more than 12 values; expected a row-major 3x4"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ":", line_no, ": more than 12 values; expected a row-major 3x4"));
     }
     // KITTI prints 7 significant digits, so a true rotation is orthonormal to ~1e-6; anything far
     // off (a projection matrix, a garbled file) would otherwise be silently turned

@@ -89,10 +89,11 @@ TEST(BoardCalibrator, CharucoViewsOfAKnownCameraGiveItsIntrinsicsBack) {
   const cv::Matx33d metres_from_px(1 / px_per_m, 0, 0, 0, 1 / px_per_m, 0, 0, 0, 1);
   // Tilts (rad) and where the board's centre sits in the camera frame (m): views over the whole
   // image, as a user would take them, so that the principal point and distortion separate.
-  const double views[][5] = {{0.0, 0.0, 0.0, 0.0, 0.0},     {0.4, 0.0, 0.1, 0.0, 0.0},     {-0.4, 0.1, 0.0, 0.0, 0.0},
-                             {0.0, 0.45, -0.1, 0.0, 0.0},   {0.1, -0.45, 0.2, 0.0, 0.0},   {0.3, 0.3, 0.0, -0.12, -0.09},
-                             {-0.3, -0.3, 0.3, 0.12, 0.09}, {0.2, -0.2, -0.3, 0.12, -0.09}, {-0.2, 0.2, 0.2, -0.12, 0.09},
-                             {0.0, 0.3, 0.0, 0.13, 0.0},    {0.3, 0.0, 0.0, 0.0, 0.1},     {0.0, -0.3, 0.0, -0.13, 0.0}};
+  const double views[][5] = {
+      {0.0, 0.0, 0.0, 0.0, 0.0},     {0.4, 0.0, 0.1, 0.0, 0.0},      {-0.4, 0.1, 0.0, 0.0, 0.0},
+      {0.0, 0.45, -0.1, 0.0, 0.0},   {0.1, -0.45, 0.2, 0.0, 0.0},    {0.3, 0.3, 0.0, -0.12, -0.09},
+      {-0.3, -0.3, 0.3, 0.12, 0.09}, {0.2, -0.2, -0.3, 0.12, -0.09}, {-0.2, 0.2, 0.2, -0.12, 0.09},
+      {0.0, 0.3, 0.0, 0.13, 0.0},    {0.3, 0.0, 0.0, 0.0, 0.1},      {0.0, -0.3, 0.0, -0.13, 0.0}};
   for (const auto& v : views) {
     cv::Matx33d r;
     cv::Rodrigues(cv::Vec3d(v[0], v[1], v[2]), r);

@@ -30,8 +30,8 @@ std::string WriteText(const std::string& text) {
 // An OpenCV YAML calibration with the given camera_matrix data and size lines.
 std::string CalibrationYaml(const std::string& k_data, const std::string& d_data = "-0.1, 0.01, 0., 0., 0.",
                             const std::string& size = "image_width: 640\nimage_height: 480\n") {
-  return "%YAML:1.0\n---\n" + size +
-         "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ " + k_data +
+  return "%YAML:1.0\n---\n" + size + "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ " +
+         k_data +
          " ]\n"
          "distortion_coefficients: !!opencv-matrix\n   rows: 5\n   cols: 1\n   dt: d\n   data: [ " +
          d_data + " ]\n";
@@ -184,7 +184,8 @@ TEST(ReadCalibrationYaml, APrincipalPointOutsideTheImageIsNamed) {
 TEST(ParseCalibrationYaml, MalformedFilesTheFuzzerFoundAreErrors) {
   const std::string looping =
       "%YAML:1.0\n-------%YAML:1.0\n----\n------------------------------------------$-----------------\x01------"
-      "-----------------------------------2-------: !!openc~-matrix\n   rows:\xff\xff\xff\x0f--------------enc 3~\n55813";
+      "-----------------------------------2-------: !!openc~-matrix\n   rows:\xff\xff\xff\x0f--------------enc "
+      "3~\n55813";
   EXPECT_FALSE(ParseCalibrationYaml(looping, "loop.yml").ok());
   const std::string huge = "camera_matrix: !!opencv-matrix\n  rows: 100000\n  cols: 100000\n  dt: d\n  data: [1]\n";
   const absl::StatusOr<CameraIntrinsics> cam = ParseCalibrationYaml(huge, "huge.yml", 640, 480);

@@ -5,8 +5,8 @@
 
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 namespace marrt {
 namespace {
@@ -41,7 +41,8 @@ Window MakeWindow(uint64_t seed) {
   for (int k = 0; k < 6; ++k) {
     Rigid3d pose = w.true_poses[k];
     if (k >= 2) {
-      pose.rotation = pose.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(0.01, Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()));
+      pose.rotation = pose.rotation *
+                      Eigen::Quaterniond(Eigen::AngleAxisd(0.01, Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()));
       pose.translation += 0.02 * Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     }
     w.problem.cam_from_world.push_back(pose);
@@ -62,7 +63,8 @@ TEST(LocalBundleAdjuster, PerturbedWindowConvergesToTheTruth) {
   EXPECT_LT(result.final_rms_px, 0.01);
   EXPECT_EQ(result.observations, 900);
   for (int k = 0; k < 6; ++k) {
-    const double position_error = (result.cam_from_world[k].Inverse().translation - w.true_poses[k].Inverse().translation).norm();
+    const double position_error =
+        (result.cam_from_world[k].Inverse().translation - w.true_poses[k].Inverse().translation).norm();
     EXPECT_LT(position_error, 1e-3) << "keyframe " << k;
     if (k < 2) {
       EXPECT_EQ(position_error, 0.0) << "a fixed keyframe moved";

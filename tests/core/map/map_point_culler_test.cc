@@ -41,8 +41,8 @@ TEST(MapPointCuller, KeepsExactPointsAndCullsEachBadOneForItsReason) {
   EXPECT_TRUE(FindBadPoints(MakeMap(), kFocal, options).points.empty());
 
   std::unordered_map<uint64_t, Eigen::Vector3d> moved;
-  moved[2] = Eigen::Vector3d(-1.0 + 0.8 + 0.1, 0.4, 7.0);  // ~8 px off in both keyframes
-  moved[4] = Eigen::Vector3d(0.0, 0.0, -3.0);              // behind both
+  moved[2] = Eigen::Vector3d(-1.0 + 0.8 + 0.1, 0.4, 7.0);     // ~8 px off in both keyframes
+  moved[4] = Eigen::Vector3d(0.0, 0.0, -3.0);                 // behind both
   moved[5] = Eigen::Vector3d(-1.0 + 2.0 + 0.001, 0.4, 10.0);  // 0.05 px: within the bound
   Map map = MakeMap(moved);
   map.CountRejection(6);

@@ -141,7 +141,8 @@ TEST(CutRelocalization, ReturnsToTheFirstMapWhenItsSceneReturns) {
   ASSERT_TRUE(sim3.ok()) << sim3.status();
   double path = 0.0;
   for (int i = 1; i < 70; ++i) {
-    path += (a->GroundTruth()[i].world_from_cam.translation - a->GroundTruth()[i - 1].world_from_cam.translation).norm();
+    path +=
+        (a->GroundTruth()[i].world_from_cam.translation - a->GroundTruth()[i - 1].world_from_cam.translation).norm();
   }
   double first_sq = 0.0;
   for (size_t k = 0; k < est.size(); ++k) first_sq += (*sim3 * est[k] - truth[k]).squaredNorm();
@@ -159,9 +160,10 @@ TEST(CutRelocalization, ReturnsToTheFirstMapWhenItsSceneReturns) {
   }
   ASSERT_GT(n, 0);
   const double rmse_percent = 100.0 * std::sqrt(sq / n) / path;
-  std::printf("back in A's map at frame %d; ATE under the first shot's Sim(3): first shot rmse %.2f mm, after the "
-              "return rmse %.2f mm = %.3f %%, max %.2f mm = %.3f %% of the %.3f m path\n",
-              back_at, 1e3 * first_rmse_m, 1e3 * std::sqrt(sq / n), rmse_percent, 1e3 * worst, 100.0 * worst / path, path);
+  std::printf(
+      "back in A's map at frame %d; ATE under the first shot's Sim(3): first shot rmse %.2f mm, after the "
+      "return rmse %.2f mm = %.3f %%, max %.2f mm = %.3f %% of the %.3f m path\n",
+      back_at, 1e3 * first_rmse_m, 1e3 * std::sqrt(sq / n), rmse_percent, 1e3 * worst, 100.0 * worst / path, path);
   EXPECT_LE(rmse_percent, 1.0);
 }
 

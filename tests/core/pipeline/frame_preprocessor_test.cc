@@ -45,8 +45,8 @@ double MeanAbsDiff(const cv::Mat& a, const cv::Mat& b) {
 // One rendered 400x300 pinhole frame, and the same view through a 320x240 barrel lens.
 struct LensPair {
   CameraIntrinsics lens;
-  cv::Mat pinhole_gray;    // 400x300, the renderer's camera
-  cv::Mat distorted_gray;  // 320x240, `lens`
+  cv::Mat pinhole_gray;      // 400x300, the renderer's camera
+  cv::Mat distorted_gray;    // 320x240, `lens`
   cv::Rect lens_in_pinhole;  // where the lens camera's pinhole view lies in pinhole_gray (same f)
 };
 
@@ -80,7 +80,8 @@ const LensPair& Pair() {
 
 // The lens camera's pinhole view cut from the rendering, shifted by (dx, dy) pixels (bilinear).
 cv::Mat PinholeView(const LensPair& p, double dx, double dy) {
-  const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, -(p.lens_in_pinhole.x + dx), 0, 1, -(p.lens_in_pinhole.y + dy));
+  const cv::Mat shift =
+      (cv::Mat_<double>(2, 3) << 1, 0, -(p.lens_in_pinhole.x + dx), 0, 1, -(p.lens_in_pinhole.y + dy));
   cv::Mat view;
   cv::warpAffine(p.pinhole_gray, view, shift, p.lens_in_pinhole.size(), cv::INTER_LINEAR);
   return view;
@@ -129,7 +130,8 @@ TEST(FramePreprocessor, UndistortedFrameEqualsCvUndistort) {
     const double undistorted_vs_truth = MeanAbsDiff(out->gray(inner), pinhole_view(inner));
     const double distorted_vs_truth = MeanAbsDiff(p.distorted_gray(inner), pinhole_view(inner));
     EXPECT_LT(undistorted_vs_truth, 0.35 * distorted_vs_truth);
-    for (const cv::Point2d shift : {cv::Point2d(0.5, 0), cv::Point2d(-0.5, 0), cv::Point2d(0, 0.5), cv::Point2d(0, -0.5)}) {
+    for (const cv::Point2d shift :
+         {cv::Point2d(0.5, 0), cv::Point2d(-0.5, 0), cv::Point2d(0, 0.5), cv::Point2d(0, -0.5)}) {
       EXPECT_LT(undistorted_vs_truth, MeanAbsDiff(out->gray(inner), PinholeView(p, shift.x, shift.y)(inner)))
           << "the undistorted frame is closer to the pinhole view shifted by " << shift;
     }

@@ -99,10 +99,11 @@ std::vector<Joined> JoinFrom(int width, int height, int mapped, const std::vecto
       o.position_percent = 100.0 * (creator_pose[j].translation - r.world_from_cam.translation).norm() / path;
       o.rotation_deg = AngleDeg(creator_pose[j], r.world_from_cam);
     }
-    std::printf("  frame %3d, %5.1f deg from the nearest snapshot keyframe: %s, %.2f %% of the path and %.2f deg from "
-                "the creator's pose; %s\n",
-                j, o.nearest_keyframe_deg, o.joined ? "joined" : "not joined", o.position_percent, o.rotation_deg,
-                o.note.c_str());
+    std::printf(
+        "  frame %3d, %5.1f deg from the nearest snapshot keyframe: %s, %.2f %% of the path and %.2f deg from "
+        "the creator's pose; %s\n",
+        j, o.nearest_keyframe_deg, o.joined ? "joined" : "not joined", o.position_percent, o.rotation_deg,
+        o.note.c_str());
     out.push_back(o);
   }
   return out;

@@ -8,8 +8,8 @@
 #include <cmath>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -119,7 +119,8 @@ TEST(ScaleCalibrator, ChessboardOfKnownSquareSize) {
       const Eigen::Vector3d ray = board_from_cam.rotation * k.PixelToNormalized({c + 0.5, v + 0.5}).homogeneous();
       const double t = -board_from_cam.translation.z() / ray.z();
       const Eigen::Vector3d x = board_from_cam.translation + t * ray;
-      const int i = static_cast<int>(std::floor(x.x() / square)) + 1, j = static_cast<int>(std::floor(x.y() / square)) + 1;
+      const int i = static_cast<int>(std::floor(x.x() / square)) + 1,
+                j = static_cast<int>(std::floor(x.y() / square)) + 1;
       if (i < 0 || j < 0 || i > columns || j > rows) {
         if (i >= -1 && j >= -1 && i <= columns + 1 && j <= rows + 1) gray.at<uchar>(v, c) = 255;  // white margin
         continue;
@@ -168,7 +169,8 @@ TEST(ScaleCalibrator, BadReferencesNameTheirField) {
   EXPECT_EQ(field_of({KnownDistanceReference{{1, 3}, {10, 10}, 0.0}}), "known_distance.distance_m");
   EXPECT_EQ(field_of({CameraHeightReference{-1.0}}), "camera_height.height_m");
   // Valid, but the frame shows nothing to judge it by.
-  const absl::StatusOr<MetricScale> empty = EstimateMetricScale({KnownDistanceReference{{100, 100}, {300, 300}, 1.0}}, frame);
+  const absl::StatusOr<MetricScale> empty =
+      EstimateMetricScale({KnownDistanceReference{{100, 100}, {300, 300}, 1.0}}, frame);
   ASSERT_FALSE(empty.ok());
   EXPECT_EQ(empty.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_EQ(ErrorField(empty.status()), "known_distance.pixel_a") << empty.status();

@@ -28,8 +28,8 @@ struct RunResult {
   int culled_points = 0;
 };
 
-RunResult RunScenario(const std::string& scenario, int frames, uint64_t seed, double noise_sigma = 0.0,
-                      int width = 640, int height = 480) {
+RunResult RunScenario(const std::string& scenario, int frames, uint64_t seed, double noise_sigma = 0.0, int width = 640,
+                      int height = 480) {
   synth::SynthOptions so;
   so.scenario = scenario;
   so.frames = frames;
@@ -121,7 +121,8 @@ TEST_P(ScenarioAccuracy, NinetyEightPercentTrackedWithinHalfAPercentOfThePath) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(RenderedPaths, ScenarioAccuracy, ::testing::Values("orbit", "handheld", "forward", "rotation"));
+INSTANTIATE_TEST_SUITE_P(RenderedPaths, ScenarioAccuracy,
+                         ::testing::Values("orbit", "handheld", "forward", "rotation"));
 
 TEST(TrackingPipeline, ResetStartsOver) {
   synth::SynthOptions so;
@@ -221,8 +222,9 @@ struct MetricRun {
   Trajectory estimate, ground_truth;
 };
 
-MetricRun RunWithScale(const std::function<ScaleReference(const synth::SyntheticSequence&, const synth::SynthFrame&)>& make,
-                       const std::string& scenario, int apply_at) {
+MetricRun RunWithScale(
+    const std::function<ScaleReference(const synth::SyntheticSequence&, const synth::SynthFrame&)>& make,
+    const std::string& scenario, int apply_at) {
   synth::SynthOptions so;
   so.scenario = scenario;
   so.frames = 60;
@@ -275,12 +277,13 @@ void ExpectMetric(const MetricRun& run, double max_scale_error = 0.03) {
 // corners FeEx found on Sobel derivatives and 1.002..1.037 with those on the frame's shared
 // Scharr derivatives (1.037 at frame 25, 1.007..1.011 at its neighbours), hence 4 %.
 TEST(TrackingPipeline, CameraHeightMakesTheMapMetric) {
-  ExpectMetric(RunWithScale(
-                   [](const synth::SyntheticSequence&, const synth::SynthFrame& frame) {
-                     return ScaleReference{CameraHeightReference{frame.world_from_cam.translation.z()}};  // floor at z = 0
-                   },
-                   "forward", 25),
-               0.04);
+  ExpectMetric(
+      RunWithScale(
+          [](const synth::SyntheticSequence&, const synth::SynthFrame& frame) {
+            return ScaleReference{CameraHeightReference{frame.world_from_cam.translation.z()}};  // floor at z = 0
+          },
+          "forward", 25),
+      0.04);
 }
 
 TEST(TrackingPipeline, KnownDistanceMakesTheMapMetric) {

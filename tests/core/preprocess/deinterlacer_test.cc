@@ -17,7 +17,7 @@ using preprocess_test::RenderGray;
 using preprocess_test::RenderRequest;
 
 cv::Mat Restore(const cv::Mat& interlaced, DeinterlaceMethod method, FieldOrder order = FieldOrder::kTopFieldFirst,
-            DeinterlaceReport* report = nullptr) {
+                DeinterlaceReport* report = nullptr) {
   DeinterlacerOptions options;
   options.method = method;
   options.field_order = order;
@@ -42,11 +42,12 @@ TEST(DeinterlacerTest, MotionAdaptiveRestoresMovingSceneBetterThanWeaveAndBob) {
   const double bob = Psnr(Restore(*interlaced, DeinterlaceMethod::kBob), frames[0]);
   const double blend = Psnr(Restore(*interlaced, DeinterlaceMethod::kLinearBlend), frames[0]);
   DeinterlaceReport report;
-  const double adaptive = Psnr(Restore(*interlaced, DeinterlaceMethod::kMotionAdaptive, FieldOrder::kTopFieldFirst, &report),
-                               frames[0]);
-  std::printf("PSNR vs frame t: weave %.2f dB, bob %.2f dB, blend %.2f dB, motion adaptive %.2f dB "
-              "(%.1f%% of the other field interpolated)\n",
-              weave, bob, blend, adaptive, 100.0 * report.interpolated_fraction);
+  const double adaptive =
+      Psnr(Restore(*interlaced, DeinterlaceMethod::kMotionAdaptive, FieldOrder::kTopFieldFirst, &report), frames[0]);
+  std::printf(
+      "PSNR vs frame t: weave %.2f dB, bob %.2f dB, blend %.2f dB, motion adaptive %.2f dB "
+      "(%.1f%% of the other field interpolated)\n",
+      weave, bob, blend, adaptive, 100.0 * report.interpolated_fraction);
   EXPECT_GT(adaptive, weave);
   EXPECT_GT(adaptive, bob);
   EXPECT_GT(report.interpolated_fraction, 0.0);
@@ -97,8 +98,9 @@ TEST(DeinterlacerTest, RejectsBadOptionsAndImages) {
   EXPECT_EQ(ErrorField(Deinterlace(cv::Mat(), DeinterlacerOptions{}).status()), "image");
   EXPECT_EQ(ErrorField(Deinterlace(cv::Mat(1, 8, CV_8UC1), DeinterlacerOptions{}).status()), "image");
   EXPECT_EQ(ErrorField(Deinterlace(cv::Mat(8, 8, CV_32FC1), DeinterlacerOptions{}).status()), "image");
-  EXPECT_EQ(ErrorField(WeaveFields(cv::Mat(8, 8, CV_8UC1), cv::Mat(6, 8, CV_8UC1), FieldOrder::kTopFieldFirst).status()),
-            "second");
+  EXPECT_EQ(
+      ErrorField(WeaveFields(cv::Mat(8, 8, CV_8UC1), cv::Mat(6, 8, CV_8UC1), FieldOrder::kTopFieldFirst).status()),
+      "second");
 }
 
 }  // namespace

@@ -43,11 +43,10 @@ const std::vector<Step>& Steps() {
     cv::Mat blurred;
     cv::GaussianBlur(a[5], blurred, cv::Size(0, 0), 4.0);
     *out = {
-        {a[0], FrameReason::kFirstFrame},   {a[1], FrameReason::kOrdinary}, {a[2], FrameReason::kOrdinary},
-        {a[3], FrameReason::kOrdinary},     {a[4], FrameReason::kOrdinary}, {blurred, FrameReason::kBlurred},
-        {a[5], FrameReason::kOrdinary},     {a[5].clone(), FrameReason::kNoMotion},
-        {a[6], FrameReason::kOrdinary},     {a[7], FrameReason::kOrdinary}, {b[0], FrameReason::kShotBoundary},
-        {b[1], FrameReason::kOrdinary},
+        {a[0], FrameReason::kFirstFrame}, {a[1], FrameReason::kOrdinary},         {a[2], FrameReason::kOrdinary},
+        {a[3], FrameReason::kOrdinary},   {a[4], FrameReason::kOrdinary},         {blurred, FrameReason::kBlurred},
+        {a[5], FrameReason::kOrdinary},   {a[5].clone(), FrameReason::kNoMotion}, {a[6], FrameReason::kOrdinary},
+        {a[7], FrameReason::kOrdinary},   {b[0], FrameReason::kShotBoundary},     {b[1], FrameReason::kOrdinary},
     };
     return out;
   }();
@@ -67,7 +66,8 @@ TEST(FrameDecimatorTest, DropsBlurredAndRepeatedFramesKeepsOrdinaryAndReportsSho
       ASSERT_TRUE(report.ok()) << report.status();
       std::printf("step %2zu: %-4s %-13s %s (%lld us)\n", i, report->kept() ? "keep" : "drop",
                   FrameReasonName(report->reason), report->text.c_str(), static_cast<long long>(report->micros));
-      EXPECT_EQ(report->reason, steps[i].expected) << SharpnessMeasureName(measure) << " step " << i << ": " << report->text;
+      EXPECT_EQ(report->reason, steps[i].expected)
+          << SharpnessMeasureName(measure) << " step " << i << ": " << report->text;
       const bool drop = steps[i].expected == FrameReason::kBlurred || steps[i].expected == FrameReason::kNoMotion;
       EXPECT_EQ(report->kept(), !drop) << "step " << i;
       EXPECT_FALSE(report->text.empty());

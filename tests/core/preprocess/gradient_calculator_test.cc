@@ -83,8 +83,8 @@ TEST(GradientCalculatorTest, FrameDerivativesSmoothThenDifferentiate) {
 
 TEST(GradientCalculatorTest, FrameDerivativesEqualOpenCvsOperatorsWithReflectedBorders) {
   cv::RNG rng(11);
-  for (const cv::Size size : {cv::Size(64, 48), cv::Size(33, 17), cv::Size(3, 2), cv::Size(1, 5), cv::Size(7, 1),
-                              cv::Size(1, 1)}) {
+  for (const cv::Size size :
+       {cv::Size(64, 48), cv::Size(33, 17), cv::Size(3, 2), cv::Size(1, 5), cv::Size(7, 1), cv::Size(1, 1)}) {
     cv::Mat img(size, CV_8UC1);
     rng.fill(img, cv::RNG::UNIFORM, 0, 256);
     for (GradientOperator op : {GradientOperator::kSobel, GradientOperator::kScharr}) {

@@ -46,10 +46,11 @@ TEST(HistogramEqualizerTest, EqualisationFindsMoreFeaturesOnLowContrastScene) {
   const int none = FastCorners(low);
   const int global = FastCorners(Equalize(low, EqualizationMethod::kGlobal, &global_report));
   const int clahe = FastCorners(Equalize(low, EqualizationMethod::kClahe, &clahe_report));
-  std::printf("FAST(20) corners: original %d, 20%% contrast %d, + global equalisation %d, + CLAHE %d; "
-              "contrast (std) %.1f -> global %.1f, CLAHE %.1f\n",
-              original, none, global, clahe, global_report.contrast_before, global_report.contrast_after,
-              clahe_report.contrast_after);
+  std::printf(
+      "FAST(20) corners: original %d, 20%% contrast %d, + global equalisation %d, + CLAHE %d; "
+      "contrast (std) %.1f -> global %.1f, CLAHE %.1f\n",
+      original, none, global, clahe, global_report.contrast_before, global_report.contrast_after,
+      clahe_report.contrast_after);
   EXPECT_GT(global, none);
   EXPECT_GT(clahe, none);
   EXPECT_GT(global_report.contrast_after, global_report.contrast_before);

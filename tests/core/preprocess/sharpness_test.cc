@@ -40,10 +40,11 @@ TEST(SharpnessTest, AllMeasuresOrderIncreasinglyBlurredCopies) {
   for (size_t i = 0; i < images.size(); ++i) {
     auto report = MeasureSharpness(images[i], SharpnessOptions{});
     ASSERT_TRUE(report.ok()) << report.status();
-    std::printf("%-8s gradient energy %9.3f  nister %9.3f  laplacian variance %9.3f  fft high-frequency fraction %.6f "
-                "(%lld us)\n",
-                names[i], report->gradient_energy, report->nister, report->laplacian_variance,
-                report->fft_high_frequency, static_cast<long long>(report->micros));
+    std::printf(
+        "%-8s gradient energy %9.3f  nister %9.3f  laplacian variance %9.3f  fft high-frequency fraction %.6f "
+        "(%lld us)\n",
+        names[i], report->gradient_energy, report->nister, report->laplacian_variance, report->fft_high_frequency,
+        static_cast<long long>(report->micros));
     reports.push_back(*report);
   }
   for (size_t i = 1; i < reports.size(); ++i) {
@@ -102,7 +103,8 @@ TEST(SharpnessTest, SharedDerivativesGiveTheStandAloneGradientEnergy) {
   auto shared = ComputeFrameDerivatives(gray, shared_options);
   ASSERT_TRUE(shared.ok()) << shared.status();
   SharpnessOptions only_gradient_energy;
-  only_gradient_energy.nister = only_gradient_energy.laplacian_variance = only_gradient_energy.fft_high_frequency = false;
+  only_gradient_energy.nister = only_gradient_energy.laplacian_variance = only_gradient_energy.fft_high_frequency =
+      false;
   auto from_shared = MeasureSharpness(*shared, only_gradient_energy);
   auto stand_alone = MeasureSharpness(gray, only_gradient_energy);
   ASSERT_TRUE(from_shared.ok() && stand_alone.ok());
@@ -116,13 +118,15 @@ TEST(SharpnessTest, SharedDerivativesGiveTheStandAloneGradientEnergy) {
   constexpr int kRepeats = 101;
   double sink = 0.0;
   const double nister_us = MedianMicros([&] { sink += NisterSharpness(gray); }, kRepeats);
-  const double own_us = MedianMicros([&] { sink += MeasureSharpness(gray, only_gradient_energy)->gradient_energy; }, kRepeats);
+  const double own_us =
+      MedianMicros([&] { sink += MeasureSharpness(gray, only_gradient_energy)->gradient_energy; }, kRepeats);
   const double shared_us = MedianMicros([&] { sink += GradientEnergy(*shared); }, kRepeats);
-  const double igrac_us = MedianMicros([&] { sink += ComputeFrameDerivatives(gray, shared_options)->gradient.sobel_aperture; },
-                                       kRepeats);
-  std::printf("decimator sharpness, 640x480, median of %d: old (Nister) %.1f us; gradient energy stand-alone %.1f us, "
-              "from the shared derivatives %.1f us (the derivatives themselves, paid once per frame: %.1f us)\n",
-              kRepeats, nister_us, own_us, shared_us, igrac_us);
+  const double igrac_us =
+      MedianMicros([&] { sink += ComputeFrameDerivatives(gray, shared_options)->gradient.sobel_aperture; }, kRepeats);
+  std::printf(
+      "decimator sharpness, 640x480, median of %d: old (Nister) %.1f us; gradient energy stand-alone %.1f us, "
+      "from the shared derivatives %.1f us (the derivatives themselves, paid once per frame: %.1f us)\n",
+      kRepeats, nister_us, own_us, shared_us, igrac_us);
   EXPECT_GT(sink, 0.0);
 }
 

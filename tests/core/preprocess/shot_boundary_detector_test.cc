@@ -23,8 +23,8 @@ using preprocess_test::RenderRequest;
 
 struct CutSummary {
   std::vector<int> cuts;
-  double min_ncc = 1.0, max_distance = 0.0;          // over the frames that are not cuts
-  double cut_ncc = 1.0, cut_distance = 0.0;           // at the last cut
+  double min_ncc = 1.0, max_distance = 0.0;  // over the frames that are not cuts
+  double cut_ncc = 1.0, cut_distance = 0.0;  // at the last cut
 };
 
 CutSummary Detect(const std::vector<cv::Mat>& frames) {

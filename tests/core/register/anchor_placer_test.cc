@@ -57,7 +57,8 @@ TEST(AnchorPlacerTest, PlacesOnTheFloorWithItsNormalAsZ) {
   auto hit = PlaceAnchor(RayTo(scene.cam_from_world, target), scene);
   ASSERT_TRUE(hit.ok()) << hit.status();
   EXPECT_EQ(hit->surface, "plane");
-  EXPECT_LT((hit->world_from_anchor.translation - target).norm(), 0.01) << hit->world_from_anchor.translation.transpose();
+  EXPECT_LT((hit->world_from_anchor.translation - target).norm(), 0.01)
+      << hit->world_from_anchor.translation.transpose();
   const Eigen::Matrix3d axes = hit->world_from_anchor.RotationMatrix();
   EXPECT_LT(std::acos(std::min(1.0, axes.col(2).dot(Eigen::Vector3d::UnitZ()))), 1.0 * kDeg) << axes;
   // x is the camera's x projected onto the floor: the world's x here.

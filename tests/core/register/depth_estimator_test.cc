@@ -119,8 +119,8 @@ TEST_F(DepthEstimatorTest, MatchesRenderedDepthForAPairFromACameraPath) {
     DepthEstimatorOptions options;
     options.matcher = matcher;
     ASSERT_TRUE(options.Check().ok());
-    auto depth = DepthEstimator(options).Estimate(Gray(key), Gray(other), world_from_other.Inverse() * world_from_key,
-                                                  *camera_);
+    auto depth =
+        DepthEstimator(options).Estimate(Gray(key), Gray(other), world_from_other.Inverse() * world_from_key, *camera_);
     ASSERT_TRUE(depth.ok()) << depth.status();
     const DepthError error = Compare(*depth, key.depth_m);
     std::printf("%s: valid %.1f %%, median relative error %.2f %%\n", matcher, 100.0 * error.valid_fraction,

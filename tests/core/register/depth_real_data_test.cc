@@ -23,8 +23,8 @@ struct BadPixels {
   double missing = 0.0;  // fraction of ground-truth pixels with no estimate
 };
 
-BadPixels Measure(const std::string& set, const std::string& left, const std::string& right,
-                  const std::string& truth, double truth_scale, const DepthEstimatorOptions& options) {
+BadPixels Measure(const std::string& set, const std::string& left, const std::string& right, const std::string& truth,
+                  double truth_scale, const DepthEstimatorOptions& options) {
   const std::string dir = kData + "/" + set;
   const cv::Mat l = cv::imread(dir + "/" + left, cv::IMREAD_GRAYSCALE);
   const cv::Mat r = cv::imread(dir + "/" + right, cv::IMREAD_GRAYSCALE);

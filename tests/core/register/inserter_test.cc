@@ -212,8 +212,8 @@ TEST(InserterTest, RealDepthHidesWhatIsBehindIt) {
     }
   }
   EXPECT_EQ(wrong, 0);
-  EXPECT_GT(drawn_left, 5000);   // the top of the left half, in front of the wall
-  EXPECT_GT(hidden_left, 5000);  // its bottom, behind
+  EXPECT_GT(drawn_left, 5000);                                  // the top of the left half, in front of the wall
+  EXPECT_GT(hidden_left, 5000);                                 // its bottom, behind
   EXPECT_NE(out->at<cv::Vec3b>(5, 10), cv::Vec3b(0, 0, 0));     // top left: z ~ 1.7 < 2
   EXPECT_EQ(out->at<cv::Vec3b>(230, 10), cv::Vec3b(0, 0, 0));   // bottom left: z ~ 2.5 > 2
   EXPECT_NE(out->at<cv::Vec3b>(230, 300), cv::Vec3b(0, 0, 0));  // bottom right: depth unknown
@@ -244,7 +244,8 @@ double RayBoxDepth(const CameraIntrinsics& k, const Eigen::Matrix4d& cam_from_mo
                    const Eigen::Vector3d& hi, int u, int v) {
   const Eigen::Matrix4d model_from_cam = cam_from_model.inverse();
   const Eigen::Vector3d origin = model_from_cam.topRightCorner<3, 1>();
-  const Eigen::Vector3d dir = model_from_cam.topLeftCorner<3, 3>() * Eigen::Vector3d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1);
+  const Eigen::Vector3d dir =
+      model_from_cam.topLeftCorner<3, 3>() * Eigen::Vector3d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1);
   double t0 = 0.0, t1 = INFINITY;
   for (int a = 0; a < 3; ++a) {
     const double ta = (lo[a] - origin[a]) / dir[a], tb = (hi[a] - origin[a]) / dir[a];
@@ -385,7 +386,9 @@ TEST(InserterTest, BadInputIsRefusedWithTheFieldNamed) {
   const cv::Mat frame = Background(k);
   const Eigen::Matrix4d pose = SomeCamFromModel(1.0);
   auto field = [&](const cv::Mat& bgr, const cv::Mat& depth, const std::vector<ModelDraw>& draws, double near = kNear,
-                   double far = kFar) { return ErrorField(inserter->Composite(bgr, depth, draws, near, far).status()); };
+                   double far = kFar) {
+    return ErrorField(inserter->Composite(bgr, depth, draws, near, far).status());
+  };
   EXPECT_EQ(field(cv::Mat(100, 100, CV_8UC3), cv::Mat(), {{"cube", pose}}), "bgr");
   EXPECT_EQ(field(cv::Mat(k.height, k.width, CV_8UC1), cv::Mat(), {{"cube", pose}}), "bgr");
   EXPECT_EQ(field(cv::Mat(), cv::Mat(), {{"cube", pose}}), "bgr");

@@ -38,8 +38,8 @@ TEST(ObjTest, CornerFormsNegativeIndicesAndMaterials) {
       "usemtl red\n"
       "f 1/1/1 2/2/1 3/3/1\n"
       "usemtl blue\n"
-      "f -4//1 -3//1 -1//1\n"   // 1 2 4 with the same normal
-      "f 1/1 3/3 4/2\n";        // v/vt: normals computed
+      "f -4//1 -3//1 -1//1\n"  // 1 2 4 with the same normal
+      "f 1/1 3/3 4/2\n";       // v/vt: normals computed
   const std::string mtl = "newmtl red\nKd 1 0 0\nnewmtl blue\nKd 0 0 1\n";
   const auto mesh = ParseObj(obj, mtl);
   ASSERT_TRUE(mesh.ok()) << mesh.status();
@@ -76,11 +76,12 @@ TEST(ObjTest, ErrorsNameTheLine) {
               HasSubstr("obj line 4: face corner '1/1/1/1'"));
   EXPECT_THAT(std::string(ParseObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1//2 2 3\n").status().message()),
               HasSubstr("obj line 4: normal index 2 out of range (0 normals)"));
-  EXPECT_THAT(std::string(ParseObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl x\nf 1 2 3\n", "newmtl y\nKd 1 1 1\n")
-                              .status()
-                              .message()),
-              HasSubstr("obj line 4: usemtl 'x' is not in the MTL text"));
-  EXPECT_THAT(std::string(ParseObj("v 0 0 0\n", "Kd 1 1 1\n").status().message()), HasSubstr("mtl line 1: Kd before newmtl"));
+  EXPECT_THAT(
+      std::string(
+          ParseObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl x\nf 1 2 3\n", "newmtl y\nKd 1 1 1\n").status().message()),
+      HasSubstr("obj line 4: usemtl 'x' is not in the MTL text"));
+  EXPECT_THAT(std::string(ParseObj("v 0 0 0\n", "Kd 1 1 1\n").status().message()),
+              HasSubstr("mtl line 1: Kd before newmtl"));
   EXPECT_EQ(ParseObj("v 0 0 0\n").status().message(), "obj: no faces");
 }
 
@@ -163,10 +164,10 @@ TEST(PlyTest, TruncationAndMalformedHeadersAreNamed) {
   EXPECT_EQ(ParsePly("ply\nformat ascii 1.0\nelement vertex 1\n").status().message(), "ply: no end_header");
   EXPECT_THAT(std::string(ParsePly("ply\nformat ascii 1.0\nproperty float x\nend_header\n").status().message()),
               HasSubstr("ply header line 3: property before any element"));
-  EXPECT_THAT(std::string(ParsePly("ply\nformat ascii 1.0\nelement vertex 1\nproperty half x\nend_header\n")
-                              .status()
-                              .message()),
-              HasSubstr("ply header line 4: unknown type 'half'"));
+  EXPECT_THAT(
+      std::string(
+          ParsePly("ply\nformat ascii 1.0\nelement vertex 1\nproperty half x\nend_header\n").status().message()),
+      HasSubstr("ply header line 4: unknown type 'half'"));
   EXPECT_EQ(ParsePly("obj\n").status().message(), "ply: does not start with the line 'ply'");
   std::string bad_index = ascii;
   bad_index.replace(bad_index.find("3 0 1 4"), 7, "3 0 1 9");

@@ -100,9 +100,9 @@ TEST(ModelViewTest, ColumnMajorPutsColumnsFirst) {
     for (int c = 0; c < 4; ++c) m(r, c) = 10 * r + c;
   }
   const std::array<float, 16> a = ColumnMajor(m);
-  EXPECT_EQ(a[1], 10.0f);   // (1, 0)
-  EXPECT_EQ(a[4], 1.0f);    // (0, 1)
-  EXPECT_EQ(a[12], 3.0f);   // (0, 3): the translation's x
+  EXPECT_EQ(a[1], 10.0f);  // (1, 0)
+  EXPECT_EQ(a[4], 1.0f);   // (0, 1)
+  EXPECT_EQ(a[12], 3.0f);  // (0, 3): the translation's x
   EXPECT_EQ(a[15], 33.0f);
 }
 

@@ -14,9 +14,9 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/core/median_timing.h"
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
+#include "tests/core/median_timing.h"
 
 #include "absl/strings/str_cat.h"
 
@@ -53,7 +53,8 @@ TEST_P(FeatureTracking, CornersSpreadOverTheGridAndKeepTheirDistance) {
   EXPECT_LE(empty, 4) << FeatureDetectorName(GetParam());
   int close = 0;
   for (size_t i = 0; i < corners.size(); ++i) {
-    for (size_t j = i + 1; j < corners.size(); ++j) close += cv::norm(corners[i] - corners[j]) < options.min_distance_px - 0.5;
+    for (size_t j = i + 1; j < corners.size(); ++j)
+      close += cv::norm(corners[i] - corners[j]) < options.min_distance_px - 0.5;
   }
   EXPECT_EQ(close, 0);
 }
@@ -108,7 +109,7 @@ INSTANTIATE_TEST_SUITE_P(Detectors, FeatureTracking,
                          [](const ::testing::TestParamInfo<FeatureDetector>& p) {
                            return std::string(p.param == FeatureDetector::kShiTomasi ? "ShiTomasi"
                                               : p.param == FeatureDetector::kFast    ? "Fast"
-                                                                                        : "Orb");
+                                                                                     : "Orb");
                          });
 
 // `level` widened by `border` pixels on every side (what KLT may read around it).
@@ -127,8 +128,8 @@ TEST(FeatureMatcher, PyramidOnSharedDerivativesIsOpenCvsBitForBit) {
     cv::Mat gray;
     int window_px, levels;
   };
-  for (const Case& c : {Case{frames[0], 15, 3}, Case{odd, 15, 3}, Case{tiny, 15, 3}, Case{frames[0], 21, 0},
-                        Case{odd, 41, 2}}) {
+  for (const Case& c :
+       {Case{frames[0], 15, 3}, Case{odd, 15, 3}, Case{tiny, 15, 3}, Case{frames[0], 21, 0}, Case{odd, 41, 2}}) {
     FeatureMatcherOptions options;
     options.window_px = c.window_px;
     options.levels = c.levels;
@@ -194,12 +195,14 @@ TEST(FeatureMatcher, PyramidTiming) {
         sink += levels.size();
       },
       kRepeats);
-  const double igrac_us = MedianMicros([&] { sink += ComputeFrameDerivatives(frames[0], shared)->dxdy.cols; }, kRepeats);
+  const double igrac_us =
+      MedianMicros([&] { sink += ComputeFrameDerivatives(frames[0], shared)->dxdy.cols; }, kRepeats);
   const FrameDerivatives frame = *ComputeFrameDerivatives(frames[0], shared);
   const double pyramid_us = MedianMicros([&] { sink += matcher.BuildPyramid(frame).levels.size(); }, kRepeats);
-  std::printf("KLT pyramid, 640x480, 15x15 windows, 3 levels, median of %d: cv::buildOpticalFlowPyramid %.0f us; "
-              "shared derivatives (igrac) %.0f us + BuildPyramid on them (pyramid) %.0f us\n",
-              kRepeats, opencv_us, igrac_us, pyramid_us);
+  std::printf(
+      "KLT pyramid, 640x480, 15x15 windows, 3 levels, median of %d: cv::buildOpticalFlowPyramid %.0f us; "
+      "shared derivatives (igrac) %.0f us + BuildPyramid on them (pyramid) %.0f us\n",
+      kRepeats, opencv_us, igrac_us, pyramid_us);
   EXPECT_GT(sink, 0u);
 }
 

@@ -19,8 +19,8 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/core/median_timing.h"
 #include <opencv2/imgproc.hpp>
+#include "tests/core/median_timing.h"
 
 #include "absl/strings/str_cat.h"
 #include "server/core/preprocess/gradient_calculator.h"
@@ -83,8 +83,8 @@ cv::Mat GridMask(cv::Size size, int radius) {
 std::vector<cv::Point2f> OpenCvCorners(const cv::Mat& gray, const FeatureExtractorOptions& o, const cv::Mat& mask,
                                        int gradient_size = 3) {
   std::vector<cv::Point2f> corners;
-  cv::goodFeaturesToTrack(gray, corners, std::min(4 * o.max_features, 20000), o.quality_level, o.min_distance_px,
-                          mask, o.block_size, gradient_size);
+  cv::goodFeaturesToTrack(gray, corners, std::min(4 * o.max_features, 20000), o.quality_level, o.min_distance_px, mask,
+                          o.block_size, gradient_size);
   return corners;
 }
 
@@ -112,12 +112,13 @@ TEST(ShiTomasi, FindsOpenCvsCornersFromSharedDerivatives) {
       // Across operators: the pipeline's corners against the old path's.
       const double ours_near = ShareNear(scharr, opencv_sobel, 1.0), theirs_near = ShareNear(opencv_sobel, scharr, 1.0);
       worst_across = std::min({worst_across, ours_near, theirs_near});
-      std::printf("%s: OpenCV Sobel %zu, Scharr %zu corners; ours from Sobel derivatives %zu (%.1f %% at OpenCV's pixels), "
-                  "from Scharr %zu (%.1f %% at OpenCV Scharr's pixels; %.1f %% within 1 px of OpenCV Sobel's, %.1f %% "
-                  "of those within 1 px of ours)\n",
-                  what.c_str(), opencv_sobel.size(), opencv_scharr.size(), sobel.size(),
-                  100.0 * ShareNear(sobel, opencv_sobel, 0.0), scharr.size(), 100.0 * ShareNear(scharr, opencv_scharr, 0.0),
-                  100.0 * ours_near, 100.0 * theirs_near);
+      std::printf(
+          "%s: OpenCV Sobel %zu, Scharr %zu corners; ours from Sobel derivatives %zu (%.1f %% at OpenCV's pixels), "
+          "from Scharr %zu (%.1f %% at OpenCV Scharr's pixels; %.1f %% within 1 px of OpenCV Sobel's, %.1f %% "
+          "of those within 1 px of ours)\n",
+          what.c_str(), opencv_sobel.size(), opencv_scharr.size(), sobel.size(),
+          100.0 * ShareNear(sobel, opencv_sobel, 0.0), scharr.size(), 100.0 * ShareNear(scharr, opencv_scharr, 0.0),
+          100.0 * ours_near, 100.0 * theirs_near);
       EXPECT_GE(ours_near, 0.85) << what;
       EXPECT_GE(theirs_near, 0.85) << what;
       for (const cv::Point2f& p : scharr) EXPECT_TRUE(mask.at<uchar>(cvRound(p.y), cvRound(p.x))) << p;
@@ -201,11 +202,12 @@ TEST(ShiTomasi, TimingAgainstGoodFeaturesToTrack) {
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
     return v[v.size() / 2];
   };
-  std::printf("Shi-Tomasi candidates, 640x480, median of %d x 3 rounds: cv::goodFeaturesToTrack %.0f us (Sobel, the old "
-              "path; %.0f us with Scharr); ours %.0f us (the frame's derivatives %.0f us, shared with KLT and ShaCal, + "
-              "corners from them %.0f us)\n",
-              kRepeats, median(opencv_us), median(opencv_scharr_us), median(ours_us), median(derivatives_us),
-              median(corners_us));
+  std::printf(
+      "Shi-Tomasi candidates, 640x480, median of %d x 3 rounds: cv::goodFeaturesToTrack %.0f us (Sobel, the old "
+      "path; %.0f us with Scharr); ours %.0f us (the frame's derivatives %.0f us, shared with KLT and ShaCal, + "
+      "corners from them %.0f us)\n",
+      kRepeats, median(opencv_us), median(opencv_scharr_us), median(ours_us), median(derivatives_us),
+      median(corners_us));
   EXPECT_GT(sink, 0u);
 }
 

@@ -7,8 +7,8 @@
 #include <numeric>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "server/core/understand/estimator.h"
 #include "server/core/understand/estimators/absolute_pose_estimator.h"

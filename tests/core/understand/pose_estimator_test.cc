@@ -10,8 +10,8 @@
 #include <numeric>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "server/core/understand/estimators/essential_estimator.h"
 #include "server/core/understand/pose/essential_decomposition.h"
@@ -39,7 +39,8 @@ double TranslationAngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 }
 
 Eigen::Matrix3d TrueHomography(const TwoViewScene& s) {
-  return s.cur_from_ref.RotationMatrix() - s.cur_from_ref.translation * s.plane_normal_ref.transpose() / s.plane_distance;
+  return s.cur_from_ref.RotationMatrix() -
+         s.cur_from_ref.translation * s.plane_normal_ref.transpose() / s.plane_distance;
 }
 
 // The best 5-point essential matrix over a few samples (a stand-in for the robust scheme: the
@@ -162,7 +163,8 @@ TEST(PoseEstimatorTest, RecoversTheMotionOfAGeneralScene) {
     Eigen::Matrix3d h;
     ASSERT_TRUE(SolveHomography4pt(s.ref, s.cur, &h));
     for (const bool select : {false, true}) {
-      const absl::StatusOr<TwoViewPose> pose = select ? posest.FromBest(e, h, s.ref, s.cur) : posest.FromEssential(e, s.ref, s.cur);
+      const absl::StatusOr<TwoViewPose> pose =
+          select ? posest.FromBest(e, h, s.ref, s.cur) : posest.FromEssential(e, s.ref, s.cur);
       ASSERT_TRUE(pose.ok()) << pose.status();
       EXPECT_EQ(pose->model, TwoViewModel::kEssential);
       EXPECT_LT(RotationAngleDeg(pose->cur_from_ref.rotation, s.cur_from_ref.rotation), 0.5);
@@ -288,7 +290,8 @@ TEST(PoseEstimatorTest, RefusesAPureRotation) {
   ASSERT_TRUE(SolveHomography4pt(s.ref, s.cur, &h));
   const Eigen::Matrix3d e = FivePointEssential(s, &rng);
   for (const absl::StatusOr<TwoViewPose>& pose :
-       {posest.FromEssential(e, s.ref, s.cur), posest.FromHomography(h, s.ref, s.cur), posest.FromBest(e, h, s.ref, s.cur)}) {
+       {posest.FromEssential(e, s.ref, s.cur), posest.FromHomography(h, s.ref, s.cur),
+        posest.FromBest(e, h, s.ref, s.cur)}) {
     ASSERT_FALSE(pose.ok());
     EXPECT_EQ(pose.status().code(), absl::StatusCode::kFailedPrecondition) << pose.status();
     const bool says_why = pose.status().message().find("rotation") != absl::string_view::npos;
@@ -317,7 +320,8 @@ TEST(PoseEstimatorTest, RefusesDegenerateCorrespondencesWithTheirField) {
   ref = s.ref;
   cur = s.cur;
   cur[3].y() = std::numeric_limits<double>::infinity();
-  EXPECT_EQ(ErrorField(posest.FromHomography(Eigen::Matrix3d::Identity(), ref, cur).status()), "correspondences.cur[3]");
+  EXPECT_EQ(ErrorField(posest.FromHomography(Eigen::Matrix3d::Identity(), ref, cur).status()),
+            "correspondences.cur[3]");
 
   std::vector<Eigen::Vector2d> dup_ref, dup_cur;
   for (int i = 0; i < 60; ++i) {

@@ -75,9 +75,8 @@ TEST(PreemptionSchedule, TableD3BlockPerStepCoversAllObservations) {
   // add up to 382 + 192 = 574 and 574 + 320 = 894 (and 2,000 − 894 = 1,106 is its last block), so
   // those two cells are typos: every block, hypothesis count and test of the table holds.
   const Rows expected = {
-      {1, 64, 64, 500, 32'000},  {2, 70, 134, 250, 17'500}, {3, 72, 206, 125, 9'000},
-      {4, 80, 286, 62, 4'960},   {5, 96, 382, 31, 2'976},   {6, 192, 574, 15, 2'880},
-      {7, 320, 894, 7, 2'240},   {8, 1'106, 2'000, 3, 3'318},
+      {1, 64, 64, 500, 32'000}, {2, 70, 134, 250, 17'500}, {3, 72, 206, 125, 9'000}, {4, 80, 286, 62, 4'960},
+      {5, 96, 382, 31, 2'976},  {6, 192, 574, 15, 2'880},  {7, 320, 894, 7, 2'240},  {8, 1'106, 2'000, 3, 3'318},
   };
   EXPECT_EQ(s.steps, expected);
   EXPECT_EQ(s.untested_observations, 0);
@@ -86,8 +85,8 @@ TEST(PreemptionSchedule, TableD3BlockPerStepCoversAllObservations) {
 }
 
 TEST(PreemptionSchedule, RowTestsAreBlockTimesHypothesesAndSumToTheTotal) {
-  for (const PreemptionOptions& options :
-       {NisterPreemption(100), NisterPreemption(37), BrumaPreemption({5, 50, 500}, 0.3), BrumaCoverAllPreemption(0.7)}) {
+  for (const PreemptionOptions& options : {NisterPreemption(100), NisterPreemption(37),
+                                           BrumaPreemption({5, 50, 500}, 0.3), BrumaCoverAllPreemption(0.7)}) {
     const PreemptionSchedule s = Schedule(1234, 321, options);
     int64_t sum = 0;
     int consumed = 0;
@@ -152,15 +151,17 @@ TEST(PreemptionSchedule, AShortLastBlockTakesTheObservationsLeft) {
 }
 
 TEST(PreemptionSchedule, RefusesBadInputNamingTheField) {
-  auto field = [](int n, int m, const PreemptionOptions& o) { return ErrorField(ComputePreemptionSchedule(n, m, o).status()); };
+  auto field = [](int n, int m, const PreemptionOptions& o) {
+    return ErrorField(ComputePreemptionSchedule(n, m, o).status());
+  };
   EXPECT_EQ(field(1000, 500, NisterPreemption(0)), "block_size");
   EXPECT_EQ(field(1000, 500, NisterPreemption(-3)), "block_size");
   EXPECT_EQ(field(1000, 0, NisterPreemption()), "num_hypotheses");
   EXPECT_EQ(field(0, 500, NisterPreemption()), "num_observations");
   EXPECT_EQ(field(1000, 500, BrumaPreemption({})), "blocks");
   EXPECT_EQ(field(1000, 500, BrumaPreemption({10, 20, 0})), "blocks[2]");
-  for (double p : {0.0, 1.0, -0.5, 1.5, std::numeric_limits<double>::quiet_NaN(),
-                   std::numeric_limits<double>::infinity()}) {
+  for (double p :
+       {0.0, 1.0, -0.5, 1.5, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
     EXPECT_EQ(field(1000, 500, BrumaPreemption({100}, p)), "rejection_factor") << p;
   }
   EXPECT_EQ(ComputePreemptionSchedule(1000, 0, NisterPreemption()).status().code(), absl::StatusCode::kInvalidArgument);
@@ -192,8 +193,7 @@ TEST(PreemptionTable, PrintsTableD1WithOneColumnPerObservationCount) {
   absl::StatusOr<std::string> table = FormatPreemptionTableByObservations(d1, "Table D.1");
   ASSERT_TRUE(table.ok()) << table.status();
   EXPECT_NE(table->find("Consumed, N = 500  Consumed, N = 1,000  Consumed, N = 2,000"), std::string::npos) << *table;
-  EXPECT_NE(table->find("Untested observations  0                  100                1,100"),
-            std::string::npos)
+  EXPECT_NE(table->find("Untested observations  0                  100                1,100"), std::string::npos)
       << *table;
   EXPECT_NE(table->find("99,400"), std::string::npos);
   EXPECT_NE(table->find("96,800"), std::string::npos);

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
-#include <gtest/gtest.h>
 
 #include "server/core/understand/hypothesis_evaluator.h"
 #include "server/core/understand/preemption_schedule.h"
@@ -215,8 +215,7 @@ TEST_P(PreemptiveSchemes, FindTheLineAndItsInliersWithExactAccounting) {
 
 INSTANTIATE_TEST_SUITE_P(
     AllSchedules, PreemptiveSchemes,
-    ::testing::Values(NamedScheme{"Nister", NisterPreemption(100)},
-                      NamedScheme{"BrumaFixed222", NisterPreemption(222)},
+    ::testing::Values(NamedScheme{"Nister", NisterPreemption(100)}, NamedScheme{"BrumaFixed222", NisterPreemption(222)},
                       NamedScheme{"BrumaPerStep", BrumaPreemption({64, 70, 72, 80, 96, 192, 320, 1106})},
                       NamedScheme{"BrumaCoverAll", BrumaCoverAllPreemption()},
                       NamedScheme{"BrumaRejection07", BrumaPreemption({50}, 0.7)},
@@ -261,8 +260,7 @@ INSTANTIATE_TEST_SUITE_P(
                       ThesisTable{"D1_N1000", 1000, NisterPreemption(100), 99'400, 100, 9, 1},
                       ThesisTable{"D1_N2000", 2000, NisterPreemption(100), 99'400, 1'100, 9, 1},
                       ThesisTable{"D2", 2000, NisterPreemption(222), 220'668, 2, 9, 1},
-                      ThesisTable{"D3", 2000, BrumaPreemption({64, 70, 72, 80, 96, 192, 320, 1106}), 74'874, 0, 8,
-                                  3}),
+                      ThesisTable{"D3", 2000, BrumaPreemption({64, 70, 72, 80, 96, 192, 320, 1106}), 74'874, 0, 8, 3}),
     [](const auto& test) { return test.param.name; });
 
 TEST(PreemptiveRansac, SameSeedSameRunDifferentSeedSameLine) {
@@ -335,7 +333,8 @@ TEST(PreemptiveRansac, ValenNodesWithTwoGeneratorsScoreGlobally) {
   };
   auto sampler = ValenSampler::Create(valen, pixels, 640, 480, 2, assign);
   ASSERT_TRUE(sampler.ok()) << sampler.status();
-  auto report = PreemptiveRansac<TwoGeneratorLineEstimator>(Preemptive(NisterPreemption(100))).Estimate(estimator, &*sampler);
+  auto report =
+      PreemptiveRansac<TwoGeneratorLineEstimator>(Preemptive(NisterPreemption(100))).Estimate(estimator, &*sampler);
   ASSERT_TRUE(report.ok()) << report.status();
   EXPECT_TRUE(report->success) << report->reason;
   ExpectTrueLine(report->model);
@@ -353,7 +352,8 @@ TEST(PreemptiveRansac, WeightedSamplingByMatchScore) {
   auto sampler = WeightedSampler::Create(score, 2);
   ASSERT_TRUE(sampler.ok());
   const LineEstimator estimator = MakeEstimator<LineEstimator>(scene);
-  auto report = PreemptiveRansac<LineEstimator>(Preemptive(BrumaCoverAllPreemption(), 100)).Estimate(estimator, &*sampler);
+  auto report =
+      PreemptiveRansac<LineEstimator>(Preemptive(BrumaCoverAllPreemption(), 100)).Estimate(estimator, &*sampler);
   ASSERT_TRUE(report.ok()) << report.status();
   EXPECT_TRUE(report->success);
   ExpectTrueLine(report->model);
@@ -601,7 +601,8 @@ TEST(HypothesisEvaluator, CostsOfEachFunction) {
 }
 
 TEST(HypothesisEvaluator, RefusesBadThresholds) {
-  for (double t : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 1e200}) {
+  for (double t :
+       {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 1e200}) {
     HypothesisEvaluatorOptions o;
     o.inlier_threshold = t;
     EXPECT_EQ(ErrorField(o.Check()), "inlier_threshold") << t;

@@ -7,8 +7,8 @@
 #include <numeric>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "server/core/understand/estimator.h"
 #include "server/core/understand/estimators/rotation_estimator.h"
@@ -26,7 +26,6 @@ using testing::TwoViewSceneOptions;
 static_assert(RefinableEstimator<RotationEstimator>);
 
 constexpr double kFocal = 500.0;
-
 
 double AngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return Eigen::AngleAxisd(a.transpose() * b).angle() * 180.0 / M_PI;
@@ -75,7 +74,8 @@ TEST(RotationEstimatorTest, ParallelBearingsGiveNoModelAndRefineImproves) {
 TEST(PureRotationEstimatorTest, FindsTheRotationAmongOutliers) {
   TwoViewScene s = Turning(33, 0.5, 300);
   GeometryRng rng(34);
-  for (size_t i = 0; i < s.cur.size(); i += 10) s.cur[i] += Eigen::Vector2d(rng.Uniform(-0.1, 0.1), rng.Uniform(-0.1, 0.1));
+  for (size_t i = 0; i < s.cur.size(); i += 10)
+    s.cur[i] += Eigen::Vector2d(rng.Uniform(-0.1, 0.1), rng.Uniform(-0.1, 0.1));
   const PureRotationResult r = PureRotationEstimator(PureRotationOptions()).Estimate(s.ref, s.cur, TestCamera());
   ASSERT_TRUE(r.success) << r.reason;
   EXPECT_LT(AngleDeg(r.cur_from_ref, s.cur_from_ref.rotation.toRotationMatrix()), 0.05);

@@ -270,8 +270,10 @@ TEST(ValenSampler, RefusesBadInputNamingTheField) {
   EXPECT_EQ(ErrorField(ValenSampler::Create(Nmax50(), positions, 640, 480, 4).status()), "positions_px[3]");
   positions = QuadtreeScene();
   EXPECT_EQ(ErrorField(ValenSampler::Create(Nmax50(), positions, 0, 480, 4).status()), "image_size");
-  EXPECT_EQ(ErrorField(ValenSampler::Create(Nmax50(), std::vector<Eigen::Vector2d>(3, Eigen::Vector2d(1, 1)), 640, 480, 4).status()),
-            "positions_px");
+  EXPECT_EQ(
+      ErrorField(
+          ValenSampler::Create(Nmax50(), std::vector<Eigen::Vector2d>(3, Eigen::Vector2d(1, 1)), 640, 480, 4).status()),
+      "positions_px");
   ValenOptions bad;
   bad.max_node_features = 0;
   EXPECT_EQ(ErrorField(ValenSampler::Create(bad, positions, 640, 480, 4).status()), "max_node_features");

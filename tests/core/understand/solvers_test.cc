@@ -8,9 +8,9 @@
 #include <limits>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
-#include <gtest/gtest.h>
 
 #include "server/core/understand/solvers/absolute_pose_refiner.h"
 #include "server/core/understand/solvers/essential_5pt.h"
@@ -284,7 +284,8 @@ TEST(Fundamental8ptTest, RefusesTooFewCoplanarRepeatedOrNonFinitePoints) {
 
 Eigen::Matrix3d TrueHomography(const TwoViewScene& s) {
   // Points on nᵀ·X + d = 0: X2 = R·X + t = (R − t·nᵀ/d)·X.
-  return s.cur_from_ref.RotationMatrix() - s.cur_from_ref.translation * s.plane_normal_ref.transpose() / s.plane_distance;
+  return s.cur_from_ref.RotationMatrix() -
+         s.cur_from_ref.translation * s.plane_normal_ref.transpose() / s.plane_distance;
 }
 
 TEST(Homography4ptTest, RecoversThePlaneInducedHomography) {
@@ -387,7 +388,8 @@ TEST(P3pTest, StaysCloseOnNoisyData) {
     P3pSolutions solutions;
     const int n = SolveP3p(bearings, points, &solutions);
     double best = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < n; ++k) best = std::min(best, RotationAngleDeg(solutions[k].rotation, s.cam_from_world.rotation));
+    for (int k = 0; k < n; ++k)
+      best = std::min(best, RotationAngleDeg(solutions[k].rotation, s.cam_from_world.rotation));
     if (n > 0) errors.push_back(best);
   }
   ASSERT_GT(errors.size(), 280u);

@@ -35,9 +35,7 @@ class GeometryRng {
   explicit GeometryRng(uint64_t seed) : engine_(seed) {}
 
   // Uniform in [lo, hi) from the top 53 bits of one output.
-  double Uniform(double lo, double hi) {
-    return lo + (hi - lo) * (static_cast<double>(engine_() >> 11) * 0x1.0p-53);
-  }
+  double Uniform(double lo, double hi) { return lo + (hi - lo) * (static_cast<double>(engine_() >> 11) * 0x1.0p-53); }
   // Box–Muller.
   double Gaussian(double sigma) {
     const double u1 = std::max(Uniform(0.0, 1.0), 1e-300), u2 = Uniform(0.0, 1.0);
@@ -61,7 +59,7 @@ class GeometryRng {
 };
 
 struct TwoViewScene {
-  Rigid3d cur_from_ref;                  // ground truth, ‖translation‖ = 1 unless a pure rotation
+  Rigid3d cur_from_ref;                     // ground truth, ‖translation‖ = 1 unless a pure rotation
   std::vector<Eigen::Vector3d> points_ref;  // in the reference camera frame
   std::vector<Eigen::Vector2d> ref, cur;    // normalised observations (noisy if asked)
   // Planar scenes: the plane nᵀ·X + d = 0 in the reference frame, n towards the camera (d > 0).
@@ -134,8 +132,8 @@ struct AbsolutePoseScene {
 
 inline AbsolutePoseScene MakeAbsolutePoseScene(int num_points, double noise_px, double focal_px, GeometryRng* rng) {
   AbsolutePoseScene s;
-  s.cam_from_world = Rigid3d(rng->Rotation(M_PI), Eigen::Vector3d(rng->Uniform(-2, 2), rng->Uniform(-2, 2),
-                                                                  rng->Uniform(-2, 2)));
+  s.cam_from_world =
+      Rigid3d(rng->Rotation(M_PI), Eigen::Vector3d(rng->Uniform(-2, 2), rng->Uniform(-2, 2), rng->Uniform(-2, 2)));
   const Rigid3d world_from_cam = s.cam_from_world.Inverse();
   const double sigma = noise_px / focal_px;
   for (int i = 0; i < num_points; ++i) {

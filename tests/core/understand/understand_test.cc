@@ -45,7 +45,8 @@ Scene MakeScene(const Rigid3d& cam2_from_world, int n, double noise_px, uint64_t
     const Eigen::Vector3d x2 = cam2_from_world * x;
     if (x2.z() <= 0.5) continue;
     Eigen::Vector2d p1 = x.hnormalized(), p2 = x2.hnormalized();
-    if (std::abs(p1.x()) > 0.6 || std::abs(p1.y()) > 0.45 || std::abs(p2.x()) > 0.6 || std::abs(p2.y()) > 0.45) continue;
+    if (std::abs(p1.x()) > 0.6 || std::abs(p1.y()) > 0.45 || std::abs(p2.x()) > 0.6 || std::abs(p2.y()) > 0.45)
+      continue;
     p1 += Eigen::Vector2d(rng.Gaussian(noise_px), rng.Gaussian(noise_px)) / kFocal;
     p2 += Eigen::Vector2d(rng.Gaussian(noise_px), rng.Gaussian(noise_px)) / kFocal;
     s.points_world.push_back(x);
@@ -93,8 +94,10 @@ TEST(TwoViewInitializer, RecoversMotionUpToScaleWithOutliers) {
   const TwoViewResult r = TwoViewInitializer(options).Initialize(s.xy1, s.xy2, TestCamera());
   ASSERT_TRUE(r.success) << r.reason;
   EXPECT_LT(RotationAngleDeg(r.cur_from_ref.rotation, cam2_from_world.rotation), 0.3);
-  const double t_angle = std::acos(std::clamp(r.cur_from_ref.translation.normalized().dot(
-                                                  cam2_from_world.translation.normalized()), -1.0, 1.0)) * 180 / M_PI;
+  const double t_angle =
+      std::acos(std::clamp(r.cur_from_ref.translation.normalized().dot(cam2_from_world.translation.normalized()), -1.0,
+                           1.0)) *
+      180 / M_PI;
   EXPECT_LT(t_angle, 2.0);
   EXPECT_NEAR(r.cur_from_ref.translation.norm(), 1.0, 1e-9);
   EXPECT_GT(static_cast<int>(r.points_ref.size()), 200);

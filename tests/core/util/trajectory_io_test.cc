@@ -174,8 +174,7 @@ TEST(KittiTrajectory, AShortLineGivesAnErrorNamingItsNumber) {
 
 TEST(KittiTrajectory, AMatrixThatIsNotARotationIsAnError) {
   // A projection matrix (KITTI calib.txt P0) passed as poses.
-  const std::string path =
-      WriteText(".txt", "7.070912e+02 0 6.018873e+02 0 0 7.070912e+02 1.831104e+02 0 0 0 1 0\n");
+  const std::string path = WriteText(".txt", "7.070912e+02 0 6.018873e+02 0 0 7.070912e+02 1.831104e+02 0 0 0 1 0\n");
   absl::StatusOr<Trajectory> t = ReadKittiTrajectory(path, 10.0);
   ASSERT_FALSE(t.ok());
   EXPECT_THAT(t.status().message(), HasSubstr(":1:"));

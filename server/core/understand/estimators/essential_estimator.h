@@ -31,7 +31,9 @@ class EssentialEstimator {
   static constexpr int kMinSampleSize = 5;
   // Generator ids for Estimate(sample, generator, models), with the sample size each needs.
   static constexpr int kFivePoint = 0, kEightPoint = 1, kHomography = 2;
-  static constexpr int SampleSize(int generator) { return generator == kEightPoint ? 8 : generator == kHomography ? 4 : 5; }
+  static constexpr int SampleSize(int generator) {
+    return generator == kEightPoint ? 8 : generator == kHomography ? 4 : 5;
+  }
 
   // Views `ref` and `cur` (equal sizes; see correspondence_check.h): they must outlive the estimator.
   EssentialEstimator(std::span<const Eigen::Vector2d> ref, std::span<const Eigen::Vector2d> cur,
@@ -40,9 +42,7 @@ class EssentialEstimator {
   int NumObservations() const { return static_cast<int>(ref_.size()); }
 
   // Replaces `models` with the (up to 10) essential matrices of the 5-correspondence sample.
-  void Estimate(std::span<const int> sample, std::vector<Model>* models) const {
-    Estimate(sample, kFivePoint, models);
-  }
+  void Estimate(std::span<const int> sample, std::vector<Model>* models) const { Estimate(sample, kFivePoint, models); }
   // Replaces `models` with the hypotheses of `generator` from the first SampleSize(generator)
   // observations of `sample`; none for an unknown generator or a short sample.
   void Estimate(std::span<const int> sample, int generator, std::vector<Model>* models) const;

@@ -1,7 +1,7 @@
 #include "server/core/understand/estimators/fundamental_estimator.h"
 
-#include "server/core/understand/estimators/sample_gather.h"
 #include <array>
+#include "server/core/understand/estimators/sample_gather.h"
 
 #include <glog/logging.h>
 

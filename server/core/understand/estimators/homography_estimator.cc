@@ -1,11 +1,11 @@
 #include "server/core/understand/estimators/homography_estimator.h"
 
-#include "server/core/understand/estimators/sample_gather.h"
 #include <array>
 #include <cmath>
+#include "server/core/understand/estimators/sample_gather.h"
 
-#include <Eigen/LU>
 #include <glog/logging.h>
+#include <Eigen/LU>
 
 #include "server/core/understand/estimators/residuals.h"
 #include "server/core/understand/solvers/homography_4pt.h"

@@ -1,7 +1,7 @@
 #include "server/core/understand/estimators/plane_estimator.h"
 
-#include <Eigen/Eigenvalues>
 #include <glog/logging.h>
+#include <Eigen/Eigenvalues>
 
 namespace marrt {
 

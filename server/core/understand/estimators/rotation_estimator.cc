@@ -2,13 +2,14 @@
 
 #include <limits>
 
+#include <glog/logging.h>
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
-#include <glog/logging.h>
 
 namespace marrt {
 
-bool AlignBearings(std::span<const Eigen::Vector3d> ref, std::span<const Eigen::Vector3d> cur, Eigen::Matrix3d* cur_from_ref) {
+bool AlignBearings(std::span<const Eigen::Vector3d> ref, std::span<const Eigen::Vector3d> cur,
+                   Eigen::Matrix3d* cur_from_ref) {
   if (ref.size() != cur.size() || ref.size() < 2) return false;
   Eigen::Matrix3d correlation = Eigen::Matrix3d::Zero();
   for (size_t k = 0; k < ref.size(); ++k) correlation += cur[k].normalized() * ref[k].normalized().transpose();

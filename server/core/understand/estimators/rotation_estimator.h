@@ -49,6 +49,7 @@ class RotationEstimator {
 
 // The rotation R minimising Σ‖cur_k − R·ref_k‖² over unit bearings (Kabsch); false when the
 // bearings do not fix it (fewer than two independent directions).
-bool AlignBearings(std::span<const Eigen::Vector3d> ref, std::span<const Eigen::Vector3d> cur, Eigen::Matrix3d* cur_from_ref);
+bool AlignBearings(std::span<const Eigen::Vector3d> ref, std::span<const Eigen::Vector3d> cur,
+                   Eigen::Matrix3d* cur_from_ref);
 
 }  // namespace marrt

@@ -22,8 +22,8 @@ int DecomposeHomography(const Eigen::Matrix3d& h, std::array<PlanarMotion, kMaxH
   const double spread = d1 * d1 - d3 * d3;
   if (std::abs(spread) <= 1e-12) {
     // Pure rotation: every direction keeps its length, H = R.
-    (*motions)[0] = PlanarMotion{Rigid3d(Eigen::Matrix3d(u * v.transpose()), Eigen::Vector3d::Zero()),
-                                 Eigen::Vector3d::Zero()};
+    (*motions)[0] =
+        PlanarMotion{Rigid3d(Eigen::Matrix3d(u * v.transpose()), Eigen::Vector3d::Zero()), Eigen::Vector3d::Zero()};
     return 1;
   }
   const double x1 = std::sqrt(std::max(0.0, (d1 * d1 - 1.0) / spread));
@@ -72,7 +72,8 @@ PlanarMotionVote SelectPlanarMotion(const Eigen::Matrix3d& h, std::span<const Ei
     }
   }
   if (vote.candidates == 0) return vote;
-  const int best = static_cast<int>(std::max_element(counts.begin(), counts.begin() + vote.candidates) - counts.begin());
+  const int best =
+      static_cast<int>(std::max_element(counts.begin(), counts.begin() + vote.candidates) - counts.begin());
   vote.motion = motions[best];
   vote.in_front = counts[best];
   counts[best] = -1;

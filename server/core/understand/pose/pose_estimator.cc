@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/SVD>
 #include <glog/logging.h>
+#include <Eigen/SVD>
 
 #include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
@@ -81,7 +81,7 @@ std::vector<int> AllIndices(size_t n) {
 // the plane, and it is the one that also catches the most outliers, so E's inliers hold a few
 // gross outliers that would drag a DLT fit off the plane.
 HomographyFit ExplainedByHomography(std::span<const Eigen::Vector2d> ref, std::span<const Eigen::Vector2d> cur,
-                                   std::span<const int> indices, const Eigen::Matrix3d* given, double threshold2) {
+                                    std::span<const int> indices, const Eigen::Matrix3d* given, double threshold2) {
   const double h_threshold2 = kHomographyThresholdScale2 * threshold2;
   HomographyFit best;
   HomographyModel model;
@@ -172,8 +172,7 @@ absl::StatusOr<TwoViewPose> PoseEstimator::FromEssential(const Eigen::Matrix3d& 
   return EssentialPose(e, ref, cur, /*planar_fallback=*/nullptr);
 }
 
-absl::StatusOr<TwoViewPose> PoseEstimator::EssentialPose(const Eigen::Matrix3d& e,
-                                                         std::span<const Eigen::Vector2d> ref,
+absl::StatusOr<TwoViewPose> PoseEstimator::EssentialPose(const Eigen::Matrix3d& e, std::span<const Eigen::Vector2d> ref,
                                                          std::span<const Eigen::Vector2d> cur,
                                                          const Eigen::Matrix3d* planar_fallback) const {
   if (absl::Status s = CheckTwoViewCorrespondences(ref, cur, 5); !s.ok()) return s;
@@ -202,8 +201,8 @@ absl::StatusOr<TwoViewPose> PoseEstimator::EssentialPose(const Eigen::Matrix3d& 
   const double loose2 = 4.0 * kHomographyThresholdScale2 * threshold2;
   int near_plane = 0;
   for (int i : pose.inliers) {
-    near_plane += HomographyCorrectionSquaredError(plane.model.cur_from_ref, plane.model.ref_from_cur, ref[i],
-                                                   cur[i]) <= loose2;
+    near_plane +=
+        HomographyCorrectionSquaredError(plane.model.cur_from_ref, plane.model.ref_from_cur, ref[i], cur[i]) <= loose2;
   }
   const int off_plane = explained >= 4 ? num_inliers - std::max(explained, near_plane) : num_inliers;
   const int chance = ChanceOffPlaneSupport(cur, static_cast<int>(ref.size()) - explained, options_.inlier_threshold,
@@ -289,11 +288,12 @@ absl::StatusOr<TwoViewPose> PoseEstimator::FromBest(const Eigen::Matrix3d& e, co
                                          : FromHomography(h_fit, ref, cur);
   if (!pose.ok()) {
     // The message still starts with the field of the path that failed; the payload is kept.
-    absl::Status status(pose.status().code(),
-                        absl::StrFormat("%s (model selection: GRIC E %.1f, H %.1f, %s preferred)",
-                                        pose.status().message(), selection.gric_essential,
-                                        selection.gric_homography, TwoViewModelName(selection.model)));
-    pose.status().ForEachPayload([&](absl::string_view url, const absl::Cord& payload) { status.SetPayload(url, payload); });
+    absl::Status status(
+        pose.status().code(),
+        absl::StrFormat("%s (model selection: GRIC E %.1f, H %.1f, %s preferred)", pose.status().message(),
+                        selection.gric_essential, selection.gric_homography, TwoViewModelName(selection.model)));
+    pose.status().ForEachPayload(
+        [&](absl::string_view url, const absl::Cord& payload) { status.SetPayload(url, payload); });
     return status;
   }
   pose->gric_essential = selection.gric_essential;

@@ -76,7 +76,6 @@ bool DltNullVector(int num_rows, const RowFunction& row, Vector9d* v) {
   return accumulator.NullVector(v);
 }
 
-
 template <int kRows>
 bool NullSpaceOfRows(Eigen::Matrix<double, 9, kRows> at, Eigen::Matrix<double, 9, 9 - kRows>* basis,
                      double rank_tolerance) {

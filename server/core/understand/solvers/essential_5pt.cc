@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include <Eigen/Geometry>
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 
 #include "server/core/understand/solvers/dlt.h"
 #include "server/core/understand/solvers/sturm.h"
@@ -19,10 +19,9 @@ constexpr std::array<Monomial, 4> kDeg1 = {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0,
 constexpr std::array<Monomial, 10> kDeg2 = {
     {{2, 0, 0}, {1, 1, 0}, {1, 0, 1}, {0, 2, 0}, {0, 1, 1}, {0, 0, 2}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}}};
 // Nistér's order: the ten monomials eliminated first, then x·(z², z, 1), y·(z², z, 1), (z³, z², z, 1).
-constexpr std::array<Monomial, 20> kDeg3 = {{{3, 0, 0}, {0, 3, 0}, {2, 1, 0}, {1, 2, 0}, {2, 0, 1},
-                                             {2, 0, 0}, {0, 2, 1}, {0, 2, 0}, {1, 1, 1}, {1, 1, 0},
-                                             {1, 0, 2}, {1, 0, 1}, {1, 0, 0}, {0, 1, 2}, {0, 1, 1},
-                                             {0, 1, 0}, {0, 0, 3}, {0, 0, 2}, {0, 0, 1}, {0, 0, 0}}};
+constexpr std::array<Monomial, 20> kDeg3 = {
+    {{3, 0, 0}, {0, 3, 0}, {2, 1, 0}, {1, 2, 0}, {2, 0, 1}, {2, 0, 0}, {0, 2, 1}, {0, 2, 0}, {1, 1, 1}, {1, 1, 0},
+     {1, 0, 2}, {1, 0, 1}, {1, 0, 0}, {0, 1, 2}, {0, 1, 1}, {0, 1, 0}, {0, 0, 3}, {0, 0, 2}, {0, 0, 1}, {0, 0, 0}}};
 
 template <size_t K>
 constexpr int IndexOf(const std::array<Monomial, K>& table, Monomial m) {
