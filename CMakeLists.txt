@@ -38,13 +38,16 @@ find_package(gRPC CONFIG REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
+# The fuzz targets and the ASan + UBSan test run share one tree (build-fuzz/, deploy/fuzz.sh and
+# deploy/sanitize.sh asan): tests link the coverage-instrumented code without libFuzzer (the
+# sanitizer runtime's hooks are no-ops).
 option(MARRT_FUZZ "Build the libFuzzer targets (tests/fuzz; clang, AddressSanitizer + UBSan)" OFF)
 if(MARRT_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "MARRT_FUZZ needs clang (deploy/fuzz.sh sets CMAKE_CXX_COMPILER=clang++-14)")
   endif()
   add_compile_options(-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer -g)
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -11,7 +11,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 
-typedef struct _GstElement GstElement;
+typedef struct _GstElement GstElement;  // NOLINT(bugprone-reserved-identifier): GStreamer's own name
 
 namespace marrt::client {
 

@@ -2,8 +2,9 @@
 #
 #   marrt_add_library(name SRCS a.cc b.cc DEPS dep1 dep2)
 #   marrt_add_executable(name SRCS main.cc DEPS lib)
-#   marrt_add_test(name SRCS a_test.cc DEPS lib [LABELS unit|service|e2e|realdata [threads]] [TIMEOUT s])
-#   (threads: tests of the worker-thread classes, also run under ThreadSanitizer by deploy/sanitize.sh)
+#   marrt_add_test(name SRCS a_test.cc DEPS lib [LABELS unit|threads|service|e2e|realdata] [TIMEOUT s])
+#   One label a test (gtest_discover_tests cannot pass a list of them): threads marks the unit
+#   tests of the worker-thread classes, which deploy/sanitize.sh runs with the service tests.
 #
 # Includes are rooted at the repository ("server/core/util/rigid3.h").
 

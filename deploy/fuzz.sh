@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (tests/fuzz: open message, frames, meshes, calibration YAML, the
 # server's configuration) with clang-14, AddressSanitizer and UBSan into build-fuzz/ — only those
-# targets — and runs each for a bounded time on its seed corpus. Exits non-zero on the first
+# targets (and what they link) — and runs each for a bounded time on its seed corpus. Exits non-zero on the first
 # crash, leak, UB report or timeout, naming the input saved under build-fuzz/artifacts/.
 #   deploy/fuzz.sh                      every target, MARRT_FUZZ_SECONDS (default 60) each
 #   deploy/fuzz.sh --seconds 3600 open  one target for an hour
@@ -20,10 +20,10 @@ done
 [[ ${#targets[@]} -eq 0 ]] && targets=(open frame mesh calibration config)
 
 "$root/deploy/install-deps.sh"
-build="$root/build-fuzz"
 start=$(date +%s)
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \
-  -DCMAKE_CXX_COMPILER=clang++-14 -DMARRT_FUZZ=ON -DMARRT_BUILD_TESTS=OFF -DMARRT_BUILD_BENCHMARKS=OFF >/dev/null
+# The tree deploy/sanitize.sh asan builds its tests in too (same configuration: nothing rebuilt).
+source "$root/deploy/sanitizers/configure.sh"
+build="$(configure_sanitized_tree asan "$root")"
 cmake --build "$build" -j "${MARRT_JOBS:-$(nproc)}" --target "${targets[@]/#/fuzz_}"
 echo "fuzz.sh: built in $(( $(date +%s) - start )) s"
 

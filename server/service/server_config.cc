@@ -61,7 +61,7 @@ absl::StatusOr<std::string> ToJson(const YAML::Node& node, const std::string& ke
       return out + "]";
     }
     case YAML::NodeType::Scalar: {
-      const std::string text = node.Scalar();
+      const std::string& text = node.Scalar();
       double number = 0.0;
       if (text == "true" || text == "false" || absl::SimpleAtod(text, &number)) return text;
       return Quoted(text);

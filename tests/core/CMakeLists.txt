@@ -58,7 +58,7 @@ marrt_add_test(map_point_culler_test
 marrt_add_test(local_bundle_adjuster_test
   SRCS map/local_bundle_adjuster_test.cc
   DEPS marrt_core_map
-  LABELS unit threads TIMEOUT 60)
+  LABELS threads TIMEOUT 60)
 
 # The core Session: a joiner waits across a reset, anchors outside the image, bad options.
 marrt_add_test(session_test
@@ -207,7 +207,7 @@ marrt_add_test(anchor_placer_test
 marrt_add_test(depth_mapper_test
   SRCS pipeline/depth_mapper_test.cc
   DEPS marrt_core_pipeline marrt_synth
-  LABELS unit threads TIMEOUT 180)
+  LABELS threads TIMEOUT 180)
 
 # Register (thesis 4.5): MoViC's conventions, meshes, and the Inserter on a real EGL context
 # (Mesa's llvmpipe on CI: a missing context fails the test, it does not skip).

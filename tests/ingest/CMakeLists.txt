@@ -12,13 +12,13 @@ pkg_check_modules(GST_RTSP_SERVER REQUIRED IMPORTED_TARGET gstreamer-rtsp-server
 marrt_add_test(gst_source_test
   SRCS gst_source_test.cc source_uri_test.cc
   DEPS marrt_ingest_gst marrt_ingest_testing PkgConfig::GST_RTSP_SERVER
-  LABELS unit threads TIMEOUT 120)
+  LABELS threads TIMEOUT 120)
 
 # http:// sources (souphttpsrc, gstreamer1.0-plugins-good) against the loopback HTTP server.
 marrt_add_test(http_source_test
   SRCS http_source_test.cc
   DEPS marrt_ingest_gst marrt_ingest_testing
-  LABELS unit threads TIMEOUT 120)
+  LABELS threads TIMEOUT 120)
 
 marrt_add_test(source_policy_test
   SRCS source_policy_test.cc

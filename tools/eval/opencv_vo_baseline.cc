@@ -353,6 +353,7 @@ void OpenCvVoBaseline::TrackPose(const cv::Mat& gray, OpenCvVoFrame* frame) {
   if (!solved || static_cast<int>(inliers.size()) < options_.min_pnp_inliers) {
     // Lost: remember the scene depth, re-initialise from the last pose.
     std::vector<double> depths;
+    depths.reserve(object.size());
     for (const cv::Point3d& x : object) depths.push_back((cam_from_world_ * Eigen::Vector3d(x.x, x.y, x.z)).z());
     last_median_depth_ = Median(depths);
     ref_from_world_ = cam_from_world_;

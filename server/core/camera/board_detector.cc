@@ -69,7 +69,8 @@ bool DetectBoard(const cv::Mat& gray, const BoardSpec& spec, BoardDetection* det
     cv::cornerSubPix(gray, *corners, cv::Size(11, 11), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
     for (int i = 0; i < spec.rows * spec.columns; ++i) {
-      board->emplace_back(s * static_cast<float>(i % spec.columns), s * static_cast<float>(i / spec.columns), 0.f);
+      const int row = i / spec.columns, column = i % spec.columns;
+      board->emplace_back(s * static_cast<float>(column), s * static_cast<float>(row), 0.f);
       ids->push_back(i);
     }
     return true;

@@ -57,7 +57,7 @@ absl::StatusOr<std::optional<std::vector<double>>> ReadMatrix(const YAML::Node& 
   *rows = static_cast<int>(*r);
   *cols = static_cast<int>(*c);
   const YAML::Node data = node["data"];
-  if (!data.IsSequence() || data.size() != static_cast<size_t>(*rows * *cols)) {
+  if (!data.IsSequence() || data.size() != static_cast<size_t>(*rows) * static_cast<size_t>(*cols)) {
     return absl::InvalidArgumentError(
         absl::StrCat(path, ": `", key, "` needs ", *rows * *cols, " numbers in `data` for ", *rows, "x", *cols));
   }

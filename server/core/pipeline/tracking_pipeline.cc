@@ -519,6 +519,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   if (!pnp.success) {
     // Lost: remember the scene depth, then re-initialise from the last known pose.
     std::vector<double> depths;
+    depths.reserve(points.size());
     for (const auto& x : points) depths.push_back((cam_from_world_ * x).z());
     last_median_depth_ = Median(depths);
     ref_from_world_ = cam_from_world_;

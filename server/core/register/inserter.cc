@@ -190,7 +190,9 @@ absl::Status Inserter::AddModel(const std::string& model_id, const Mesh& mesh) {
   constexpr GLsizei kStride = 9 * sizeof(float);
   for (GLuint a = 0; a < 3; ++a) {
     glEnableVertexAttribArray(a);
-    glVertexAttribPointer(a, 3, GL_FLOAT, GL_FALSE, kStride, reinterpret_cast<void*>(3 * a * sizeof(float)));
+    // GL takes a buffer offset as a pointer.
+    glVertexAttribPointer(a, 3, GL_FLOAT, GL_FALSE, kStride,
+                          reinterpret_cast<void*>(3 * a * sizeof(float)));  // NOLINT(performance-no-int-to-ptr)
   }
   glBindVertexArray(0);
   model.index_count = static_cast<int>(mesh.indices.size());

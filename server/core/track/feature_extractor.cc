@@ -19,8 +19,8 @@ std::vector<cv::Point2f> StrongestFirst(std::vector<cv::KeyPoint> keypoints, con
   std::vector<cv::Point2f> points;
   points.reserve(keypoints.size());
   for (const cv::KeyPoint& k : keypoints) {
-    const int x = std::clamp(static_cast<int>(k.pt.x + 0.5f), 0, mask.cols - 1);
-    const int y = std::clamp(static_cast<int>(k.pt.y + 0.5f), 0, mask.rows - 1);
+    const int x = std::clamp(static_cast<int>(std::lround(k.pt.x)), 0, mask.cols - 1);
+    const int y = std::clamp(static_cast<int>(std::lround(k.pt.y)), 0, mask.rows - 1);
     if (mask.at<uchar>(y, x)) points.push_back(k.pt);
   }
   return points;

@@ -43,6 +43,7 @@ cv::Mat HorizontalSums(const cv::Mat& dxdy, const Window& w) {
   int32_t* __restrict__ xy = xx + extended;
   int32_t* __restrict__ yy = xy + extended;
   std::vector<int> border;  // extended index -> column, for the reflected entries
+  border.reserve(extended);
   for (int i = 0; i < extended; ++i)
     border.push_back(cv::borderInterpolate(i - w.before, cols, cv::BORDER_REFLECT_101));
   for (int y = 0; y < rows; ++y) {
@@ -168,7 +169,8 @@ std::vector<cv::Point2f> ShiTomasiCorners(const cv::Mat& dxdy, int block_size, d
   corners.reserve(maxima.size());
   for (const uint64_t key : maxima) {
     const int index = static_cast<int>(key & 0xffffffffu);
-    corners.emplace_back(static_cast<float>(index % cols), static_cast<float>(index / cols));
+    const int row = index / cols, column = index % cols;
+    corners.emplace_back(static_cast<float>(column), static_cast<float>(row));
   }
   return corners;
 }

@@ -55,7 +55,10 @@ class TextTable {
           if (line.size() < label.size()) line.resize(label.size(), ' ');
           line.replace(0, label.size(), label);
         } else {
-          line = label + "  " + line.substr(first_text);
+          const std::string text = line.substr(first_text);
+          line = label;
+          line += "  ";
+          line += text;
         }
       }
       while (!line.empty() && line.back() == ' ') line.pop_back();

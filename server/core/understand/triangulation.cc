@@ -42,7 +42,7 @@ double ParallaxAngleDeg(const Rigid3d& cam1_from_world, const Rigid3d& cam2_from
 std::optional<Eigen::Vector3d> TriangulateChecked(const Rigid3d& cam1_from_world, const Rigid3d& cam2_from_world,
                                                   const Eigen::Vector2d& xy1, const Eigen::Vector2d& xy2,
                                                   const TriangulationChecks& checks) {
-  const auto point = TriangulateDlt(cam1_from_world, cam2_from_world, xy1, xy2);
+  auto point = TriangulateDlt(cam1_from_world, cam2_from_world, xy1, xy2);
   if (!point) return std::nullopt;
   const Eigen::Vector3d x1 = cam1_from_world * *point;
   const Eigen::Vector3d x2 = cam2_from_world * *point;

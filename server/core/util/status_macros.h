@@ -11,14 +11,17 @@
 
 #define MARRT_RETURN_IF_ERROR(expr)                \
   do {                                             \
-    const ::absl::Status _marrt_status = (expr);   \
+    ::absl::Status _marrt_status = (expr);         \
     if (!_marrt_status.ok()) return _marrt_status; \
   } while (0)
 
+// `tmp` is a name and `lhs` a declaration ("const Mesh mesh"): neither can be parenthesised.
+// NOLINTBEGIN(bugprone-macro-parentheses)
 #define MARRT_ASSIGN_OR_RETURN_IMPL(tmp, lhs, expr) \
   auto tmp = (expr);                                \
   if (!tmp.ok()) return tmp.status();               \
   lhs = std::move(*tmp)
+// NOLINTEND(bugprone-macro-parentheses)
 
 #define MARRT_ASSIGN_OR_RETURN(lhs, expr) \
   MARRT_ASSIGN_OR_RETURN_IMPL(MARRT_CONCAT(_marrt_statusor_, __LINE__), lhs, expr)
