@@ -21,10 +21,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/register/egl_context.cc)
     DEPS marrt_core_util PkgConfig::EGL PkgConfig::GLES)
 endif()
 
-# Register (thesis 4.5): MoViC (the OpenGL matrices of each model), meshes, and the Inserter
-# (EGL rendering with occlusion by the real depth, composited over the frame, JPEG encode).
-# The Inserter's side of the Register (thesis 4.5.3): MoViC's GL conventions, meshes, the EGL
-# renderer and JPEG encoding (used by the synthetic renderer too).
+# The Inserter's side of the Register (thesis 4.5.3): MoViC's GL conventions (the OpenGL matrices
+# of each model), meshes and their OBJ/PLY readers, the EGL renderer (occlusion by the real
+# depth, composited over the frame) and JPEG encoding; used by the synthetic renderer too.
 marrt_add_library(marrt_core_render
   SRCS core/register/model_view.cc core/register/mesh.cc core/register/obj_reader.cc core/register/ply_reader.cc core/register/inserter.cc core/register/jpeg_encoder.cc
   DEPS marrt_core_egl marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_imgcodecs
@@ -78,7 +77,7 @@ marrt_add_library(marrt_core_pipeline
        core/pipeline/ar_register.cc core/pipeline/session.cc
   DEPS marrt_core_map marrt_core_understand marrt_core_register marrt_core_preprocess_modules)
 
-# Ingest: decoders for client-pushed frames (and, with the FraGra issue, GStreamer sources).
+# Ingest: IFoCo, the decoders of client-pushed frames (GStreamer sources: marrt_ingest_gst below).
 marrt_add_library(marrt_ingest
   SRCS ingest/image_decoder.cc
   DEPS marrt_core_preprocess PkgConfig::TURBOJPEG opencv_imgcodecs)

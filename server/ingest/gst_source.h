@@ -10,8 +10,9 @@
 // stalls is torn down and rebuilt with exponential backoff; a file that errors is an error.
 // The frame size is checked against the maximum on the caps, before any pixel is converted.
 //
-// Not thread-safe: one caller (the session's worker) drives Next(); GStreamer's own threads only
-// hand it samples. Complexity: O(w·h) per frame (one conversion, one copy).
+// Not thread-safe: one caller (Ingest's source thread, or marrt-client) drives Next();
+// GStreamer's own threads only hand it samples. Complexity: O(w·h) per frame (one conversion,
+// one copy).
 #pragma once
 
 #include <cstdint>

@@ -1,7 +1,7 @@
 // One session's map as the cameras that join it see it (the brief: several cameras share one
 // session and one world frame). The camera that created the session publishes a snapshot of its
 // map (Map::Described(): keyframes with their ORB descriptors and the points they describe)
-// after each keyframe while some camera waits to join; a joining camera's pipeline
+// after keyframes (and at least every 30 frames) while some camera waits to join; a joining camera's pipeline
 // relocalises into the newest snapshot (TrackingPipeline::JoinSharedMap) and from then on
 // reports its poses in the creator's world frame. The maps are not merged afterwards: each
 // camera extends its own copy, in the same world frame and unit.

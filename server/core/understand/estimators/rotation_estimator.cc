@@ -15,7 +15,8 @@ bool AlignBearings(std::span<const Eigen::Vector3d> ref, std::span<const Eigen::
   for (size_t k = 0; k < ref.size(); ++k) correlation += cur[k].normalized() * ref[k].normalized().transpose();
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(correlation, Eigen::ComputeFullU | Eigen::ComputeFullV);
   // Two independent directions give two non-zero singular values; parallel bearings give one.
-  const Eigen::Vector3d& sigma = svd.singularValues();
+  // A copy: through a reference gcc 12 (-O3) thinks the SVD's values may be uninitialised.
+  const Eigen::Vector3d sigma = svd.singularValues();  // NOLINT(performance-unnecessary-copy-initialization)
   if (!(sigma(1) > 1e-9 * sigma(0))) return false;
   Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
   d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0 ? -1.0 : 1.0;

@@ -10,7 +10,8 @@ namespace marrt {
 int DecomposeHomography(const Eigen::Matrix3d& h, std::array<PlanarMotion, kMaxHomographyDecompositions>* motions) {
   if (!h.allFinite()) return 0;
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Vector3d& sigma = svd.singularValues();
+  // A copy: through a reference gcc 12 (-O3) thinks the SVD's values may be uninitialised.
+  const Eigen::Vector3d sigma = svd.singularValues();  // NOLINT(performance-unnecessary-copy-initialization)
   if (!(sigma(2) > 1e-12 * sigma(0))) return 0;
   Eigen::Matrix3d u = svd.matrixU(), v = svd.matrixV();
   // Rotations U, V; a flipped third column moves its sign onto d3.
