@@ -9,18 +9,13 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "tests/core/understand/synthetic_geometry.h"
+
 namespace marrt {
 namespace {
 
-CameraIntrinsics Camera() {
-  CameraIntrinsics k;
-  k.width = 320;
-  k.height = 240;
-  k.fx = k.fy = 250.0;
-  k.cx = 160.0;
-  k.cy = 120.0;
-  return k;
-}
+// The synthetic problems' camera at half size: 320x240, focal 250 px, centred.
+CameraIntrinsics Camera() { return marrt::testing::TestCamera().Resized(320, 240); }
 
 SessionFrame NoiseFrame(uint64_t seed) {
   SessionFrame frame;
