@@ -32,6 +32,8 @@ build_pkgs=(
   clang-14 libclang-rt-14-dev clang-format-14
   # tests and benchmarks; prometheus for promtool, which checks the metrics page's format
   libgtest-dev libgmock-dev libbenchmark-dev python3 prometheus
+  # the Python client (client/python; stubs from protoc and grpc_python_plugin) and its pytest run
+  python3-grpcio python3-protobuf python3-numpy python3-opencv python3-pytest
 )
 
 runtime_pkgs=(

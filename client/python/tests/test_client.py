@@ -1,0 +1,147 @@
+"""The Python client against a live marrt-server: poses against the renderer's ground truth, the
+command line's outputs, anchors and composites, and errors that name what is wrong."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+import marrt
+from marrt.v1 import marrt_pb2 as pb
+
+from conftest import FRAMES, ate
+
+
+def camera_of(sequence):
+    return marrt.Camera.from_yaml(str(sequence / "calibration.yaml"))
+
+
+def test_a_stream_of_image_files_gives_poses_that_match_the_ground_truth(server, sequence, bin_dir, tmp_path):
+    recorder = marrt.Recorder(str(tmp_path))
+    with marrt.Session(server, camera=camera_of(sequence)) as session:
+        assert session.session_id
+        for response in session.stream(marrt.open_source(str(sequence / "images")), fps=None):
+            assert not response.HasField("error"), response.error
+            recorder.record(response, session.latency_ms(response))
+        sent = session.frames_sent
+    recorder.finish(sent, 1.0)
+    assert sent == FRAMES
+    assert recorder.frame_responses == FRAMES  # every frame answered once
+    assert len(recorder.poses) == FRAMES  # live or revised
+    result = ate(bin_dir, sequence / "groundtruth.tum", tmp_path / "poses.tum")
+    assert result["matched"] == FRAMES
+    assert result["ate_sim3_percent_of_path"] <= 1.0, result
+
+
+@pytest.mark.parametrize("encoding", ["jpeg", "png", "gray", "bgr"])
+def test_numpy_frames_travel_in_every_encoding(server, sequence, encoding):
+    images = [cv2.imread(str(p)) for p in sorted((sequence / "images").iterdir())[:20]]
+    frames = [marrt.Frame(image=image, index=i) for i, image in enumerate(images)]
+    posed = answered = 0
+    with marrt.Session(server, camera=camera_of(sequence), encoding=encoding) as session:
+        for response in session.stream(frames, fps=None):
+            assert not response.HasField("error"), response.error
+            if marrt.recorder.is_frame_response(response):
+                answered += 1
+                posed += response.has_pose
+    assert answered == 20
+    assert posed >= 15
+
+
+def test_the_command_line_writes_what_marrt_client_writes(server, sequence, bin_dir, tmp_path):
+    out = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-m", "marrt.track", "--server", server, "--source",
+                             str(sequence / "images"), "--calibration", str(sequence / "calibration.yaml"),
+                             "--out", str(out), "--fps", "30", "--quiet"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert f"frames sent {FRAMES}, answered {FRAMES}" in result.stdout
+    lines = (out / "frames.jsonl").read_text().splitlines()
+    assert len(lines) == FRAMES
+    first = json.loads(lines[0])
+    assert first["state"].startswith("TRACKING_STATE_") and "world_from_cam" in first
+    summary = json.loads((out / "summary.json").read_text())
+    # Paced at a camera's rate, a frame the server could not reach in time is answered DROPPED
+    # (superseded) without a pose; every other frame has one.
+    assert summary["frame_responses"] == FRAMES
+    assert summary["with_any_pose"] >= FRAMES - summary["states"].get("DROPPED", 0)
+    assert summary["with_any_pose"] >= FRAMES // 2
+    assert 0 < summary["latency_median_ms"] <= summary["latency_p99_ms"]
+    assert ate(bin_dir, sequence / "groundtruth.tum", out / "poses.tum")["ate_sim3_percent_of_path"] <= 1.0
+
+
+def test_a_tap_places_an_anchor_and_composites_show_the_model(server, sequence, tmp_path):
+    out = tmp_path / "ar"
+    result = subprocess.run([sys.executable, "-m", "marrt.track", "--server", server, "--source",
+                             str(sequence / "images"), "--calibration", str(sequence / "calibration.yaml"),
+                             "--out", str(out), "--max-rate", "--tap", "160,150", "--model", "cube",
+                             "--quiet"], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "anchor tap placed" in result.stdout
+    composites = sorted((out / "composite").iterdir())
+    assert len(composites) >= FRAMES // 2
+    image = cv2.imread(str(composites[-1]))
+    assert image is not None and image.shape == (240, 320, 3)
+    model_views = [json.loads(line).get("model_views", []) for line in (out / "frames.jsonl").read_text().splitlines()]
+    assert any(views and views[0]["model_id"] == "cube" for views in model_views)
+
+
+def test_a_truncated_jpeg_is_answered_with_an_error_and_the_stream_goes_on(server, sequence):
+    good = [(sequence / "images" / name).read_bytes() for name in sorted(os.listdir(sequence / "images"))[:6]]
+    _, jpeg = cv2.imencode(".jpg", cv2.imread(str(sequence / "images" / "000006.png")))
+    truncated = jpeg.tobytes()[: len(jpeg) // 3]
+    frames = [marrt.Frame(image=data, index=i) for i, data in enumerate(good)]
+    frames.append(marrt.Frame(image=truncated, index=6))
+    frames.append(marrt.Frame(image=(sequence / "images" / "000007.png").read_bytes(), index=7))
+    answers = {}
+    with marrt.Session(server, camera=camera_of(sequence)) as session:
+        for response in session.stream(frames, fps=None):
+            if marrt.recorder.is_frame_response(response) or response.HasField("error"):
+                answers[response.client_sequence] = response
+    assert answers[6].HasField("error")
+    assert answers[6].error.field.startswith("frame"), answers[6].error
+    assert answers[6].state == pb.TRACKING_STATE_REJECTED
+    assert not answers[7].HasField("error") and answers[7].state != pb.TRACKING_STATE_REJECTED
+
+
+def test_nan_intrinsics_are_refused_naming_the_field(server, sequence):
+    camera = camera_of(sequence)
+    camera.fx = math.nan
+    with pytest.raises(marrt.CameraError, match="fx"):
+        marrt.Session(server, camera=camera)
+    # The server checks too (a client that skips the check): the stream ends INVALID_ARGUMENT.
+    overrides = pb.SessionOpen()
+    overrides.camera.fx = math.nan
+    with pytest.raises(marrt.TrackError) as error:
+        marrt.Session(server, camera=camera_of(sequence), open_overrides=overrides)
+    assert error.value.code == "INVALID_ARGUMENT"
+    assert "fx" in error.value.message
+
+
+def test_an_unreachable_server_is_a_clear_error():
+    with pytest.raises(marrt.TrackError, match="cannot be reached") as error:
+        marrt.Session("127.0.0.1:1", camera=marrt.Camera.from_fov(60, 320, 240), connect_timeout_s=1.0)
+    assert error.value.code == "UNAVAILABLE"
+
+
+def test_bad_flags_exit_2_and_say_why(sequence):
+    result = subprocess.run([sys.executable, "-m", "marrt.track", "--source", str(sequence / "images"), "--fov", "60",
+                             "--fps", "0"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert "--fps 0.0 must be positive" in result.stderr
+
+
+def test_pose_of_turns_a_transform_into_a_rigid_matrix():
+    transform = pb.Transform()
+    angle = 0.3
+    transform.rotation.w, transform.rotation.z = math.cos(angle / 2), math.sin(angle / 2)
+    transform.translation.x = 2.0
+    m = marrt.pose_of(transform)
+    assert np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3))
+    assert np.allclose(m[:3, 3], [2.0, 0.0, 0.0])
+    assert math.isclose(m[1, 0], math.sin(angle))
