@@ -95,7 +95,8 @@ ABSL_FLAG(int, composite_quality, 0, "JPEG quality of composited frames 1..100 (
 ABSL_FLAG(std::string, model, "",
           "virtual models, comma-separated: cube, axes, grid or a .obj / .ply file; they hang on the anchor placed "
           "by --tap");
-ABSL_FLAG(double, model_scale, 0.5, "size of the models, in map units (metres once the scale is metric)");
+ABSL_FLAG(double, model_scale, 0.3,
+          "size of the models: a fraction of the tap distance while the map is not metric, metres once it is");
 ABSL_FLAG(std::string, tap, "",
           "U,V: place the models' anchor where the ray through this pixel meets the scene, once tracking has a "
           "pose (default with --model: the image centre)");

@@ -34,6 +34,9 @@ build_pkgs=(
   libgtest-dev libgmock-dev libbenchmark-dev python3 prometheus
   # the Python client (client/python; stubs from protoc and grpc_python_plugin) and its pytest run
   python3-grpcio python3-protobuf python3-numpy python3-opencv python3-pytest
+  # the WebSocket side's tests (marrt-server --http-listen, client/python/tests/test_websocket.py);
+  # civetweb itself comes with prometheus-cpp-dev (libcivetweb-dev)
+  python3-websockets libcivetweb-dev
 )
 
 runtime_pkgs=(

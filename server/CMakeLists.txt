@@ -92,9 +92,16 @@ marrt_add_library(marrt_service
   DEPS marrt_core_pipeline marrt_ingest marrt_ingest_gst marrt_proto marrt_version gRPC::grpc++_reflection
        prometheus-cpp::pull yaml-cpp absl::synchronization)
 
+# The WebSocket side (--http-listen): /v1/track bridged to the service's own Track stream, and
+# the web page's files; civetweb is Debian's (libcivetweb-dev, which prometheus-cpp-dev pulls in).
+find_package(civetweb CONFIG REQUIRED)
+marrt_add_library(marrt_websocket
+  SRCS service/websocket_gateway.cc
+  DEPS marrt_proto marrt_core_util civetweb::civetweb absl::synchronization absl::strings glog::glog)
+
 marrt_add_executable(marrt-server
   SRCS main.cc
-  DEPS marrt_service absl::flags absl::flags_parse absl::flags_usage)
+  DEPS marrt_service marrt_websocket absl::flags absl::flags_parse absl::flags_usage)
 
 # Pre-processor modules (thesis 4.2): ViDein, HEqual, ICon, IGraC, ShaCal, DiEst, ShoBouD, FraDe.
 marrt_add_library(marrt_core_preprocess_modules

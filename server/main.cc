@@ -32,6 +32,7 @@
 #include "server/service/marrt_service.h"
 #include "server/service/metrics_exporter.h"
 #include "server/service/server_config.h"
+#include "server/service/websocket_gateway.h"
 
 ABSL_FLAG(std::string, config, "",
           "YAML file: any of these flags by name, and session_defaults (pipeline options); flags given here win");
@@ -58,6 +59,10 @@ ABSL_FLAG(double, keepalive_timeout_s, 10.0, "a peer that does not answer a keep
 ABSL_FLAG(double, shutdown_grace_s, 10.0, "on SIGINT/SIGTERM, seconds open streams get to finish");
 ABSL_FLAG(std::string, metrics_listen, "",
           "HOST:PORT for Prometheus metrics (GET /metrics; port 0: a free port, printed); empty: none");
+ABSL_FLAG(std::string, http_listen, "",
+          "HOST:PORT for browsers: WebSocket /v1/track carrying Track's messages, and --http-root's files at / "
+          "(port 0: a free port, printed); empty: none");
+ABSL_FLAG(std::string, http_root, "", "folder of static files served at / with --http-listen (empty: none)");
 ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain: serve TLS (with --tls-key)");
 ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls-cert");
 ABSL_FLAG(std::string, tls_client_ca, "", "PEM CA: require client certificates it signed (mutual TLS)");
@@ -271,6 +276,31 @@ int main(int argc, char** argv) {
     std::printf("marrt-server metrics on %s:%d/metrics\n", listen.substr(0, listen.rfind(':')).c_str(),
                 metrics->port());
   }
+  std::unique_ptr<marrt::WebSocketGateway> gateway;
+  if (const std::string listen = absl::GetFlag(FLAGS_http_listen); !listen.empty()) {
+    if (grpc_options.tls()) {
+      std::cerr << "marrt-server: --http-listen does not serve TLS yet; with --tls-cert, keep it on loopback behind "
+                   "a TLS proxy, or leave it out\n";
+      return 2;
+    }
+    marrt::WebSocketGatewayOptions http;
+    http.listen = listen;
+    http.document_root = absl::GetFlag(FLAGS_http_root);
+    http.max_sockets = options->max_sessions;
+    http.max_message_bytes = static_cast<size_t>(grpc_options.max_message_mb) << 20;
+    grpc::ChannelArguments channel_args;
+    channel_args.SetMaxReceiveMessageSize(-1);
+    channel_args.SetMaxSendMessageSize(-1);
+    absl::StatusOr<std::unique_ptr<marrt::WebSocketGateway>> started =
+        marrt::WebSocketGateway::Start(http, running->server->InProcessChannel(channel_args));
+    if (!started.ok()) {
+      std::cerr << "marrt-server: " << started.status().message() << "\n";
+      return 1;
+    }
+    gateway = *std::move(started);
+    std::printf("marrt-server http on %s:%d (WebSocket /v1/track%s)\n", listen.substr(0, listen.rfind(':')).c_str(),
+                gateway->port(), http.document_root.empty() ? "" : ", files at /");
+  }
   std::printf("marrt-server listening on %s\n", running->address.c_str());
   std::fflush(stdout);
 
@@ -283,6 +313,7 @@ int main(int argc, char** argv) {
   running->server->Shutdown(std::chrono::system_clock::now() +
                             std::chrono::duration_cast<std::chrono::milliseconds>(grace));
   running->server->Wait();
+  gateway.reset();  // its streams have ended with the service's; any socket left closes with 1001
   LOG(INFO) << "stopped: " << service.metrics().Summary();
   return 0;
 }

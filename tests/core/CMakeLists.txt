@@ -221,6 +221,11 @@ marrt_add_test(mesh_test
   DEPS marrt_core_render
   LABELS unit TIMEOUT 30)
 
+marrt_add_test(virtual_scene_test
+  SRCS register/virtual_scene_test.cc
+  DEPS marrt_core_register
+  LABELS unit TIMEOUT 30)
+
 marrt_add_test(inserter_test
   SRCS register/inserter_test.cc
   DEPS marrt_core_render marrt_synth

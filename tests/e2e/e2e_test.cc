@@ -15,11 +15,15 @@
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/str_format.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
+#include "server/core/register/inserter.h"
+#include "server/core/register/mesh.h"
 #include "server/core/util/trajectory_io.h"
 #include "tests/e2e/child_process.h"
 #include "tests/support/test_certificates.h"
@@ -159,6 +163,31 @@ TEST_F(EndToEnd, OrbitOverGrpcMatchesGroundTruthAndServerStopsCleanly) {
 // the model-view and projection matrices the server sent, stays on the surface point that was
 // tapped (ground truth: the rendered scene's ray cast through the tap, projected with the
 // rendered camera), within 2 px median.
+// The models of a response drawn alone, on black, with the response's own matrices (no scene,
+// no occlusion): where they are in the image. Model ids are marrt-client's (`model0_cube`).
+cv::Mat RenderModelsAlone(Inserter* inserter, const v1::TrackResponse& response, int width, int height) {
+  std::vector<ModelDraw> draws;
+  double near = 0.0, far = 0.0;
+  for (const v1::ModelView& m : response.model_views()) {
+    Eigen::Matrix4d model_view, projection;
+    for (int c = 0; c < 4; ++c) {
+      for (int r = 0; r < 4; ++r) {
+        model_view(r, c) = m.model_view(4 * c + r);
+        projection(r, c) = m.projection(4 * c + r);
+      }
+    }
+    // Standard OpenGL (y up, looking down -z) back to the camera's frame (y down, z forward).
+    const Eigen::Matrix4d cam_from_model = Eigen::Vector4d(1, -1, -1, 1).asDiagonal() * model_view;
+    draws.push_back({m.model_id(), cam_from_model});
+    near = projection(2, 3) / (projection(2, 2) - 1.0);
+    far = projection(2, 3) / (projection(2, 2) + 1.0);
+  }
+  absl::StatusOr<cv::Mat> alone =
+      inserter->Composite(cv::Mat::zeros(height, width, CV_8UC3), cv::Mat(), draws, near, far);
+  EXPECT_TRUE(alone.ok()) << alone.status();
+  return alone.ok() ? *alone : cv::Mat::zeros(height, width, CV_8UC3);
+}
+
 TEST_F(EndToEnd, DemoCompositesShowTheModelFixedOnItsAnchor) {
   const std::string out = dir_ + "/ar";
   const int frames = 60;
@@ -220,6 +249,48 @@ TEST_F(EndToEnd, DemoCompositesShowTheModelFixedOnItsAnchor) {
   std::cout << "anchor against ground truth over " << errors.size() << " frames: median " << errors[errors.size() / 2]
             << " px, max " << errors.back() << " px\n";
   EXPECT_LE(errors[errors.size() / 2], 2.0);
+
+  // AR a user can see: in every composited frame with the anchor in view, the models cover at
+  // least 1 % of the image where nothing real hides them. Judged against the models drawn alone
+  // with the same matrices: a model pixel counts where the composite shows the model's colour.
+  absl::StatusOr<std::unique_ptr<Inserter>> inserter = Inserter::Create(camera);
+  ASSERT_TRUE(inserter.ok()) << inserter.status();
+  ASSERT_TRUE((*inserter)->AddModel("model0_cube", MakeCube(1.0)).ok());
+  ASSERT_TRUE((*inserter)->AddModel("model1_axes", MakeAxes(1.0)).ok());
+  int judged = 0, hidden = 0;
+  double least = 1.0;
+  for (int i = first_with_model; i < frames; ++i) {
+    const cv::Point2d at = eval::ProjectModelOrigin(responses[i].model_views(0), so.width, so.height);
+    const Eigen::Vector3d p = world_from_cam(i).Inverse() * tapped;
+    if (p.z() <= 0.0 || at.x < 0 || at.y < 0 || at.x >= so.width || at.y >= so.height) continue;
+    // In view: no real surface lies between the camera and the anchor (ground truth by ray casting).
+    const Eigen::Vector3d centre = world_from_cam(i).translation;
+    const auto blocker = scene.RayCast(centre, tapped - centre);
+    if (blocker && blocker->t < 0.97) {
+      ++hidden;
+      continue;
+    }
+    const cv::Mat composite = cv::imread(out + "/composite/" + absl::StrFormat("%06d.jpg", i));
+    ASSERT_FALSE(composite.empty()) << "frame " << i;
+    const cv::Mat alone = RenderModelsAlone(inserter->get(), responses[i], so.width, so.height);
+    int shown = 0;
+    for (int v = 0; v < so.height; ++v) {
+      for (int u = 0; u < so.width; ++u) {
+        const cv::Vec3b m = alone.at<cv::Vec3b>(v, u), c = composite.at<cv::Vec3b>(v, u);
+        if (m == cv::Vec3b(0, 0, 0)) continue;
+        int diff = 0;
+        for (int k = 0; k < 3; ++k) diff = std::max(diff, std::abs(int{m[k]} - int{c[k]}));
+        shown += diff <= 40 ? 1 : 0;
+      }
+    }
+    const double fraction = shown / static_cast<double>(so.width * so.height);
+    EXPECT_GE(fraction, 0.01) << "frame " << i << ": the models show over " << 100.0 * fraction << " % of the image";
+    least = std::min(least, fraction);
+    ++judged;
+  }
+  std::cout << "models shown over at least " << 100.0 * least << " % of the image in " << judged
+            << " composited frames with the anchor in view (" << hidden << " more with it behind a real surface)\n";
+  EXPECT_GE(judged, 10);
 }
 
 TEST_F(EndToEnd, SigtermFinishesOpenStreamsAndExitsZero) {

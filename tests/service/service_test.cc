@@ -791,7 +791,9 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
   model->set_model_id("box");
   model->set_primitive(v1::PRIMITIVE_CUBE);
   model->set_anchor_id("tap");
-  model->set_scale(0.5);
+  // The map is not metric: a cube a tenth of the tap distance across, standing on the surface.
+  constexpr double kCubeScale = 0.1;
+  model->set_scale(kCubeScale);
 
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
@@ -805,12 +807,11 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
   int depth_maps = 0, composites = 0, model_views = 0;
   Eigen::Vector3d tapped_world;  // ground truth: the surface point under the tap
   int drawn = 0, hidden = 0;     // frames where the model is seen / hidden by the real scene
-  // Pixels around the model's origin where ground truth has it in view / behind a real surface,
+  // Pixels around the cube's centre where ground truth has it in view / behind a real surface,
   // and how many of them show the model. Judged over the run: at a real edge the estimated
   // depth's edge lies a few pixels off, frame by frame.
   int visible_pixels = 0, visible_coloured = 0, hidden_pixels = 0, hidden_coloured = 0;
   double cube_half_diagonal_m = 0.0;
-  Rigid3d last_world_from_cam;  // tracked, map units
   std::vector<double> errors;
   for (int i = 0; i < f.size(); ++i) {
     ASSERT_TRUE(stream->Write(RawFrame(f.gray(i), i / 30.0)));
@@ -824,11 +825,13 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
       ASSERT_EQ(image.cols, f.camera().width);
       ASSERT_EQ(image.rows, f.camera().height);
       if (r.model_views_size() == 1) {
-        // The cube is drawn around its origin where the tapped surface point is in view, and
-        // hidden where a real surface lies in front of it (ground truth by ray casting).
-        const cv::Point2d at = eval::ProjectModelOrigin(r.model_views(0), image.cols, image.rows);
+        // The cube is drawn around its centre (half a side above the tapped point) where that
+        // point is in view, and hidden where a real surface lies in front of it (ground truth by
+        // ray casting).
+        const cv::Point2d at =
+            eval::ProjectModelPoint(r.model_views(0), image.cols, image.rows, Eigen::Vector3d(0.0, 0.0, 0.5));
         // The frames are grey and the cube's faces coloured (JPEG keeps grey within a few
-        // levels): the coloured pixels around its origin say where it was drawn.
+        // levels): the coloured pixels around its centre say where it was drawn.
         const cv::Rect box(static_cast<int>(at.x) - 2, static_cast<int>(at.y) - 2, 5, 5);
         const Eigen::Vector3d centre = f.world_from_cam(i).translation;
         const double tapped_distance = (tapped_world - centre).norm();
@@ -891,12 +894,6 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
       const Eigen::Vector2d truth = f.camera().NormalizedToPixel(p.head<2>() / p.z());
       errors.push_back(std::hypot(at.x - truth.x(), at.y - truth.y()));
     }
-    if (r.has_pose()) {
-      const auto& q = r.world_from_cam().rotation();
-      const auto& t = r.world_from_cam().translation();
-      last_world_from_cam =
-          Rigid3d(Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()), Eigen::Vector3d(t.x(), t.y(), t.z()));
-    }
     // The tap waits for the third depth map: the map initialised on frame 1 of this fast orbit
     // is locally off by several per cent for its first frames (measured: 11 % at the tap on
     // frame 4, 1 % from frame 6 on), and an anchor placed then stays where the young map put it.
@@ -919,11 +916,8 @@ TEST_F(ServiceTest, RegisterPlacesAModelByTapAndSendsDepthAndComposites) {
       ASSERT_TRUE(hit.has_value());
       tapped_world =
           world_from_cam.translation + hit->t * (world_from_cam.rotation * Eigen::Vector3d(ray.x(), ray.y(), 1.0));
-      // The map's unit in metres, from the tap's distance in both: the cube's size in metres.
-      const auto& a = r.control().anchor_placed().world_from_anchor().translation();
-      const double map_distance = (Eigen::Vector3d(a.x(), a.y(), a.z()) - last_world_from_cam.translation).norm();
-      cube_half_diagonal_m =
-          0.5 * 0.5 * std::sqrt(3.0) * (tapped_world - world_from_cam.translation).norm() / map_distance;
+      // The cube's side is kCubeScale of the tap distance, in metres too.
+      cube_half_diagonal_m = 0.5 * std::sqrt(3.0) * kCubeScale * (tapped_world - world_from_cam.translation).norm();
     }
   }
   stream->WritesDone();

@@ -40,7 +40,8 @@ def parse_args(argv):
     p.add_argument("--depth", action="store_true", help="ask for depth maps (saved as depth/NNNNNN.png, 16-bit mm)")
     p.add_argument("--composite", action="store_true", help="ask for composited frames (composite/NNNNNN.jpg)")
     p.add_argument("--model", default="", help="virtual models on the tap anchor: cube, axes, grid (comma-separated)")
-    p.add_argument("--model-scale", type=float, default=0.5, help="size of the models, in map units")
+    p.add_argument("--model-scale", type=float, default=0.3,
+                   help="size of the models: a fraction of the tap distance while the map is not metric, metres once it is")
     p.add_argument("--tap", default="", help="U,V: place the anchor 'tap' at this pixel once posed")
     p.add_argument("--token-file", default="", help="file holding the bearer token the server requires")
     p.add_argument("--tls-ca", default=None, help="PEM CA that signed the server's certificate: connect with TLS")

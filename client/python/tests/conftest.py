@@ -42,32 +42,59 @@ def sequence(bin_dir, tmp_path_factory):
     return out
 
 
+class ServerProcess:
+    """marrt-server on free loopback ports, with `extra` flags: .grpc (HOST:PORT), .http (PORT of
+    --http-listen). stop() ends it with SIGTERM and checks that it exits."""
+
+    def __init__(self, bin_dir, log_path, *extra):
+        self.log = open(log_path, "w")
+        self.log_path = log_path
+        self.process = subprocess.Popen([os.path.join(bin_dir, "marrt-server"), "--listen", "127.0.0.1:0",
+                                         "--http-listen", "127.0.0.1:0", *extra],
+                                        stdout=subprocess.PIPE, stderr=self.log, text=True)
+        self.grpc = self.http = None
+        deadline = time.monotonic() + 30.0
+        while self.grpc is None and time.monotonic() < deadline:
+            line = self.process.stdout.readline()
+            if not line:
+                break
+            if m := re.search(r"http on \S+:(\d+)", line):
+                self.http = int(m.group(1))
+            if m := re.search(r"listening on (\S+)", line):
+                self.grpc = m.group(1)
+        if self.grpc is None or self.http is None:
+            self.process.kill()
+            pytest.fail(f"marrt-server did not start; see {log_path}")
+        self.websocket_url = f"ws://127.0.0.1:{self.http}/v1/track"
+
+    def stop(self):
+        self.process.terminate()
+        try:
+            self.process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            pytest.fail("marrt-server did not exit within 20 s of SIGTERM")
+        finally:
+            self.log.close()
+
+
 @pytest.fixture(scope="session")
-def server(bin_dir, tmp_path_factory):
-    """The address of a marrt-server listening on a free loopback port."""
-    log_path = tmp_path_factory.mktemp("server") / "server.log"
-    log = open(log_path, "w")
-    process = subprocess.Popen([os.path.join(bin_dir, "marrt-server"), "--listen", "127.0.0.1:0"],
-                               stdout=subprocess.PIPE, stderr=log, text=True)
-    address = None
-    deadline = time.monotonic() + 30.0
-    while address is None and time.monotonic() < deadline:
-        line = process.stdout.readline()
-        if not line:
-            break
-        if m := re.search(r"listening on (\S+)", line):
-            address = m.group(1)
-    if address is None:
-        process.kill()
-        pytest.fail(f"marrt-server did not start; see {log_path}")
-    yield address
-    process.terminate()
-    try:
-        process.wait(timeout=20)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        pytest.fail("marrt-server did not exit within 20 s of SIGTERM")
-    log.close()
+def server_process(bin_dir, tmp_path_factory):
+    server = ServerProcess(bin_dir, tmp_path_factory.mktemp("server") / "server.log")
+    yield server
+    server.stop()
+
+
+@pytest.fixture(scope="session")
+def server(server_process):
+    """The address of the live marrt-server's gRPC side."""
+    return server_process.grpc
+
+
+@pytest.fixture(scope="session")
+def websocket_url(server_process):
+    """Its WebSocket endpoint (marrt-server --http-listen)."""
+    return server_process.websocket_url
 
 
 def ate(bin_dir, groundtruth, estimate):

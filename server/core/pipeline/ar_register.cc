@@ -90,6 +90,7 @@ RegisterReport ArRegister::Process(const cv::Mat& bgr, const cv::Mat& gray, cons
   if (report.map_rescaled_by > 0.0) Rescale(report.map_rescaled_by);
   if (report.state == TrackingState::kNewMap) mapper_.Clear();
   posed_ = report.has_pose;
+  scale_is_metric_ = report.scale_is_metric;
   if (posed_) {
     cam_from_world_ = report.world_from_cam.Inverse();
     points_in_view_ = points_in_view;
@@ -157,7 +158,12 @@ absl::StatusOr<AnchorHit> ArRegister::PlaceAnchor(const std::string& anchor_id, 
   hit_scene.depth_camera = depth_camera_;
   absl::StatusOr<AnchorHit> hit = marrt::PlaceAnchor(ray_xy, hit_scene, options_.anchors);
   if (!hit.ok()) return hit.status();
-  if (absl::Status s = scene_.SetAnchor(anchor_id, hit->world_from_anchor); !s.ok()) return s;
+  // Not metric: the map's unit is arbitrary, so its models are sized by the tap distance
+  // (virtual_scene.h).
+  const absl::Status set = scale_is_metric_
+                               ? scene_.SetAnchor(anchor_id, hit->world_from_anchor)
+                               : scene_.SetRelativeAnchor(anchor_id, hit->world_from_anchor, hit->distance);
+  if (!set.ok()) return set;
   return hit;
 }
 

@@ -97,6 +97,8 @@ class ArRegister {
 
   // Places (or moves) `anchor_id` where the ray through `ray_xy` (normalised undistorted
   // coordinates of the last posed frame) meets the scene. FailedPrecondition before any pose.
+  // In a map that is not metric the anchor's models are sized relative to the hit's distance
+  // (virtual_scene.h); in a metric one, in metres.
   absl::StatusOr<AnchorHit> PlaceAnchor(const std::string& anchor_id, const Eigen::Vector2d& ray_xy);
 
   // A new world frame (reset): depth and the last pose are dropped; anchors stay.
@@ -122,7 +124,8 @@ class ArRegister {
   bool map_depth_ = false;              // DeEst runs only when depth, composites or models need it
 
   uint64_t frames_ = 0;
-  bool posed_ = false;  // the last frame had a pose
+  bool posed_ = false;            // the last frame had a pose
+  bool scale_is_metric_ = false;  // the last frame's map is metric: taps size their models in metres
   Rigid3d cam_from_world_;
   std::vector<Eigen::Vector3d> points_in_view_;
   double median_depth_ = 0.0;

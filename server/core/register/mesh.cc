@@ -148,7 +148,8 @@ Mesh MakeCube(double side) {
   const float h = static_cast<float>(side / 2.0);
   Mesh mesh;
   const Eigen::Vector3f faces[6] = {{1, 0, 0}, {0, 1, 1}, {0, 1, 0}, {1, 0, 1}, {0, 0, 1}, {1, 1, 0}};
-  AddBox(&mesh, Eigen::Vector3f::Constant(-h), Eigen::Vector3f::Constant(h), faces);
+  // Base on the anchor's surface (z = 0, z up along the surface normal), centred on it.
+  AddBox(&mesh, Eigen::Vector3f(-h, -h, 0.0f), Eigen::Vector3f(h, h, 2.0f * h), faces);
   return mesh;
 }
 

@@ -65,7 +65,8 @@ absl::StatusOr<Mesh> ParsePly(absl::string_view bytes, const MeshLimits& limits 
 // Built-in models, in model units, flat-shaded (per-face normals):
 // three boxes of cross-section length/25 along +x (red), +y (green), +z (blue) from the origin.
 Mesh MakeAxes(double length);
-// A cube centred at the origin; faces +x red, -x cyan, +y green, -y magenta, +z blue, -z yellow.
+// A cube standing on the z = 0 plane, centred over the origin (its base on the anchor's
+// surface, never half sunk into it); faces +x red, -x cyan, +y green, -y magenta, +z blue, -z yellow.
 Mesh MakeCube(double side);
 // `cells` x `cells` square cells on z = 0 centred at the origin, side `size`, drawn as thin grey
 // quads (width size/(50 cells)) along the cell lines, normal +z.

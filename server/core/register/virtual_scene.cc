@@ -4,16 +4,27 @@
 
 #include "absl/strings/str_cat.h"
 #include "server/core/util/field_error.h"
+#include "server/core/util/status_macros.h"
 
 namespace marrt {
 
-absl::Status VirtualScene::SetAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor) {
+absl::Status VirtualScene::PutAnchor(const std::string& anchor_id, const SceneAnchor& anchor) {
   if (anchor_id.empty()) return InvalidField("anchor_id", "is empty");
-  if (!world_from_anchor.translation.allFinite() || !world_from_anchor.rotation.coeffs().allFinite()) {
+  if (!anchor.world_from_anchor.translation.allFinite() || !anchor.world_from_anchor.rotation.coeffs().allFinite()) {
     return InvalidField("world_from_anchor", "holds a non-finite number");
   }
-  anchors_[anchor_id] = world_from_anchor;
+  anchors_[anchor_id] = anchor;
   return absl::OkStatus();
+}
+
+absl::Status VirtualScene::SetAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor) {
+  return PutAnchor(anchor_id, SceneAnchor{world_from_anchor, 1.0, false});
+}
+
+absl::Status VirtualScene::SetRelativeAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor,
+                                             double distance) {
+  if (!(distance > 0.0) || !std::isfinite(distance)) return InvalidField("distance", "must be positive and finite");
+  return PutAnchor(anchor_id, SceneAnchor{world_from_anchor, distance, true});
 }
 
 absl::Status VirtualScene::AddModel(const VirtualModelPlacement& placement) {
@@ -35,29 +46,41 @@ absl::Status VirtualScene::AddModel(const VirtualModelPlacement& placement) {
 std::optional<Rigid3d> VirtualScene::WorldFromAnchor(const std::string& anchor_id) const {
   const auto it = anchors_.find(anchor_id);
   if (it == anchors_.end()) return std::nullopt;
-  return it->second;
+  return it->second.world_from_anchor;
+}
+
+const VirtualModelPlacement* VirtualScene::FindModel(const std::string& model_id) const {
+  for (const VirtualModelPlacement& m : models_) {
+    if (m.model_id == model_id) return &m;
+  }
+  return nullptr;
+}
+
+absl::StatusOr<double> VirtualScene::ModelSize(const std::string& model_id) const {
+  const VirtualModelPlacement* m = FindModel(model_id);
+  if (m == nullptr) return absl::NotFoundError(absl::StrCat("no model \"", model_id, "\""));
+  if (m->anchor_id.empty()) return m->scale;
+  const auto it = anchors_.find(m->anchor_id);
+  if (it == anchors_.end()) {
+    return absl::FailedPreconditionError(absl::StrCat("anchor \"", m->anchor_id, "\" is not placed yet"));
+  }
+  return m->scale * it->second.size_unit;
 }
 
 absl::StatusOr<Eigen::Matrix4d> VirtualScene::WorldFromModel(const std::string& model_id) const {
-  for (const VirtualModelPlacement& m : models_) {
-    if (m.model_id != model_id) continue;
-    Rigid3d world_from_anchor;
-    if (!m.anchor_id.empty()) {
-      const auto it = anchors_.find(m.anchor_id);
-      if (it == anchors_.end()) {
-        return absl::FailedPreconditionError(absl::StrCat("anchor \"", m.anchor_id, "\" is not placed yet"));
-      }
-      world_from_anchor = it->second;
-    }
-    Eigen::Matrix4d scale = Eigen::Matrix4d::Identity();
-    scale.topLeftCorner<3, 3>() *= m.scale;
-    return (world_from_anchor * m.anchor_from_model).Matrix4() * scale;
-  }
-  return absl::NotFoundError(absl::StrCat("no model \"", model_id, "\""));
+  MARRT_ASSIGN_OR_RETURN(const double size, ModelSize(model_id));
+  const VirtualModelPlacement& m = *FindModel(model_id);
+  const Rigid3d world_from_anchor = m.anchor_id.empty() ? Rigid3d() : anchors_.at(m.anchor_id).world_from_anchor;
+  Eigen::Matrix4d scale = Eigen::Matrix4d::Identity();
+  scale.topLeftCorner<3, 3>() *= size;
+  return (world_from_anchor * m.anchor_from_model).Matrix4() * scale;
 }
 
 void VirtualScene::Rescale(double factor) {
-  for (auto& [id, world_from_anchor] : anchors_) world_from_anchor.translation *= factor;
+  for (auto& [id, anchor] : anchors_) {
+    anchor.world_from_anchor.translation *= factor;
+    if (anchor.follows_rescale) anchor.size_unit *= factor;
+  }
 }
 
 }  // namespace marrt

@@ -272,17 +272,19 @@ TEST(InserterTest, RenderedRoomHidesTheSunkenHalfOfACube) {
   ASSERT_TRUE(inserter.ok()) << inserter.status();
   ASSERT_TRUE((*inserter)->AddModel("cube", MakeCube(1.0)).ok());
 
-  // Centred on the surface seen at the image centre, turned, a third of its depth wide.
+  // Centred on the surface seen at the image centre (the cube stands on z = 0: lowered by half
+  // its side), turned, a third of its depth wide.
   const double d0 = frame->depth_m.at<float>(k.height / 2, k.width / 2);
   ASSERT_GT(d0, 0.5);
   const Rigid3d cam_from_cube(Eigen::Quaterniond(Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 1, 0.3).normalized())),
                               Eigen::Vector3d((k.width / 2 - k.cx) * d0 / k.fx, (k.height / 2 - k.cy) * d0 / k.fy, d0));
-  const Eigen::Matrix4d pose = GlModelView(cam_from_cube, Rigid3d(), d0 / 3.0);
+  const Rigid3d centred(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.0, -0.5 * d0 / 3.0));
+  const Eigen::Matrix4d pose = GlModelView(cam_from_cube, centred, d0 / 3.0);
   auto out = (*inserter)->Composite(frame->image, frame->depth_m, {{"cube", pose}}, kNear, kFar);
   ASSERT_TRUE(out.ok()) << out.status();
 
   const double factor = 1.0 + InserterOptions().occlusion_tolerance;
-  const Eigen::Vector3d lo = -0.5 * Eigen::Vector3d::Ones(), hi = 0.5 * Eigen::Vector3d::Ones();
+  const Eigen::Vector3d lo(-0.5, -0.5, 0.0), hi(0.5, 0.5, 1.0);
   int drawn = 0, hidden = 0, wrong = 0, judged = 0;
   for (int v = 1; v + 1 < k.height; ++v) {
     for (int u = 1; u + 1 < k.width; ++u) {

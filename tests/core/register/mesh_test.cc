@@ -216,8 +216,12 @@ TEST(PrimitivesTest, CubeAxesAndGridAreValidAndOutward) {
   ASSERT_TRUE(ValidateMesh(cube).ok());
   EXPECT_EQ(cube.positions.size(), 24u);
   EXPECT_EQ(cube.TriangleCount(), 12u);
-  for (const Eigen::Vector3f& p : cube.positions) EXPECT_EQ(p.cwiseAbs(), Eigen::Vector3f::Ones());
-  ExpectOutwardTriangles(cube, Eigen::Vector3f::Zero());
+  // It stands on z = 0, centred over the origin: its base on the anchor's surface.
+  for (const Eigen::Vector3f& p : cube.positions) {
+    EXPECT_EQ(p.head<2>().cwiseAbs(), Eigen::Vector2f::Ones());
+    EXPECT_TRUE(p.z() == 0.0f || p.z() == 2.0f) << p.z();
+  }
+  ExpectOutwardTriangles(cube, Eigen::Vector3f(0.0f, 0.0f, 1.0f));
 
   const Mesh axes = MakeAxes(1.0);
   ASSERT_TRUE(ValidateMesh(axes).ok());
