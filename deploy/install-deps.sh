@@ -50,6 +50,8 @@ runtime_pkgs=(
   libopencv-highgui406
   libopengv1 libgoogle-glog0v6 libabsl20220623
   gstreamer1.0-libav libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libyaml-cpp0.7
+  # --http-listen (WebSocket /v1/track, static files)
+  libcivetweb1
 )
 
 pkgs=("${build_pkgs[@]}")
