@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <deque>
 #include <filesystem>
 #include <set>
 #include <thread>
@@ -53,9 +54,21 @@ struct Socket {
   std::string pending;
   bool in_message = false;
   grpc::ClientContext context;
-  absl::Mutex stream_mu;  // Write (worker thread) against Finish (reader thread)
+  absl::Mutex stream_mu;  // Write (writer thread) against Finish (reader thread)
   std::unique_ptr<TrackStream> stream;
+  // Whole requests, from civetweb's worker (small fixed stacks, one per socket) to the writer
+  // thread that hands them to gRPC. A full queue makes the worker wait: the socket's reads pause.
+  static constexpr size_t kMaxQueued = 4;
+  absl::Mutex queue_mu;
+  std::deque<v1::TrackRequest> queue ABSL_GUARDED_BY(queue_mu);
+  bool queue_done ABSL_GUARDED_BY(queue_mu) = false;  // the stream or the socket ended: no more writes
+  std::thread writer;
   std::thread reader;
+
+  void EndQueue() {
+    absl::MutexLock lock(&queue_mu);
+    queue_done = true;
+  }
 };
 
 // Writes one frame while civetweb still holds the connection; false once it does not.
@@ -186,6 +199,7 @@ struct WebSocketGateway::Impl {
       s->context.AddMetadata("authorization", absl::StrCat("Bearer ", token));
     }
     s->stream = stub->Track(&s->context);
+    s->writer = std::thread([s] { WriteRequests(s); });
     s->reader = std::thread([s] { ReadResponses(s); });
   }
 
@@ -220,10 +234,36 @@ struct WebSocketGateway::Impl {
       return false;
     }
     s->pending.clear();
-    absl::MutexLock lock(&s->stream_mu);
-    // A failed write means the stream has ended: the reader sends its status and closes.
-    s->stream->Write(request);
+    absl::MutexLock lock(&s->queue_mu);
+    s->queue_mu.Await(absl::Condition(
+        +[](Socket* socket) ABSL_EXCLUSIVE_LOCKS_REQUIRED(socket->queue_mu) {
+          return socket->queue.size() < Socket::kMaxQueued || socket->queue_done;
+        },
+        s));
+    // After the stream's end the reader sends its status and closes; later requests go nowhere.
+    if (!s->queue_done) s->queue.push_back(std::move(request));
     return true;
+  }
+
+  // The requests, in order, to the Track stream, until it or the socket ends.
+  static void WriteRequests(Socket* s) {
+    for (;;) {
+      v1::TrackRequest request;
+      {
+        absl::MutexLock lock(&s->queue_mu);
+        s->queue_mu.Await(absl::Condition(
+            +[](Socket* socket) ABSL_EXCLUSIVE_LOCKS_REQUIRED(socket->queue_mu) {
+              return !socket->queue.empty() || socket->queue_done;
+            },
+            s));
+        if (s->queue.empty()) return;
+        request = std::move(s->queue.front());
+        s->queue.pop_front();
+      }
+      absl::MutexLock lock(&s->stream_mu);
+      if (!s->stream->Write(request)) break;  // the stream has ended: the reader says how
+    }
+    s->EndQueue();
   }
 
   // The responses, each one binary message; then the final status as text, and the close.
@@ -235,6 +275,7 @@ struct WebSocketGateway::Impl {
       response.SerializeToString(&bytes);
       Send(s, MG_WEBSOCKET_OPCODE_BINARY, bytes.data(), bytes.size());
     }
+    s->EndQueue();
     grpc::Status status;
     {
       absl::MutexLock lock(&s->stream_mu);
@@ -256,7 +297,9 @@ struct WebSocketGateway::Impl {
       absl::MutexLock lock(&s->mu);
       s->closed = true;
     }
+    s->EndQueue();
     if (s->stream) s->context.TryCancel();
+    if (s->writer.joinable()) s->writer.join();
     if (s->reader.joinable()) s->reader.join();
     {
       absl::MutexLock lock(&mu);

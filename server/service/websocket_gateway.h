@@ -13,9 +13,10 @@
 // The token (browsers cannot set headers): the `access_token` query parameter, or a subprotocol
 // `access_token.<token>` offered beside `marrt.v1`; it is sent on as `authorization: Bearer`.
 //
-// Threads: civetweb gives each open socket one of its worker threads (data handler: reassembles
-// and writes the request to the stream); each socket has one more thread reading the stream's
-// responses and writing them to the socket.
+// Threads: civetweb gives each open socket one of its worker threads (small fixed stacks): its
+// data handler only reassembles and parses a message and queues it (four at most; then the
+// socket's reads wait). Each socket has two more: a writer handing the queue to the stream, and
+// a reader writing the stream's responses to the socket.
 #pragma once
 
 #include <memory>
