@@ -13,6 +13,8 @@ FROM debian:12
 COPY deploy/install-deps.sh /tmp/install-deps.sh
 RUN /tmp/install-deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/install-deps.sh
 COPY --from=build /src/build/bin/marrt-server /src/build/bin/marrt-client /usr/local/bin/
+# --http-listen with TLS loads these next to the binary (<bin>/../lib/marrt; server/service/civetweb_openssl3/)
+COPY --from=build /src/build/lib/marrt /usr/local/lib/marrt
 COPY deploy/container-entrypoint.sh /usr/local/bin/marrt-entrypoint
 RUN useradd --system --uid 10001 --no-create-home marrt
 USER marrt

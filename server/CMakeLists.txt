@@ -94,14 +94,29 @@ marrt_add_library(marrt_service
 
 # The WebSocket side (--http-listen): /v1/track bridged to the service's own Track stream, and
 # the web page's files; civetweb is Debian's (libcivetweb-dev, which prometheus-cpp-dev pulls in).
+# TLS: civetweb loads OpenSSL by the names libssl.so / libcrypto.so and needs one function OpenSSL
+# 3 dropped; these two libraries (service/civetweb_openssl3/) carry those sonames and are loaded
+# from <bin>/../lib/marrt before civetweb starts TLS.
 find_package(civetweb CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED)
+add_library(marrt_civetweb_ssl SHARED service/civetweb_openssl3/ssl_compat.c)
+add_library(marrt_civetweb_crypto SHARED service/civetweb_openssl3/crypto_compat.c)
+target_link_libraries(marrt_civetweb_ssl PRIVATE OpenSSL::SSL)
+target_link_libraries(marrt_civetweb_crypto PRIVATE OpenSSL::Crypto)
+foreach(compat marrt_civetweb_ssl marrt_civetweb_crypto)
+  set_target_properties(${compat} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib/marrt NO_SONAME ON)
+endforeach()
+target_link_options(marrt_civetweb_ssl PRIVATE -Wl,-soname,libssl.so -Wl,--no-as-needed)
+target_link_options(marrt_civetweb_crypto PRIVATE -Wl,-soname,libcrypto.so -Wl,--no-as-needed)
 marrt_add_library(marrt_websocket
   SRCS service/websocket_gateway.cc
-  DEPS marrt_proto marrt_core_util civetweb::civetweb absl::synchronization absl::strings glog::glog)
+  DEPS marrt_proto marrt_core_util civetweb::civetweb OpenSSL::SSL absl::synchronization absl::strings glog::glog
+       ${CMAKE_DL_LIBS})
+add_dependencies(marrt_websocket marrt_civetweb_ssl marrt_civetweb_crypto)
 
 marrt_add_executable(marrt-server
-  SRCS main.cc
-  DEPS marrt_service marrt_websocket absl::flags absl::flags_parse absl::flags_usage)
+  SRCS main.cc thread_stack_floor.cc
+  DEPS marrt_service marrt_websocket absl::flags absl::flags_parse absl::flags_usage ${CMAKE_DL_LIBS})
 
 # Pre-processor modules (thesis 4.2): ViDein, HEqual, ICon, IGraC, ShaCal, DiEst, ShoBouD, FraDe.
 marrt_add_library(marrt_core_preprocess_modules

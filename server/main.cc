@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -61,7 +62,7 @@ ABSL_FLAG(std::string, metrics_listen, "",
           "HOST:PORT for Prometheus metrics (GET /metrics; port 0: a free port, printed); empty: none");
 ABSL_FLAG(std::string, http_listen, "",
           "HOST:PORT for browsers: WebSocket /v1/track carrying Track's messages, and --http-root's files at / "
-          "(port 0: a free port, printed); empty: none");
+          "(port 0: a free port, printed; TLS with --tls-cert); empty: none");
 ABSL_FLAG(std::string, http_root, "", "folder of static files served at / with --http-listen (empty: none)");
 ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain: serve TLS (with --tls-key)");
 ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls-cert");
@@ -278,16 +279,15 @@ int main(int argc, char** argv) {
   }
   std::unique_ptr<marrt::WebSocketGateway> gateway;
   if (const std::string listen = absl::GetFlag(FLAGS_http_listen); !listen.empty()) {
-    if (grpc_options.tls()) {
-      std::cerr << "marrt-server: --http-listen does not serve TLS yet; with --tls-cert, keep it on loopback behind "
-                   "a TLS proxy, or leave it out\n";
-      return 2;
-    }
     marrt::WebSocketGatewayOptions http;
     http.listen = listen;
     http.document_root = absl::GetFlag(FLAGS_http_root);
     http.max_sockets = options->max_sessions;
     http.max_message_bytes = static_cast<size_t>(grpc_options.max_message_mb) << 20;
+    http.tls_cert_file = grpc_options.tls_cert_file;
+    http.tls_key_file = grpc_options.tls_key_file;
+    http.tls_compat_dir =
+        (std::filesystem::canonical("/proc/self/exe").parent_path().parent_path() / "lib" / "marrt").string();
     grpc::ChannelArguments channel_args;
     channel_args.SetMaxReceiveMessageSize(-1);
     channel_args.SetMaxSendMessageSize(-1);
@@ -298,8 +298,9 @@ int main(int argc, char** argv) {
       return 1;
     }
     gateway = *std::move(started);
-    std::printf("marrt-server http on %s:%d (WebSocket /v1/track%s)\n", listen.substr(0, listen.rfind(':')).c_str(),
-                gateway->port(), http.document_root.empty() ? "" : ", files at /");
+    std::printf("marrt-server http on %s:%d (%s /v1/track%s)\n", listen.substr(0, listen.rfind(':')).c_str(),
+                gateway->port(), http.tls() ? "TLS: wss://" : "ws://",
+                http.document_root.empty() ? "" : ", files at /");
   }
   std::printf("marrt-server listening on %s\n", running->address.c_str());
   std::fflush(stdout);

@@ -1,6 +1,8 @@
 #include "server/service/websocket_gateway.h"
 
 #include <civetweb.h>
+#include <dlfcn.h>
+#include <openssl/ssl.h>
 
 #include <algorithm>
 #include <cstring>
@@ -152,6 +154,10 @@ absl::Status WebSocketGatewayOptions::Check() const {
   }
   if (max_sockets < 1 || max_sockets > 1024) return InvalidField("max_sockets", "must lie in [1, 1024]");
   if (max_message_bytes < 1024) return InvalidField("max_message_bytes", "must be at least 1024");
+  if (tls_cert_file.empty() != tls_key_file.empty()) {
+    return InvalidField("tls_cert_file", "and tls_key_file go together: give both or neither");
+  }
+  if (tls() && tls_compat_dir.empty()) return InvalidField("tls_compat_dir", "is needed with TLS");
   if (!document_root.empty() && !std::filesystem::is_directory(document_root)) {
     return InvalidField("document_root", absl::StrCat("'", document_root, "' is not a folder"));
   }
@@ -169,6 +175,17 @@ struct WebSocketGateway::Impl {
   // civetweb keeps pointers to these for the server's life.
   const char* subprotocol_names[1] = {kSubprotocol};
   mg_websocket_subprotocols subprotocols{1, subprotocol_names};
+
+  // civetweb's SSL_CTX gets the certificate chain and key from their own files (civetweb alone
+  // wants one PEM holding both). 1: set up; -1: TLS fails to start.
+  static int InitSsl(void* ssl_context, void* self) {
+    auto* ctx = static_cast<SSL_CTX*>(ssl_context);
+    const WebSocketGatewayOptions& o = static_cast<Impl*>(self)->options;
+    const bool ok = SSL_CTX_use_certificate_chain_file(ctx, o.tls_cert_file.c_str()) == 1 &&
+                    SSL_CTX_use_PrivateKey_file(ctx, o.tls_key_file.c_str(), SSL_FILETYPE_PEM) == 1 &&
+                    SSL_CTX_check_private_key(ctx) == 1;
+    return ok ? 1 : -1;
+  }
 
   static int OnConnect(const mg_connection* /*conn*/, void* /*self*/) {
     return 0;
@@ -339,9 +356,25 @@ void WebSocketGateway::Shutdown() { impl_->Shutdown(); }
 absl::StatusOr<std::unique_ptr<WebSocketGateway>> WebSocketGateway::Start(const WebSocketGatewayOptions& options,
                                                                           std::shared_ptr<grpc::Channel> channel) {
   if (absl::Status st = options.Check(); !st.ok()) return st;
-  static const unsigned features = mg_init_library(MG_FEATURES_WEBSOCKET | MG_FEATURES_FILES);
+  if (options.tls()) {
+    // Before civetweb's own dlopen("libcrypto.so") / dlopen("libssl.so"): see civetweb_openssl3/.
+    for (const char* name : {"libmarrt_civetweb_crypto.so", "libmarrt_civetweb_ssl.so"}) {
+      const std::string path = absl::StrCat(options.tls_compat_dir, "/", name);
+      if (dlopen(path.c_str(), RTLD_NOW | RTLD_GLOBAL) == nullptr) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("--http-listen with TLS needs ", path, " (built with marrt-server): ", dlerror()));
+      }
+    }
+  }
+  // Reference-counted; OpenSSL is loaded only for a gateway that serves TLS (after the shims).
+  const unsigned features =
+      mg_init_library(MG_FEATURES_WEBSOCKET | MG_FEATURES_FILES | (options.tls() ? unsigned{MG_FEATURES_TLS} : 0u));
   if ((features & MG_FEATURES_WEBSOCKET) == 0) {
     return absl::FailedPreconditionError("this civetweb was built without WebSocket support");
+  }
+  if (options.tls() && (features & MG_FEATURES_TLS) == 0) {
+    return absl::FailedPreconditionError(
+        "civetweb could not load OpenSSL for --http-listen with TLS (libssl.so.3 and libcrypto.so.3)");
   }
   auto impl = std::make_unique<Impl>();
   impl->options = options;
@@ -349,8 +382,9 @@ absl::StatusOr<std::unique_ptr<WebSocketGateway>> WebSocketGateway::Start(const 
   // One worker per open socket, a few more for the page's files; no CGI, no server-side
   // includes, no directory listings: only the files under the root are served, as they are.
   const std::string threads = absl::StrCat(options.max_sockets + 4);
+  const std::string listening = options.tls() ? absl::StrCat(options.listen, "s") : options.listen;  // s: TLS
   std::vector<const char*> config = {"listening_ports",
-                                     options.listen.c_str(),
+                                     listening.c_str(),
                                      "num_threads",
                                      threads.c_str(),
                                      "cgi_pattern",
@@ -369,6 +403,7 @@ absl::StatusOr<std::unique_ptr<WebSocketGateway>> WebSocketGateway::Start(const 
   }
   config.push_back(nullptr);
   mg_callbacks callbacks{};
+  if (options.tls()) callbacks.init_ssl = &Impl::InitSsl;
   mg_init_data init{&callbacks, impl.get(), config.data()};
   unsigned error_code = 0;
   char error_text[256] = "";

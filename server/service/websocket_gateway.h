@@ -12,6 +12,8 @@
 // 1009 a message above the limit, 1013 past the socket limit, 1001 at shutdown.
 // The token (browsers cannot set headers): the `access_token` query parameter, or a subprotocol
 // `access_token.<token>` offered beside `marrt.v1`; it is sent on as `authorization: Bearer`.
+// TLS with the gRPC side's certificate and key (browsers need a secure context for the camera
+// anywhere but on localhost).
 //
 // Threads: civetweb gives each open socket one of its worker threads (small fixed stacks): its
 // data handler only reassembles and parses a message and queues it (four at most; then the
@@ -34,6 +36,13 @@ struct WebSocketGatewayOptions {
   std::string document_root;              // static files served at / (empty: none, 404)
   int max_sockets = 16;                   // open /v1/track sockets at once; beyond: close 1013
   size_t max_message_bytes = 32u << 20;   // one reassembled message; beyond: close 1009
+  // TLS (https:// and wss://): PEM certificate chain and key, both or neither — the gRPC side's.
+  std::string tls_cert_file;
+  std::string tls_key_file;
+  // Where the OpenSSL 3 compatibility libraries for civetweb are (civetweb_openssl3/; main.cc:
+  // <the executable's folder>/../lib/marrt). Needed with TLS only.
+  std::string tls_compat_dir;
+  bool tls() const { return !tls_cert_file.empty(); }
   absl::Status Check() const;
 };
 

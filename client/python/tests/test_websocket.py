@@ -6,6 +6,7 @@ import asyncio
 import json
 import math
 import os
+import subprocess
 import time
 
 import pytest
@@ -180,3 +181,59 @@ def test_tokens_come_from_the_query_or_a_subprotocol(token_server, sequence, how
     else:
         assert status["code"] == "UNAUTHENTICATED", status
         assert "token" in status["message"]
+
+
+def test_the_page_folder_is_served_as_files_and_nothing_runs(bin_dir, tmp_path):
+    import urllib.error
+    import urllib.request
+
+    root = tmp_path / "www"
+    (root / "sub").mkdir(parents=True)
+    (root / "index.html").write_text("<html>marrt</html>")
+    (root / "app.mjs").write_text("export const x = 1;")
+    (root / "run.cgi").write_text("#!/bin/sh\necho executed\n")
+    (root / "run.cgi").chmod(0o755)
+    server = ServerProcess(bin_dir, tmp_path / "server.log", "--http-root", str(root))
+    base = f"http://127.0.0.1:{server.http}"
+    try:
+        with urllib.request.urlopen(base + "/", timeout=10) as r:
+            assert r.read() == b"<html>marrt</html>"
+        with urllib.request.urlopen(base + "/app.mjs", timeout=10) as r:
+            assert r.headers["Content-Type"].startswith("text/javascript")  # ES modules load
+        with urllib.request.urlopen(base + "/run.cgi", timeout=10) as r:
+            assert b"echo executed" in r.read()  # sent as it is, never run
+        for path in ("/sub/", "/nothing.html"):
+            with pytest.raises(urllib.error.HTTPError) as error:
+                urllib.request.urlopen(base + path, timeout=10)
+            assert error.value.code in (403, 404), path  # no directory listing
+    finally:
+        server.stop()
+
+
+def test_with_tls_the_page_and_the_socket_are_https_and_wss(bin_dir, sequence, tmp_path):
+    import ssl
+    import urllib.request
+
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out",
+                    str(cert), "-days", "2", "-subj", "/CN=localhost", "-addext",
+                    "subjectAltName=IP:127.0.0.1,DNS:localhost"], check=True, capture_output=True, timeout=60)
+    (tmp_path / "www").mkdir()
+    (tmp_path / "www" / "index.html").write_text("<html>over tls</html>")
+    server = ServerProcess(bin_dir, tmp_path / "server.log", "--tls-cert", str(cert), "--tls-key", str(key),
+                           "--http-root", str(tmp_path / "www"))
+    context = ssl.create_default_context(cafile=str(cert))
+    try:
+        with urllib.request.urlopen(f"https://127.0.0.1:{server.http}/", context=context, timeout=10) as r:
+            assert r.read() == b"<html>over tls</html>"
+
+        async def session():
+            async with websockets.connect(f"wss://127.0.0.1:{server.http}/v1/track", ssl=context) as ws:
+                await ws.send(open_request(sequence))
+                started = pb.TrackResponse()
+                started.ParseFromString(await ws.recv())
+                return started
+
+        assert run(session()).HasField("started")
+    finally:
+        server.stop()
