@@ -499,9 +499,11 @@ TEST_F(EndToEnd, AKilledClientFreesItsSlot) {
                                    "10"};
   auto victim = ChildProcess::Start(argv, dir_ + "/client_killed.log");
   ASSERT_TRUE(victim.has_value());
-  // Wait until its session holds the one slot (a second session is refused), then kill it.
+  // Wait until its session holds the one slot (a second session is refused), then kill it. The
+  // client renders its first frame before it connects: on a loaded 2-core machine that took
+  // more than 10 s once.
   bool held = false;
-  for (int attempt = 0; attempt < 100 && !held; ++attempt) {
+  for (int attempt = 0; attempt < 600 && !held; ++attempt) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     held = ReadText(dir_ + "/server.log").find("opened (") != std::string::npos;
   }
