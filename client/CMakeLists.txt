@@ -10,3 +10,4 @@ marrt_add_executable(marrt-client
   SRCS main.cc
   DEPS marrt_client absl::flags absl::flags_parse absl::flags_usage absl::str_format opencv_highgui)
 add_subdirectory(python)
+add_subdirectory(web)

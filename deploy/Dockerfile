@@ -15,6 +15,8 @@ RUN /tmp/install-deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/install-d
 COPY --from=build /src/build/bin/marrt-server /src/build/bin/marrt-client /usr/local/bin/
 # --http-listen with TLS loads these next to the binary (<bin>/../lib/marrt; server/service/civetweb_openssl3/)
 COPY --from=build /src/build/lib/marrt /usr/local/lib/marrt
+# the browser client --http-listen serves at / (<bin>/../share/marrt/web; client/web/)
+COPY --from=build /src/build/share/marrt /usr/local/share/marrt
 COPY deploy/container-entrypoint.sh /usr/local/bin/marrt-entrypoint
 RUN useradd --system --uid 10001 --no-create-home marrt
 USER marrt

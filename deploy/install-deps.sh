@@ -37,7 +37,12 @@ build_pkgs=(
   # the WebSocket side's tests (marrt-server --http-listen, client/python/tests/test_websocket.py);
   # civetweb itself comes with prometheus-cpp-dev (libcivetweb-dev)
   python3-websockets libcivetweb-dev
+  # the browser client's test (client/web/tests): Debian's Chromium, driven by playwright-core from npm
+  chromium
 )
+# The browser client's libraries come from npm (client/web/package-lock.json): Debian's node and npm
+# unless a node with its npm is already installed.
+if ! command -v npm >/dev/null 2>&1; then build_pkgs+=(nodejs npm); fi
 
 runtime_pkgs=(
   ca-certificates

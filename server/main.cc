@@ -63,7 +63,9 @@ ABSL_FLAG(std::string, metrics_listen, "",
 ABSL_FLAG(std::string, http_listen, "",
           "HOST:PORT for browsers: WebSocket /v1/track carrying Track's messages, and --http-root's files at / "
           "(port 0: a free port, printed; TLS with --tls-cert); empty: none");
-ABSL_FLAG(std::string, http_root, "", "folder of static files served at / with --http-listen (empty: none)");
+ABSL_FLAG(std::string, http_root, "",
+          "folder of static files served at / with --http-listen; empty: the browser client shipped with the "
+          "server (<prefix>/share/marrt/web); 'none': no files");
 ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain: serve TLS (with --tls-key)");
 ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls-cert");
 ABSL_FLAG(std::string, tls_client_ca, "", "PEM CA: require client certificates it signed (mutual TLS)");
@@ -281,13 +283,24 @@ int main(int argc, char** argv) {
   if (const std::string listen = absl::GetFlag(FLAGS_http_listen); !listen.empty()) {
     marrt::WebSocketGatewayOptions http;
     http.listen = listen;
+    const std::filesystem::path prefix = std::filesystem::canonical("/proc/self/exe").parent_path().parent_path();
     http.document_root = absl::GetFlag(FLAGS_http_root);
+    if (http.document_root.empty()) {
+      const std::filesystem::path shipped = prefix / "share" / "marrt" / "web";
+      if (std::filesystem::is_regular_file(shipped / "index.html")) {
+        http.document_root = shipped.string();
+      } else {
+        LOG(WARNING) << "no browser client at " << shipped.string()
+                     << " (built by the marrt_web target, which needs npm): --http-listen serves /v1/track only";
+      }
+    } else if (http.document_root == "none") {
+      http.document_root.clear();
+    }
     http.max_sockets = options->max_sessions;
     http.max_message_bytes = static_cast<size_t>(grpc_options.max_message_mb) << 20;
     http.tls_cert_file = grpc_options.tls_cert_file;
     http.tls_key_file = grpc_options.tls_key_file;
-    http.tls_compat_dir =
-        (std::filesystem::canonical("/proc/self/exe").parent_path().parent_path() / "lib" / "marrt").string();
+    http.tls_compat_dir = (prefix / "lib" / "marrt").string();
     grpc::ChannelArguments channel_args;
     channel_args.SetMaxReceiveMessageSize(-1);
     channel_args.SetMaxSendMessageSize(-1);

@@ -14,7 +14,7 @@ import pytest
 import marrt
 from marrt.v1 import marrt_pb2 as pb
 
-from conftest import FRAMES, ate
+from harness import FRAMES, ate
 
 
 def camera_of(sequence):

@@ -16,7 +16,7 @@ websockets = pytest.importorskip("websockets", reason="python3-websockets (deplo
 import marrt  # noqa: E402
 from marrt.v1 import marrt_pb2 as pb  # noqa: E402
 
-from conftest import FRAMES, ServerProcess, ate  # noqa: E402
+from harness import FRAMES, ServerProcess, ate  # noqa: E402
 
 TOKEN = "websocket-test-token-0123456789"
 

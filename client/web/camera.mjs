@@ -1,0 +1,51 @@
+// The page's camera: getUserMedia (the rear camera on a phone), frames drawn at the session's size
+// (centre-cropped to its aspect ratio) and encoded as JPEG, and intrinsics from a field of view.
+
+export async function openCamera(video, { width, height, facingMode = 'environment' }) {
+  if (!navigator.mediaDevices?.getUserMedia) {
+    throw new Error('this browser has no camera API here (a page needs https:// or localhost for the camera)');
+  }
+  const stream = await navigator.mediaDevices.getUserMedia({
+    audio: false,
+    video: { facingMode: { ideal: facingMode }, width: { ideal: width }, height: { ideal: height } },
+  });
+  video.srcObject = stream;
+  video.muted = true;
+  video.playsInline = true;
+  await video.play();
+  if (!video.videoWidth) await new Promise((resolve) => video.addEventListener('loadedmetadata', resolve, { once: true }));
+  return stream;
+}
+
+// Pinhole intrinsics of a width x height image whose horizontal field of view is fovDeg, with the
+// principal point at the centre: what a camera without a stored calibration is assumed to be.
+export function intrinsicsFromFov(width, height, fovDeg) {
+  if (!(fovDeg > 1 && fovDeg < 179)) throw new Error(`fov ${fovDeg}° is outside (1°, 179°)`);
+  const f = (width / 2) / Math.tan((fovDeg * Math.PI / 180) / 2);
+  return { width, height, fx: f, fy: f, cx: (width - 1) / 2, cy: (height - 1) / 2 };
+}
+
+// Grabs the video's current frame at width x height into its own canvas (so that the frame a pose
+// belongs to can be shown with it) and encodes it as JPEG.
+export class FrameGrabber {
+  constructor(video, width, height, quality = 0.85) {
+    this.video = video;
+    this.width = width;
+    this.height = height;
+    this.quality = quality;
+  }
+
+  // {canvas, jpeg: Uint8Array}
+  async grab() {
+    const canvas = document.createElement('canvas');
+    canvas.width = this.width;
+    canvas.height = this.height;
+    const { videoWidth: vw, videoHeight: vh } = this.video;
+    const scale = Math.max(this.width / vw, this.height / vh);  // cover: crop, never stretch
+    const sw = this.width / scale, sh = this.height / scale;
+    const context = canvas.getContext('2d');
+    context.drawImage(this.video, (vw - sw) / 2, (vh - sh) / 2, sw, sh, 0, 0, this.width, this.height);
+    const blob = await new Promise((resolve) => canvas.toBlob(resolve, 'image/jpeg', this.quality));
+    return { canvas, jpeg: new Uint8Array(await blob.arrayBuffer()) };
+  }
+}
