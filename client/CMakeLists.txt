@@ -2,7 +2,7 @@
 # `--source synthetic:...`) and the server's GStreamer sources (for `--source URI`), never the
 # pipeline.
 marrt_add_library(marrt_client
-  SRCS connection.cc frame_source.cc frame_encoder.cc track_client.cc calibrate_client.cc ingest_client.cc run_recorder.cc
+  SRCS connection.cc frame_source.cc frame_encoder.cc track_client.cc calibrate_client.cc ingest_client.cc run_recorder.cc map_copy.cc
        video_writer.cc
   DEPS marrt_proto marrt_version marrt_core_camera marrt_synth marrt_ingest_gst opencv_imgcodecs opencv_videoio opencv_imgproc)
 

@@ -92,6 +92,9 @@ ABSL_FLAG(bool, depth, false, "ask for depth maps (saved under --out as depth/NN
 ABSL_FLAG(bool, composite, false,
           "ask for composited frames, the virtual models drawn in (saved under --out as composite/NNNNNN.jpg)");
 ABSL_FLAG(int, composite_quality, 0, "JPEG quality of composited frames 1..100 (0: the server's)");
+ABSL_FLAG(int, map_every, 0,
+          "ask for the map's changes every N frames (outputs.map) and save it under --out as map.ply (points: "
+          "colour, observations) and map_keyframes.tum; 0: no map");
 ABSL_FLAG(std::string, model, "",
           "virtual models, comma-separated: cube, axes, grid or a .obj / .ply file; they hang on the anchor placed "
           "by --tap");
@@ -260,6 +263,7 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
   if (!scale_reference.ok()) return scale_reference.status();
   options.scale_reference = *std::move(scale_reference);
   options.depth = absl::GetFlag(FLAGS_depth);
+  options.map_every = absl::GetFlag(FLAGS_map_every);
   options.composite =
       absl::GetFlag(FLAGS_composite) || !absl::GetFlag(FLAGS_composite_video).empty() || absl::GetFlag(FLAGS_show);
   if (absl::GetFlag(FLAGS_show) && getenv("DISPLAY") == nullptr && getenv("WAYLAND_DISPLAY") == nullptr) {
@@ -489,6 +493,11 @@ absl::Status FinishTrack(const marrt::client::StreamSummary& summary, marrt::cli
               recorder->SummaryText(summary.wall_s, summary.frames_sent).c_str());
   if (!absl::GetFlag(FLAGS_out).empty()) {
     std::printf("wrote %s/{poses.tum,frames.jsonl,summary.json}\n", absl::GetFlag(FLAGS_out).c_str());
+    if (recorder->map_updates() > 0) {
+      std::printf("wrote %s/map.ply (%zu points) and map_keyframes.tum (%zu keyframes) from %d map updates\n",
+                  absl::GetFlag(FLAGS_out).c_str(), recorder->map().num_points(), recorder->map().num_keyframes(),
+                  recorder->map_updates());
+    }
   }
   return absl::OkStatus();
 }

@@ -67,6 +67,10 @@ absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
     poses_[revised.frame_index()] = {revised.timestamp_s(), FromProto(revised.world_from_cam())};
     revised_frames_[revised.frame_index()] = true;
   }
+  if (response.has_map()) {
+    map_.Apply(response.map());
+    ++map_updates_;
+  }
   if (response.has_depth()) ++depth_maps_;
   if (response.has_composite()) ++composites_;
   if (!out_dir_.empty() && (response.has_depth() || response.has_composite())) {
@@ -90,6 +94,7 @@ absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
   if (frames_.is_open()) {
     v1::TrackResponse copy = response;
     copy.clear_composite();
+    copy.clear_map();  // the map goes to map.ply
     copy.clear_depth();
     std::string json;
     google::protobuf::util::JsonPrintOptions options;
@@ -145,12 +150,20 @@ absl::Status RunRecorder::Finish(double wall_s, int frames_sent) {
     for (const auto& [frame_index, pose] : poses_) poses << FormatTumLine(pose) << '\n';
     if (!poses) return absl::UnavailableError(absl::StrCat("cannot write ", out_dir_, "/poses.tum"));
   }
+  if (map_updates_ > 0) {
+    if (absl::Status st = map_.WritePly(out_dir_ + "/map.ply"); !st.ok()) return st;
+    if (absl::Status st = map_.WriteKeyframesTum(out_dir_ + "/map_keyframes.tum"); !st.ok()) return st;
+  }
   std::ofstream out(out_dir_ + "/summary.json");
   out << "{\"frames_sent\": " << frames_sent << ", \"frame_responses\": " << frame_responses_
       << ", \"with_pose\": " << with_pose_ << ", \"revised_poses\": " << revised_frames_.size()
       << ", \"with_any_pose\": " << poses_.size() << ", \"wall_s\": " << wall_s
       << ", \"fps\": " << (wall_s > 0 ? frame_responses_ / wall_s : 0.0);
   if (first_pose_time_) out << ", \"first_pose_timestamp_s\": " << *first_pose_time_;
+  if (map_updates_ > 0) {
+    out << ", \"map_updates\": " << map_updates_ << ", \"map_points\": " << map_.num_points()
+        << ", \"map_keyframes\": " << map_.num_keyframes();
+  }
   out << ", \"states\": {";
   bool first = true;
   for (const auto& [state, n] : state_counts_) {

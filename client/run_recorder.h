@@ -4,7 +4,8 @@
 // images), `groundtruth.tum` when the source has ground truth, and `summary.json`; the Register's images as they
 // arrive: `depth/NNNNNN.png` (16-bit, as sent) or `depth/NNNNNN.f32` (raw float32) and `composite/NNNNNN.jpg`, NNNNNN
 // the frame index; plus the running counts behind the progress line and the end-of-run summary (states, frames per
-// second, per-stage timing medians).
+// second, per-stage timing medians); with outputs.map, `map.ply` and `map_keyframes.tum` at the end
+// (map_copy.h).
 #pragma once
 
 #include <fstream>
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "client/map_copy.h"
 #include "marrt/v1/marrt.pb.h"
 #include "server/core/util/trajectory_io.h"
 
@@ -38,6 +40,8 @@ class RunRecorder {
   int revised() const { return static_cast<int>(revised_frames_.size()); }
   const std::map<std::string, int>& state_counts() const { return state_counts_; }
   const v1::TrackResponse& last() const { return last_; }
+  const MapCopy& map() const { return map_; }
+  int map_updates() const { return map_updates_; }
 
   // Human-readable summary: states, fps, and a per-stage timing table (median, p90, max in ms).
   std::string SummaryText(double wall_s, int frames_sent) const;
@@ -60,6 +64,8 @@ class RunRecorder {
   std::vector<double> total_ms_;
   std::vector<double> latency_ms_;
   v1::TrackResponse last_;
+  MapCopy map_;
+  int map_updates_ = 0;
 };
 
 }  // namespace marrt::client

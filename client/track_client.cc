@@ -25,6 +25,7 @@ absl::Status TrackClientOptions::Check() const {
   if (composite_jpeg_quality < 0 || composite_jpeg_quality > 100) {
     return absl::InvalidArgumentError("--composite-quality must lie in [1, 100]");
   }
+  if (map_every < 0 || map_every > (1 << 20)) return absl::InvalidArgumentError("--map-every must lie in [0, 1048576]");
   return absl::OkStatus();
 }
 
@@ -49,6 +50,10 @@ v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIn
   if (options.undistort_frames) open->mutable_options()->mutable_preprocess()->set_undistort_frames(true);
   open->mutable_outputs()->mutable_depth()->set_enabled(options.depth);
   open->mutable_outputs()->mutable_composite()->set_enabled(options.composite);
+  if (options.map_every > 0) {
+    open->mutable_outputs()->mutable_map()->set_enabled(true);
+    open->mutable_outputs()->mutable_map()->set_every_n_frames(static_cast<uint32_t>(options.map_every));
+  }
   open->mutable_outputs()->set_composite_jpeg_quality(static_cast<uint32_t>(options.composite_jpeg_quality));
   for (const v1::VirtualModel& m : options.models) *open->add_models() = m;
   if (options.open_overrides) open->MergeFrom(*options.open_overrides);

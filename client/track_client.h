@@ -39,6 +39,7 @@ struct TrackClientOptions {
   bool depth = false;
   bool composite = false;
   int composite_jpeg_quality = 0;  // 0: the server's default
+  int map_every = 0;               // outputs.map every n-th frame (0: none)
   std::vector<v1::VirtualModel> models;
   std::optional<std::pair<double, double>> tap;
   // --open FILE: a SessionOpen (protobuf JSON) whose fields are merged over the flags' (so every

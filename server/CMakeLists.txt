@@ -68,7 +68,7 @@ marrt_add_library(marrt_core_register
 # maps left at shot boundaries, the snapshot joining cameras share.
 marrt_add_library(marrt_core_map
   SRCS core/map/map.cc core/map/map_point_culler.cc core/map/map_archive.cc core/map/relocalizer.cc
-       core/map/local_bundle_adjuster.cc
+       core/map/local_bundle_adjuster.cc core/map/map_delta.cc
   DEPS marrt_core_understand marrt_core_track marrt_core_camera absl::synchronization Ceres::ceres)
 
 marrt_add_library(marrt_core_pipeline

@@ -13,7 +13,8 @@ set(npm_dir ${PROJECT_BINARY_DIR}/web/npm)
 set(node_modules ${npm_dir}/node_modules)
 set(npm_stamp ${node_modules}/.package-lock.json)
 set(npm_files ${node_modules}/protobufjs/dist/protobuf.min.js ${node_modules}/protobufjs/LICENSE
-    ${node_modules}/three/build/three.module.js ${node_modules}/three/build/three.core.js ${node_modules}/three/LICENSE)
+    ${node_modules}/three/build/three.module.js ${node_modules}/three/build/three.core.js ${node_modules}/three/LICENSE
+    ${node_modules}/three/examples/jsm/controls/OrbitControls.js)
 add_custom_command(
   OUTPUT ${npm_stamp}
   BYPRODUCTS ${npm_files}
@@ -31,7 +32,8 @@ set(vendored
     ${node_modules}/protobufjs/LICENSE vendor/protobufjs.LICENSE
     ${node_modules}/three/build/three.module.js vendor/three/three.module.js
     ${node_modules}/three/build/three.core.js vendor/three/three.core.js
-    ${node_modules}/three/LICENSE vendor/three/LICENSE)
+    ${node_modules}/three/LICENSE vendor/three/LICENSE
+    ${node_modules}/three/examples/jsm/controls/OrbitControls.js vendor/three/OrbitControls.js)
 file(GLOB page_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.html ${CMAKE_CURRENT_SOURCE_DIR}/*.mjs
      ${CMAKE_CURRENT_SOURCE_DIR}/*.css)
 foreach(source ${page_files})

@@ -3,6 +3,7 @@
 // session over /v1/track and streams camera frames one at a time (the next is grabbed when the last
 // is answered: the newest frame always wins, and the rate is the one the server keeps up with).
 import { FrameGrabber, intrinsicsFromFov, openCamera } from './camera.mjs';
+import { MapView } from './map_view.mjs';
 import { ModelOverlay } from './model_overlay.mjs';
 import { TrackSocket, loadProtocol } from './track_socket.mjs';
 
@@ -59,6 +60,8 @@ class Session {
     this.video = document.createElement('video');
     this.frameCanvas = $('frame');
     this.overlay = null;
+    this.map = new MapView($('map'), $('map-counts'));
+    window.marrt.map = this.map;
   }
 
   openMessage() {
@@ -68,6 +71,7 @@ class Session {
       outputs: {
         composite: { enabled: view === 'composite', everyNFrames: 1 },
         compositeJpegQuality: 80,
+        map: { enabled: true, everyNFrames: 10 },
       },
       models: kModels.map(({ modelId, primitive }) => ({ modelId, primitive, anchorId: 'tap', scale })),
     };
@@ -126,6 +130,7 @@ class Session {
     }
     if (r.control) return this.onControl(r);
     if (r.error && !r.clientSequence) { log(`error in ${r.error.field}: ${r.error.message}`); return; }
+    if (r.map) this.map.apply(r.map);
     if (!this.inFlight || r.clientSequence !== this.inFlight.sequence) return;
     const { canvas, sentAt } = this.inFlight;
     this.inFlight = null;
@@ -181,6 +186,7 @@ class Session {
       log(`anchor ${c.anchorPlaced.anchorId} placed at (${[t.x, t.y, t.z].map((x) => (x ?? 0).toFixed(2)).join(', ')})`);
     } else if (c.reset) {
       log('map reset');
+      this.map.clear();
     }
     if (r.error) log(`${r.error.field}: ${r.error.message}`);
   }

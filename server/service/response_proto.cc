@@ -160,6 +160,29 @@ void FillRegisterResponse(const RegisterReport& report, DepthEncoding encoding, 
   }
 }
 
+void FillMapResponse(const MapDelta& delta, v1::TrackResponse* response) {
+  v1::MapUpdate* map = response->mutable_map();
+  for (const MapKeyframeUpdate& k : delta.keyframes) {
+    v1::MapKeyframe* out = map->add_keyframes();
+    out->set_keyframe_id(k.id);
+    *out->mutable_world_from_cam() = ToProto(k.world_from_cam);
+  }
+  for (uint64_t id : delta.removed_keyframes) map->add_removed_keyframe_ids(id);
+  for (const MapPointUpdate& p : delta.points) {
+    v1::MapPoint* out = map->add_points();
+    out->set_point_id(p.id);
+    out->mutable_position()->set_x(p.position_world.x());
+    out->mutable_position()->set_y(p.position_world.y());
+    out->mutable_position()->set_z(p.position_world.z());
+    out->set_rgb(p.rgb);
+    out->set_observations(static_cast<uint32_t>(p.observations));
+  }
+  for (uint64_t id : delta.removed_points) map->add_removed_point_ids(id);
+  map->set_total_keyframes(static_cast<uint32_t>(delta.total_keyframes));
+  map->set_total_points(static_cast<uint32_t>(delta.total_points));
+  map->set_truncated(delta.truncated);
+}
+
 void FillFrameError(const absl::Status& status, v1::TrackResponse* response) {
   response->set_state(v1::TRACKING_STATE_REJECTED);
   v1::FrameError* error = response->mutable_error();

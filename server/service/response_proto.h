@@ -12,6 +12,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "marrt/v1/marrt.pb.h"
+#include "server/core/map/map_delta.h"
 #include "server/core/pipeline/ar_register.h"
 #include "server/core/pipeline/tracking_pipeline.h"
 #include "server/core/register/depth_codec.h"
@@ -45,6 +46,9 @@ void FillResponse(const FrameReport& report, bool send_features, v1::TrackRespon
 // Adds the Register's part: model views, depth map, composited frame, their timings and note.
 void FillRegisterResponse(const RegisterReport& report, DepthEncoding encoding, bool metric,
                           v1::TrackResponse* response);
+
+// Adds outputs.map's update (map/map_delta.h).
+void FillMapResponse(const MapDelta& delta, v1::TrackResponse* response);
 
 // Sets state REJECTED and the error (code, field, message) from `status`.
 void FillFrameError(const absl::Status& status, v1::TrackResponse* response);

@@ -165,6 +165,13 @@ absl::Status ApplyRegisterRequest(const v1::SessionOpen& open, const OpenLimits&
     default:
       return InvalidField("open.outputs.depth_encoding", absl::StrCat("unknown encoding ", outputs.depth_encoding()));
   }
+  if (outputs.map().enabled()) {
+    MapDeltaOptions map;
+    if (outputs.map().every_n_frames() > 0) {
+      map.every_n_frames = static_cast<int>(std::min<uint32_t>(outputs.map().every_n_frames(), 1u << 20));
+    }
+    config->map_output = map;
+  }
   config->outputs.composite = outputs.composite().enabled();
   config->outputs.composite_every =
       static_cast<int>(std::clamp<uint32_t>(outputs.composite().every_n_frames(), 1u, 1u << 20));

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "absl/strings/string_view.h"
 #include "marrt/v1/marrt.pb.h"
 #include "server/core/camera/camera_intrinsics.h"
+#include "server/core/map/map_delta.h"
 #include "server/core/pipeline/ar_register.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/preprocess/pixel_format.h"
@@ -34,6 +36,7 @@ struct SessionConfig {
   RegisterOutputs outputs;
   std::vector<std::pair<std::string, Rigid3d>> anchors;
   std::vector<RegisterModel> models;
+  std::optional<MapDeltaOptions> map_output;  // outputs.map
 };
 
 // What one open message may ask for: the server's flags, named in the errors. Checked before

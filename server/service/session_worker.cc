@@ -23,6 +23,7 @@ absl::StatusOr<std::unique_ptr<SessionWorker>> SessionWorker::Create(SessionConf
   setup.outputs = config.outputs;
   setup.anchors = config.anchors;
   setup.models = config.models;
+  setup.map_output = config.map_output;
   absl::StatusOr<std::unique_ptr<Session>> session =
       Session::Create(config.intrinsics, setup, std::move(shared_map), joins);
   if (!session.ok()) {
@@ -142,6 +143,7 @@ v1::TrackResponse SessionWorker::Process(const PendingFrame& frame) {
     FillRegisterResponse(*report.registered, config_.outputs.depth_encoding, report.tracking.scale_is_metric,
                          &response);
   }
+  if (report.map) FillMapResponse(*report.map, &response);
   return response;
 }
 

@@ -49,6 +49,12 @@ marrt_add_test(map_test
   DEPS marrt_core_map
   LABELS unit TIMEOUT 30)
 
+# outputs.map's deltas: whole map once, then changes; colours; the per-update cap.
+marrt_add_test(map_delta_test
+  SRCS map/map_delta_test.cc
+  DEPS marrt_core_map
+  LABELS unit TIMEOUT 30)
+
 marrt_add_test(map_point_culler_test
   SRCS map/map_point_culler_test.cc
   DEPS marrt_core_map

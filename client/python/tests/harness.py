@@ -72,3 +72,38 @@ def ate(bin_dir, groundtruth, estimate):
     out = subprocess.run([os.path.join(bin_dir, "marrt-eval"), "ate", "--gt", str(groundtruth), "--gt-format", "tum",
                           "--est", str(estimate)], check=True, capture_output=True, text=True, timeout=60)
     return json.loads(out.stdout)
+
+
+def depth_ratio_spread(points_world, world_from_cam, depth_png, camera_matrix):
+    """Map points against a rendered depth map: each point seen from a frame's estimated pose
+    (world_from_cam = tx ty tz qx qy qz qw) has depth z; where it lands, the truth has depth d.
+    A right map has d / z equal to one scale for all: returns how many points landed and the
+    median relative deviation of d / z from its median."""
+    import cv2
+    import numpy as np
+
+    depth = cv2.imread(str(depth_png), cv2.IMREAD_UNCHANGED).astype(np.float64) / 1000.0  # millimetres
+    t = np.array(world_from_cam[:3], dtype=np.float64)
+    x, y, z, w = world_from_cam[3:7]
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    cam = (np.asarray(points_world, dtype=np.float64) - t) @ r  # rows: R^T (p - t)
+    cam = cam[cam[:, 2] > 0]
+    pixels = (cam / cam[:, 2:3]) @ np.asarray(camera_matrix, dtype=np.float64).T
+    u, v = np.rint(pixels[:, 0]).astype(int), np.rint(pixels[:, 1]).astype(int)
+    inside = (u >= 0) & (v >= 0) & (u < depth.shape[1]) & (v < depth.shape[0])
+    d = np.zeros(len(cam))
+    d[inside] = depth[v[inside], u[inside]]
+    keep = d > 0
+    if not keep.any():
+        return 0, float("inf")
+    ratios = d[keep] / cam[keep, 2]
+    return int(keep.sum()), float(np.median(np.abs(ratios / np.median(ratios) - 1)))
+
+
+def camera_matrix(calibration_yaml):
+    import cv2
+
+    storage = cv2.FileStorage(str(calibration_yaml), cv2.FILE_STORAGE_READ)
+    return storage.getNode("camera_matrix").mat()

@@ -14,7 +14,7 @@ import pytest
 import marrt
 from marrt.v1 import marrt_pb2 as pb
 
-from harness import FRAMES, ate
+from harness import FRAMES, ate, camera_matrix, depth_ratio_spread
 
 
 def camera_of(sequence):
@@ -145,3 +145,36 @@ def test_pose_of_turns_a_transform_into_a_rigid_matrix():
     assert np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3))
     assert np.allclose(m[:3, 3], [2.0, 0.0, 0.0])
     assert math.isclose(m[1, 0], math.sin(angle))
+
+
+def test_the_cpp_client_saves_the_map_as_ply_and_its_points_lie_on_the_scene(bin_dir, server, sequence, tmp_path):
+    """outputs.map end to end: marrt-client applies every delta and writes map.ply; seen from the
+    last frame's pose, the points' depths are the rendered depths times one scale."""
+    out = tmp_path / "map"
+    result = subprocess.run([os.path.join(bin_dir, "marrt-client"), "--server", server, "--source", str(sequence / "images"),
+                             "--calibration", str(sequence / "calibration.yaml"), "--out", str(out), "--max-rate",
+                             "--map-every", "5"], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "map.ply" in result.stdout
+    data = (out / "map.ply").read_bytes()
+    header, body = data.split(b"end_header\n", 1)
+    count = int(header.split(b"element vertex ")[1].split(b"\n")[0])
+    points = np.frombuffer(body, dtype=np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("r", "u1"), ("g", "u1"),
+                                                 ("b", "u1"), ("observations", "<u4")]), count=count)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["map_points"] == count >= 50 and summary["map_keyframes"] >= 2
+    assert len(body) == count * 19
+    assert (points["observations"] > 0).any()
+    # coloured from the frames (in colour: the session decodes colour when the map is asked for)
+    grey = (points["r"] == 128) & (points["g"] == 128) & (points["b"] == 128)
+    assert np.mean(grey) < 0.5
+    assert np.mean((points["r"] != points["g"]) | (points["g"] != points["b"])) > 0.5
+    last = [line.split() for line in (out / "poses.tum").read_text().splitlines() if not line.startswith("#")][-1]
+    last_index = int(round(float(last[0]) * 30))  # the folder source's timestamps: index / 30 fps
+    xyz = np.stack([points["x"], points["y"], points["z"]], axis=1)
+    seen, spread = depth_ratio_spread(xyz, [float(v) for v in last[1:]], sequence / "depth" / f"{last_index:06d}.png",
+                                      camera_matrix(sequence / "calibration.yaml"))
+    print(f"map.ply: {count} points, {summary['map_keyframes']} keyframes, {seen} seen from frame {last_index}, "
+          f"depth within {100 * spread:.2f} % of the truth (median)", file=sys.stderr)
+    # Measured 4-8 % (a map of short-baseline triangulations); random points would be off by tens of %.
+    assert seen >= 30 and spread < 0.12

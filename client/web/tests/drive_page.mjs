@@ -85,8 +85,8 @@ try {
   await page.waitForFunction(() => window.marrt.ended, null, { timeout: 20000 });
   phase('ended');
   const recorded = await page.evaluate(() => {
-    const { session, ...rest } = window.marrt;
-    return rest;
+    const { session, map, ...rest } = window.marrt;
+    return { ...rest, map: map.export() };
   });
   writeFileSync(join(args.out, 'page.json'), JSON.stringify({ ...recorded, status, console: consoleLines }));
 } catch (e) {

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from harness import FRAMES, ate
+from harness import FRAMES, ate, camera_matrix, depth_ratio_spread
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 Y4M_FPS = 15
@@ -60,6 +60,19 @@ def model_share(screenshot, frame, bars):
     for left, top, right, bottom in bars:
         counted[max(top, 0):max(bottom, 0), max(left, 0):max(right, 0)] = False
     return float(np.mean(differs[counted]))
+
+
+def check_map(record, sequence, last, thumbnails, view):
+    points, totals = record["map"]["points"], record["map"]["totals"]
+    assert len(points) == totals["points"] and len(record["map"]["keyframes"]) == totals["keyframes"]
+    assert len(points) >= 50 and totals["keyframes"] >= 2
+    index, _, _ = identify(decode(record["sent"][str(last["sequence"])]), thumbnails)
+    seen, spread = depth_ratio_spread([p[1:4] for p in points], last["pose"], sequence / "depth" / f"{index:06d}.png",
+                                      camera_matrix(sequence / "calibration.yaml"))
+    print(f"page ({view}): map of {len(points)} points and {totals['keyframes']} keyframes; {seen} in the last "
+          f"frame's view, their depth against the truth within {100 * spread:.2f} % (median)", file=sys.stderr)
+    assert seen >= 30
+    assert spread < 0.12  # as the C++ client's map.ply test (client/python/tests/test_client.py)
 
 
 @pytest.mark.parametrize("view", ["draw", "composite"])
@@ -112,6 +125,10 @@ def test_the_page_tracks_a_camera_and_shows_the_tapped_model(bin_dir, sequence, 
     print(f"page ({view}): model over {100 * after:.1f} % of the stage after the tap, {100 * before:.2f} % before", file=sys.stderr)
     assert before < 0.002  # without a model the stage is the frame itself
     assert after >= 0.01
+
+    # The map (outputs.map deltas applied by the page) is the server's, and its geometry is the
+    # scene's: seen from the last posed frame, every point's depth is the true depth times one scale.
+    check_map(record, sequence, posed[-1], thumbnails, view)
 
     # A phone's width: the stage fills it and nothing scrolls sideways.
     layout = record["status"]["layout"]

@@ -73,6 +73,11 @@ class Map {
   bool empty() const { return keyframes_.empty(); }
   // Whether some keyframe describes the point (the map must keep it).
   bool Describes(uint64_t point_id) const { return references_.count(point_id) > 0; }
+  // How many keyframes describe the point (0 for a point only a track follows).
+  int Observations(uint64_t point_id) const {
+    const auto it = references_.find(point_id);
+    return it == references_.end() ? 0 : it->second;
+  }
   // Keyframe ids sharing at least `min_shared` points with the keyframe `id`.
   std::vector<uint64_t> Covisible(uint64_t id, int min_shared) const;
   // Keyframes this map made (FrameReport::keyframes), which may exceed those kept.

@@ -2,6 +2,7 @@
 
 #include "absl/strings/str_format.h"
 #include "server/core/util/field_error.h"
+#include "server/core/util/status_macros.h"
 
 namespace marrt {
 
@@ -12,8 +13,12 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(const CameraIntrinsics&
   absl::StatusOr<std::unique_ptr<ArRegister>> ar_register =
       ArRegister::Create(camera, setup.register_options, setup.outputs, setup.anchors, setup.models);
   if (!ar_register.ok()) return ar_register.status();
-  return std::unique_ptr<Session>(new Session(camera, std::move(*pipeline), std::move(*ar_register),
-                                              setup.outputs.composite, std::move(shared_map), joins));
+  if (setup.map_output) MARRT_RETURN_IF_ERROR(PrefixField(setup.map_output->Check(), "outputs.map"));
+  auto session = std::unique_ptr<Session>(new Session(camera, std::move(*pipeline), std::move(*ar_register),
+                                                      setup.outputs.composite || setup.map_output.has_value(),
+                                                      std::move(shared_map), joins));
+  if (setup.map_output) session->map_delta_.emplace(*setup.map_output);
+  return session;
 }
 
 Session::Session(const CameraIntrinsics& camera, std::unique_ptr<TrackingPipeline> pipeline,
@@ -67,6 +72,11 @@ SessionReport Session::Process(const SessionFrame& frame) {
   ShareAfterFrame(report.tracking);
   if (report.tracking.state != TrackingState::kDropped) {
     report.registered = register_->Process(frame.bgr, frame.gray, report.tracking, pipeline_->PointsInView());
+    if (map_delta_ && map_delta_->Due()) {
+      std::optional<Rigid3d> cam_from_world;
+      if (report.tracking.has_pose) cam_from_world = report.tracking.world_from_cam.Inverse();
+      report.map = map_delta_->Update(pipeline_->map(), pipeline_->intrinsics(), cam_from_world, frame.bgr, frame.gray);
+    }
   }
   return report;
 }

@@ -7,6 +7,7 @@
 //                a map of its own publishes one after keyframes while another waits to join
 //   SetScale     SCal on the last posed frame; the Register follows a rescale
 //   PlaceAnchor  a hit test on the last posed frame, at a pixel checked against the image
+//   outputs.map  the map's changes since the last update (map/map_delta.h), every n-th frame
 // Not thread-safe: one session's worker thread.
 #pragma once
 
@@ -20,6 +21,7 @@
 
 #include "absl/status/statusor.h"
 #include "server/core/camera/camera_intrinsics.h"
+#include "server/core/map/map_delta.h"
 #include "server/core/map/shared_map.h"
 #include "server/core/pipeline/ar_register.h"
 #include "server/core/pipeline/pipeline_options.h"
@@ -34,6 +36,7 @@ struct SessionSetup {
   RegisterOutputs outputs;
   std::vector<std::pair<std::string, Rigid3d>> anchors;  // world_from_anchor by id
   std::vector<RegisterModel> models;
+  std::optional<MapDeltaOptions> map_output;  // outputs.map: the map's changes at a rate; unset: none
 };
 
 // One decoded frame of the session's size.
@@ -47,6 +50,7 @@ struct SessionFrame {
 struct SessionReport {
   FrameReport tracking;
   std::optional<RegisterReport> registered;  // absent for frames the Pre-processor dropped
+  std::optional<MapDelta> map;               // outputs.map, on the frames an update is due
 };
 
 class Session {
@@ -76,7 +80,7 @@ class Session {
   absl::StatusOr<AnchorHit> PlaceAnchor(const std::string& anchor_id, double u, double v);
 
   const CameraIntrinsics& camera() const { return camera_; }
-  // Whether Process needs SessionFrame::bgr (composites are asked for).
+  // Whether Process needs SessionFrame::bgr (composites or the map's colours are asked for).
   bool wants_colour() const { return wants_colour_; }
 
  private:
@@ -93,6 +97,7 @@ class Session {
   std::unique_ptr<ArRegister> register_;
   const bool wants_colour_;
   std::shared_ptr<SharedMap> shared_map_;  // null: a camera alone
+  std::optional<MapDeltaBuilder> map_delta_;
   bool waiting_to_join_ = false;
   uint64_t shared_version_ = 0;
   int frames_since_shared_ = 0;

@@ -157,6 +157,8 @@ class TrackingPipeline {
   // join it (Map::Described(): its keyframes with their descriptors and the points they
   // describe); null before the first keyframe.
   std::shared_ptr<const Map> SnapshotMap() const;
+  // The current map (outputs.map reads it after each frame).
+  const Map& map() const { return map_; }
   // Join `map` (another camera's snapshot; a newer one replaces the older): until a frame
   // relocalises into it, no map of this camera's own is started (state INITIALIZING, the note
   // says it waits); then every pose is in that map's world frame (state RELOCALIZED once).
