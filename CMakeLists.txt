@@ -79,6 +79,7 @@ configure_file(cmake/version.cc.in ${PROJECT_BINARY_DIR}/generated/version.cc @O
 marrt_add_library(marrt_version SRCS ${PROJECT_BINARY_DIR}/generated/version.cc)
 
 add_subdirectory(proto)
+add_subdirectory(media)
 add_subdirectory(server)
 add_subdirectory(tools)
 add_subdirectory(client)

@@ -11,9 +11,9 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "media/gst_source.h"
+#include "media/source_uri.h"
 #include "server/core/util/timing.h"
-#include "server/ingest/gst_source.h"
-#include "server/ingest/source_uri.h"
 #include "tools/synth/synthetic_sequence.h"
 
 namespace marrt::client {

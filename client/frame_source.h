@@ -2,8 +2,8 @@
 // (cv::VideoCapture), a synthetic scene rendered on the fly (`synthetic:SCENARIO`, the embedded
 // default), or a GStreamer source given by the same URIs the server's Ingest accepts
 // (v4l2:///dev/videoN, rtsp://, file://, http(s)://, testsrc:, gst:<pipeline>; see
-// server/ingest/source_uri.h), captured through the server's own ingest library
-// (server/ingest/gst_source.h, thesis 4.2.1 FraGra). Live GStreamer sources keep only their
+// media/source_uri.h), captured through the server's own ingest library
+// (media/gst_source.h, thesis 4.2.1 FraGra). Live GStreamer sources keep only their
 // newest frame, so a client slower than its camera sends fresh frames, not a backlog. The client
 // stays thin: it captures and sends; every vision step runs on the server.
 #pragma once
@@ -61,7 +61,7 @@ class FrameSource {
 };
 
 // `spec`: a directory, a video file, `synthetic:orbit|handheld|forward|rotation`, or a source URI
-// (a spec with one of server/ingest/source_uri.h's schemes). Errors name the spec.
+// (a spec with one of media/source_uri.h's schemes). Errors name the spec.
 absl::StatusOr<std::unique_ptr<FrameSource>> OpenFrameSource(const std::string& spec, const SourceOptions& options);
 
 }  // namespace marrt::client

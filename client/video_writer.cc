@@ -7,7 +7,7 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
-#include "server/ingest/gst_runtime.h"
+#include "media/gst_runtime.h"
 
 namespace marrt::client {
 

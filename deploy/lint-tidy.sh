@@ -16,7 +16,7 @@ if [[ -z "$build" || ! -f "$build/compile_commands.json" ]]; then
   echo "lint-tidy: no compile_commands.json (configure a build first: deploy/build.sh or deploy/sanitize.sh asan)" >&2
   exit 2
 fi
-if [[ $# -gt 0 ]]; then files=("$@"); else mapfile -t files < <(git ls-files 'server/*.cc' 'client/*.cc' 'tools/*.cc'); fi
+if [[ $# -gt 0 ]]; then files=("$@"); else mapfile -t files < <(git ls-files 'server/*.cc' 'media/*.cc' 'client/*.cc' 'tools/*.cc'); fi
 start=$(date +%s)
 jobs="${MARRT_JOBS:-$(nproc)}"
 log="$(mktemp)"

@@ -1,4 +1,5 @@
-# The pipeline core (no gRPC, no protobuf, no GStreamer), ingest, the service and marrt-server.
+# The pipeline core (no gRPC, no protobuf, no GStreamer), the service and marrt-server (frame
+# decoding and the GStreamer sources are media/'s, shared with marrt-client).
 # Dependency rule, enforced here: util <- camera, preprocess <- track <- understand <- map,
 # register <- pipeline <- service <- main.
 
@@ -29,13 +30,9 @@ marrt_add_library(marrt_core_render
   DEPS marrt_core_egl marrt_core_camera marrt_core_util opencv_core opencv_imgproc opencv_imgcodecs
        absl::status absl::statusor absl::strings absl::flat_hash_map)
 
-marrt_add_library(marrt_core_preprocess
-  SRCS core/preprocess/pixel_format.cc
-  DEPS marrt_core_util opencv_core opencv_imgproc)
-
 marrt_add_library(marrt_core_track
   SRCS core/track/feature_extractor.cc core/track/feature_matcher.cc core/track/shi_tomasi.cc core/track/orb_describer.cc
-  DEPS marrt_core_preprocess marrt_core_preprocess_modules opencv_core opencv_imgproc opencv_video opencv_features2d)
+  DEPS marrt_core_preprocess_modules opencv_core opencv_imgproc opencv_video opencv_features2d)
 
 marrt_add_library(marrt_core_understand
   SRCS core/understand/triangulation.cc core/understand/relative_pose_refiner.cc core/understand/robust_estimation.cc core/understand/two_view_initializer.cc
@@ -77,10 +74,6 @@ marrt_add_library(marrt_core_pipeline
        core/pipeline/ar_register.cc core/pipeline/session.cc
   DEPS marrt_core_map marrt_core_understand marrt_core_register marrt_core_preprocess_modules)
 
-# Ingest: IFoCo, the decoders of client-pushed frames (GStreamer sources: marrt_ingest_gst below).
-marrt_add_library(marrt_ingest
-  SRCS ingest/image_decoder.cc
-  DEPS marrt_core_preprocess PkgConfig::TURBOJPEG opencv_imgcodecs)
 
 # The gRPC service: reactors, sessions, proto <-> core conversion.
 marrt_add_library(marrt_service
@@ -89,7 +82,7 @@ marrt_add_library(marrt_service
        service/session_worker.cc service/track_reactor.cc service/calibrate_reactor.cc service/ingest_reactor.cc
        service/marrt_service.cc service/auth_tokens.cc service/grpc_server.cc service/metrics_exporter.cc service/server_config.cc
        service/log_setup.cc
-  DEPS marrt_core_pipeline marrt_ingest marrt_ingest_gst marrt_proto marrt_version gRPC::grpc++_reflection
+  DEPS marrt_core_pipeline marrt_media marrt_media_gst marrt_proto marrt_version gRPC::grpc++_reflection
        prometheus-cpp::pull yaml-cpp absl::synchronization)
 
 # The WebSocket side (--http-listen): /v1/track bridged to the service's own Track stream, and
@@ -123,12 +116,6 @@ marrt_add_library(marrt_core_preprocess_modules
   SRCS core/preprocess/deinterlacer.cc core/preprocess/histogram_equalizer.cc core/preprocess/image_convolver.cc
        core/preprocess/gradient_calculator.cc core/preprocess/sharpness.cc core/preprocess/disparity_estimator.cc
        core/preprocess/shot_boundary_detector.cc core/preprocess/frame_decimator.cc
-  DEPS marrt_core_preprocess opencv_core opencv_imgproc absl::str_format glog::glog)
+  DEPS marrt_core_util opencv_core opencv_imgproc absl::str_format glog::glog)
 
-# FraGra (thesis 4.2.1): GStreamer sources the server opens itself (v4l2src, rtspsrc,
-# uridecodebin, videotestsrc, a raw pipeline), with live-source settings and reconnects.
-# gio-2.0: only to name the cause of an http(s) source's failed connection (gst_source.cc).
-pkg_check_modules(GST REQUIRED IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-video-1.0 gio-2.0)
-marrt_add_library(marrt_ingest_gst
-  SRCS ingest/source_uri.cc ingest/source_policy.cc ingest/gst_runtime.cc ingest/gst_source.cc
-  DEPS marrt_ingest PkgConfig::GST opencv_core opencv_imgproc absl::strings absl::synchronization glog::glog)
+

@@ -1,5 +1,5 @@
 # Tests mirror the source tree (tools/ included: synth, eval); bench holds marrt-bench.
-foreach(dir support core synth eval ingest client service e2e bench)
+foreach(dir support core synth eval media client service e2e bench)
   if(dir STREQUAL "bench" AND NOT MARRT_BUILD_BENCHMARKS)
     continue()
   endif()

@@ -9,9 +9,9 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "marrt/v1/marrt.pb.h"
+#include "media/image_decoder.h"
+#include "media/pixel_format.h"
 #include "server/core/camera/camera_intrinsics.h"
-#include "server/core/preprocess/pixel_format.h"
-#include "server/ingest/image_decoder.h"
 #include "server/service/session_config_proto.h"
 
 namespace marrt {

@@ -3,8 +3,8 @@
 #include <glog/logging.h>
 
 #include "absl/strings/str_cat.h"
+#include "media/gst_source.h"
 #include "server/core/util/field_error.h"
-#include "server/ingest/gst_source.h"
 #include "server/service/reaction_guard.h"
 #include "server/service/response_proto.h"
 #include "server/service/status_mapping.h"

@@ -8,9 +8,9 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
+#include "media/pixel_format.h"
+#include "media/source_policy.h"
 #include "server/core/pipeline/pipeline_options.h"
-#include "server/core/preprocess/pixel_format.h"
-#include "server/ingest/source_policy.h"
 #include "server/service/auth_tokens.h"
 #include "server/service/calibration_store.h"
 #include "server/service/service_metrics.h"

@@ -15,11 +15,11 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "marrt/v1/marrt.pb.h"
+#include "media/pixel_format.h"
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/map/map_delta.h"
 #include "server/core/pipeline/ar_register.h"
 #include "server/core/pipeline/pipeline_options.h"
-#include "server/core/preprocess/pixel_format.h"
 #include "server/core/util/rigid3.h"
 #include "server/service/calibration_store.h"
 

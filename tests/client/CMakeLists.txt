@@ -1,5 +1,5 @@
 # The thin client's own units (client/), without a server.
 marrt_add_test(client_frame_source_test
   SRCS frame_source_test.cc
-  DEPS marrt_client marrt_ingest_testing
+  DEPS marrt_client marrt_media_testing
   LABELS unit TIMEOUT 120)

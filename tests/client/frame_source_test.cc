@@ -16,8 +16,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "server/ingest/gst_runtime.h"
-#include "tests/ingest/gst_test_media.h"
+#include "media/gst_runtime.h"
+#include "tests/media/gst_test_media.h"
 
 namespace marrt::client {
 namespace {

@@ -10,10 +10,6 @@ marrt_add_test(calibration_io_test
   DEPS marrt_core_camera
   LABELS unit TIMEOUT 30)
 
-marrt_add_test(pixel_format_test
-  SRCS preprocess/pixel_format_test.cc
-  DEPS marrt_core_preprocess
-  LABELS unit TIMEOUT 30)
 
 marrt_add_test(understand_test
   SRCS understand/understand_test.cc

@@ -9,8 +9,8 @@
 #include <google/protobuf/stubs/logging.h>
 
 #include "marrt/v1/marrt.pb.h"
-#include "server/core/preprocess/pixel_format.h"
-#include "server/ingest/image_decoder.h"
+#include "media/image_decoder.h"
+#include "media/pixel_format.h"
 #include "server/service/frame_proto.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

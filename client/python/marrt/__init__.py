@@ -14,6 +14,7 @@ this package only packs images into Frame messages, runs the stream and writes w
 
 from marrt.camera import Camera, CameraError
 from marrt.frames import Frame, encode_frame
+from marrt.map_copy import MapCopy
 from marrt.recorder import Recorder, pose_of
 from marrt.session import Session, TrackError
 from marrt.sources import SourceError, open_source
@@ -22,6 +23,7 @@ __all__ = [
     "Camera",
     "CameraError",
     "Frame",
+    "MapCopy",
     "Recorder",
     "Session",
     "SourceError",

@@ -1,6 +1,7 @@
 """What a run leaves behind, in marrt-client's layout (--out DIR): poses.tum (the newest pose of
 every frame, live or revised, world_from_cam), frames.jsonl (every frame response as proto JSON,
-images left out), summary.json, and composite/NNNNNN.jpg and depth/NNNNNN.png when asked for."""
+images and the map left out), summary.json, and composite/NNNNNN.jpg, depth/NNNNNN.png and map.ply
+when asked for."""
 
 import json
 import os
@@ -9,6 +10,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 from google.protobuf import json_format
 
+from marrt.map_copy import MapCopy
 from marrt.v1 import marrt_pb2 as pb
 
 
@@ -47,6 +49,7 @@ class Recorder:
         self.with_pose = 0
         self.latency_ms: List[float] = []
         self._frames = None
+        self.map = MapCopy()
         if out_dir:
             os.makedirs(out_dir, exist_ok=True)
             self._frames = open(os.path.join(out_dir, "frames.jsonl"), "w")
@@ -54,6 +57,8 @@ class Recorder:
     def record(self, response: pb.TrackResponse, latency_ms: Optional[float] = None) -> None:
         if not is_frame_response(response):
             return
+        if response.HasField("map"):
+            self.map.apply(response.map)
         self.frame_responses += 1
         state = pb.TrackingState.Name(response.state).removeprefix("TRACKING_STATE_")
         self.states[state] = self.states.get(state, 0) + 1
@@ -76,6 +81,7 @@ class Recorder:
         copy.CopyFrom(response)
         copy.ClearField("composite")
         copy.ClearField("depth")
+        copy.ClearField("map")  # the map goes to map.ply
         text = json_format.MessageToJson(copy, preserving_proto_field_name=True, including_default_value_fields=True,
                                          indent=None)
         self._frames.write(text + "\n")
@@ -97,6 +103,8 @@ class Recorder:
             "states": self.states,
             "latency_median_ms": _percentile(self.latency_ms, 0.5),
             "latency_p99_ms": _percentile(self.latency_ms, 0.99),
+            **({"map_updates": self.map.updates, "map_points": len(self.map.points),
+                "map_keyframes": len(self.map.keyframes)} if self.map.updates else {}),
         }
 
     def summary_text(self, frames_sent: int, wall_s: float) -> str:
@@ -123,5 +131,7 @@ class Recorder:
                 t, pose = self.poses[index]
                 q, p = pose.rotation, pose.translation
                 f.write(f"{t:.6f} {p.x:.9f} {p.y:.9f} {p.z:.9f} {q.x:.9f} {q.y:.9f} {q.z:.9f} {q.w:.9f}\n")
+        if self.map.updates:
+            self.map.write_ply(os.path.join(self.out_dir, "map.ply"))
         with open(os.path.join(self.out_dir, "summary.json"), "w") as f:
             json.dump(self.summary(frames_sent, wall_s), f, indent=1)

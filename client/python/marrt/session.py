@@ -53,7 +53,7 @@ class Session:
     def __init__(self, target: str, camera: Optional[Camera] = None, calibration_name: str = "",
                  session_id: str = "", camera_id: str = "cam0", join: str = "create_or_join",
                  depth: bool = False, composite: bool = False, composite_jpeg_quality: int = 0,
-                 features: bool = False, models: Sequence[pb.VirtualModel] = (),
+                 features: bool = False, models: Sequence[pb.VirtualModel] = (), map_every: int = 0,
                  open_overrides: Optional[pb.SessionOpen] = None, token: Optional[str] = None,
                  tls_ca: Optional[str] = None, tls_server_name: Optional[str] = None,
                  connect_timeout_s: float = 10.0, max_receive_mb: int = 64, encoding: str = "jpeg",
@@ -76,6 +76,11 @@ class Session:
         if composite:
             open_message.outputs.composite.enabled = True
             open_message.outputs.composite_jpeg_quality = composite_jpeg_quality
+        if map_every < 0:
+            raise ValueError(f"map_every {map_every} must be 0 (no map) or more")
+        if map_every:
+            open_message.outputs.map.enabled = True
+            open_message.outputs.map.every_n_frames = map_every
         open_message.models.extend(models)
         if open_overrides is not None:
             open_message.MergeFrom(open_overrides)

@@ -39,6 +39,8 @@ def parse_args(argv):
     p.add_argument("--features", action="store_true", help="ask for the tracked 2-D features in every response")
     p.add_argument("--depth", action="store_true", help="ask for depth maps (saved as depth/NNNNNN.png, 16-bit mm)")
     p.add_argument("--composite", action="store_true", help="ask for composited frames (composite/NNNNNN.jpg)")
+    p.add_argument("--map-every", type=int, default=0,
+                   help="ask for the map's changes every N frames and save the map as map.ply (0: no map)")
     p.add_argument("--model", default="", help="virtual models on the tap anchor: cube, axes, grid (comma-separated)")
     p.add_argument("--model-scale", type=float, default=0.3,
                    help="size of the models: a fraction of the tap distance while the map is not metric, metres once it is")
@@ -136,7 +138,7 @@ def run(args) -> int:
     session = Session(args.server, camera=camera, calibration_name=args.calibration_name or "",
                       session_id=args.session, camera_id=args.camera_id, join=args.join, depth=args.depth,
                       composite=args.composite or bool(args.models), features=args.features,
-                      models=models_for(args), token=token, tls_ca=args.tls_ca, tls_server_name=args.tls_server_name,
+                      models=models_for(args), map_every=args.map_every, token=token, tls_ca=args.tls_ca, tls_server_name=args.tls_server_name,
                       connect_timeout_s=args.connect_timeout, encoding=args.encoding, jpeg_quality=args.jpeg_quality)
     print(f"session {session.session_id} camera {session.camera_id} (server {session.started.server_version})")
     try:
@@ -161,6 +163,9 @@ def run(args) -> int:
     print(recorder.summary_text(session.frames_sent, wall))
     if args.out:
         print(f"wrote {args.out}/{{poses.tum,frames.jsonl,summary.json}}")
+        if recorder.map.updates:
+            print(f"wrote {args.out}/map.ply ({len(recorder.map.points)} points, {len(recorder.map.keyframes)} keyframes "
+                  f"from {recorder.map.updates} map updates)")
     return 0
 
 

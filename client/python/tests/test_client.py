@@ -147,13 +147,16 @@ def test_pose_of_turns_a_transform_into_a_rigid_matrix():
     assert math.isclose(m[1, 0], math.sin(angle))
 
 
-def test_the_cpp_client_saves_the_map_as_ply_and_its_points_lie_on_the_scene(bin_dir, server, sequence, tmp_path):
-    """outputs.map end to end: marrt-client applies every delta and writes map.ply; seen from the
-    last frame's pose, the points' depths are the rendered depths times one scale."""
+@pytest.mark.parametrize("client", ["marrt-client", "python"])
+def test_the_clients_save_the_map_as_ply_and_its_points_lie_on_the_scene(bin_dir, server, sequence, tmp_path, client):
+    """outputs.map end to end: the C++ and the Python client apply every delta and write map.ply;
+    seen from the last frame's pose, the points' depths are the rendered depths times one scale."""
     out = tmp_path / "map"
-    result = subprocess.run([os.path.join(bin_dir, "marrt-client"), "--server", server, "--source", str(sequence / "images"),
-                             "--calibration", str(sequence / "calibration.yaml"), "--out", str(out), "--max-rate",
-                             "--map-every", "5"], capture_output=True, text=True, timeout=300)
+    program = [os.path.join(bin_dir, "marrt-client")] if client == "marrt-client" else [sys.executable, "-m", "marrt.track"]
+    result = subprocess.run(program + ["--server", server, "--source", str(sequence / "images"),
+                                       "--calibration", str(sequence / "calibration.yaml"), "--out", str(out),
+                                       "--max-rate", "--map-every", "5", "--quiet"],
+                            capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert "map.ply" in result.stdout
     data = (out / "map.ply").read_bytes()
@@ -174,7 +177,7 @@ def test_the_cpp_client_saves_the_map_as_ply_and_its_points_lie_on_the_scene(bin
     xyz = np.stack([points["x"], points["y"], points["z"]], axis=1)
     seen, spread = depth_ratio_spread(xyz, [float(v) for v in last[1:]], sequence / "depth" / f"{last_index:06d}.png",
                                       camera_matrix(sequence / "calibration.yaml"))
-    print(f"map.ply: {count} points, {summary['map_keyframes']} keyframes, {seen} seen from frame {last_index}, "
+    print(f"{client} map.ply: {count} points, {summary['map_keyframes']} keyframes, {seen} seen from frame {last_index}, "
           f"depth within {100 * spread:.2f} % of the truth (median)", file=sys.stderr)
     # Measured 4-8 % (a map of short-baseline triangulations); random points would be off by tens of %.
     assert seen >= 30 and spread < 0.12

@@ -1,4 +1,4 @@
-#include "server/ingest/source_policy.h"
+#include "media/source_policy.h"
 
 #include <filesystem>
 #include <optional>

@@ -1,4 +1,4 @@
-#include "server/ingest/image_decoder.h"
+#include "media/image_decoder.h"
 
 #include <turbojpeg.h>
 

@@ -1,5 +1,5 @@
-// Pins the source URI grammar of server/ingest/source_uri.h (thesis 4.2.1, FraGra).
-#include "server/ingest/source_uri.h"
+// Pins the source URI grammar of media/source_uri.h (thesis 4.2.1, FraGra).
+#include "media/source_uri.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

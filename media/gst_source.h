@@ -24,10 +24,10 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "server/core/preprocess/pixel_format.h"
-#include "server/ingest/image_decoder.h"
-#include "server/ingest/source_policy.h"
-#include "server/ingest/source_uri.h"
+#include "media/image_decoder.h"
+#include "media/pixel_format.h"
+#include "media/source_policy.h"
+#include "media/source_uri.h"
 
 namespace marrt {
 

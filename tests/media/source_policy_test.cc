@@ -1,6 +1,6 @@
-// Ingest's source policy (server/ingest/source_policy.h): schemes, the file root with `..` and
+// Ingest's source policy (media/source_policy.h): schemes, the file root with `..` and
 // symlinks, and the flag parsing, on real files in a temp dir.
-#include "server/ingest/source_policy.h"
+#include "media/source_policy.h"
 
 #include <unistd.h>
 

@@ -1,4 +1,4 @@
-#include "server/core/preprocess/pixel_format.h"
+#include "media/pixel_format.h"
 
 #include <opencv2/imgproc.hpp>
 

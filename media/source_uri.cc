@@ -1,4 +1,4 @@
-#include "server/ingest/source_uri.h"
+#include "media/source_uri.h"
 
 #include <cctype>
 #include <filesystem>

@@ -1,4 +1,4 @@
-#include "server/ingest/gst_runtime.h"
+#include "media/gst_runtime.h"
 
 #include <gst/gst.h>
 

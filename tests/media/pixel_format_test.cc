@@ -1,6 +1,6 @@
 // IFoCo: every raw layout converts to GRAY8 (and BGR8) exactly as OpenCV does, and a buffer that
 // disagrees with its declared size is refused with the field named.
-#include "server/core/preprocess/pixel_format.h"
+#include "media/pixel_format.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

@@ -1,7 +1,7 @@
-// Pins GstFrameSource (server/ingest/gst_source.h, thesis 4.2.1 FraGra) on real pipelines: a
+// Pins GstFrameSource (media/gst_source.h, thesis 4.2.1 FraGra) on real pipelines: a
 // videotestsrc, a file encoded at test time, and an RTSP server on loopback that is stopped and
 // restarted under a connected source. Every wait is bounded.
-#include "server/ingest/gst_source.h"
+#include "media/gst_source.h"
 
 #include <gmock/gmock.h>
 #include <gst/gst.h>
@@ -17,9 +17,9 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "media/gst_runtime.h"
 #include "server/core/util/field_error.h"
-#include "server/ingest/gst_runtime.h"
-#include "tests/ingest/gst_test_media.h"
+#include "tests/media/gst_test_media.h"
 
 namespace marrt {
 namespace {

@@ -1,6 +1,6 @@
 // Client-pushed JPEG/PNG frames: decoded exactly, and truncated or corrupt data is an error
 // naming the field, never a half-grey frame.
-#include "server/ingest/image_decoder.h"
+#include "media/image_decoder.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

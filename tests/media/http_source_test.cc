@@ -1,6 +1,6 @@
-// Pins GstFrameSource on http:// URIs (server/ingest/gst_source.h, thesis 4.2.1 FraGra:
+// Pins GstFrameSource on http:// URIs (media/gst_source.h, thesis 4.2.1 FraGra:
 // uridecodebin → souphttpsrc, gstreamer1.0-plugins-good) against a real HTTP/1.1 server on
-// loopback (tests/ingest/loopback_http_server.h) serving a clip encoded at test time: every frame
+// loopback (tests/media/loopback_http_server.h) serving a clip encoded at test time: every frame
 // arrives, in order, at its size; a 404 and a refused connection are errors naming the URI (and,
 // for the refused connection, its cause). The server helper itself is pinned first over a plain
 // socket (souphttpsrc reads this AVI front to back without Range requests, but a seeking reader
@@ -21,10 +21,10 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
-#include "server/ingest/gst_runtime.h"
-#include "server/ingest/gst_source.h"
-#include "tests/ingest/gst_test_media.h"
-#include "tests/ingest/loopback_http_server.h"
+#include "media/gst_runtime.h"
+#include "media/gst_source.h"
+#include "tests/media/gst_test_media.h"
+#include "tests/media/loopback_http_server.h"
 
 namespace marrt {
 namespace {

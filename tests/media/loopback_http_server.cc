@@ -1,4 +1,4 @@
-#include "tests/ingest/loopback_http_server.h"
+#include "tests/media/loopback_http_server.h"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>

@@ -12,7 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "absl/status/statusor.h"
-#include "server/core/preprocess/pixel_format.h"
+#include "media/pixel_format.h"
 
 namespace marrt {
 

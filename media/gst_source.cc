@@ -1,4 +1,4 @@
-#include "server/ingest/gst_source.h"
+#include "media/gst_source.h"
 
 #include <gio/gio.h>
 #include <cstring>
@@ -18,9 +18,9 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
+#include "media/gst_runtime.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/status_macros.h"
-#include "server/ingest/gst_runtime.h"
 
 namespace marrt {
 

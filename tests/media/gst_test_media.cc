@@ -1,4 +1,4 @@
-#include "tests/ingest/gst_test_media.h"
+#include "tests/media/gst_test_media.h"
 
 #include <gst/gst.h>
 #include <stdlib.h>
