@@ -175,9 +175,13 @@ def test_the_clients_save_the_map_as_ply_and_its_points_lie_on_the_scene(bin_dir
     last = [line.split() for line in (out / "poses.tum").read_text().splitlines() if not line.startswith("#")][-1]
     last_index = int(round(float(last[0]) * 30))  # the folder source's timestamps: index / 30 fps
     xyz = np.stack([points["x"], points["y"], points["z"]], axis=1)
-    seen, spread = depth_ratio_spread(xyz, [float(v) for v in last[1:]], sequence / "depth" / f"{last_index:06d}.png",
-                                      camera_matrix(sequence / "calibration.yaml"))
-    print(f"{client} map.ply: {count} points, {summary['map_keyframes']} keyframes, {seen} seen from frame {last_index}, "
-          f"depth within {100 * spread:.2f} % of the truth (median)", file=sys.stderr)
-    # Measured 4-8 % (a map of short-baseline triangulations); random points would be off by tens of %.
-    assert seen >= 30 and spread < 0.12
+    pose, depth = [float(v) for v in last[1:]], sequence / "depth" / f"{last_index:06d}.png"
+    k = camera_matrix(sequence / "calibration.yaml")
+    # The points live tracks follow (observations 0) are the ones the last pose was computed from.
+    tracked = points["observations"] == 0
+    seen, spread = depth_ratio_spread(xyz[tracked], pose, depth, k)
+    _, spread_all = depth_ratio_spread(xyz, pose, depth, k)
+    print(f"{client} map.ply: {count} points, {summary['map_keyframes']} keyframes; from frame {last_index}: {seen} "
+          f"tracked points' depth within {100 * spread:.2f} % of the truth, all points' within "
+          f"{100 * spread_all:.2f} % (medians)", file=sys.stderr)
+    assert seen >= 30 and spread < 0.05

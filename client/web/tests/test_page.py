@@ -67,12 +67,15 @@ def check_map(record, sequence, last, thumbnails, view):
     assert len(points) == totals["points"] and len(record["map"]["keyframes"]) == totals["keyframes"]
     assert len(points) >= 50 and totals["keyframes"] >= 2
     index, _, _ = identify(decode(record["sent"][str(last["sequence"])]), thumbnails)
-    seen, spread = depth_ratio_spread([p[1:4] for p in points], last["pose"], sequence / "depth" / f"{index:06d}.png",
-                                      camera_matrix(sequence / "calibration.yaml"))
-    print(f"page ({view}): map of {len(points)} points and {totals['keyframes']} keyframes; {seen} in the last "
-          f"frame's view, their depth against the truth within {100 * spread:.2f} % (median)", file=sys.stderr)
+    depth, k = sequence / "depth" / f"{index:06d}.png", camera_matrix(sequence / "calibration.yaml")
+    # The points live tracks follow (observations 0) are the ones the last pose was computed from.
+    seen, spread = depth_ratio_spread([p[1:4] for p in points if p[5] == 0], last["pose"], depth, k)
+    _, spread_all = depth_ratio_spread([p[1:4] for p in points], last["pose"], depth, k)
+    print(f"page ({view}): map of {len(points)} points and {totals['keyframes']} keyframes; from the last posed frame "
+          f"{seen} tracked points' depth within {100 * spread:.2f} % of the truth, all points' within "
+          f"{100 * spread_all:.2f} % (medians)", file=sys.stderr)
     assert seen >= 30
-    assert spread < 0.12  # as the C++ client's map.ply test (client/python/tests/test_client.py)
+    assert spread < 0.05
 
 
 @pytest.mark.parametrize("view", ["draw", "composite"])
