@@ -5,7 +5,7 @@
 FROM debian:12 AS build
 WORKDIR /src
 COPY deploy/install-deps.sh deploy/install-deps.sh
-RUN deploy/install-deps.sh && rm -rf /var/lib/apt/lists/*
+RUN deploy/install-deps.sh --image-build && rm -rf /var/lib/apt/lists/*
 COPY . .
 RUN rm -rf build && deploy/build.sh Release -DMARRT_BUILD_TESTS=OFF -DMARRT_BUILD_BENCHMARKS=OFF
 
@@ -20,8 +20,8 @@ COPY --from=build /src/build/share/marrt /usr/local/share/marrt
 COPY deploy/container-entrypoint.sh /usr/local/bin/marrt-entrypoint
 RUN useradd --system --uid 10001 --no-create-home marrt
 USER marrt
-# gRPC, and Prometheus metrics (/metrics).
-EXPOSE 50051 9464
+# gRPC, Prometheus metrics (/metrics), and the browser page with its WebSocket (/ and /v1/track).
+EXPOSE 50051 9464 8080
 # TLS and tokens from what is mounted: /etc/marrt/tls/{tls.crt,tls.key[,client-ca.crt,ca.crt]},
 # /etc/marrt/tokens (see deploy/container-entrypoint.sh).
 # gRPC health (grpc.health.v1): `marrt-client --check-health` exits 0 when SERVING.

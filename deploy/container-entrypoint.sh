@@ -3,7 +3,9 @@
 #   /etc/marrt/tls/tls.crt, tls.key   serve TLS (--tls-cert, --tls-key)
 #   /etc/marrt/tls/client-ca.crt      also require client certificates it signed (mutual TLS)
 #   /etc/marrt/tokens                 require bearer tokens (--auth-tokens; one `token [principal]` a line)
-# Metrics go to 0.0.0.0:9464 (/metrics). Arguments are passed on to marrt-server
+# Metrics go to 0.0.0.0:9464 (/metrics); the browser page and its WebSocket to 0.0.0.0:8080 (over
+# TLS too when the certificate is mounted: a phone gives the camera only to https://). Arguments are
+# passed on to marrt-server
 # (e.g. --max-sessions 8, --ingest-allow rtsp).
 #   container-entrypoint.sh health    the HEALTHCHECK: exit 0 when the server answers SERVING
 #                                     (with TLS it verifies the server with /etc/marrt/tls/ca.crt
@@ -19,7 +21,7 @@ if [ "${1:-}" = "health" ]; then
   fi
   exec marrt-client "$@"
 fi
-set -- --listen 0.0.0.0:50051 --metrics-listen 0.0.0.0:9464 "$@"
+set -- --listen 0.0.0.0:50051 --metrics-listen 0.0.0.0:9464 --http-listen 0.0.0.0:8080 "$@"
 if [ -f "$tls/tls.crt" ] && [ -f "$tls/tls.key" ]; then
   set -- "$@" --tls-cert "$tls/tls.crt" --tls-key "$tls/tls.key"
   if [ -f "$tls/client-ca.crt" ]; then set -- "$@" --tls-client-ca "$tls/client-ca.crt"; fi

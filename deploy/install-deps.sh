@@ -5,6 +5,7 @@
 #
 #   deploy/install-deps.sh            build + test + demo dependencies
 #   deploy/install-deps.sh --runtime  only what the server needs at run time (container image)
+#   deploy/install-deps.sh --image-build   what building the image needs: no browser for the tests
 set -euo pipefail
 
 build_pkgs=(
@@ -60,7 +61,15 @@ runtime_pkgs=(
 )
 
 pkgs=("${build_pkgs[@]}")
-if [[ "${1:-}" == "--runtime" ]]; then pkgs=("${runtime_pkgs[@]}"); fi
+case "${1:-}" in
+  --runtime) pkgs=("${runtime_pkgs[@]}") ;;
+  --image-build)
+    pkgs=()
+    for p in "${build_pkgs[@]}"; do [[ "$p" == chromium ]] || pkgs+=("$p"); done
+    ;;
+  "") ;;
+  *) echo "install-deps: unknown option $1 (--runtime, --image-build)" >&2; exit 2 ;;
+esac
 
 missing=()
 for p in "${pkgs[@]}"; do
