@@ -46,6 +46,10 @@ absl::StatusOr<std::unique_ptr<RunRecorder>> RunRecorder::Create(const std::stri
 }
 
 absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
+  if (response.has_map()) {  // on any response: the server may move a delta onto the next one it sends
+    map_.Apply(response.map());
+    ++map_updates_;
+  }
   const bool is_frame = response.state() != v1::TRACKING_STATE_UNSPECIFIED;
   if (!is_frame) return absl::OkStatus();
   ++frame_responses_;
@@ -66,10 +70,6 @@ absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
   for (const v1::RevisedPose& revised : response.revised_poses()) {
     poses_[revised.frame_index()] = {revised.timestamp_s(), FromProto(revised.world_from_cam())};
     revised_frames_[revised.frame_index()] = true;
-  }
-  if (response.has_map()) {
-    map_.Apply(response.map());
-    ++map_updates_;
   }
   if (response.has_depth()) ++depth_maps_;
   if (response.has_composite()) ++composites_;

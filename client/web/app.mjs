@@ -13,16 +13,43 @@ const kModels = [
   { modelId: 'cube', primitive: 'PRIMITIVE_CUBE' },
   { modelId: 'axes', primitive: 'PRIMITIVE_AXES' },
 ];
+const kAnswerTimeoutMs = 10000;  // the server answers every frame: silence this long is a dead link
+const kMaxRejectedInRow = 5;     // the same error on every frame (a wrong size): stop, say why
 
+// The token: taken from the URL once, then kept out of the address bar and the history.
+const token = params.get('access_token') ?? '';
+if (params.has('access_token')) {
+  params.delete('access_token');
+  history.replaceState(null, '', `${location.pathname}?${params}`);
+}
+
+let lastLine = '';
 function log(line) {
+  if (line === lastLine) return;  // a note repeated frame after frame is shown once
+  lastLine = line;
   const pre = $('log');
   pre.textContent = `${line}\n${pre.textContent}`.slice(0, 4000);
   console.log(`marrt: ${line}`);
 }
 
-// What tests and scripts read (window.marrt): the session's responses and what the page did.
+// What tests and scripts read (window.marrt): the session's recent responses and what the page
+// did; with debug=1 also every sent JPEG (base64), for comparing poses with ground truth.
 const debug = params.get('debug') === '1';
-window.marrt = { ready: false, started: null, responses: [], sent: {}, shown: 0, anchors: [], ended: null };
+const kKeep = debug ? 20000 : 300;
+function pushCapped(array, item) {
+  array.push(item);
+  if (array.length > kKeep) array.splice(0, array.length - kKeep);
+}
+function base64(bytes) {
+  let s = '';
+  for (let i = 0; i < bytes.length; i += 0x8000) s += String.fromCharCode.apply(null, bytes.subarray(i, i + 0x8000));
+  return btoa(s);
+}
+window.marrt = { ready: false, session: null };
+function resetRecord() {
+  Object.assign(window.marrt, { started: null, responses: [], sent: {}, shown: 0, anchors: [], anchorMisses: [], ended: null });
+}
+resetRecord();
 
 function settingsFromPage() {
   const size = ($('size').value || '640x480').split('x').map(Number);
@@ -33,7 +60,7 @@ function settingsFromPage() {
     view: $('view').value,
     scale: Number(params.get('scale') ?? 0.3),
     quality: Number(params.get('quality') ?? 0.85),
-    token: params.get('access_token') ?? '',
+    token,
   };
 }
 
@@ -48,21 +75,33 @@ function applyUrlToControls() {
   if (params.has('view')) $('view').value = params.get('view');
 }
 
+// A quaternion and translation from a Transform object (fields at 0 are left out on the wire).
+function poseArray(transform) {
+  const t = transform?.translation ?? {}, q = transform?.rotation;
+  const r = q ? [q.x ?? 0, q.y ?? 0, q.z ?? 0, q.w ?? 0] : [0, 0, 0, 1];
+  return [t.x ?? 0, t.y ?? 0, t.z ?? 0, ...r];
+}
+
 class Session {
-  constructor(protocol, settings) {
+  // overlay, map: the page's one ModelOverlay and MapView (their WebGL contexts outlive sessions).
+  constructor(protocol, settings, overlay, map) {
     this.protocol = protocol;
     this.settings = settings;
+    this.overlay = overlay;
+    this.map = map;
     this.sequence = 0;
-    this.inFlight = null;  // {sequence, sentAt, canvas}
+    this.inFlight = null;  // {sequence, sentAt, canvas, timer}
     this.posedTimes = [];
     this.latencies = [];
+    this.rejectedInRow = 0;
     this.running = false;
+    this.cancelled = false;
+    this.ended = false;
     this.video = document.createElement('video');
     this.frameCanvas = $('frame');
-    this.overlay = null;
-    this.map = new MapView($('map'), $('map-counts'));
-    window.marrt.map = this.map;
   }
+
+  get current() { return window.marrt.session === this; }
 
   openMessage() {
     const { width, height, fov, calibration, view, scale } = this.settings;
@@ -81,46 +120,76 @@ class Session {
   }
 
   async start() {
-    const { width, height, view, token, quality } = this.settings;
+    const { width, height, view, quality } = this.settings;
     this.frameCanvas.width = width;
     this.frameCanvas.height = height;
-    $('models').width = width;
-    $('models').height = height;
-    $('stage').style.aspectRatio = `${width} / ${height}`;
-    this.overlay = new ModelOverlay($('models'), kModels);
+    $('stage').style.setProperty('--ar', `${width} / ${height}`);
     this.overlay.setSize(width, height);
+    this.overlay.draw([]);
+    this.map.clear();
     $('models').style.display = view === 'draw' ? '' : 'none';
     await openCamera(this.video, { width, height });
-    log(`camera ${this.video.videoWidth}x${this.video.videoHeight}, frames sent at ${width}x${height}`);
+    if (this.cancelled) { this.releaseCamera(); return; }
+    const [vw, vh] = [this.video.videoWidth, this.video.videoHeight];
+    log(`camera ${vw}x${vh}, frames sent at ${width}x${height}`);
+    if ((vh > vw) !== (height > width)) log('the camera gives portrait frames: hold the phone sideways, or pick a portrait size');
+    this.video.addEventListener('resize', () => {
+      if (this.running && (this.video.videoWidth !== vw || this.video.videoHeight !== vh)) {
+        log('the camera changed its size (the phone turned?): the session stops, start it again');
+        this.stop();
+      }
+    });
     this.grabber = new FrameGrabber(this.video, width, height, quality);
     this.socket = new TrackSocket(this.protocol, {
-      token,
+      token: this.settings.token,
       handlers: { onResponse: (r) => this.onResponse(r), onEnd: (s) => this.onEnd(s) },
     });
     await this.socket.start(this.openMessage());
+    if (this.cancelled) { this.socket.close(); return; }
     this.running = true;
     this.startedAt = performance.now();
   }
 
-  stop() {
-    this.running = false;
-    this.socket?.close();
+  releaseCamera() {
     const stream = this.video.srcObject;
     if (stream) for (const track of stream.getTracks()) track.stop();
+    this.video.srcObject = null;
+  }
+
+  stop() {
+    this.cancelled = true;
+    this.running = false;
+    this.socket?.close();
+    this.releaseCamera();
   }
 
   async sendNext() {
     if (!this.running || this.inFlight || !this.socket.isOpen) return;
     const sequence = ++this.sequence;
     this.inFlight = { sequence };
-    const { canvas, jpeg } = await this.grabber.grab();
-    if (!this.running || !this.socket.isOpen) { this.inFlight = null; return; }
-    Object.assign(this.inFlight, { canvas, sentAt: performance.now() });
-    if (debug) window.marrt.sent[sequence] = btoa(String.fromCharCode(...jpeg));
-    this.socket.sendFrame(jpeg, sequence, (performance.now() - this.startedAt) / 1000);
+    try {
+      const { canvas, jpeg } = await this.grabber.grab();
+      if (!this.running || !this.socket.isOpen) { this.inFlight = null; return; }
+      Object.assign(this.inFlight, { canvas, sentAt: performance.now() });
+      if (debug) {
+        window.marrt.sent[sequence] = base64(jpeg);
+        delete window.marrt.sent[sequence - kKeep];
+      }
+      this.socket.sendFrame(jpeg, sequence, (performance.now() - this.startedAt) / 1000);
+      this.inFlight.timer = setTimeout(() => {
+        log(`frame ${sequence}: no answer in ${kAnswerTimeoutMs / 1000} s; the connection is gone`);
+        this.socket.abort();
+      }, kAnswerTimeoutMs);
+    } catch (e) {
+      log(`frame ${sequence}: ${e.message}`);
+      this.inFlight = null;
+      setTimeout(() => this.sendNext(), 200);
+    }
   }
 
   onResponse(r) {
+    if (!this.current) return;
+    if (r.map) this.map.apply(r.map);  // on whichever response carries it
     if (r.started) {
       window.marrt.started = r.started;
       log(`session ${r.started.sessionId} on marrt-server ${r.started.serverVersion}`);
@@ -128,26 +197,43 @@ class Session {
       this.sendNext();
       return;
     }
-    if (r.control) return this.onControl(r);
-    if (r.error && !r.clientSequence) { log(`error in ${r.error.field}: ${r.error.message}`); return; }
-    if (r.map) this.map.apply(r.map);
+    if (r.control) { this.onControl(r); return; }
+    if (r.error && !r.clientSequence) { this.onControl(r); return; }  // a control refused
     if (!this.inFlight || r.clientSequence !== this.inFlight.sequence) return;
-    const { canvas, sentAt } = this.inFlight;
+    const { canvas, sentAt, timer } = this.inFlight;
+    clearTimeout(timer);
     this.inFlight = null;
-    const now = performance.now();
-    this.latencies.push(now - sentAt);
-    if (r.hasPose) this.posedTimes.push(now);
-    this.record(r, now - sentAt);
-    this.show(r, canvas);
-    this.sendNext();
+    let delayMs = 0;
+    try {
+      const now = performance.now();
+      this.latencies.push(now - sentAt);
+      if (this.latencies.length > 30) this.latencies.shift();
+      if (r.hasPose) this.posedTimes.push(now);
+      this.record(r, now - sentAt);
+      const rejected = r.state === 'TRACKING_STATE_REJECTED';
+      this.rejectedInRow = rejected ? this.rejectedInRow + 1 : 0;
+      if (this.rejectedInRow >= kMaxRejectedInRow) {
+        log(`stopping: ${kMaxRejectedInRow} frames in a row refused (${r.error?.field}: ${r.error?.message})`);
+        this.stop();
+        return;
+      }
+      // A dropped or refused frame keeps the last registered view on screen.
+      if (rejected || r.state === 'TRACKING_STATE_DROPPED') this.showStatus(r);
+      else this.show(r, canvas);
+      if (r.dropReason === 'DROP_REASON_RATE_LIMITED') delayMs = 100;
+    } catch (e) {
+      log(`cannot show frame ${r.clientSequence}: ${e.message}`);
+    } finally {
+      if (delayMs > 0) setTimeout(() => this.sendNext(), delayMs);
+      else this.sendNext();
+    }
   }
 
   record(r, latencyMs) {
-    const t = r.worldFromCam?.translation ?? {}, q = r.worldFromCam?.rotation ?? {};
-    window.marrt.responses.push({
+    pushCapped(window.marrt.responses, {
       sequence: r.clientSequence, state: r.state, hasPose: !!r.hasPose, latencyMs,
       models: (r.modelViews ?? []).length, revised: (r.revisedPoses ?? []).length,
-      pose: r.hasPose ? [t.x ?? 0, t.y ?? 0, t.z ?? 0, q.x ?? 0, q.y ?? 0, q.z ?? 0, q.w ?? 1] : null,
+      pose: r.hasPose ? poseArray(r.worldFromCam) : null,
       error: r.error ? `${r.error.field}: ${r.error.message}` : undefined,
     });
     if (r.error) log(`frame ${r.clientSequence}: ${r.error.field}: ${r.error.message}`);
@@ -155,44 +241,60 @@ class Session {
   }
 
   show(r, sentCanvas) {
-    window.marrt.shown = r.clientSequence;
     const context = this.frameCanvas.getContext('2d');
+    const sequence = r.clientSequence;
     if (r.composite?.data?.length) {
       const blob = new Blob([r.composite.data], { type: 'image/jpeg' });
-      createImageBitmap(blob).then((bitmap) => context.drawImage(bitmap, 0, 0, this.frameCanvas.width, this.frameCanvas.height));
+      createImageBitmap(blob).then((bitmap) => {
+        if (sequence >= window.marrt.shown && this.current) {
+          context.drawImage(bitmap, 0, 0, this.frameCanvas.width, this.frameCanvas.height);
+          window.marrt.shown = sequence;
+        }
+        bitmap.close();
+      }).catch((e) => log(`composite of frame ${sequence}: ${e.message}`));
     } else {
       context.drawImage(sentCanvas, 0, 0);
+      window.marrt.shown = sequence;
     }
     if (this.settings.view === 'draw') this.overlay.draw(r.hasPose ? r.modelViews : []);
     this.showStatus(r);
   }
 
   showStatus(r) {
-    const name = (r.state ?? 'TRACKING_STATE_UNSPECIFIED').replace('TRACKING_STATE_', '').toLowerCase();
+    const state = typeof r.state === 'string' ? r.state : `TRACKING_STATE_${r.state ?? 'UNSPECIFIED'}`;
+    const name = state.replace('TRACKING_STATE_', '').toLowerCase();
     $('state').textContent = name.replace('_', ' ');
     $('state').className = name;
     const now = performance.now();
     this.posedTimes = this.posedTimes.filter((t) => now - t < 2000);
     $('fps').textContent = `${(this.posedTimes.length / 2).toFixed(1)} posed fps`;
-    const recent = this.latencies.slice(-30).sort((a, b) => a - b);
-    $('latency').textContent = `${recent[Math.floor(recent.length / 2)].toFixed(0)} ms`;
+    const recent = [...this.latencies].sort((a, b) => a - b);
+    if (recent.length) $('latency').textContent = `${recent[Math.floor(recent.length / 2)].toFixed(0)} ms`;
   }
 
+  // A control's answer: its result, or (no result) the error that refused it.
   onControl(r) {
-    const c = r.control;
+    const c = r.control ?? {};
     if (c.anchorPlaced) {
       const t = c.anchorPlaced.worldFromAnchor?.translation ?? {};
       window.marrt.anchors.push(c.anchorPlaced);
       log(`anchor ${c.anchorPlaced.anchorId} placed at (${[t.x, t.y, t.z].map((x) => (x ?? 0).toFixed(2)).join(', ')})`);
     } else if (c.reset) {
       log('map reset');
-      this.map.clear();
     }
-    if (r.error) log(`${r.error.field}: ${r.error.message}`);
+    if (r.error) {
+      if (r.error.field?.startsWith('control.place_anchor')) window.marrt.anchorMisses.push(r.error.message);
+      log(`${r.error.field}: ${r.error.message}${r.error.field?.startsWith('control.place_anchor') ? ' (tap again)' : ''}`);
+    }
   }
 
   onEnd(status) {
     this.running = false;
+    this.ended = true;
+    if (this.inFlight?.timer) clearTimeout(this.inFlight.timer);
+    this.inFlight = null;
+    this.releaseCamera();
+    if (!this.current) return;
     window.marrt.ended = status;
     $('state').textContent = status.code === 'OK' ? 'ended' : `ended: ${status.code}`;
     $('state').className = status.code === 'OK' ? '' : 'lost';
@@ -214,31 +316,54 @@ class Session {
 
 async function main() {
   applyUrlToControls();
-  let protocol;
+  let protocol, overlay, map;
   try {
     protocol = await loadProtocol();
+    overlay = new ModelOverlay($('models'), kModels);
+    map = new MapView($('map'), $('map-counts'));
+    window.marrt.map = map;
   } catch (e) {
-    log(`cannot load the protocol: ${e.message}`);
+    log(`cannot start the page: ${e.message}`);
+    window.marrt.ended = { code: 'CLIENT', message: e.message };
     return;
   }
-  let session = null;
+  let busy = false;
   const start = async () => {
-    if (session?.running) { session.stop(); return; }
-    session = new Session(protocol, settingsFromPage());
+    if (busy) return;
+    const running = window.marrt.session;
+    if (running && !running.ended && !running.cancelled) {
+      running.stop();
+      $('start').textContent = 'Start';
+      return;
+    }
+    busy = true;
+    $('start').disabled = true;
+    resetRecord();
+    const session = new Session(protocol, settingsFromPage(), overlay, map);
     window.marrt.session = session;
     $('start').textContent = 'Stop';
     try {
       await session.start();
     } catch (e) {
+      session.stop();
       log(`cannot start: ${e.message}`);
       $('state').textContent = 'error';
       $('start').textContent = 'Start';
       window.marrt.ended = { code: 'CLIENT', message: e.message };
+    } finally {
+      busy = false;
+      $('start').disabled = false;
     }
   };
   $('start').addEventListener('click', start);
-  $('reset').addEventListener('click', () => session?.running && session.socket.reset());
-  $('stage').addEventListener('pointerup', (e) => session?.tap(e.clientX, e.clientY));
+  $('reset').addEventListener('click', () => window.marrt.session?.running && window.marrt.session.socket.reset());
+  // A tap, not the end of a drag or a second finger.
+  let down = null;
+  $('stage').addEventListener('pointerdown', (e) => { down = e.isPrimary && e.button === 0 ? [e.clientX, e.clientY] : null; });
+  $('stage').addEventListener('pointerup', (e) => {
+    if (down && Math.hypot(e.clientX - down[0], e.clientY - down[1]) < 12) window.marrt.session?.tap(e.clientX, e.clientY);
+    down = null;
+  });
   window.marrt.ready = true;
   if (params.get('autostart') === '1') start();
 }

@@ -7,7 +7,8 @@ export async function openCamera(video, { width, height, facingMode = 'environme
   }
   const stream = await navigator.mediaDevices.getUserMedia({
     audio: false,
-    video: { facingMode: { ideal: facingMode }, width: { ideal: width }, height: { ideal: height } },
+    video: { facingMode: { ideal: facingMode }, width: { ideal: width }, height: { ideal: height },
+             aspectRatio: { ideal: width / height } },
   });
   video.srcObject = stream;
   video.muted = true;
@@ -25,27 +26,31 @@ export function intrinsicsFromFov(width, height, fovDeg) {
   return { width, height, fx: f, fy: f, cx: (width - 1) / 2, cy: (height - 1) / 2 };
 }
 
-// Grabs the video's current frame at width x height into its own canvas (so that the frame a pose
-// belongs to can be shown with it) and encodes it as JPEG.
+// Grabs the video's current frame at width x height into a canvas (the frame a pose belongs to is
+// shown from it, before the next grab) and encodes it as JPEG. One canvas for the session: phones
+// cap the memory of canvases.
 export class FrameGrabber {
   constructor(video, width, height, quality = 0.85) {
     this.video = video;
     this.width = width;
     this.height = height;
     this.quality = quality;
+    this.canvas = document.createElement('canvas');
+    this.canvas.width = width;
+    this.canvas.height = height;
+    this.context = this.canvas.getContext('2d');
+    if (!this.context) throw new Error('this browser gives no 2-D canvas');
   }
 
   // {canvas, jpeg: Uint8Array}
   async grab() {
-    const canvas = document.createElement('canvas');
-    canvas.width = this.width;
-    canvas.height = this.height;
     const { videoWidth: vw, videoHeight: vh } = this.video;
+    if (!vw || !vh) throw new Error('the camera gives no picture');
     const scale = Math.max(this.width / vw, this.height / vh);  // cover: crop, never stretch
     const sw = this.width / scale, sh = this.height / scale;
-    const context = canvas.getContext('2d');
-    context.drawImage(this.video, (vw - sw) / 2, (vh - sh) / 2, sw, sh, 0, 0, this.width, this.height);
-    const blob = await new Promise((resolve) => canvas.toBlob(resolve, 'image/jpeg', this.quality));
-    return { canvas, jpeg: new Uint8Array(await blob.arrayBuffer()) };
+    this.context.drawImage(this.video, (vw - sw) / 2, (vh - sh) / 2, sw, sh, 0, 0, this.width, this.height);
+    const blob = await new Promise((resolve) => this.canvas.toBlob(resolve, 'image/jpeg', this.quality));
+    if (!blob) throw new Error('the browser could not encode the frame as JPEG');
+    return { canvas: this.canvas, jpeg: new Uint8Array(await blob.arrayBuffer()) };
   }
 }

@@ -60,9 +60,9 @@ export class MapView {
         this.keyframes.set(k.keyframeId, object);
         this.scene.add(object);
       }
-      const { rotation: q = {}, translation: t = {} } = k.worldFromCam ?? {};
+      const { rotation: q, translation: t = {} } = k.worldFromCam ?? {};
       object.userData.position = new THREE.Vector3(t.x ?? 0, t.y ?? 0, t.z ?? 0);
-      object.userData.rotation = new THREE.Quaternion(q.x ?? 0, q.y ?? 0, q.z ?? 0, q.w ?? 1);
+      object.userData.rotation = q ? new THREE.Quaternion(q.x ?? 0, q.y ?? 0, q.z ?? 0, q.w ?? 0) : new THREE.Quaternion();
     }
     this.dirty = true;
   }
@@ -85,20 +85,25 @@ export class MapView {
 
   rebuild() {
     let n = 0;
-    const box = new THREE.Box3();
+    const box = new THREE.Box3(), v = new THREE.Vector3();
     for (const { position, rgb } of this.points.values()) {
       if (n >= kMaxPoints) break;
       this.positions.set(position, 3 * n);
-      this.colours.set([((rgb >> 16) & 255) / 255, ((rgb >> 8) & 255) / 255, (rgb & 255) / 255], 3 * n);
-      box.expandByPoint(new THREE.Vector3(...position));
+      this.colours[3 * n] = ((rgb >> 16) & 255) / 255;
+      this.colours[3 * n + 1] = ((rgb >> 8) & 255) / 255;
+      this.colours[3 * n + 2] = (rgb & 255) / 255;
+      box.expandByPoint(v.fromArray(position));
       ++n;
     }
     this.geometry.setDrawRange(0, n);
-    this.geometry.attributes.position.needsUpdate = true;
-    this.geometry.attributes.color.needsUpdate = true;
+    for (const attribute of [this.geometry.attributes.position, this.geometry.attributes.color]) {
+      attribute.clearUpdateRanges();  // upload what is drawn, not the whole capacity
+      attribute.addUpdateRange(0, 3 * n);
+      attribute.needsUpdate = true;
+    }
     this.geometry.computeBoundingSphere();
     for (const object of this.keyframes.values()) box.expandByPoint(object.userData.position);
-    const size = box.isEmpty() ? 1 : box.getSize(new THREE.Vector3()).length();
+    const size = Math.max(box.isEmpty() ? 1 : box.getSize(new THREE.Vector3()).length(), 1e-3);
     this.frustumSize = 0.03 * size;
     for (const object of this.keyframes.values()) {
       object.matrix.compose(object.userData.position, object.userData.rotation,

@@ -2,7 +2,8 @@
 // serialized marrt.v1.TrackRequest (page -> server) or TrackResponse (server -> page), exactly the
 // gRPC stream's messages. The session ends with a text message holding the final status as JSON
 // ({"code": "OK" | "INVALID_ARGUMENT" | ..., "message": "..."}) and a close code (1000, or 4000 + the
-// gRPC code). Browsers cannot set headers: a token travels as the access_token query parameter.
+// gRPC code). Browsers cannot set headers: a token travels as a subprotocol, access_token.<token>,
+// offered beside marrt.v1 (so it stays out of URLs and access logs).
 
 // The proto, parsed in the page by protobufjs (vendor/protobuf.min.js, from npm); the server ships
 // the same file it was built from.
@@ -24,8 +25,8 @@ export class TrackSocket {
     this.protocol = protocol;
     this.handlers = handlers;
     const scheme = location.protocol === 'https:' ? 'wss:' : 'ws:';
-    const query = token ? `?access_token=${encodeURIComponent(token)}` : '';
-    this.url = `${scheme}//${location.host}/v1/track${query}`;
+    this.url = `${scheme}//${location.host}/v1/track`;
+    this.protocols = token ? ['marrt.v1', `access_token.${token}`] : ['marrt.v1'];
     this.finalStatus = null;
     this.ws = null;
   }
@@ -33,13 +34,14 @@ export class TrackSocket {
   // Connects and sends `open` (a SessionOpen as a plain object); resolves once the socket is open.
   start(open) {
     return new Promise((resolve, reject) => {
-      const ws = new WebSocket(this.url);
+      const ws = new WebSocket(this.url, this.protocols);
       ws.binaryType = 'arraybuffer';
       this.ws = ws;
       ws.onopen = () => { this.send({ open }); resolve(); };
       ws.onerror = () => reject(new Error(`cannot reach ${this.url}`));
       ws.onmessage = (event) => this.receive(event.data);
       ws.onclose = (event) => {
+        clearTimeout(this.closeTimer);
         const status = this.finalStatus ?? { code: 'UNAVAILABLE', message: event.reason || 'the connection closed' };
         this.handlers.onEnd({ ...status, closeCode: event.code });
       };
@@ -64,8 +66,19 @@ export class TrackSocket {
 
   reset() { this.send({ control: { reset: {} } }); }
 
-  // Ends the session: the server answers the pending frames, then sends the final status.
-  close() { if (this.isOpen) this.send({ control: { close: {} } }); }
+  // Ends the session: the server answers the pending frames, then sends the final status; a server
+  // that does not close within 5 s (a network gone) is left.
+  close() {
+    if (this.isOpen) {
+      this.send({ control: { close: {} } });
+      this.closeTimer = setTimeout(() => this.abort(), 5000);
+    } else {
+      this.ws?.close();
+    }
+  }
+
+  // Closes the socket at once (no answer from the server).
+  abort() { this.ws?.close(4000, 'no answer'); }
 
   receive(data) {
     if (typeof data === 'string') {  // the final status, just before the close frame

@@ -1,12 +1,16 @@
 // The responses a server stream still has to write, with at most one write in flight (gRPC's
 // rule for a reactor). Bounded: a client that stops reading loses the oldest answers, counted,
-// never the server's memory. Not synchronised: the owning reactor guards it with its mutex.
+// never the server's memory. A map delta (outputs.map) is never lost with them: the oldest answer
+// without one goes first, and when every queued answer carries one, the dropped delta is merged
+// into the next (a client's copy of the map stays exact). Not synchronised: the owning reactor
+// guards it with its mutex.
 #pragma once
 
 #include <chrono>
 #include <deque>
 
 #include "marrt/v1/marrt.pb.h"
+#include "server/service/response_proto.h"
 
 namespace marrt {
 
@@ -16,8 +20,23 @@ class ResponseOutbox {
 
   // Queues `response`; true if the oldest queued one was dropped to make room.
   bool Push(v1::TrackResponse response) {
-    const bool full = static_cast<int>(queue_.size()) >= max_queued_;
-    if (full) queue_.pop_front();
+    const bool full = !queue_.empty() && static_cast<int>(queue_.size()) >= max_queued_;
+    if (full) {
+      auto victim = queue_.begin();
+      while (victim != queue_.end() && victim->has_map()) ++victim;
+      if (victim != queue_.end()) {
+        queue_.erase(victim);
+      } else {
+        v1::TrackResponse dropped = std::move(queue_.front());
+        queue_.pop_front();
+        v1::TrackResponse& successor = queue_.empty() ? response : queue_.front();
+        if (successor.has_map()) {
+          MergeMapUpdate(dropped.map(), successor.mutable_map());
+        } else {
+          *successor.mutable_map() = dropped.map();
+        }
+      }
+    }
     queue_.push_back(std::move(response));
     return full;
   }

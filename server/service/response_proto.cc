@@ -2,6 +2,7 @@
 // and the Register's outputs, dropped and refused answers (see the header).
 #include "server/service/response_proto.h"
 
+#include <map>
 #include <string>
 
 #include "absl/strings/str_cat.h"
@@ -181,6 +182,56 @@ void FillMapResponse(const MapDelta& delta, v1::TrackResponse* response) {
   map->set_total_keyframes(static_cast<uint32_t>(delta.total_keyframes));
   map->set_total_points(static_cast<uint32_t>(delta.total_points));
   map->set_truncated(delta.truncated);
+}
+
+namespace {
+
+// One id's newest mention in a chain of deltas: set to `value`, or removed.
+template <typename Message>
+struct Mention {
+  bool removed = false;
+  Message value;
+};
+
+template <typename Message, typename IdOf, typename Items, typename Removed>
+std::map<uint64_t, Mention<Message>> Mentions(const Items& items, const Removed& removed, IdOf id_of) {
+  std::map<uint64_t, Mention<Message>> out;
+  for (uint64_t id : removed) out[id] = {true, Message()};
+  for (const Message& m : items) out[id_of(m)] = {false, m};
+  return out;
+}
+
+}  // namespace
+
+void MergeMapUpdate(const v1::MapUpdate& older, v1::MapUpdate* newer) {
+  auto point_id = [](const v1::MapPoint& p) { return p.point_id(); };
+  auto keyframe_id = [](const v1::MapKeyframe& k) { return k.keyframe_id(); };
+  auto points = Mentions<v1::MapPoint>(older.points(), older.removed_point_ids(), point_id);
+  for (auto& [id, m] : Mentions<v1::MapPoint>(newer->points(), newer->removed_point_ids(), point_id)) {
+    points[id] = std::move(m);
+  }
+  auto keyframes = Mentions<v1::MapKeyframe>(older.keyframes(), older.removed_keyframe_ids(), keyframe_id);
+  for (auto& [id, m] : Mentions<v1::MapKeyframe>(newer->keyframes(), newer->removed_keyframe_ids(), keyframe_id)) {
+    keyframes[id] = std::move(m);
+  }
+  newer->clear_points();
+  newer->clear_removed_point_ids();
+  newer->clear_keyframes();
+  newer->clear_removed_keyframe_ids();
+  for (auto& [id, m] : points) {
+    if (m.removed) {
+      newer->add_removed_point_ids(id);
+    } else {
+      *newer->add_points() = std::move(m.value);
+    }
+  }
+  for (auto& [id, m] : keyframes) {
+    if (m.removed) {
+      newer->add_removed_keyframe_ids(id);
+    } else {
+      *newer->add_keyframes() = std::move(m.value);
+    }
+  }
 }
 
 void FillFrameError(const absl::Status& status, v1::TrackResponse* response) {

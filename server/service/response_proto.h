@@ -49,6 +49,9 @@ void FillRegisterResponse(const RegisterReport& report, DepthEncoding encoding, 
 
 // Adds outputs.map's update (map/map_delta.h).
 void FillMapResponse(const MapDelta& delta, v1::TrackResponse* response);
+// `*newer` becomes the one delta equal to applying `older`, then `*newer`: for each id the newer
+// mention (set or removed) wins; totals and truncation are the newer's.
+void MergeMapUpdate(const v1::MapUpdate& older, v1::MapUpdate* newer);
 
 // Sets state REJECTED and the error (code, field, message) from `status`.
 void FillFrameError(const absl::Status& status, v1::TrackResponse* response);

@@ -13,3 +13,6 @@ marrt_add_test(edge_test
 marrt_add_test(rate_limiter_test SRCS rate_limiter_test.cc LABELS unit TIMEOUT 30)
 
 marrt_add_test(server_config_test SRCS server_config_test.cc DEPS marrt_service LABELS unit TIMEOUT 30)
+
+# The bounded response queue: what goes first when a client stops reading; map deltas survive.
+marrt_add_test(response_outbox_test SRCS response_outbox_test.cc DEPS marrt_service LABELS unit TIMEOUT 30)

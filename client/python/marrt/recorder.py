@@ -55,10 +55,10 @@ class Recorder:
             self._frames = open(os.path.join(out_dir, "frames.jsonl"), "w")
 
     def record(self, response: pb.TrackResponse, latency_ms: Optional[float] = None) -> None:
+        if response.HasField("map"):  # on any response: the server may move a delta onto the next one
+            self.map.apply(response.map)
         if not is_frame_response(response):
             return
-        if response.HasField("map"):
-            self.map.apply(response.map)
         self.frame_responses += 1
         state = pb.TrackingState.Name(response.state).removeprefix("TRACKING_STATE_")
         self.states[state] = self.states.get(state, 0) + 1

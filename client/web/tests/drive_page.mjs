@@ -30,6 +30,7 @@ const browser = await chromium.launch({
     '--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${args.y4m}`],
 });
 const status = { phases: {}, shown: {} };
+const consoleLines = [];
 
 // Stops sending, waits for the frame in flight, and names the frame on screen; resume() goes on.
 async function freeze(page) {
@@ -45,7 +46,6 @@ try {
   // A phone-sized viewport with touch: the stage must fit its width.
   const context = await browser.newContext({ viewport: { width: 390, height: 844 }, hasTouch: true, isMobile: true });
   const page = await context.newPage();
-  const consoleLines = [];
   page.on('console', (m) => consoleLines.push(m.text()));
   page.on('pageerror', (e) => consoleLines.push(`pageerror: ${e.message}`));
   await page.goto(args.url);
@@ -57,8 +57,17 @@ try {
   status.shown.before_tap = await freeze(page);
   await page.locator('#stage').screenshot({ path: join(args.out, 'before_tap.png') });
   await resume(page);
-  await page.tap('#stage');  // its centre
-  await page.waitForFunction(() => window.marrt.ended || window.marrt.anchors.length > 0, null, { timeout });
+  // A tap at the stage's centre; a miss (no scene found under it yet) is tapped again, as a user would.
+  for (let taps = 1; ; ++taps) {
+    const misses = await page.evaluate(() => window.marrt.anchorMisses.length);
+    await page.tap('#stage');
+    await page.waitForFunction((m) => window.marrt.ended || window.marrt.anchors.length > 0 || window.marrt.anchorMisses.length > m,
+      misses, { timeout: 30000 });
+    status.taps = taps;
+    if (await page.evaluate(() => window.marrt.ended || window.marrt.anchors.length > 0)) break;
+    if (taps >= 5) throw new Error('five taps missed the scene');
+    await page.waitForTimeout(1000);
+  }
   phase('anchor placed');
   const answered = await page.evaluate(() => window.marrt.responses.length);
   await page.waitForFunction((k) => window.marrt.ended || window.marrt.responses.slice(k).filter((r) => r.models > 0).length >= 5,
@@ -90,7 +99,7 @@ try {
   });
   writeFileSync(join(args.out, 'page.json'), JSON.stringify({ ...recorded, status, console: consoleLines }));
 } catch (e) {
-  writeFileSync(join(args.out, 'page.json'), JSON.stringify({ failure: String(e), status }));
+  writeFileSync(join(args.out, 'page.json'), JSON.stringify({ failure: String(e), status, console: consoleLines }));
   console.error(`drive_page: ${e}`);
   process.exitCode = 1;
 } finally {

@@ -16,7 +16,7 @@ absl::Status MapDeltaOptions::Check() const {
 
 bool MapDeltaBuilder::Moved(const Eigen::Vector3d& before, const Eigen::Vector3d& now) const {
   const double tolerance = options_.move_tolerance * std::max(1.0, now.norm());
-  return (now - before).squaredNorm() > tolerance * tolerance;
+  return !((now - before).squaredNorm() <= tolerance * tolerance);  // NaN counts as moved
 }
 
 uint32_t MapDeltaBuilder::ColourAt(const Eigen::Vector3d& point_world, const CameraIntrinsics& camera,
@@ -26,10 +26,11 @@ uint32_t MapDeltaBuilder::ColourAt(const Eigen::Vector3d& point_world, const Cam
   if (!cam_from_world) return kGrey;
   const Eigen::Vector3d x = *cam_from_world * point_world;
   if (!(x.z() > 1e-9)) return kGrey;
-  const long u = std::lround(camera.fx * x.x() / x.z() + camera.cx);
-  const long v = std::lround(camera.fy * x.y() / x.z() + camera.cy);
+  const double uf = camera.fx * x.x() / x.z() + camera.cx, vf = camera.fy * x.y() / x.z() + camera.cy;
   const cv::Mat& image = bgr.empty() ? gray : bgr;
-  if (image.empty() || u < 0 || v < 0 || u >= image.cols || v >= image.rows) return kGrey;
+  // Checked before rounding: NaN and values beyond long's range never reach lround.
+  if (image.empty() || !(uf > -0.5 && vf > -0.5 && uf < image.cols - 0.5 && vf < image.rows - 0.5)) return kGrey;
+  const long u = std::lround(uf), v = std::lround(vf);
   if (image.type() == CV_8UC3) {
     const cv::Vec3b c = image.at<cv::Vec3b>(static_cast<int>(v), static_cast<int>(u));
     return (uint32_t{c[2]} << 16) | (uint32_t{c[1]} << 8) | c[0];
@@ -52,7 +53,7 @@ MapDelta MapDeltaBuilder::Update(const Map& map, const CameraIntrinsics& camera,
     keyframes_now.emplace(k.id, world_from_cam);
     const auto sent = sent_keyframes_.find(k.id);
     if (sent == sent_keyframes_.end() || Moved(sent->second.translation, world_from_cam.translation) ||
-        !sent->second.rotation.isApprox(world_from_cam.rotation, options_.move_tolerance)) {
+        !(sent->second.rotation.angularDistance(world_from_cam.rotation) <= options_.move_tolerance)) {
       delta.keyframes.push_back({k.id, world_from_cam});
     }
   }
@@ -75,20 +76,39 @@ MapDelta MapDeltaBuilder::Update(const Map& map, const CameraIntrinsics& camera,
       ++it;
     }
   }
+  // Changed points, never-sent ones first, then those sent longest ago, up to the cap.
+  ++updates_;
+  struct Candidate {
+    uint64_t last_update;  // 0: never sent
+    uint64_t id;
+  };
+  std::vector<Candidate> changed;
   for (const auto& [id, position] : map.points_world()) {
-    const int observations = map.Observations(id);
     const auto sent = sent_points_.find(id);
-    const bool changed = sent == sent_points_.end() || sent->second.observations != observations ||
-                         Moved(sent->second.position, position);
-    if (!changed) continue;
-    if (static_cast<int>(delta.points.size()) >= options_.max_points) {
-      delta.truncated = true;
-      continue;
+    if (sent == sent_points_.end()) {
+      changed.push_back({0, id});
+    } else if (sent->second.observations != map.Observations(id) || Moved(sent->second.position, position)) {
+      changed.push_back({sent->second.update, id});
     }
+  }
+  const size_t cap = static_cast<size_t>(options_.max_points);
+  delta.truncated = changed.size() > cap;
+  if (delta.truncated) {
+    std::nth_element(changed.begin(), changed.begin() + static_cast<std::ptrdiff_t>(cap), changed.end(),
+                     [](const Candidate& a, const Candidate& b) {
+                       return a.last_update != b.last_update ? a.last_update < b.last_update : a.id < b.id;
+                     });
+    changed.resize(cap);
+  }
+  truncated_ = delta.truncated;
+  for (const Candidate& c : changed) {
+    const Eigen::Vector3d& position = map.Point(c.id);
+    const auto sent = sent_points_.find(c.id);
     const uint32_t rgb =
         sent == sent_points_.end() ? ColourAt(position, camera, cam_from_world, bgr, gray) : sent->second.rgb;
-    delta.points.push_back({id, position, rgb, observations});
-    sent_points_[id] = {position, rgb, observations};
+    const int observations = map.Observations(c.id);
+    delta.points.push_back({c.id, position, rgb, observations});
+    sent_points_[c.id] = {position, rgb, observations, updates_};
   }
   // Sorted ids: the same map gives the same message, whatever the hash tables' order.
   std::sort(delta.points.begin(), delta.points.end(),

@@ -8,8 +8,9 @@
 // world origin, or of 1 map unit near it) are sent, so are points whose observation count
 // changed, and ids no longer in the map are listed as removed. A point's colour is taken once,
 // when it is first sent, from the frame at the pixel where the frame's pose projects it (grey where
-// it falls outside; lens distortion is ignored for this). At most `max_points` points go in one
-// update; the rest follow in the next ones (`truncated`).
+// it falls outside or the frame has no pose; lens distortion and occlusion are ignored for this).
+// At most `max_points` points go in one update, never-sent points first, then those whose last
+// update is oldest (so none waits forever); the rest follow from the very next frame (`truncated`).
 // Complexity: O(N + K) per update for N points and K keyframes in the map.
 // Not thread-safe: one session's worker thread.
 #pragma once
@@ -30,9 +31,9 @@
 namespace marrt {
 
 struct MapDeltaOptions {
-  int every_n_frames = 10;       // an update on every n-th processed frame
+  int every_n_frames = 10;       // an update on every n-th frame (and on the next one while truncated)
   int max_points = 4096;         // points in one update
-  double move_tolerance = 1e-4;  // relative: what counts as a moved point or keyframe
+  double move_tolerance = 1e-3;  // relative: what counts as a moved point or keyframe
   absl::Status Check() const;    // errors name the field
 };
 
@@ -62,8 +63,8 @@ class MapDeltaBuilder {
  public:
   explicit MapDeltaBuilder(const MapDeltaOptions& options) : options_(options) {}
 
-  // Counts a processed frame; true on the frames an update is due.
-  bool Due() { return frames_++ % options_.every_n_frames == 0; }
+  // Counts a frame; true on the frames an update is due (every n-th, and right after a truncated one).
+  bool Due() { return frames_++ % options_.every_n_frames == 0 || truncated_; }
 
   // The delta from what was sent to `map`. `cam_from_world` (the frame's pose, if any) and the
   // frame (`bgr` if not empty, else `gray`) colour the points sent for the first time.
@@ -75,6 +76,7 @@ class MapDeltaBuilder {
     Eigen::Vector3d position;
     uint32_t rgb;
     int observations;
+    uint64_t update;  // the update that last sent it
   };
   uint32_t ColourAt(const Eigen::Vector3d& point_world, const CameraIntrinsics& camera,
                     const std::optional<Rigid3d>& cam_from_world, const cv::Mat& bgr, const cv::Mat& gray) const;
@@ -82,6 +84,8 @@ class MapDeltaBuilder {
 
   MapDeltaOptions options_;
   uint64_t frames_ = 0;
+  uint64_t updates_ = 0;
+  bool truncated_ = false;
   std::unordered_map<uint64_t, SentPoint> sent_points_;
   std::unordered_map<uint64_t, Rigid3d> sent_keyframes_;  // world_from_cam
 };

@@ -72,11 +72,12 @@ SessionReport Session::Process(const SessionFrame& frame) {
   ShareAfterFrame(report.tracking);
   if (report.tracking.state != TrackingState::kDropped) {
     report.registered = register_->Process(frame.bgr, frame.gray, report.tracking, pipeline_->PointsInView());
-    if (map_delta_ && map_delta_->Due()) {
-      std::optional<Rigid3d> cam_from_world;
-      if (report.tracking.has_pose) cam_from_world = report.tracking.world_from_cam.Inverse();
-      report.map = map_delta_->Update(pipeline_->map(), pipeline_->intrinsics(), cam_from_world, frame.bgr, frame.gray);
-    }
+  }
+  // On dropped frames too: a reset or a rescale between frames reaches a camera that stands still.
+  if (map_delta_ && map_delta_->Due()) {
+    std::optional<Rigid3d> cam_from_world;
+    if (report.tracking.has_pose) cam_from_world = report.tracking.world_from_cam.Inverse();
+    report.map = map_delta_->Update(pipeline_->map(), pipeline_->intrinsics(), cam_from_world, frame.bgr, frame.gray);
   }
   return report;
 }

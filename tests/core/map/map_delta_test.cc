@@ -116,6 +116,28 @@ TEST(MapDelta, CapsEachUpdateAndCarriesTheRestOver) {
   EXPECT_EQ(client.points.size(), 10u);
 }
 
+TEST(MapDelta, NoPointWaitsForeverWhenMoreChangeThanAnUpdateCarries) {
+  Map map;
+  for (int i = 0; i < 10; ++i) map.AddPoint({static_cast<double>(i), 0, 5});
+  MapDeltaOptions options;
+  options.max_points = 4;
+  MapDeltaBuilder builder(options);
+  std::map<uint64_t, int> sends;
+  for (int update = 0; update < 6; ++update) {
+    for (const auto& [id, p] :
+         std::map<uint64_t, Eigen::Vector3d>(map.points_world().begin(), map.points_world().end())) {
+      map.MovePoint(id, p + Eigen::Vector3d(0, 0, 1));  // every point changes before every update
+    }
+    const MapDelta d = builder.Update(map, Camera(), std::nullopt, cv::Mat(), cv::Mat());
+    EXPECT_EQ(d.points.size(), 4u);
+    EXPECT_TRUE(d.truncated);
+    EXPECT_TRUE(builder.Due());  // a truncated update makes the next frame due
+    for (const MapPointUpdate& p : d.points) ++sends[p.id];
+  }
+  ASSERT_EQ(sends.size(), 10u);  // 24 sends over 10 points: each one sent twice or three times
+  for (const auto& [id, n] : sends) EXPECT_GE(n, 2) << "point " << id;
+}
+
 TEST(MapDelta, IsDueEveryNthFrameAndChecksItsOptions) {
   MapDeltaOptions options;
   options.every_n_frames = 3;
