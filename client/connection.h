@@ -23,6 +23,9 @@ struct ConnectionOptions {
   std::string token_file;       // the first non-comment line is the bearer token
   int max_receive_mb = 64;
   double keepalive_time_s = 30.0;  // 0: no keepalive pings
+  // A connection of this channel's own, not shared with other channels to the same address (gRPC
+  // shares them by default): what separate devices have, as marrt-load's sessions need.
+  bool own_connection = false;
   bool tls() const { return !tls_ca_file.empty(); }
   absl::Status Check() const;
 };

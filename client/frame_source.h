@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 
 #include "absl/status/statusor.h"
+#include "marrt/v1/marrt.pb.h"
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/util/trajectory_io.h"
 
@@ -25,6 +26,9 @@ struct SourceFrame {
   // Capture time if the source has one; otherwise the client uses index / fps.
   std::optional<double> timestamp_s;
   cv::Mat image;  // BGR8 or GRAY8
+  // Already encoded (a clip encoded once and replayed, encoded_clip.h): sent as it is, with this
+  // frame's timestamp and sequence; `image` is then empty.
+  std::shared_ptr<const v1::Frame> encoded;
 };
 
 struct SourceOptions {

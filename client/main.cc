@@ -487,7 +487,9 @@ absl::Status FinishTrack(const marrt::client::StreamSummary& summary, marrt::cli
     if (absl::Status st = video->Close(); !st.ok()) return st;
     std::printf("wrote %s (%d frames)\n", absl::GetFlag(FLAGS_composite_video).c_str(), video->frames());
   }
-  recorder->RecordLatencies(summary.latency_ms);
+  std::vector<double> latency_ms;
+  for (const auto& latency : summary.latencies) latency_ms.push_back(latency.ms);
+  recorder->RecordLatencies(std::move(latency_ms));
   if (absl::Status st = recorder->Finish(summary.wall_s, summary.frames_sent); !st.ok()) return st;
   std::printf("session %s\n%s", summary.session_id.c_str(),
               recorder->SummaryText(summary.wall_s, summary.frames_sent).c_str());

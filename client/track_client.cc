@@ -113,13 +113,17 @@ bool WriteControls(TrackStream* stream, StreamState* state) {
   return written;
 }
 
-// The request carrying `frame`, encoded as `options` say.
+// The request carrying `frame`, encoded as `options` say (or as it came, already encoded).
 absl::StatusOr<v1::TrackRequest> FrameRequest(const SourceFrame& frame, const TrackClientOptions& options) {
   v1::TrackRequest request;
   v1::Frame* out = request.mutable_frame();
+  if (frame.encoded != nullptr) {
+    *out = *frame.encoded;
+  } else {
+    MARRT_RETURN_IF_ERROR(EncodeFrame(frame.image, options.encoder, out));
+  }
   out->set_timestamp_s(frame.timestamp_s.value_or(frame.index / options.fps));
   out->set_client_sequence(static_cast<uint64_t>(frame.index));
-  MARRT_RETURN_IF_ERROR(EncodeFrame(frame.image, options.encoder, out));
   return request;
 }
 
@@ -200,8 +204,8 @@ void CountAnswer(const v1::TrackResponse& response, StreamState* state, StreamSu
   ++state->answered;
   ++summary->frame_responses;
   if (auto it = state->sent_at.find(response.client_sequence()); it != state->sent_at.end()) {
-    summary->latency_ms.push_back(
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - it->second).count());
+    summary->latencies.push_back(
+        {it->first, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - it->second).count()});
     state->sent_at.erase(it);
   }
 }

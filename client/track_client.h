@@ -53,8 +53,13 @@ struct StreamSummary {
   int frame_responses = 0;
   double wall_s = 0.0;
   std::string session_id;
-  // Per frame answered: from the frame's write to its answer's arrival, milliseconds.
-  std::vector<double> latency_ms;
+  // Per frame answered, in the order of the answers: from the frame's write to its answer's
+  // arrival, milliseconds.
+  struct Latency {
+    uint64_t client_sequence = 0;
+    double ms = 0.0;
+  };
+  std::vector<Latency> latencies;
 };
 
 class TrackClient {

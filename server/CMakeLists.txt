@@ -5,6 +5,7 @@
 
 marrt_add_library(marrt_core_util
   SRCS core/util/trajectory_io.cc core/util/timing.cc core/util/field_error.cc core/util/bounded_file.cc
+       core/util/thread_priority.cc
   DEPS Eigen3::Eigen absl::status absl::statusor absl::strings absl::cord absl::synchronization glog::glog Threads::Threads)
 
 marrt_add_library(marrt_core_camera

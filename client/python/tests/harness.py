@@ -33,7 +33,8 @@ def render_orbit(bin_dir, out, frames=FRAMES, size=SIZE):
 
 class ServerProcess:
     """marrt-server on free loopback ports, with `extra` flags: .grpc (HOST:PORT), .http (PORT of
-    --http-listen). stop() ends it with SIGTERM and checks that it exits."""
+    --http-listen), .metrics (PORT of --metrics-listen when `extra` asks for it, else None).
+    stop() ends it with SIGTERM and checks that it exits."""
 
     def __init__(self, bin_dir, log_path, *extra):
         self.log = open(log_path, "w")
@@ -41,12 +42,14 @@ class ServerProcess:
         self.process = subprocess.Popen([os.path.join(bin_dir, "marrt-server"), "--listen", "127.0.0.1:0",
                                          "--http-listen", "127.0.0.1:0", *extra],
                                         stdout=subprocess.PIPE, stderr=self.log, text=True)
-        self.grpc = self.http = None
+        self.grpc = self.http = self.metrics = None
         deadline = time.monotonic() + 30.0
         while self.grpc is None and time.monotonic() < deadline:
             line = self.process.stdout.readline()
             if not line:
                 break
+            if m := re.search(r"metrics on \S+:(\d+)/metrics", line):
+                self.metrics = int(m.group(1))
             if m := re.search(r"http on \S+:(\d+)", line):
                 self.http = int(m.group(1))
             if m := re.search(r"listening on (\S+)", line):

@@ -6,9 +6,11 @@
 #include <utility>
 
 #include <ceres/ceres.h>
+#include <glog/logging.h>
 
 #include "server/core/understand/solvers/reprojection_residual.h"
 #include "server/core/util/field_error.h"
+#include "server/core/util/thread_priority.h"
 
 namespace marrt {
 namespace {
@@ -42,6 +44,9 @@ absl::Status LocalBundleAdjusterOptions::Check() const {
   }
   if (!(loss_scale_px > 0.0)) return InvalidField("bundle_adjustment.loss_scale_px", "must be positive");
   if (max_iterations < 1) return InvalidField("bundle_adjustment.max_iterations", "must be at least 1");
+  if (thread_niceness < 0 || thread_niceness > 19) {
+    return InvalidField("bundle_adjustment.thread_niceness", "must lie in [0, 19]");
+  }
   return absl::OkStatus();
 }
 
@@ -178,6 +183,9 @@ std::optional<BundleResult> LocalBundleAdjuster::Collect() {
 void LocalBundleAdjuster::Cancel() { Collect(); }
 
 void LocalBundleAdjuster::Run() {
+  if (absl::Status st = LowerThisThreadPriority(options_.thread_niceness); !st.ok()) {
+    LOG(WARNING) << "local bundle adjustment runs at tracking's priority: " << st.message();
+  }
   for (;;) {
     BundleProblem problem;
     {

@@ -38,6 +38,10 @@ struct LocalBundleAdjusterOptions {
   int fixed_keyframes = 2;   // ...of which the oldest this many stay fixed
   double loss_scale_px = 1.5;
   int max_iterations = 10;
+  // The adjuster's thread runs this much nicer than the tracking thread (0..19; 0: the same), so
+  // that on a busy machine frames are tracked first (util/thread_priority.h). A keyframe waits
+  // for the previous adjustment, which has had a dozen frames' time to run.
+  int thread_niceness = 5;
   absl::Status Check() const;
 };
 

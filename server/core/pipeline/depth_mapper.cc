@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include <glog/logging.h>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/median.h"
+#include "server/core/util/thread_priority.h"
 #include "server/core/util/timing.h"
 
 namespace marrt {
@@ -32,6 +35,7 @@ absl::Status DepthMapperOptions::Check() const {
   if (collect_after_frames < 1) return InvalidField("collect_after_frames", "must be >= 1");
   if (!(max_map_disagreement > 0.0)) return InvalidField("max_map_disagreement", "must be > 0");
   if (min_check_points < 1) return InvalidField("min_check_points", "must be >= 1");
+  if (thread_niceness < 0 || thread_niceness > 19) return InvalidField("thread_niceness", "must lie in [0, 19]");
   return absl::OkStatus();
 }
 
@@ -51,6 +55,9 @@ DepthMapper::~DepthMapper() {
 }
 
 void DepthMapper::Run() {
+  if (absl::Status st = LowerThisThreadPriority(options_.thread_niceness); !st.ok()) {
+    LOG(WARNING) << "depth estimation runs at tracking's priority: " << st.message();
+  }
   for (;;) {
     Job job;
     {

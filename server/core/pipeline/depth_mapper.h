@@ -49,6 +49,9 @@ struct DepthMapperOptions {
   // `min_check_points` of them: a pair with a poor relative pose rectifies badly.
   double max_map_disagreement = 0.03;
   int min_check_points = 20;
+  // The mapper's thread runs this much nicer than the tracking thread (0..19; 0: the same):
+  // depth is background work (util/thread_priority.h).
+  int thread_niceness = 5;
 
   absl::Status Check() const;
 };

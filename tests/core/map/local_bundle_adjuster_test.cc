@@ -1,12 +1,21 @@
 // Local bundle adjustment (thesis 4.4.7) on a window with exact ground truth: perturbed poses and
 // points converge back to observations that are exact, the fixed keyframes do not move, and the
-// adjuster's own thread returns what the solver returns.
+// adjuster's own thread returns what the solver returns, and runs nicer than tracking.
 #include "server/core/map/local_bundle_adjuster.h"
 
+#include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <random>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
+
+#include "server/core/util/thread_priority.h"
 
 namespace marrt {
 namespace {
@@ -89,6 +98,41 @@ TEST(LocalBundleAdjuster, ItsThreadReturnsWhatTheSolverReturns) {
   LocalBundleAdjusterOptions bad;
   bad.fixed_keyframes = 0;
   EXPECT_NE(bad.Check().message().find("bundle_adjustment.fixed_keyframes"), absl::string_view::npos);
+}
+
+// The niceness of every thread of this process, from /proc/self/task/*/stat (field 19).
+std::multiset<int> ThreadNicenesses() {
+  std::multiset<int> out;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream file(task.path() / "stat");
+    std::string stat;
+    std::getline(file, stat);
+    std::istringstream after_name(stat.substr(stat.rfind(')') + 2));
+    std::string field;
+    for (int k = 3; k <= 19 && after_name >> field; ++k) {
+    }
+    out.insert(std::stoi(field));
+  }
+  return out;
+}
+
+TEST(LocalBundleAdjuster, ItsThreadRunsNicerThanTracking) {
+  const int base = ThisThreadNiceness();
+  if (base > 14) GTEST_SKIP() << "this test runs at niceness " << base;
+  LocalBundleAdjusterOptions options;
+  ASSERT_EQ(options.thread_niceness, 5);
+  const size_t before = ThreadNicenesses().count(base + 5);
+  LocalBundleAdjuster adjuster(options);
+  // The thread lowers its priority as it starts: wait for it, a bounded while.
+  size_t after = before;
+  for (int i = 0; i < 200 && after == before; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    after = ThreadNicenesses().count(base + 5);
+  }
+  EXPECT_EQ(after, before + 1);
+  EXPECT_EQ(ThisThreadNiceness(), base);
+  options.thread_niceness = 20;
+  EXPECT_NE(options.Check().message().find("bundle_adjustment.thread_niceness"), absl::string_view::npos);
 }
 
 }  // namespace
