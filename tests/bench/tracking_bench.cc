@@ -42,7 +42,7 @@ namespace {
 constexpr char kUsage[] =
     "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation] [--frames N]\n"
     "                            [--size WxH] [--seed S] [--noise SIGMA] [--repeats K] [--per-frame]\n"
-    "                            [--no-ba] [--json FILE]\n"
+    "                            [--no-ba] [--no-pose-prediction] [--json FILE]\n"
     "\n"
     "Per-frame time of the whole pipeline core, pre-processing to pose (TrackingPipeline::Process\n"
     "with default options), on a rendered sequence with exact ground truth, and on the same grey\n"
@@ -74,6 +74,8 @@ constexpr char kUsage[] =
     "  --repeats K     runs of each tracker over the frames (default 3)\n"
     "  --per-frame     also print every frame: state, time, tracked features, pose inliers, note\n"
     "  --no-ba         without local bundle adjustment (on by default in the pipeline)\n"
+    "  --no-pose-prediction  PnP without the motion model's prediction (the previous method: the\n"
+    "                  robust scheme on every frame)\n"
 
     "  --json FILE     also write the results as JSON\n"
     "  --help          this text\n"
@@ -265,7 +267,7 @@ std::string TrackerJson(const TrackerFigures& f) {
 int RunTrackingBench(int argc, char** argv) {
   synth::SynthOptions so;
   int repeats = 3;
-  bool per_frame = false, bundle_adjustment = true;
+  bool per_frame = false, bundle_adjustment = true, pose_prediction = true;
   std::string json_path;
   for (int i = 1; i < argc; ++i) {
     std::string flag = argv[i], value;
@@ -285,6 +287,10 @@ int RunTrackingBench(int argc, char** argv) {
     }
     if (flag == "--no-ba" && !inline_value) {
       bundle_adjustment = false;
+      continue;
+    }
+    if (flag == "--no-pose-prediction" && !inline_value) {
+      pose_prediction = false;
       continue;
     }
 
@@ -351,6 +357,7 @@ int RunTrackingBench(int argc, char** argv) {
   PipelineOptions pipeline_options;
   pipeline_options.seed = so.seed;
   pipeline_options.bundle_adjustment.enabled = bundle_adjustment;
+  pipeline_options.pnp.use_prediction = pose_prediction;
   const eval::OpenCvVoOptions baseline_options = eval::BaselineOptionsLike(pipeline_options);
   const eval::FrameFunction frame_fn = [&](int i) -> absl::StatusOr<cv::Mat> { return frames[i]; };
   const std::function<double(int)> stamp_fn = [&](int i) { return stamps[i]; };

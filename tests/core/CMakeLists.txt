@@ -22,6 +22,11 @@ marrt_add_test(rotation_estimator_test
   DEPS marrt_core_understand
   LABELS unit TIMEOUT 30)
 
+marrt_add_test(motion_model_test
+  SRCS pipeline/motion_model_test.cc
+  DEPS marrt_core_util
+  LABELS unit TIMEOUT 30)
+
 marrt_add_test(thread_priority_test
   SRCS util/thread_priority_test.cc
   DEPS marrt_core_util

@@ -514,7 +514,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
     ScopedStageTimer t(&report->timings, "pnp");
     std::vector<Eigen::Vector2d> xy;
     rectifier_.ToNormalized(pixels, &xy);
-    pnp = pnp_.Estimate(points, xy, rectifier_.intrinsics());
+    pnp = pnp_.Estimate(points, xy, rectifier_.intrinsics(), motion_.Predict(cam_from_world_));
   }
   if (!pnp.success) {
     // Lost: remember the scene depth, then re-initialise from the last known pose.
@@ -530,6 +530,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
     report->note = absl::StrCat("tracking lost: ", pnp.reason);
     return;
   }
+  motion_.Tracked(cam_from_world_, pnp.cam_from_world);
   cam_from_world_ = pnp.cam_from_world;
   report->state = TrackingState::kTracking;
   report->has_pose = true;

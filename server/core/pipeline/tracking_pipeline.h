@@ -4,7 +4,8 @@
 //   pyramid (the KLT pyramid on the Pre-processor's shared ICon/IGraC derivatives, stage igrac)
 //   → feam (KLT, forward-backward and ZMCC checked)
 //   → diest (DiEst: median feature displacement from the reference frame, while initialising)
-//   → init (two-view E + triangulation, once DiEst sees parallax enough) or pnp (robust PnP + LM refinement)
+//   → init (two-view E + triangulation, once DiEst sees parallax enough) or pnp (robust PnP + LM refinement,
+//   the motion model's prediction tried first: motion_model.h)
 //   → triangulate (new map points from tracks with enough parallax) → feex (new corners at keyframes)
 //   → scal (SCal, while a metric reference waits: scale_calibrator.h); at keyframes, orb (the
 //   ORB descriptors of the tracked map points, kept with the keyframe in the map: map/map.h) and
@@ -46,6 +47,7 @@
 #include "server/core/map/local_bundle_adjuster.h"
 #include "server/core/map/map.h"
 #include "server/core/map/map_archive.h"
+#include "server/core/pipeline/motion_model.h"
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/pipeline/tracker_phase.h"
@@ -270,6 +272,7 @@ class TrackingPipeline {
   FeatureMatcher matcher_;
   TwoViewInitializer initializer_;
   PnpEstimator pnp_;
+  MotionModel motion_;  // the next frame's predicted pose, PnP's first guess
   PureRotationEstimator rotation_;
 
   TrackerPhase phase_ = TrackerPhase::kNoReference;

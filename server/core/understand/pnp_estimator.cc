@@ -3,6 +3,7 @@
 #include "absl/strings/str_cat.h"
 #include "server/core/understand/estimators/absolute_pose_estimator.h"
 #include "server/core/understand/estimators/correspondence_check.h"
+#include "server/core/understand/robust_winner.h"
 #include "server/core/util/field_error.h"
 
 namespace marrt {
@@ -10,11 +11,15 @@ namespace marrt {
 absl::Status PnpOptions::Check() const {
   if (!(reprojection_px > 0.0)) return InvalidField("pnp.reprojection_px", "must be positive");
   if (min_inliers < 4) return InvalidField("pnp.min_inliers", "must be at least 4");
+  if (!(prior_min_inlier_ratio > 0.0 && prior_min_inlier_ratio <= 1.0)) {
+    return InvalidField("pnp.prior_min_inlier_ratio", "must lie in (0, 1]");
+  }
   return robust.Check();
 }
 
 PnpResult PnpEstimator::Estimate(const std::vector<Eigen::Vector3d>& points_world,
-                                 const std::vector<Eigen::Vector2d>& xy, const CameraIntrinsics& camera) const {
+                                 const std::vector<Eigen::Vector2d>& xy, const CameraIntrinsics& camera,
+                                 const std::optional<Rigid3d>& predicted) const {
   PnpResult result;
   if (points_world.size() != xy.size() || static_cast<int>(xy.size()) < options_.min_inliers) {
     result.reason = absl::StrCat("too few map points in view (", xy.size(), " < ", options_.min_inliers, ")");
@@ -29,6 +34,24 @@ PnpResult PnpEstimator::Estimate(const std::vector<Eigen::Vector3d>& points_worl
   const double focal = 0.5 * (camera.fx + camera.fy);
   const double threshold = options_.reprojection_px / focal;
   const AbsolutePoseEstimator estimator(points_world, xy, AbsolutePoseRefinerOptions{threshold, 25});
+  if (predicted && options_.use_prediction) {
+    // The prediction as if it had won a robust run: scored on all, refined on its inliers.
+    RobustOptions robust;
+    robust.evaluator.cost = options_.robust.cost;
+    robust.evaluator.inlier_threshold = threshold;
+    robust.min_inliers = options_.min_inliers;
+    RobustReport<Rigid3d> kept;
+    FinalizeWinner(estimator, robust, HypothesisEvaluator(robust.evaluator), *predicted, &kept);
+    const double needed = options_.prior_min_inlier_ratio * static_cast<double>(xy.size());
+    if (kept.success && static_cast<double>(kept.inliers.size()) >= needed) {
+      result.cam_from_world = kept.model;
+      result.inliers = std::move(kept.inliers);
+      result.tests = kept.final_tests;
+      result.from_prediction = true;
+      result.success = true;
+      return result;
+    }
+  }
   auto report = EstimateRobustly(estimator, options_.robust, threshold, positions_px, camera.width, camera.height);
   if (!report.ok()) {
     result.reason = std::string(report.status().message());

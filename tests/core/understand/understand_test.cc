@@ -131,6 +131,38 @@ TEST(PnpEstimator, RecoversPoseWithOutliers) {
   EXPECT_LE(static_cast<int>(r.inliers.size()), 160);
 }
 
+// Tracking's shortcut: a close prediction is refined to the truth without drawing hypotheses; a
+// prediction far off (a jerk the motion model missed) falls back to the robust scheme, which
+// still finds the pose; with 40 % mismatches the prediction is not trusted either.
+TEST(PnpEstimator, KeepsAGoodPredictionAndFallsBackFromABadOne) {
+  const Rigid3d cam2_from_world = GeneralMotion();
+  Scene s = MakeScene(cam2_from_world, 200, 0.5, 5);
+  TestRng rng(6);
+  for (int i = 0; i < 10; ++i) s.xy2[i] = Eigen::Vector2d(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.45, 0.45));
+  const PnpEstimator pnp{PnpOptions()};
+  const Rigid3d close(Eigen::Quaterniond(Eigen::AngleAxisd(0.002, Eigen::Vector3d::UnitY())) * cam2_from_world.rotation,
+                      cam2_from_world.translation + Eigen::Vector3d(0.003, 0.0, 0.0));
+  const PnpResult kept = pnp.Estimate(s.points_world, s.xy2, TestCamera(), close);
+  ASSERT_TRUE(kept.success) << kept.reason;
+  EXPECT_TRUE(kept.from_prediction);
+  EXPECT_LT(RotationAngleDeg(kept.cam_from_world.rotation, cam2_from_world.rotation), 0.1);
+  EXPECT_LT((kept.cam_from_world.translation - cam2_from_world.translation).norm(), 0.01);
+  EXPECT_GE(static_cast<int>(kept.inliers.size()), 185);
+
+  const Rigid3d far(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX())) * cam2_from_world.rotation,
+                    cam2_from_world.translation + Eigen::Vector3d(0.5, 0.2, 0.0));
+  const PnpResult fallback = pnp.Estimate(s.points_world, s.xy2, TestCamera(), far);
+  ASSERT_TRUE(fallback.success) << fallback.reason;
+  EXPECT_FALSE(fallback.from_prediction);
+  EXPECT_LT(RotationAngleDeg(fallback.cam_from_world.rotation, cam2_from_world.rotation), 0.1);
+
+  for (int i = 0; i < 80; ++i) s.xy2[i] = Eigen::Vector2d(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.45, 0.45));
+  const PnpResult mismatched = pnp.Estimate(s.points_world, s.xy2, TestCamera(), cam2_from_world);
+  ASSERT_TRUE(mismatched.success) << mismatched.reason;
+  EXPECT_FALSE(mismatched.from_prediction);  // 60 % agree, fewer than the 80 % asked
+  EXPECT_LT(RotationAngleDeg(mismatched.cam_from_world.rotation, cam2_from_world.rotation), 0.1);
+}
+
 TEST(PnpEstimator, RefusesTooFewPoints) {
   const Scene s = MakeScene(GeneralMotion(), 5, 0.5, 7);
   const PnpResult r = PnpEstimator(PnpOptions()).Estimate(s.points_world, s.xy2, TestCamera());
@@ -144,6 +176,9 @@ TEST(Options, CheckNamesTheField) {
   PnpOptions p;
   p.min_inliers = 2;
   EXPECT_FALSE(p.Check().ok());
+  PnpOptions ratio;
+  ratio.prior_min_inlier_ratio = 0.0;
+  EXPECT_NE(std::string(ratio.Check().message()).find("pnp.prior_min_inlier_ratio"), std::string::npos);
 }
 
 }  // namespace
