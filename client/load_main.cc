@@ -36,6 +36,9 @@ ABSL_FLAG(std::string, sessions, "1,2,4,8",
 ABSL_FLAG(double, fps, 30.0, "each session's camera rate, frames a second");
 ABSL_FLAG(double, seconds, 20.0, "how long each session streams in a step");
 ABSL_FLAG(double, warmup, 4.0, "the first seconds of each session are not measured (opening, initialisation)");
+ABSL_FLAG(double, ramp, 0.0,
+          "seconds between the sessions' starts within a step (arrivals one after another, as admission control "
+          "sees them); 0: all at once");
 ABSL_FLAG(double, pause, 2.0, "seconds between steps (the server closes the last step's sessions)");
 ABSL_FLAG(std::string, source, "synthetic:orbit",
           "what the clip is made of: synthetic:SCENARIO (rendered, with ground truth), a folder or a video file");
@@ -82,6 +85,7 @@ absl::StatusOr<marrt::client::LoadOptions> OptionsFromFlags() {
   options.fps = absl::GetFlag(FLAGS_fps);
   options.seconds = absl::GetFlag(FLAGS_seconds);
   options.warmup_s = absl::GetFlag(FLAGS_warmup);
+  options.ramp_s = absl::GetFlag(FLAGS_ramp);
   options.depth = absl::GetFlag(FLAGS_depth);
   options.composite = absl::GetFlag(FLAGS_composite);
   options.server_pid = absl::GetFlag(FLAGS_server_pid);
@@ -196,7 +200,9 @@ int main(int argc, char** argv) {
     auto step = marrt::client::RunLoadStep(*clip, n, *options);
     if (!step.ok()) return Fail(step.status());
     for (const marrt::client::SessionLoad& s : step->per_session) {
-      if (!s.error.empty()) std::fprintf(stderr, "marrt-load:   a session failed: %s\n", s.error.c_str());
+      if (!s.error.empty()) {
+        std::fprintf(stderr, "marrt-load:   a session %s: %s\n", s.refused ? "was refused" : "failed", s.error.c_str());
+      }
     }
     std::fprintf(stderr, "marrt-load:   %.1f posed fps per session at worst, p99 %.1f ms at worst: %s\n",
                  step->min_posed_fps, step->max_p99_ms, step->met ? "met" : "missed");

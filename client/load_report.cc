@@ -47,7 +47,7 @@ Totals Sum(const LoadStep& step) {
     t.dropped += s.dropped_other;
     t.lost += s.lost;
     t.keyframes += s.keyframes;
-    t.errors += s.error.empty() ? 0 : 1;
+    t.errors += s.error.empty() || s.refused ? 0 : 1;
   }
   return t;
 }
@@ -59,14 +59,14 @@ std::string SessionJson(const SessionLoad& s) {
     std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
     absl::StrAppend(&stages, stages.empty() ? "" : ", ", Quoted(stage), ": ", Number(sorted[sorted.size() / 2]));
   }
-  return absl::StrCat("{\"session_id\": ", Quoted(s.session_id), ", \"error\": ", Quoted(s.error),
-                      ", \"sent\": ", s.sent, ", \"answered\": ", s.answered, ", \"measured\": ", s.measured,
-                      ", \"posed\": ", s.posed, ", \"superseded\": ", s.superseded,
-                      ", \"dropped_other\": ", s.dropped_other, ", \"lost\": ", s.lost,
-                      ", \"not_posed_other\": ", s.not_posed_other, ", \"keyframes\": ", s.keyframes,
-                      ", \"posed_fps\": ", Number(s.posed_fps), ", \"latency_p50_ms\": ", Number(s.latency_p50_ms),
-                      ", \"latency_p99_ms\": ", Number(s.latency_p99_ms), ", \"ate_percent\": ", Number(s.ate_percent),
-                      ", \"stage_median_ms\": {", stages, "}}");
+  return absl::StrCat(
+      "{\"session_id\": ", Quoted(s.session_id), ", \"error\": ", Quoted(s.error),
+      ", \"refused\": ", s.refused ? "true" : "false", ", \"sent\": ", s.sent, ", \"answered\": ", s.answered,
+      ", \"measured\": ", s.measured, ", \"posed\": ", s.posed, ", \"superseded\": ", s.superseded,
+      ", \"dropped_other\": ", s.dropped_other, ", \"lost\": ", s.lost, ", \"not_posed_other\": ", s.not_posed_other,
+      ", \"keyframes\": ", s.keyframes, ", \"posed_fps\": ", Number(s.posed_fps),
+      ", \"latency_p50_ms\": ", Number(s.latency_p50_ms), ", \"latency_p99_ms\": ", Number(s.latency_p99_ms),
+      ", \"ate_percent\": ", Number(s.ate_percent), ", \"stage_median_ms\": {", stages, "}}");
 }
 
 }  // namespace
@@ -74,7 +74,7 @@ std::string SessionJson(const SessionLoad& s) {
 std::optional<int> Capacity(const std::vector<LoadStep>& steps) {
   std::optional<int> best;
   for (const LoadStep& step : steps) {
-    if (step.met && (!best || step.sessions > *best)) best = step.sessions;
+    if (step.met && (!best || step.admitted() > *best)) best = step.admitted();
   }
   return best;
 }
@@ -87,7 +87,10 @@ std::string LoadTable(const std::vector<LoadStep>& steps, const LoadOptions& opt
   for (const LoadStep& step : steps) {
     const Totals t = Sum(step);
     std::vector<double> p50;
-    for (const SessionLoad& s : step.per_session) p50.push_back(s.latency_p50_ms);
+    for (const SessionLoad& s : step.per_session) {
+      if (!s.refused) p50.push_back(s.latency_p50_ms);
+    }
+    if (p50.empty()) p50.push_back(0.0);
     std::sort(p50.begin(), p50.end());
     absl::StrAppend(
         &out,
@@ -98,13 +101,16 @@ std::string LoadTable(const std::vector<LoadStep>& steps, const LoadOptions& opt
                         Share(t.lost, t.measured), p50[p50.size() / 2], step.max_p99_ms, Share(t.keyframes, t.measured),
                         step.max_ate_percent, step.server_cores ? absl::StrFormat("%.2f", *step.server_cores) : "-",
                         step.server_rss_mib ? absl::StrFormat("%.0f", *step.server_rss_mib) : "-", step.client_cores,
-                        step.met ? "met" : (t.errors > 0 ? absl::StrCat(t.errors, " failed") : "missed")));
+                        absl::StrCat(step.met ? "met" : (t.errors > 0 ? absl::StrCat(t.errors, " failed") : "missed"),
+                                     step.refused > 0 ? absl::StrCat(", ", step.refused, " refused") : "")));
   }
   const std::optional<int> capacity = Capacity(steps);
-  absl::StrAppend(&out, absl::StrFormat("(p50: the median session's; p99 and ATE: the worst session's; cores: the "
-                                        "server's, client: marrt-load's own; target: every session >= %.1f posed fps "
-                                        "with p99 <= %.0f ms)\n",
-                                        options.target_posed_fps, options.target_p99_ms));
+  absl::StrAppend(
+      &out, absl::StrFormat(
+                "(over the admitted sessions; p50: the median session's; p99 and ATE: the worst session's; cores: the "
+                "server's, client: marrt-load's own; target: every session >= %.1f posed fps "
+                "with p99 <= %.0f ms)\n",
+                options.target_posed_fps, options.target_p99_ms));
   absl::StrAppend(&out, capacity ? absl::StrCat("capacity: ", *capacity, " sessions at ", options.fps, " fps\n")
                                  : absl::StrCat("capacity: no step met the target\n"));
   return out;
@@ -146,9 +152,9 @@ std::string LoadJson(const std::vector<LoadStep>& steps, const LoadOptions& opti
     for (const auto& [stage, ms] : step.stage_median_ms)
       stages.push_back(absl::StrCat(Quoted(stage), ": ", Number(ms)));
     step_json.push_back(absl::StrCat(
-        "{\"sessions\": ", step.sessions, ", \"measured_s\": ", Number(step.measured_s),
-        ", \"met\": ", step.met ? "true" : "false", ", \"min_posed_fps\": ", Number(step.min_posed_fps),
-        ", \"median_posed_fps\": ", Number(step.median_posed_fps),
+        "{\"sessions\": ", step.sessions, ", \"refused\": ", step.refused, ", \"admitted\": ", step.admitted(),
+        ", \"measured_s\": ", Number(step.measured_s), ", \"met\": ", step.met ? "true" : "false",
+        ", \"min_posed_fps\": ", Number(step.min_posed_fps), ", \"median_posed_fps\": ", Number(step.median_posed_fps),
         ", \"total_posed_fps\": ", Number(step.total_posed_fps), ", \"max_latency_p99_ms\": ", Number(step.max_p99_ms),
         ", \"max_ate_percent\": ", Number(step.max_ate_percent),
         ", \"posed_share\": ", Number(Share(t.posed, t.measured) / 100.0),
@@ -164,7 +170,8 @@ std::string LoadJson(const std::vector<LoadStep>& steps, const LoadOptions& opti
                       ", \"clip_frames\": ", info.clip_frames, ", \"width\": ", info.width,
                       ", \"height\": ", info.height, ", \"mean_frame_kib\": ", Number(info.mean_frame_kib),
                       ", \"fps\": ", Number(options.fps), ", \"seconds\": ", Number(options.seconds),
-                      ", \"warmup_s\": ", Number(options.warmup_s), ", \"depth\": ", options.depth ? "true" : "false",
+                      ", \"warmup_s\": ", Number(options.warmup_s), ", \"ramp_s\": ", Number(options.ramp_s),
+                      ", \"depth\": ", options.depth ? "true" : "false",
                       ", \"composite\": ", options.composite ? "true" : "false",
                       ", \"target_posed_fps\": ", Number(options.target_posed_fps),
                       ", \"target_p99_ms\": ", Number(options.target_p99_ms),

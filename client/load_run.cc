@@ -50,9 +50,16 @@ void CountMeasured(const v1::TrackResponse& r, SessionLoad* load) {
 }
 
 // One session: streams the clip and fills `load` (from the reading thread of its TrackClient).
-void RunSession(std::shared_ptr<const EncodedClip> clip, const LoadOptions& options,
-                std::chrono::steady_clock::time_point start_at, SessionLoad* load) {
-  std::this_thread::sleep_until(start_at);
+// Which frames one session sends and which of them are measured.
+struct SessionPlan {
+  std::chrono::steady_clock::time_point start_at;
+  int frames = 0;          // sent in all
+  int first_measured = 0;  // frames before it are its warm-up (or sent before all sessions ran)
+};
+
+void RunSession(std::shared_ptr<const EncodedClip> clip, const LoadOptions& options, SessionPlan plan,
+                SessionLoad* load) {
+  std::this_thread::sleep_until(plan.start_at);
   ConnectionOptions connection = options.connection;
   connection.own_connection = true;
   absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = Connect(connection);
@@ -74,12 +81,14 @@ void RunSession(std::shared_ptr<const EncodedClip> clip, const LoadOptions& opti
     track.models.push_back(cube);
     track.tap = std::make_pair(0.5 * clip->camera().width, 0.5 * clip->camera().height);
   }
-  const int warmup = options.warmup_frames();
+  const int warmup = plan.first_measured;
+  bool started = false;
   std::map<uint64_t, bool> posed_by_sequence;  // measured frames: had a pose
   Trajectory live;
-  ClipSource source(clip, options.frames(), options.fps);
+  ClipSource source(clip, plan.frames, options.fps);
   TrackClient client(*channel, track);
   absl::StatusOr<StreamSummary> summary = client.Run(&source, clip->camera(), [&](const v1::TrackResponse& r) {
+    if (r.has_started()) started = true;
     if (!IsFrameAnswer(r)) return;
     if (r.has_pose()) {
       const auto& t = r.world_from_cam().translation();
@@ -93,6 +102,8 @@ void RunSession(std::shared_ptr<const EncodedClip> clip, const LoadOptions& opti
   });
   if (!summary.ok()) {
     load->error = std::string(summary.status().message());
+    // Refused at the open (at capacity), not failed after it started.
+    load->refused = !started && summary.status().code() == absl::StatusCode::kResourceExhausted;
     return;
   }
   load->session_id = summary->session_id;
@@ -105,7 +116,7 @@ void RunSession(std::shared_ptr<const EncodedClip> clip, const LoadOptions& opti
   }
   load->latency_p50_ms = Quantile(posed_latency, 0.5);
   load->latency_p99_ms = Quantile(posed_latency, 0.99);
-  const double measured_s = (options.frames() - warmup) / options.fps;
+  const double measured_s = options.seconds - options.warmup_s;
   load->posed_fps = load->posed / measured_s;
   load->ate_percent = std::numeric_limits<double>::quiet_NaN();
   if (std::optional<Trajectory> truth = source.ground_truth(); truth && live.size() >= 3) {
@@ -124,6 +135,10 @@ void Summarise(const LoadOptions& options, LoadStep* step) {
   step->met = true;
   step->min_posed_fps = std::numeric_limits<double>::infinity();
   for (const SessionLoad& s : step->per_session) {
+    if (s.refused) {
+      ++step->refused;
+      continue;
+    }
     posed_fps.push_back(s.posed_fps);
     step->min_posed_fps = std::min(step->min_posed_fps, s.posed_fps);
     step->max_p99_ms = std::max(step->max_p99_ms, s.latency_p99_ms);
@@ -132,6 +147,10 @@ void Summarise(const LoadOptions& options, LoadStep* step) {
     step->met = step->met && s.error.empty() && s.posed_fps >= options.target_posed_fps &&
                 s.latency_p99_ms <= options.target_p99_ms;
     for (const auto& [stage, ms] : s.stage_ms) stages[stage].insert(stages[stage].end(), ms.begin(), ms.end());
+  }
+  if (posed_fps.empty()) {
+    step->min_posed_fps = 0.0;
+    step->met = false;
   }
   step->median_posed_fps = Median(posed_fps);
   for (auto& [stage, ms] : stages) step->stage_median_ms[stage] = Median(std::move(ms));
@@ -145,6 +164,7 @@ absl::Status LoadOptions::Check() const {
   if (!(warmup_s >= 0.0 && warmup_s < seconds)) {
     return absl::InvalidArgumentError("--warmup must lie in [0, --seconds)");
   }
+  if (!(ramp_s >= 0.0 && ramp_s <= 600.0)) return absl::InvalidArgumentError("--ramp must lie in [0, 600] s");
   if (frames() - warmup_frames() < 1) return absl::InvalidArgumentError("no frame is measured: raise --seconds");
   if (!(target_posed_fps >= 0.0 && target_posed_fps <= fps)) {
     return absl::InvalidArgumentError("--target-fps must lie in [0, --fps]");
@@ -166,16 +186,30 @@ absl::StatusOr<LoadStep> RunLoadStep(std::shared_ptr<const EncodedClip> clip, in
   const auto t0 = std::chrono::steady_clock::now() + std::chrono::milliseconds(50);
   std::vector<std::thread> threads;
   for (int i = 0; i < sessions; ++i) {
-    const auto start_at = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                   std::chrono::duration<double>(i / (sessions * options.fps)));
-    threads.emplace_back(RunSession, clip, std::cref(options), start_at, &step.per_session[i]);
+    SessionPlan plan;
+    plan.frames = options.frames();
+    plan.first_measured = options.warmup_frames();
+    double offset_s = i / (sessions * options.fps);
+    if (options.ramp_s > 0.0) {
+      // Arrivals: every session streams until the last one's measured time is over, and only the
+      // frames sent while all run past the last one's warm-up are measured.
+      offset_s = i * options.ramp_s;
+      const double later_s = options.ramp_s * (sessions - 1) - offset_s;
+      plan.frames = static_cast<int>(std::lround((options.seconds + later_s) * options.fps));
+      plan.first_measured = static_cast<int>(std::lround((options.warmup_s + later_s) * options.fps));
+    }
+    plan.start_at =
+        t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(offset_s));
+    threads.emplace_back(RunSession, clip, std::cref(options), plan, &step.per_session[i]);
   }
   // The server's usage over the measured time: from the end of the warm-up to the end of sending.
   std::optional<ProcessUsage> before, after, client_before, client_after;
+  // All sessions run past their warm-up from the last one's warm-up to the end.
+  const double last_start_s = options.ramp_s * (sessions - 1);
   const auto window_start = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                     std::chrono::duration<double>(options.warmup_s));
+                                     std::chrono::duration<double>(last_start_s + options.warmup_s));
   const auto window_end = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                   std::chrono::duration<double>(options.seconds));
+                                   std::chrono::duration<double>(last_start_s + options.seconds));
   std::this_thread::sleep_until(window_start);
   if (auto u = SampleProcess(getpid()); u.ok()) client_before = *u;
   if (options.server_pid > 0) {

@@ -20,9 +20,14 @@
 namespace marrt::client {
 
 struct LoadOptions {
-  double fps = 30.0;       // each session's camera rate
-  double seconds = 20.0;   // each session streams this long
-  double warmup_s = 4.0;   // frames sent before this are not measured
+  double fps = 30.0;      // each session's camera rate
+  double seconds = 20.0;  // each session streams this long
+  double warmup_s = 4.0;  // frames sent before this are not measured
+  // Seconds between the sessions' starts (sessions arriving one after another, as admission
+  // control sees them); 0: all at once, staggered by a fraction of a frame. With a ramp, every
+  // session streams until the last one has streamed `seconds`, and the frames measured are those
+  // sent while all run, from the last one's warm-up on.
+  double ramp_s = 0.0;
   bool depth = false;      // outputs.depth in every session
   bool composite = false;  // outputs.composite (a cube on the scene) in every session
   ConnectionOptions connection;
@@ -40,7 +45,8 @@ struct LoadOptions {
 // sent after the warm-up); `posed` is live poses (revised poses come later and do not count).
 struct SessionLoad {
   std::string session_id;
-  std::string error;  // the stream's failure, empty when it ended well
+  std::string error;     // the stream's failure, empty when it ended well
+  bool refused = false;  // the server refused it (RESOURCE_EXHAUSTED: at capacity)
   int sent = 0;
   int answered = 0;
   int measured = 0;
@@ -64,7 +70,9 @@ struct LoadStep {
   std::optional<double> server_cores;  // CPU seconds per second over the measured time
   std::optional<double> server_rss_mib;
   double client_cores = 0.0;  // this process's CPU seconds per second (it shares the machine when local)
-  // Over the sessions: the worst posed fps, the worst p99, the sum of posed fps.
+  int refused = 0;            // sessions the server refused (at capacity); not in the figures below
+  int admitted() const { return sessions - refused; }
+  // Over the admitted sessions: the worst posed fps, the worst p99, the sum of posed fps.
   double min_posed_fps = 0.0;
   double median_posed_fps = 0.0;
   double max_p99_ms = 0.0;
@@ -75,8 +83,9 @@ struct LoadStep {
   std::map<std::string, double> stage_median_ms;
 };
 
-// Runs `sessions` sessions at once for options.seconds (session i starts i / (sessions · fps)
-// seconds after the first, so they do not send in lockstep). Errors: bad options, a connection
+// Runs `sessions` sessions at once for options.seconds each (session i starts i · ramp_s, or
+// without a ramp i / (sessions · fps), seconds after the first, so they do not send in lockstep).
+// The server's usage is measured while every session runs past its warm-up. Errors: bad options, a connection
 // that cannot be made. A session that fails is reported in its `error`, not as an error here.
 absl::StatusOr<LoadStep> RunLoadStep(std::shared_ptr<const EncodedClip> clip, int sessions, const LoadOptions& options);
 

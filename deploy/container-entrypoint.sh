@@ -21,7 +21,7 @@ if [ "${1:-}" = "health" ]; then
   fi
   exec marrt-client "$@"
 fi
-set -- --listen 0.0.0.0:50051 --metrics-listen 0.0.0.0:9464 --http-listen 0.0.0.0:8080 "$@"
+set -- --listen 0.0.0.0:50051 --metrics-listen 0.0.0.0:9464 --http-listen 0.0.0.0:8080 --max-cpu-load 0.9 "$@"
 if [ -f "$tls/tls.crt" ] && [ -f "$tls/tls.key" ]; then
   set -- "$@" --tls-cert "$tls/tls.crt" --tls-key "$tls/tls.key"
   if [ -f "$tls/client-ca.crt" ]; then set -- "$@" --tls-client-ca "$tls/client-ca.crt"; fi

@@ -42,6 +42,9 @@ ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
 ABSL_FLAG(std::string, log_format, "text", "text (glog lines) or json (one object a line, with session, camera, peer)");
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "HOST:PORT to listen on (port 0: pick a free port and print it)");
 ABSL_FLAG(int, max_sessions, 16, "most sessions held at once (Track and Ingest); beyond it RESOURCE_EXHAUSTED");
+ABSL_FLAG(double, max_cpu_load, 0.0,
+          "admission control: a new stream is refused (RESOURCE_EXHAUSTED, with a retry hint) when it would take the "
+          "server's measured CPU load past this fraction of its usable cores (the container runs with 0.9); 0: off");
 ABSL_FLAG(int, max_cameras_per_session, 4, "most cameras (streams) in one session, the creator's included");
 ABSL_FLAG(int, max_calibrations, 2, "most Calibrate streams at once");
 ABSL_FLAG(int, max_width, 4096, "largest frame and camera width accepted, pixels (checked before decoding)");
@@ -134,6 +137,7 @@ absl::StatusOr<marrt::ServiceOptions> ServiceOptionsFromFlags(const marrt::Serve
   options.pipeline_defaults = *std::move(defaults);
   options.max_sessions = absl::GetFlag(FLAGS_max_sessions);
   options.max_cameras_per_session = absl::GetFlag(FLAGS_max_cameras_per_session);
+  options.capacity.max_cpu_load = absl::GetFlag(FLAGS_max_cpu_load);
   options.max_calibrations = absl::GetFlag(FLAGS_max_calibrations);
   options.limits.image.max_width = absl::GetFlag(FLAGS_max_width);
   options.limits.image.max_height = absl::GetFlag(FLAGS_max_height);
@@ -182,10 +186,14 @@ marrt::GrpcServerOptions GrpcOptionsFromFlags() {
 }
 
 void LogLimits(const marrt::ServiceOptions& o, const marrt::GrpcServerOptions& g) {
-  LOG(INFO) << "limits: sessions " << o.max_sessions << ", cameras/session " << o.max_cameras_per_session
-            << ", calibrations " << o.max_calibrations << ", frame " << o.limits.image.max_width << "x"
-            << o.limits.image.max_height << ", message " << g.max_message_mb << " MiB, models " << o.limits.max_models
-            << ", mesh " << (o.limits.max_mesh_bytes >> 20) << " MiB, frame " << (o.limits.max_frame_bytes >> 20)
+  LOG(INFO) << "limits: sessions " << o.max_sessions
+            << (o.capacity.max_cpu_load > 0
+                    ? absl::StrCat(" and CPU load ", o.capacity.max_cpu_load, " of ", marrt::UsableCores(), " cores")
+                    : std::string(" (no CPU admission control)"))
+            << ", cameras/session " << o.max_cameras_per_session << ", calibrations " << o.max_calibrations
+            << ", frame " << o.limits.image.max_width << "x" << o.limits.image.max_height << ", message "
+            << g.max_message_mb << " MiB, models " << o.limits.max_models << ", mesh "
+            << (o.limits.max_mesh_bytes >> 20) << " MiB, frame " << (o.limits.max_frame_bytes >> 20)
             << " MiB, fps/session " << (o.max_fps_per_session > 0 ? absl::StrCat(o.max_fps_per_session) : "unlimited")
             << ", idle timeout " << (o.idle_timeout_s > 0 ? absl::StrCat(o.idle_timeout_s, " s") : "none")
             << ", keepalive " << g.keepalive_time_s << " s + " << g.keepalive_timeout_s << " s";

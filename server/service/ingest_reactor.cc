@@ -82,6 +82,14 @@ void IngestReactor::Start(const v1::IngestRequest& request) {
     EndLocked(ToGrpcStatus(PrefixField(config.status(), "request.session")));
     return;
   }
+  if (absl::Status busy = context_->capacity.Admit(context_->registry.active_cameras()); !busy.ok()) {
+    context_->metrics.streams_refused++;
+    context_->metrics.streams_over_capacity++;
+    call_->AddTrailingMetadata("grpc-retry-pushback-ms", context_->capacity.RetryPushbackMs());
+    LOG(WARNING) << "peer=" << caller_.peer << " ingest refused: " << busy.message();
+    EndLocked(ToGrpcStatus(busy));
+    return;
+  }
   absl::StatusOr<SessionRegistry::Admission> admission = context_->registry.Admit(
       config->session_id, config->camera_id, /*require_new=*/true, /*require_existing=*/false, caller_.principal);
   if (!admission.ok()) {

@@ -40,6 +40,7 @@ absl::Status ServiceOptions::Check() const {
     return absl::InvalidArgumentError("--max-fps-per-session must be a finite number >= 0 (0: no limit)");
   }
   if (max_queued_responses < 1) return absl::InvalidArgumentError("max_queued_responses must be at least 1");
+  if (absl::Status s = capacity.Check(); !s.ok()) return s;
   if (absl::Status s = limits.Check(); !s.ok()) return s;
   return pipeline_defaults.Check();
 }

@@ -29,6 +29,9 @@ class MarrtService final : public v1::MarrtService::CallbackService {
   int active_streams();
   int active_sessions() const { return context_.registry.active_sessions(); }
   int max_sessions() const { return context_.registry.max_sessions(); }
+  int active_cameras() const { return context_.registry.active_cameras(); }
+  double cpu_cores_used() const { return context_.capacity.used_cores(); }
+  double cpu_cores_usable() const { return context_.capacity.usable_cores(); }
   // The bearer tokens calls must carry; null when none are needed.
   const TokenTable* tokens() const { return context_.options.tokens.get(); }
 

@@ -36,7 +36,16 @@ class ServiceCollectable final : public prometheus::Collectable {
                          {Counter({{"outcome", "opened"}}, m.streams_opened.load()),
                           Counter({{"outcome", "refused"}}, m.streams_refused.load()),
                           Counter({{"outcome", "unauthenticated"}}, m.streams_unauthenticated.load()),
-                          Counter({{"outcome", "idle_ended"}}, m.streams_idle_ended.load())}));
+                          Counter({{"outcome", "idle_ended"}}, m.streams_idle_ended.load()),
+                          Counter({{"outcome", "over_capacity"}}, m.streams_over_capacity.load())}));
+    out.push_back(
+        Family("marrt_cpu_cores_used",
+               "The server's CPU time per second, averaged over a few seconds (what admission control reads).",
+               MetricType::Gauge, {Gauge({}, service_->cpu_cores_used())}));
+    out.push_back(Family("marrt_cpu_cores_usable", "The cores the server may use (affinity, cgroup quota).",
+                         MetricType::Gauge, {Gauge({}, service_->cpu_cores_usable())}));
+    out.push_back(Family("marrt_cameras_active", "Streams (cameras) open in all sessions.", MetricType::Gauge,
+                         {Gauge({}, service_->active_cameras())}));
     out.push_back(Family("marrt_frames_received_total", "Frames received (pushed by clients or read by Ingest).",
                          MetricType::Counter, {Counter({}, m.frames_received.load())}));
     std::vector<ClientMetric> outcomes;

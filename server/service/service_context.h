@@ -13,6 +13,7 @@
 #include "server/core/pipeline/pipeline_options.h"
 #include "server/service/auth_tokens.h"
 #include "server/service/calibration_store.h"
+#include "server/service/capacity_guard.h"
 #include "server/service/service_metrics.h"
 #include "server/service/session_config_proto.h"
 #include "server/service/session_registry.h"
@@ -27,6 +28,7 @@ struct ServiceOptions {
   int max_sessions = 16;            // Track and Ingest sessions together (--max-sessions)
   int max_cameras_per_session = 4;  // streams in one session, the creator's included
   int max_calibrations = 2;         // Calibrate streams at once (each holds a worker thread)
+  CapacityGuardOptions capacity;    // admission by the measured CPU load (--max-cpu-load)
   OpenLimits limits;                // what one open may ask for (frame size, models, meshes)
   // Frames one stream may send per second; faster ones are answered DROPPED (RATE_LIMITED).
   // A second's worth may come in a burst. 0: no limit.
@@ -56,10 +58,12 @@ struct Caller {
 std::string LogTag(const std::string& session_id, const std::string& camera_id, const Caller& caller);
 
 struct ServiceContext {
-  explicit ServiceContext(const ServiceOptions& o) : options(o), registry(o.max_sessions, o.max_cameras_per_session) {}
+  explicit ServiceContext(const ServiceOptions& o)
+      : options(o), registry(o.max_sessions, o.max_cameras_per_session), capacity(o.capacity) {}
 
   const ServiceOptions options;
   SessionRegistry registry;
+  CapacityGuard capacity;
   ServiceMetrics metrics;
   CalibrationStore calibrations;
 

@@ -53,9 +53,10 @@ std::string ServiceMetrics::Summary() const {
   std::string s = absl::StrCat(
       "streams_opened=", streams_opened.load(), " streams_refused=", streams_refused.load(),
       " streams_unauthenticated=", streams_unauthenticated.load(), " streams_idle_ended=", streams_idle_ended.load(),
-      " frames_received=", frames_received.load(), " frames_processed=", frames_processed.load(),
-      " frames_dropped=", frames_dropped.load(), " frames_rate_limited=", frames_rate_limited.load(),
-      " frames_rejected=", frames_rejected.load(), " controls=", controls_received.load());
+      " streams_over_capacity=", streams_over_capacity.load(), " frames_received=", frames_received.load(),
+      " frames_processed=", frames_processed.load(), " frames_dropped=", frames_dropped.load(),
+      " frames_rate_limited=", frames_rate_limited.load(), " frames_rejected=", frames_rejected.load(),
+      " controls=", controls_received.load());
   absl::MutexLock lock(&mu_);
   for (const auto& [field, n] : rejections_) absl::StrAppend(&s, " rejected[", field, "]=", n);
   return s;

@@ -33,6 +33,7 @@ class ServiceMetrics {
   std::atomic<int64_t> streams_refused{0};
   std::atomic<int64_t> streams_unauthenticated{0};
   std::atomic<int64_t> streams_idle_ended{0};
+  std::atomic<int64_t> streams_over_capacity{0};  // refused by the CPU admission control (also in refused)
   std::atomic<int64_t> frames_received{0};
   std::atomic<int64_t> frames_processed{0};
   std::atomic<int64_t> frames_dropped{0};

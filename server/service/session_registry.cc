@@ -62,4 +62,11 @@ int SessionRegistry::active_sessions() const {
   return static_cast<int>(sessions_.size());
 }
 
+int SessionRegistry::active_cameras() const {
+  absl::MutexLock lock(&mu_);
+  int cameras = 0;
+  for (const auto& [id, session] : sessions_) cameras += static_cast<int>(session.cameras.size());
+  return cameras;
+}
+
 }  // namespace marrt

@@ -40,6 +40,8 @@ class SessionRegistry {
   void Leave(const std::string& session_id, const std::string& camera_id);
 
   int active_sessions() const;
+  // Cameras streaming in all sessions together.
+  int active_cameras() const;
   int max_sessions() const { return max_sessions_; }
 
  private:

@@ -75,6 +75,15 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
     EndStream(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, "request.open: the session is already open"), true);
     return;
   }
+  // Before any work sized by the open message (meshes): past capacity it is not worth parsing.
+  if (absl::Status busy = context_->capacity.Admit(context_->registry.active_cameras()); !busy.ok()) {
+    context_->metrics.streams_refused++;
+    context_->metrics.streams_over_capacity++;
+    call_->AddTrailingMetadata("grpc-retry-pushback-ms", context_->capacity.RetryPushbackMs());
+    LOG(WARNING) << "peer=" << caller_.peer << " refused: " << busy.message();
+    EndStream(ToGrpcStatus(busy), true);
+    return;
+  }
   absl::StatusOr<SessionConfig> config = SessionConfigFromProto(open, context_->options.pipeline_defaults,
                                                                 context_->calibrations, context_->options.limits);
   if (!config.ok()) {

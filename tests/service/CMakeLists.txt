@@ -1,4 +1,10 @@
 # The service over real gRPC on loopback (in-process server, port 0).
+# Admission by CPU load: the meter, the verdict, and a real server refusing past its load.
+marrt_add_test(capacity_guard_test
+  SRCS capacity_guard_test.cc
+  DEPS marrt_service
+  LABELS service TIMEOUT 60)
+
 marrt_add_test(service_test
   SRCS service_test.cc
   DEPS marrt_service marrt_synth

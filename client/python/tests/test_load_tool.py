@@ -78,3 +78,23 @@ def test_an_unreachable_server_is_a_clear_error(bin_dir):
                              "--warmup", "1", "--size", "64x48", "--clip-frames", "2"],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 1 and "cannot connect" in result.stderr, result.stderr
+
+
+def test_past_its_cpu_load_the_server_refuses_new_sessions_and_marrt_load_counts_them(bin_dir, tmp_path):
+    server = ServerProcess(bin_dir, tmp_path / "server.log", "--max-cpu-load", "0.005")
+    try:
+        out = tmp_path / "load.json"
+        result = subprocess.run([os.path.join(bin_dir, "marrt-load"), "--server", server.grpc, "--sessions", "3",
+                                 "--ramp", "2", "--fps", "15", "--seconds", "8", "--warmup", "1", "--size", "320x240",
+                                 "--clip-frames", "30", "--target-fps", "10", "--target-p99-ms", "1000",
+                                 "--json", str(out)], capture_output=True, text=True, timeout=120)
+    finally:
+        server.stop()
+    assert result.returncode == 0, result.stderr
+    step = json.loads(out.read_text())["steps"][0]
+    first, *later = step["per_session"]
+    assert not first["refused"] and first["error"] == "" and first["posed"] > 0  # nothing ran: admitted
+    assert all(s["refused"] and "--max-cpu-load" in s["error"] for s in later), later
+    assert step["refused"] == 2
+    assert "2 refused" in result.stdout, result.stdout
+    assert "was refused" in result.stderr

@@ -129,7 +129,8 @@ void TrackingPipeline::ResetMap(MapOrigin origin) {
   last_posed_gray_ = cv::Mat();
 }
 
-FrameReport TrackingPipeline::Process(const cv::Mat& input, double /*timestamp_s*/, bool interlaced) {
+FrameReport TrackingPipeline::Process(const cv::Mat& input, double timestamp_s, bool interlaced) {
+  timestamp_s_ = timestamp_s;
   FrameReport report;
   report.sequence = sequence_++;
   absl::StatusOr<PreprocessedFrame> pre = preprocessor_.Process(input, interlaced, &report.timings);
@@ -514,7 +515,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
     ScopedStageTimer t(&report->timings, "pnp");
     std::vector<Eigen::Vector2d> xy;
     rectifier_.ToNormalized(pixels, &xy);
-    pnp = pnp_.Estimate(points, xy, rectifier_.intrinsics(), motion_.Predict(cam_from_world_));
+    pnp = pnp_.Estimate(points, xy, rectifier_.intrinsics(), motion_.Predict(cam_from_world_, timestamp_s_));
   }
   if (!pnp.success) {
     // Lost: remember the scene depth, then re-initialise from the last known pose.
@@ -530,7 +531,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
     report->note = absl::StrCat("tracking lost: ", pnp.reason);
     return;
   }
-  motion_.Tracked(cam_from_world_, pnp.cam_from_world);
+  motion_.Tracked(cam_from_world_, pnp.cam_from_world, timestamp_s_);
   cam_from_world_ = pnp.cam_from_world;
   report->state = TrackingState::kTracking;
   report->has_pose = true;

@@ -272,7 +272,8 @@ class TrackingPipeline {
   FeatureMatcher matcher_;
   TwoViewInitializer initializer_;
   PnpEstimator pnp_;
-  MotionModel motion_;  // the next frame's predicted pose, PnP's first guess
+  MotionModel motion_;        // the next frame's predicted pose, PnP's first guess
+  double timestamp_s_ = 0.0;  // the frame being processed
   PureRotationEstimator rotation_;
 
   TrackerPhase phase_ = TrackerPhase::kNoReference;

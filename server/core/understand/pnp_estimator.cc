@@ -34,6 +34,7 @@ PnpResult PnpEstimator::Estimate(const std::vector<Eigen::Vector3d>& points_worl
   const double focal = 0.5 * (camera.fx + camera.fy);
   const double threshold = options_.reprojection_px / focal;
   const AbsolutePoseEstimator estimator(points_world, xy, AbsolutePoseRefinerOptions{threshold, 25});
+  int64_t prediction_tests = 0;  // residuals spent on a prediction that was not kept
   if (predicted && options_.use_prediction) {
     // The prediction as if it had won a robust run: scored on all, refined on its inliers.
     RobustOptions robust;
@@ -51,13 +52,14 @@ PnpResult PnpEstimator::Estimate(const std::vector<Eigen::Vector3d>& points_worl
       result.success = true;
       return result;
     }
+    prediction_tests = kept.final_tests;
   }
   auto report = EstimateRobustly(estimator, options_.robust, threshold, positions_px, camera.width, camera.height);
   if (!report.ok()) {
     result.reason = std::string(report.status().message());
     return result;
   }
-  result.tests = report->tests;
+  result.tests = report->tests + prediction_tests;
   if (!report->success) {
     result.reason = absl::StrCat("PnP: ", report->reason);
     return result;
