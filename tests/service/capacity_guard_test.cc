@@ -75,7 +75,7 @@ TEST(CapacityGuard, AdmitsWhileOneMoreFitsAndRefusesPastTheLimit) {
   EXPECT_TRUE(JudgeAdmission(Load(0.5, 4, 4, 0.0), options).ok());   // 0.5 + 5 x 0.125 = 1.125
   EXPECT_FALSE(JudgeAdmission(Load(0.9, 4, 4, 0.0), options).ok());  // 0.9 + 5 x 0.225 > 1.8
   EXPECT_TRUE(JudgeAdmission(Load(0.0, 4, 4, 0.0), options).ok());   // nothing measured yet
-  options.max_cpu_load = 0.0;  // off
+  options.max_cpu_load = 0.0;                                        // off
   EXPECT_TRUE(JudgeAdmission(Load(100.0, 8), options).ok());
   options.max_cpu_load = 1.5;
   EXPECT_THAT(std::string(options.Check().message()), HasSubstr("--max-cpu-load"));
