@@ -21,6 +21,17 @@ absl::Status CapacityGuardOptions::Check() const {
   return absl::OkStatus();
 }
 
+namespace {
+
+// The guard off, no sampling thread: the metrics sample the meter as they read it.
+CpuLoadMeterOptions MeterOptions(const CapacityGuardOptions& options) {
+  CpuLoadMeterOptions meter = options.meter;
+  if (options.max_cpu_load <= 0.0) meter.period_s = 0.0;
+  return meter;
+}
+
+}  // namespace
+
 absl::Status JudgeAdmission(const LoadPicture& load, const CapacityGuardOptions& options) {
   if (options.max_cpu_load <= 0.0 || load.running <= 0 || !std::isfinite(load.used_cores)) return absl::OkStatus();
   const int settled = load.running - load.recent;
@@ -42,7 +53,7 @@ CapacityGuard::CapacityGuard(const CapacityGuardOptions& options, std::unique_pt
                              CpuLoadMeter::Clock now_s)
     : options_(options),
       usable_cores_(UsableCores()),
-      meter_(meter ? std::move(meter) : std::make_unique<CpuLoadMeter>(options.meter)),
+      meter_(meter ? std::move(meter) : std::make_unique<CpuLoadMeter>(MeterOptions(options))),
       now_s_(now_s ? std::move(now_s) : CpuLoadMeter::Clock([] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
       })) {}

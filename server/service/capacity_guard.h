@@ -43,8 +43,8 @@ absl::Status JudgeAdmission(const LoadPicture& load, const CapacityGuardOptions&
 
 class CapacityGuard {
  public:
-  // `meter` null: one of its own on the process's CPU time, with its sampling thread (it runs
-  // with the guard off too: the metrics export the load).
+  // `meter` null: one of its own on the process's CPU time, with its sampling thread while the
+  // guard is on (off, the metrics sample it when they read it).
   // `now_s`: the clock of the admissions' times (default: steady).
   explicit CapacityGuard(const CapacityGuardOptions& options, std::unique_ptr<CpuLoadMeter> meter = nullptr,
                          CpuLoadMeter::Clock now_s = nullptr);
@@ -56,7 +56,12 @@ class CapacityGuard {
   // with a retry policy honour), milliseconds as text.
   std::string RetryPushbackMs() const;
 
-  double used_cores() const { return meter_->cores_used(); }
+  // With the guard off the meter has no thread of its own: this samples it first (the average
+  // since the previous read).
+  double used_cores() const {
+    if (options_.max_cpu_load <= 0.0) meter_->Sample();
+    return meter_->cores_used();
+  }
   double usable_cores() const { return usable_cores_; }
   const CapacityGuardOptions& options() const { return options_; }
 
