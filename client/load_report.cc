@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "server/core/util/median.h"
 
 namespace marrt::client {
 namespace {
@@ -55,9 +56,7 @@ Totals Sum(const LoadStep& step) {
 std::string SessionJson(const SessionLoad& s) {
   std::string stages;
   for (const auto& [stage, ms] : s.stage_ms) {
-    std::vector<double> sorted = ms;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
-    absl::StrAppend(&stages, stages.empty() ? "" : ", ", Quoted(stage), ": ", Number(sorted[sorted.size() / 2]));
+    absl::StrAppend(&stages, stages.empty() ? "" : ", ", Quoted(stage), ": ", Number(Median(ms)));
   }
   return absl::StrCat(
       "{\"session_id\": ", Quoted(s.session_id), ", \"error\": ", Quoted(s.error),
