@@ -23,6 +23,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "client/calibrate_client.h"
 #include "client/connection.h"
@@ -56,7 +57,11 @@ ABSL_FLAG(std::string, size, "640x480", "image size of a synthetic source, WxH")
 ABSL_FLAG(uint64_t, seed, 1, "seed of a synthetic source");
 ABSL_FLAG(double, noise, 0.0, "pixel noise sigma of a synthetic source (grey levels)");
 ABSL_FLAG(int, max_frames, 0, "stop after this many frames (0: all)");
-ABSL_FLAG(std::string, session, "", "session id to create (empty: the server picks one)");
+ABSL_FLAG(std::string, session, "",
+          "session id to create or join, sent as x-marrt-session for balancers (empty: a fresh random id)");
+ABSL_FLAG(int, reconnect, 5,
+          "when the server drains or the stream is cut (UNAVAILABLE): attempts in a row to connect again and open "
+          "the session anew, backing off from 0.25 s to 4 s (0: give up at once)");
 ABSL_FLAG(std::string, camera_id, "cam0", "this camera's id in the session");
 ABSL_FLAG(bool, features, false, "ask for the tracked 2-D features in every response");
 ABSL_FLAG(bool, undistort_frames, false,
@@ -251,6 +256,7 @@ absl::StatusOr<marrt::client::TrackClientOptions> TrackOptionsFromFlags() {
   options.encoder.encoding = *encoding;
   options.encoder.jpeg_quality = absl::GetFlag(FLAGS_jpeg_quality);
   options.session_id = absl::GetFlag(FLAGS_session);
+  options.reconnect_attempts = absl::GetFlag(FLAGS_reconnect);
   options.camera_id = absl::GetFlag(FLAGS_camera_id);
   options.send_features = absl::GetFlag(FLAGS_features);
   options.undistort_frames = absl::GetFlag(FLAGS_undistort_frames);
@@ -491,6 +497,11 @@ absl::Status FinishTrack(const marrt::client::StreamSummary& summary, marrt::cli
   for (const auto& latency : summary.latencies) latency_ms.push_back(latency.ms);
   recorder->RecordLatencies(std::move(latency_ms));
   if (absl::Status st = recorder->Finish(summary.wall_s, summary.frames_sent); !st.ok()) return st;
+  const std::vector<std::string>& sessions = recorder->session_ids();
+  if (sessions.size() > 1) {
+    std::printf("sessions %s (reconnected %zu time%s: poses.tum is the first session's, poses.sessionN.tum the rest)\n",
+                absl::StrJoin(sessions, ", ").c_str(), sessions.size() - 1, sessions.size() > 2 ? "s" : "");
+  }
   std::printf("session %s\n%s", summary.session_id.c_str(),
               recorder->SummaryText(summary.wall_s, summary.frames_sent).c_str());
   if (!absl::GetFlag(FLAGS_out).empty()) {
@@ -531,16 +542,36 @@ int RunTrack(marrt::client::FrameSource* source) {
                absl::GetFlag(FLAGS_server).c_str(), camera->width, camera->height, camera->fx);
   marrt::client::ProgressLine progress(total, absl::GetFlag(FLAGS_quiet));
   absl::Status record_status;
-  marrt::client::TrackClient client(*channel, *options);
-  auto summary = client.Run(&replay, *camera, [&](const marrt::v1::TrackResponse& r) {
-    if (absl::Status st = (*recorder)->Record(r); !st.ok() && record_status.ok()) record_status = st;
-    if (video && r.has_composite()) {
-      if (absl::Status st = video->Write(r.composite().data()); !st.ok() && record_status.ok()) record_status = st;
-    }
-    if (absl::GetFlag(FLAGS_show) && r.has_composite()) ShowComposite(r);
-    ReportAnchor(r);
-    progress.Update(r, (*recorder)->frame_responses());
-  });
+  // A reconnect opens a connection of its own (behind a balancer it may reach another server) and
+  // waits at most 3 s for it: the backoff between attempts does the rest of the waiting.
+  const marrt::client::ChannelFactory reconnect = [] {
+    marrt::client::ConnectionOptions connection = ConnectionFromFlags();
+    connection.own_connection = true;
+    connection.connect_timeout_s = std::min(connection.connect_timeout_s, 3.0);
+    return marrt::client::Connect(connection);
+  };
+  marrt::client::TrackClient client(*channel, *options, reconnect);
+  auto summary = client.Run(
+      &replay, *camera,
+      [&](const marrt::v1::TrackResponse& r) {
+        if (r.has_started()) {
+          std::fprintf(stderr, "%smarrt-client: session %s camera %s on server %s\n",
+                       absl::GetFlag(FLAGS_quiet) ? "" : "\n", r.started().session_id().c_str(),
+                       r.started().camera_id().c_str(), r.started().server_id().c_str());
+        }
+        if (r.has_draining() && options->reconnect_attempts == 0) {
+          std::fprintf(stderr, "\nmarrt-client: the server drains (%s): the stream ends in %.1f s (--reconnect 0)\n",
+                       r.draining().reason().c_str(), r.draining().grace_s());
+        }
+        if (absl::Status st = (*recorder)->Record(r); !st.ok() && record_status.ok()) record_status = st;
+        if (video && r.has_composite()) {
+          if (absl::Status st = video->Write(r.composite().data()); !st.ok() && record_status.ok()) record_status = st;
+        }
+        if (absl::GetFlag(FLAGS_show) && r.has_composite()) ShowComposite(r);
+        ReportAnchor(r);
+        progress.Update(r, (*recorder)->frame_responses());
+      },
+      [](const std::string& event) { std::fprintf(stderr, "\nmarrt-client: %s\n", event.c_str()); });
   progress.Done();
   if (!summary.ok()) return Fail(summary.status());
   if (!record_status.ok()) return Fail(record_status);

@@ -46,6 +46,14 @@ absl::StatusOr<std::unique_ptr<RunRecorder>> RunRecorder::Create(const std::stri
 }
 
 absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
+  if (response.has_started()) {
+    if (!session_ids_.empty()) {  // a reconnect: a new world frame and map
+      earlier_poses_.push_back(std::move(poses_));
+      poses_.clear();
+      map_ = MapCopy();
+    }
+    session_ids_.push_back(response.started().session_id());
+  }
   if (response.has_map()) {  // on any response: the server may move a delta onto the next one it sends
     map_.Apply(response.map());
     ++map_updates_;
@@ -114,7 +122,8 @@ absl::Status RunRecorder::WriteGroundTruth(const Trajectory& ground_truth) {
 }
 
 std::string RunRecorder::SummaryText(double wall_s, int frames_sent) const {
-  const int any_pose = static_cast<int>(poses_.size());
+  int any_pose = static_cast<int>(poses_.size());
+  for (const auto& earlier : earlier_poses_) any_pose += static_cast<int>(earlier.size());
   std::string s = absl::StrFormat(
       "frames sent %d, answered %d, with a pose %d live (%.1f%%), %d with the revised poses (%.1f%%), %.1f frames/s\n",
       frames_sent, frame_responses_, with_pose_, frame_responses_ ? 100.0 * with_pose_ / frame_responses_ : 0.0,
@@ -144,11 +153,15 @@ std::string RunRecorder::SummaryText(double wall_s, int frames_sent) const {
 absl::Status RunRecorder::Finish(double wall_s, int frames_sent) {
   if (out_dir_.empty()) return absl::OkStatus();
   frames_.close();
-  {
-    std::ofstream poses(out_dir_ + "/poses.tum");
+  size_t any_pose = 0;
+  for (size_t k = 0; k <= earlier_poses_.size(); ++k) {
+    const std::map<uint64_t, StampedPose>& session = k < earlier_poses_.size() ? earlier_poses_[k] : poses_;
+    any_pose += session.size();
+    const std::string path = k == 0 ? out_dir_ + "/poses.tum" : absl::StrCat(out_dir_, "/poses.session", k + 1, ".tum");
+    std::ofstream poses(path);
     poses << "# timestamp tx ty tz qx qy qz qw (world_from_cam; the newest pose of each frame)\n";
-    for (const auto& [frame_index, pose] : poses_) poses << FormatTumLine(pose) << '\n';
-    if (!poses) return absl::UnavailableError(absl::StrCat("cannot write ", out_dir_, "/poses.tum"));
+    for (const auto& [frame_index, pose] : session) poses << FormatTumLine(pose) << '\n';
+    if (!poses) return absl::UnavailableError(absl::StrCat("cannot write ", path));
   }
   if (map_updates_ > 0) {
     if (absl::Status st = map_.WritePly(out_dir_ + "/map.ply"); !st.ok()) return st;
@@ -157,14 +170,16 @@ absl::Status RunRecorder::Finish(double wall_s, int frames_sent) {
   std::ofstream out(out_dir_ + "/summary.json");
   out << "{\"frames_sent\": " << frames_sent << ", \"frame_responses\": " << frame_responses_
       << ", \"with_pose\": " << with_pose_ << ", \"revised_poses\": " << revised_frames_.size()
-      << ", \"with_any_pose\": " << poses_.size() << ", \"wall_s\": " << wall_s
+      << ", \"with_any_pose\": " << any_pose << ", \"wall_s\": " << wall_s
       << ", \"fps\": " << (wall_s > 0 ? frame_responses_ / wall_s : 0.0);
   if (first_pose_time_) out << ", \"first_pose_timestamp_s\": " << *first_pose_time_;
   if (map_updates_ > 0) {
     out << ", \"map_updates\": " << map_updates_ << ", \"map_points\": " << map_.num_points()
         << ", \"map_keyframes\": " << map_.num_keyframes();
   }
-  out << ", \"states\": {";
+  out << ", \"sessions\": [";
+  for (size_t k = 0; k < session_ids_.size(); ++k) out << (k ? ", " : "") << '"' << session_ids_[k] << '"';
+  out << "], \"states\": {";
   bool first = true;
   for (const auto& [state, n] : state_counts_) {
     out << (first ? "" : ", ") << '"' << state << "\": " << n;

@@ -5,7 +5,9 @@
 // arrive: `depth/NNNNNN.png` (16-bit, as sent) or `depth/NNNNNN.f32` (raw float32) and `composite/NNNNNN.jpg`, NNNNNN
 // the frame index; plus the running counts behind the progress line and the end-of-run summary (states, frames per
 // second, per-stage timing medians); with outputs.map, `map.ply` and `map_keyframes.tum` at the end
-// (map_copy.h).
+// (map_copy.h). After a reconnect (a new session: its own world frame and map), the later
+// sessions' poses go to `poses.session2.tum`, `poses.session3.tum`, ... and the map copy starts
+// over.
 #pragma once
 
 #include <fstream>
@@ -42,6 +44,8 @@ class RunRecorder {
   const v1::TrackResponse& last() const { return last_; }
   const MapCopy& map() const { return map_; }
   int map_updates() const { return map_updates_; }
+  // The sessions the run went through, in order (more than one after a reconnect).
+  const std::vector<std::string>& session_ids() const { return session_ids_; }
 
   // Human-readable summary: states, fps, and a per-stage timing table (median, p90, max in ms).
   std::string SummaryText(double wall_s, int frames_sent) const;
@@ -51,7 +55,9 @@ class RunRecorder {
 
   std::string out_dir_;
   std::ofstream frames_;
-  std::map<uint64_t, StampedPose> poses_;  // by frame index: the newest pose of each frame
+  std::map<uint64_t, StampedPose> poses_;  // by frame index: the newest pose of each frame (this session)
+  std::vector<std::map<uint64_t, StampedPose>> earlier_poses_;  // the sessions before this one
+  std::vector<std::string> session_ids_;
   std::map<uint64_t, bool> revised_frames_;
   int frame_responses_ = 0;
   int with_pose_ = 0;

@@ -5,6 +5,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <random>
 #include <thread>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "server/core/util/bounded_file.h"
 #include "server/core/util/status_macros.h"
 #include "server/core/util/timing.h"
+#include "server/service/session_affinity.h"
 
 namespace marrt::client {
 
@@ -26,11 +28,17 @@ absl::Status TrackClientOptions::Check() const {
     return absl::InvalidArgumentError("--composite-quality must lie in [1, 100]");
   }
   if (map_every < 0 || map_every > (1 << 20)) return absl::InvalidArgumentError("--map-every must lie in [0, 1048576]");
+  if (reconnect_attempts < 0 || reconnect_attempts > 1000) {
+    return absl::InvalidArgumentError("--reconnect must lie in [0, 1000]");
+  }
+  if (!(reconnect_backoff_s >= 0.0 && reconnect_backoff_s <= 60.0)) {
+    return absl::InvalidArgumentError("reconnect_backoff_s must lie in [0, 60]");
+  }
   return absl::OkStatus();
 }
 
-TrackClient::TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOptions options)
-    : channel_(std::move(channel)), options_(std::move(options)) {}
+TrackClient::TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOptions options, ChannelFactory reconnect)
+    : channel_(std::move(channel)), options_(std::move(options)), reconnect_(std::move(reconnect)) {}
 
 v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIntrinsics& camera) {
   v1::SessionOpen result;
@@ -78,27 +86,43 @@ using TrackStream = grpc::ClientReaderWriter<v1::TrackRequest, v1::TrackResponse
 
 bool IsFrameResponse(const v1::TrackResponse& r) { return !r.has_started() && !r.has_control() && r.state() != 0; }
 
-// What the writer thread and the reading caller share during one Run.
+// What the writer thread and the reading caller share during one stream.
 struct StreamState {
   std::mutex mu;
   std::condition_variable answered_cv;
-  int answered = 0;                                                   // frame responses received (guarded by mu)
-  bool reader_done = false;                                           // guarded by mu
-  std::vector<v1::TrackRequest> controls;                             // waiting for the writer (guarded by mu)
+  int answered = 0;                        // frame responses received (guarded by mu)
+  bool started = false;                    // the session started (guarded by mu)
+  bool reader_done = false;                // guarded by mu
+  bool stop_writing = false;               // a drain notice came and the client moves (guarded by mu)
+  std::vector<v1::TrackRequest> controls;  // waiting for the writer (guarded by mu)
   std::map<uint64_t, std::chrono::steady_clock::time_point> sent_at;  // by client_sequence (guarded by mu)
 };
 
+// Whether the writer should send no more frames on this stream.
+bool WriterStops(StreamState* state) {
+  std::lock_guard<std::mutex> lock(state->mu);
+  return state->reader_done || state->stop_writing;
+}
+
 // Waits for frame `sent`'s turn (the previous answer with max_rate, else its slot at fps after
-// `t0`); false when the server ended the stream meanwhile.
+// `t0`); false when the server ended the stream or the client moves meanwhile.
 bool WaitTurn(const TrackClientOptions& options, std::chrono::steady_clock::time_point t0, int sent,
               StreamState* state) {
   if (options.max_rate) {
     std::unique_lock<std::mutex> lock(state->mu);
-    state->answered_cv.wait(lock, [&] { return state->answered >= sent || state->reader_done; });
-    return !state->reader_done;
+    state->answered_cv.wait(lock, [&] { return state->answered >= sent || state->reader_done || state->stop_writing; });
+    return !state->reader_done && !state->stop_writing;
   }
   std::this_thread::sleep_until(t0 + std::chrono::duration<double>(sent / options.fps));
-  return true;
+  return !WriterStops(state);
+}
+
+// Waits for the answer to the open message: true once the session started, false when the
+// stream ended instead (a refused open consumes no frame of the source).
+bool WaitStarted(StreamState* state) {
+  std::unique_lock<std::mutex> lock(state->mu);
+  state->answered_cv.wait(lock, [&] { return state->started || state->reader_done; });
+  return state->started;
 }
 
 // Writes the controls queued by the reader; false when a write fails.
@@ -127,28 +151,37 @@ absl::StatusOr<v1::TrackRequest> FrameRequest(const SourceFrame& frame, const Tr
   return request;
 }
 
-// The writer thread: the open message, then the source's frames, each in its turn and after the
-// controls queued before it, until the source ends or fails (`*source_status`) or the server ends
-// the stream. `*frames_sent` counts the frames written.
-void WriteStream(const TrackClientOptions& options, const CameraIntrinsics& camera, FrameSource* source,
-                 TrackStream* stream, StreamState* state, int* frames_sent, absl::Status* source_status) {
+// The writer thread: the open message, then (once the session started) the source's frames, each
+// in its turn and after the controls queued before it, until the source ends (`*source_ended`)
+// or fails (`*source_status`), the server ends the stream, or the client moves after a drain.
+// `*frames_sent` counts the frames written.
+void WriteStream(const TrackClientOptions& options, const v1::SessionOpen& session_open, FrameSource* source,
+                 TrackStream* stream, StreamState* state, int* frames_sent, bool* source_ended,
+                 absl::Status* source_status) {
   v1::TrackRequest open;
-  *open.mutable_open() = SessionOpenFor(options, camera);
-  if (!stream->Write(open)) return;
+  *open.mutable_open() = session_open;
+  if (!stream->Write(open) || !WaitStarted(state)) {
+    stream->WritesDone();
+    return;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   // A live source is read after the wait, so the frame sent is the newest one (latest frame
   // wins); a finite source before it, so decoding or rendering overlaps the wait.
   const bool live = source->live();
   for (int sent = 0;; ++sent) {
     if (live && !WaitTurn(options, t0, sent, state)) break;
+    if (!live && WriterStops(state)) break;
     absl::StatusOr<std::optional<SourceFrame>> next = source->Next();
     if (!next.ok()) {
       *source_status = next.status();
       break;
     }
-    if (!next->has_value()) break;
+    if (!next->has_value()) {
+      *source_ended = true;
+      break;
+    }
     const SourceFrame& frame = **next;
-    if (!live && !WaitTurn(options, t0, sent, state)) break;
+    if (!live) WaitTurn(options, t0, sent, state);  // the frame read goes out even if the client moves now
     if (!WriteControls(stream, state)) break;
     absl::StatusOr<v1::TrackRequest> request = FrameRequest(frame, options);
     if (!request.ok()) {
@@ -160,7 +193,7 @@ void WriteStream(const TrackClientOptions& options, const CameraIntrinsics& came
       state->sent_at[request->frame().client_sequence()] = std::chrono::steady_clock::now();
     }
     if (!stream->Write(*request)) break;  // the server ended the stream; Finish() says why
-    *frames_sent = sent + 1;
+    ++*frames_sent;
   }
   stream->WritesDone();
 }
@@ -210,16 +243,36 @@ void CountAnswer(const v1::TrackResponse& response, StreamState* state, StreamSu
   }
 }
 
-// The caller's side: reads every response until the stream ends (noting the session id, queueing
-// the tap, counting answers) and hands each to `on_response`; then wakes a writer still waiting
-// for an answer.
-void ReadStream(const TrackClientOptions& options, TrackStream* stream,
+// What one stream (one session) ended with.
+struct StreamEnd {
+  grpc::Status status;
+  bool started = false;
+  bool source_ended = false;
+  absl::Status source_status;
+  std::optional<v1::DrainNotice> drain;
+  std::string server_id;
+};
+
+// The caller's side: reads every response until the stream ends (noting the session, queueing
+// the tap, counting answers, stopping the writer on a drain notice when the client will move)
+// and hands each to `on_response`; then wakes a writer still waiting for an answer.
+void ReadStream(const TrackClientOptions& options, bool will_move, TrackStream* stream,
                 const std::function<void(const v1::TrackResponse&)>& on_response, StreamState* state,
-                StreamSummary* summary) {
+                StreamSummary* summary, StreamEnd* end) {
   TapPlacer tap(options);
   v1::TrackResponse response;
   while (stream->Read(&response)) {
-    if (response.has_started()) summary->session_id = response.started().session_id();
+    if (response.has_started()) {
+      summary->session_id = response.started().session_id();
+      end->server_id = response.started().server_id();
+      std::lock_guard<std::mutex> lock(state->mu);
+      state->started = true;
+    }
+    if (response.has_draining()) {
+      end->drain = response.draining();
+      std::lock_guard<std::mutex> lock(state->mu);
+      state->stop_writing = will_move;
+    }
     if (std::optional<v1::TrackRequest> place = tap.OnResponse(response)) {
       std::lock_guard<std::mutex> lock(state->mu);
       state->controls.push_back(*std::move(place));
@@ -235,32 +288,102 @@ void ReadStream(const TrackClientOptions& options, TrackStream* stream,
   state->answered_cv.notify_all();
 }
 
+// One stream on `channel` for session `session_id`, until it ends.
+StreamEnd RunStream(const TrackClientOptions& options, bool will_move, const std::shared_ptr<grpc::Channel>& channel,
+                    const std::string& session_id, FrameSource* source, const CameraIntrinsics& camera,
+                    const std::function<void(const v1::TrackResponse&)>& on_response, StreamSummary* summary) {
+  TrackClientOptions stream_options = options;
+  stream_options.session_id = session_id;
+  const v1::SessionOpen open = SessionOpenFor(stream_options, camera);
+  auto stub = v1::MarrtService::NewStub(channel);
+  grpc::ClientContext context;
+  context.AddMetadata(kSessionHeader, open.session_id());
+  std::unique_ptr<TrackStream> stream = stub->Track(&context);
+  StreamState state;
+  StreamEnd end;
+  std::thread writer([&] {
+    WriteStream(options, open, source, stream.get(), &state, &summary->frames_sent, &end.source_ended,
+                &end.source_status);
+  });
+  ReadStream(options, will_move, stream.get(), on_response, &state, summary, &end);
+  writer.join();
+  end.status = stream->Finish();
+  end.started = state.started;
+  return end;
+}
+
 }  // namespace
 
+std::string RandomSessionId() {
+  std::random_device device;
+  std::mt19937_64 generator((static_cast<uint64_t>(device()) << 32) ^ device() ^
+                            static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()));
+  return absl::StrCat("c", absl::Hex(generator(), absl::kZeroPad16));
+}
+
 absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const CameraIntrinsics& camera,
-                                               const std::function<void(const v1::TrackResponse&)>& on_response) {
+                                               const std::function<void(const v1::TrackResponse&)>& on_response,
+                                               const std::function<void(const std::string&)>& on_event) {
   if (absl::Status st = options_.Check(); !st.ok()) return st;
   if (absl::Status st = camera.Check(); !st.ok()) return st;
-  auto stub = v1::MarrtService::NewStub(channel_);
-  grpc::ClientContext context;
-  std::unique_ptr<TrackStream> stream = stub->Track(&context);
-
+  const auto tell = [&](const std::string& line) {
+    if (on_event) on_event(line);
+  };
+  const bool may_move = reconnect_ != nullptr && options_.reconnect_attempts > 0;
   StreamSummary summary;
   const Stopwatch wall;
-  StreamState state;
-  absl::Status source_status;  // written by the writer thread only, read after join
-  std::thread writer(
-      [&] { WriteStream(options_, camera, source, stream.get(), &state, &summary.frames_sent, &source_status); });
-  ReadStream(options_, stream.get(), on_response, &state, &summary);
-  writer.join();
-  const grpc::Status status = stream->Finish();
-  summary.wall_s = wall.ElapsedSeconds();
-  if (!source_status.ok()) return source_status;
-  if (!status.ok()) {
-    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
-                        absl::StrCat("server: ", status.error_message()));
+  std::shared_ptr<grpc::Channel> channel = channel_;
+  std::string session_id = options_.session_id.empty() ? RandomSessionId() : options_.session_id;
+  int failures = 0;  // attempts in a row that got no session
+  double backoff_s = options_.reconnect_backoff_s;
+  std::string connect_error;  // why the last reconnect found no channel
+  for (;;) {
+    StreamEnd end;
+    if (channel != nullptr) {
+      end = RunStream(options_, may_move, channel, session_id, source, camera, on_response, &summary);
+      if (!end.source_status.ok()) return end.source_status;
+      if (end.started) {
+        ++summary.sessions;
+        failures = 0;
+        backoff_s = options_.reconnect_backoff_s;
+      }
+      const bool moves = may_move && !end.source_ended &&
+                         (end.drain.has_value() || end.status.error_code() == grpc::StatusCode::UNAVAILABLE);
+      if (!moves) {
+        summary.wall_s = wall.ElapsedSeconds();
+        if (!end.status.ok()) {
+          return absl::Status(static_cast<absl::StatusCode>(end.status.error_code()),
+                              absl::StrCat("server: ", end.status.error_message()));
+        }
+        return summary;
+      }
+      if (end.drain) {
+        tell(absl::StrCat("server ", end.server_id, " drains (", end.drain->reason(), "): session ", session_id,
+                          " ended after ", summary.frame_responses, " answers; reconnecting"));
+      } else if (end.started) {
+        tell(absl::StrCat("stream cut (", end.status.error_message(), "); reconnecting"));
+      }
+    }
+    if (!end.started) {
+      const std::string why = channel == nullptr ? connect_error : end.status.error_message();
+      if (++failures >= options_.reconnect_attempts) {
+        return absl::UnavailableError(absl::StrCat("server: gave up after ", options_.reconnect_attempts,
+                                                   " reconnect attempts; the last: ", why));
+      }
+      tell(absl::StrCat("attempt ", failures, " of ", options_.reconnect_attempts, " failed (", why, "); again in ",
+                        backoff_s, " s"));
+      std::this_thread::sleep_for(std::chrono::duration<double>(backoff_s));
+      backoff_s = std::min(2.0 * backoff_s, 4.0);
+    }
+    absl::StatusOr<std::shared_ptr<grpc::Channel>> next = reconnect_();
+    if (next.ok()) {
+      channel = *std::move(next);
+    } else {
+      channel = nullptr;
+      connect_error = std::string(next.status().message());
+    }
+    if (options_.session_id.empty()) session_id = RandomSessionId();
   }
-  return summary;
 }
 
 }  // namespace marrt::client

@@ -2,6 +2,11 @@
 // fast as the server answers with --max-rate), and hands every response to a callback as it
 // arrives. Writing runs on its own thread; responses are read on the caller's. A live source is
 // read only when its frame is due, so the newest frame goes out (latest frame wins).
+// The session id goes with every stream as `x-marrt-session` (session affinity behind a
+// balancer); without --session the client picks a fresh random one. When the server drains (a
+// DrainNotice) or the stream is cut with UNAVAILABLE, the client ends the stream, connects anew
+// (a new connection, so a balancer picks a live server) and opens the session again, with the
+// same source going on: the new session has a map and world frame of its own.
 #pragma once
 
 #include <functional>
@@ -45,6 +50,10 @@ struct TrackClientOptions {
   // --open FILE: a SessionOpen (protobuf JSON) whose fields are merged over the flags' (so every
   // pipeline option is reachable without a flag of its own).
   std::optional<v1::SessionOpen> open_overrides;
+  // Reconnects after a drain or an UNAVAILABLE end: tries in a row before giving up (0: none),
+  // the first after reconnect_backoff_s, each later one after twice the wait before (at most 4 s).
+  int reconnect_attempts = 5;
+  double reconnect_backoff_s = 0.25;
   absl::Status Check() const;
 };
 
@@ -60,21 +69,33 @@ struct StreamSummary {
     double ms = 0.0;
   };
   std::vector<Latency> latencies;
+  // Streams that got a session started (1 + the reconnects that succeeded).
+  int sessions = 0;
 };
+
+// A new channel to the server (marrt-client's Connect with the same flags): what reconnecting uses.
+using ChannelFactory = std::function<absl::StatusOr<std::shared_ptr<grpc::Channel>>()>;
 
 class TrackClient {
  public:
-  TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOptions options);
+  // `reconnect` null: no reconnecting (as with reconnect_attempts 0).
+  TrackClient(std::shared_ptr<grpc::Channel> channel, TrackClientOptions options, ChannelFactory reconnect = nullptr);
 
-  // Blocks until the stream ends. An error status is the stream's final gRPC status (e.g. the
-  // server refused the open message) or a source error.
+  // Blocks until the source ends or a stream fails for good. An error status is the stream's
+  // final gRPC status (e.g. the server refused the open message) or a source error.
+  // `on_event` (optional) hears about drains and reconnects, a line each.
   absl::StatusOr<StreamSummary> Run(FrameSource* source, const CameraIntrinsics& camera,
-                                    const std::function<void(const v1::TrackResponse&)>& on_response);
+                                    const std::function<void(const v1::TrackResponse&)>& on_response,
+                                    const std::function<void(const std::string&)>& on_event = nullptr);
 
  private:
   std::shared_ptr<grpc::Channel> channel_;
   TrackClientOptions options_;
+  ChannelFactory reconnect_;
 };
+
+// A fresh session id, "c" and 16 random hex digits: unique across the replicas of a service.
+std::string RandomSessionId();
 
 // The open message for `camera` with the session settings of `options`.
 v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIntrinsics& camera);

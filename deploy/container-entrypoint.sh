@@ -11,8 +11,20 @@
 #                                     (with TLS it verifies the server with /etc/marrt/tls/ca.crt
 #                                     and the name in $MARRT_TLS_SERVER_NAME, default localhost;
 #                                     with mutual TLS it presents /etc/marrt/tls/health.crt, .key)
+#   container-entrypoint.sh drain     the preStop hook: SIGTERM to the server (PID 1), which drains
+#                                     (health NOT_SERVING, streams told, --shutdown-grace-s), then
+#                                     waits for it to exit, at most $MARRT_DRAIN_WAIT_S (default 20) s
 set -eu
 tls=/etc/marrt/tls
+if [ "${1:-}" = "drain" ]; then
+  kill -TERM 1 2>/dev/null || exit 0
+  waited=0
+  while kill -0 1 2>/dev/null && [ "$waited" -lt "${MARRT_DRAIN_WAIT_S:-20}" ]; do
+    sleep 1
+    waited=$((waited + 1))
+  done
+  exit 0
+fi
 if [ "${1:-}" = "health" ]; then
   set -- --check-health --server 127.0.0.1:50051 --connect-timeout 2
   if [ -f "$tls/tls.crt" ]; then

@@ -40,6 +40,9 @@ build_pkgs=(
   python3-websockets libcivetweb-dev
   # the browser client's test (client/web/tests): Debian's Chromium, driven by playwright-core from npm
   chromium
+  # the deployment tests (deploy/tests): nginx as the gRPC balancer of deploy/compose/nginx.conf in
+  # front of two servers; python3-yaml reads the Kubernetes and compose manifests
+  nginx python3-yaml
 )
 # The browser client's libraries come from npm (client/web/package-lock.json): Debian's node and npm
 # unless a node with its npm is already installed.

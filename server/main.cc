@@ -1,6 +1,7 @@
 // marrt-server: the MARRT pipeline as a gRPC streaming service. Clients push camera frames over
 // Track and receive poses; see README.md for the flags and proto/marrt/v1/marrt.proto for the API.
 #include <signal.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
@@ -10,6 +11,7 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <thread>
 
 #include <glog/logging.h>
 
@@ -33,6 +35,7 @@
 #include "server/service/marrt_service.h"
 #include "server/service/metrics_exporter.h"
 #include "server/service/server_config.h"
+#include "server/service/session_config_proto.h"
 #include "server/service/websocket_gateway.h"
 
 ABSL_FLAG(std::string, config, "",
@@ -60,7 +63,12 @@ ABSL_FLAG(double, idle_timeout_s, 30.0,
           "a Track stream that sends nothing for this long ends with DEADLINE_EXCEEDED and frees its slot; 0: never");
 ABSL_FLAG(double, keepalive_time_s, 20.0, "HTTP/2 keepalive ping interval on idle connections, seconds");
 ABSL_FLAG(double, keepalive_timeout_s, 10.0, "a peer that does not answer a keepalive ping within this is dropped");
-ABSL_FLAG(double, shutdown_grace_s, 10.0, "on SIGINT/SIGTERM, seconds open streams get to finish");
+ABSL_FLAG(double, shutdown_grace_s, 10.0,
+          "on SIGINT/SIGTERM: health goes NOT_SERVING, open streams get a drain notice and this many seconds to "
+          "move (their clients reconnect elsewhere) before they are ended with UNAVAILABLE");
+ABSL_FLAG(std::string, server_id, "",
+          "this server's name among replicas, sent to every stream (SessionStarted.server_id) and logged; empty: "
+          "the host name");
 ABSL_FLAG(std::string, metrics_listen, "",
           "HOST:PORT for Prometheus metrics (GET /metrics; port 0: a free port, printed); empty: none");
 ABSL_FLAG(std::string, http_listen, "",
@@ -129,6 +137,13 @@ void PrintConfig(const marrt::ServerConfigFile& file) {
   std::printf("session_defaults: %s\n", marrt::SessionDefaultsText(file.session_defaults).c_str());
 }
 
+// The machine's host name (a pod's name under Kubernetes, a container's id under compose).
+std::string HostName() {
+  char name[256] = {};
+  if (gethostname(name, sizeof(name) - 1) != 0) return "marrt-server";
+  return name;
+}
+
 // The server's configuration from the flags; errors say which flag is wrong.
 absl::StatusOr<marrt::ServiceOptions> ServiceOptionsFromFlags(const marrt::ServerConfigFile& file) {
   marrt::ServiceOptions options;
@@ -147,6 +162,9 @@ absl::StatusOr<marrt::ServiceOptions> ServiceOptionsFromFlags(const marrt::Serve
   options.max_fps_per_session = absl::GetFlag(FLAGS_max_fps_per_session);
   options.idle_timeout_s = absl::GetFlag(FLAGS_idle_timeout_s);
   if (!(options.idle_timeout_s >= 0.0)) return absl::InvalidArgumentError("--idle-timeout-s must be >= 0");
+  options.server_id = absl::GetFlag(FLAGS_server_id);
+  if (options.server_id.empty()) options.server_id = HostName();
+  if (absl::Status st = marrt::CheckIdName("--server-id", options.server_id); !st.ok()) return st;
 
   marrt::SourcePolicyOptions ingest;
   absl::StatusOr<std::set<std::string>> schemes =
@@ -328,12 +346,22 @@ int main(int argc, char** argv) {
 
   int sig = 0;
   sigwait(&signals, &sig);
-  LOG(INFO) << "received " << (sig == SIGINT ? "SIGINT" : "SIGTERM") << "; health goes NOT_SERVING";
+  const char* signal_name = sig == SIGINT ? "SIGINT" : "SIGTERM";
+  LOG(INFO) << "received " << signal_name << "; health goes NOT_SERVING";
   marrt::SetServing(running->server.get(), false);
+  // The drain: open streams are told and get the grace to move (their clients reconnect, and a
+  // balancer sends them elsewhere); the ones still open after it are ended.
+  const double grace_s = absl::GetFlag(FLAGS_shutdown_grace_s);
+  const int told = service.BeginDrain(grace_s, absl::StrCat("the server is shutting down (", signal_name, ")"));
+  LOG(INFO) << "draining: " << told << " open stream(s) told; they have " << grace_s << " s";
+  const auto drain_end = std::chrono::steady_clock::now() + std::chrono::duration<double>(grace_s);
+  while (service.active_streams() > 0 && std::chrono::steady_clock::now() < drain_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
   service.BeginShutdown();
-  const auto grace = std::chrono::duration<double>(absl::GetFlag(FLAGS_shutdown_grace_s));
-  running->server->Shutdown(std::chrono::system_clock::now() +
-                            std::chrono::duration_cast<std::chrono::milliseconds>(grace));
+  // What is left answers its pending frames; a stream that cannot within this is cancelled.
+  constexpr std::chrono::seconds kFinishTime(2);
+  running->server->Shutdown(std::chrono::system_clock::now() + kFinishTime);
   running->server->Wait();
   gateway.reset();  // its streams have ended with the service's; any socket left closes with 1001
   LOG(INFO) << "stopped: " << service.metrics().Summary();

@@ -132,13 +132,16 @@ absl::StatusOr<RunningServer> StartGrpcServer(const GrpcServerOptions& options, 
   const std::string host = options.listen.substr(0, options.listen.rfind(':'));
   running.address = absl::StrCat(host, ":", running.port);
   SetServing(running.server.get(), true);
+  if (grpc::HealthCheckServiceInterface* health = running.server->GetHealthCheckService()) {
+    health->SetServingStatus(kLivenessService, true);
+  }
   return running;
 }
 
 void SetServing(grpc::Server* server, bool serving) {
   grpc::HealthCheckServiceInterface* health = server->GetHealthCheckService();
   if (health == nullptr) return;
-  health->SetServingStatus(serving);
+  health->SetServingStatus("", serving);  // not the overload without a name: that sets liveness too
   health->SetServingStatus(v1::MarrtService::service_full_name(), serving);
 }
 

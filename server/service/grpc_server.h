@@ -42,7 +42,10 @@ struct RunningServer {
 
 absl::StatusOr<RunningServer> StartGrpcServer(const GrpcServerOptions& options, MarrtService* service);
 
-// Health for the whole server ("") and for marrt.v1.MarrtService.
+// Health for the whole server ("") and for marrt.v1.MarrtService: what readiness probes ask
+// (NOT_SERVING from the drain on). `kLivenessService` stays SERVING while the process serves
+// gRPC, so a liveness probe does not kill a draining server.
+inline constexpr char kLivenessService[] = "liveness";
 void SetServing(grpc::Server* server, bool serving);
 
 // A PEM file's text (at most 1 MiB); errors name the flag and the path.

@@ -7,6 +7,7 @@
 #include "server/core/util/field_error.h"
 #include "server/service/reaction_guard.h"
 #include "server/service/response_proto.h"
+#include "server/service/session_affinity.h"
 #include "server/service/status_mapping.h"
 
 namespace marrt {
@@ -82,6 +83,13 @@ void IngestReactor::Start(const v1::IngestRequest& request) {
     EndLocked(ToGrpcStatus(PrefixField(config.status(), "request.session")));
     return;
   }
+  if (absl::Status st = ApplySessionHeader(call_->client_metadata(), "request.session.session_id", &config->session_id);
+      !st.ok()) {
+    context_->metrics.streams_refused++;
+    context_->metrics.CountRejection(ErrorField(st));
+    EndLocked(ToGrpcStatus(st));
+    return;
+  }
   if (absl::Status busy = context_->capacity.Admit(context_->registry.active_cameras()); !busy.ok()) {
     context_->metrics.streams_refused++;
     context_->metrics.streams_over_capacity++;
@@ -142,6 +150,7 @@ absl::Status IngestReactor::ReadSource(const v1::IngestRequest& request) {
       }
       worker_ = std::move(*worker);
       v1::TrackResponse started = SessionStartedResponse(config_);
+      started.mutable_started()->set_server_id(context_->options.server_id);
       Send(std::move(started));
       LOG(INFO) << LogTag(config_.session_id, config_.camera_id, caller_) << " ingest reading " << request.source();
       const bool live = (*source)->stats().live;
@@ -185,6 +194,16 @@ absl::Status IngestReactor::ReadSource(const v1::IngestRequest& request) {
     }
   }
   return end;
+}
+
+void IngestReactor::NotifyDrain(const v1::DrainNotice& notice) {
+  {
+    absl::MutexLock lock(&mu_);
+    if (!admitted_) return;
+  }
+  v1::TrackResponse response = SessionResponse(config_);
+  *response.mutable_draining() = notice;
+  Send(std::move(response));
 }
 
 void IngestReactor::BeginShutdown() {

@@ -30,6 +30,8 @@ class IngestReactor final : public grpc::ServerWriteReactor<v1::TrackResponse>, 
   IngestReactor(ServiceContext* context, grpc::CallbackServerContext* call, const v1::IngestRequest& request,
                 Caller caller);
 
+  // Server drain: one response carrying `notice` (once the source is open).
+  void NotifyDrain(const v1::DrainNotice& notice);
   // Server shutdown: stop reading the source, answer what is pending, finish with UNAVAILABLE.
   void BeginShutdown();
   // The service's reaper: a client that has not taken a response for `timeout_s` is cancelled.

@@ -81,7 +81,8 @@ absl::StatusOr<Caller> MarrtService::Accept(grpc::CallbackServerContext* context
   if (!caller.ok()) return caller.status();
   if (context_.shutting_down) {
     context_.metrics.streams_refused++;
-    return absl::UnavailableError("the server is shutting down");
+    return absl::UnavailableError(
+        "the server is shutting down (draining): connect again, a balancer sends you to another replica");
   }
   return caller;
 }
@@ -143,12 +144,30 @@ void MarrtService::ReapIdleStreams() {
   }
 }
 
+int MarrtService::BeginDrain(double grace_s, const std::string& reason) {
+  absl::MutexLock lock(&context_.streams_mu);
+  context_.shutting_down = true;
+  v1::DrainNotice notice;
+  notice.set_grace_s(grace_s);
+  notice.set_reason(reason);
+  for (TrackReactor* stream : context_.streams) stream->NotifyDrain(notice);
+  for (IngestReactor* ingest : context_.ingests) ingest->NotifyDrain(notice);
+  const int told = static_cast<int>(context_.streams.size() + context_.ingests.size());
+  context_.metrics.drain_notices += told;
+  return told;
+}
+
 void MarrtService::BeginShutdown() {
   absl::MutexLock lock(&context_.streams_mu);
   context_.shutting_down = true;
   LOG(INFO) << "shutting down: ending " << context_.streams.size() + context_.ingests.size() << " open stream(s)";
   for (TrackReactor* stream : context_.streams) stream->BeginShutdown();
   for (IngestReactor* ingest : context_.ingests) ingest->BeginShutdown();
+}
+
+bool MarrtService::draining() {
+  absl::MutexLock lock(&context_.streams_mu);
+  return context_.shutting_down;
 }
 
 int MarrtService::active_streams() {

@@ -1,9 +1,11 @@
 // The marrt.v1.MarrtService service (gRPC callback API). Track streams get a TrackReactor each,
 // Ingest streams an IngestReactor (the server opens the source with GStreamer), Calibrate
-// streams a CalibrateReactor. BeginShutdown() ends every open stream cleanly (used on SIGINT/SIGTERM).
+// streams a CalibrateReactor. On SIGINT/SIGTERM, BeginDrain() tells every open stream and refuses
+// new ones; BeginShutdown() then ends the streams still open cleanly.
 #pragma once
 
 #include <memory>
+#include <string>
 #include <thread>
 
 #include "marrt/v1/marrt.grpc.pb.h"
@@ -22,11 +24,15 @@ class MarrtService final : public v1::MarrtService::CallbackService {
   grpc::ServerReadReactor<v1::CalibrateRequest>* Calibrate(grpc::CallbackServerContext* context,
                                                            v1::CalibrateResponse* result) override;
 
+  // Refuses new streams (UNAVAILABLE) and sends every open Track and Ingest stream a DrainNotice:
+  // it will be ended in `grace_s`. Returns the streams told.
+  int BeginDrain(double grace_s, const std::string& reason);
   // Refuses new streams and ends the open ones after their pending frames are answered.
   void BeginShutdown();
 
   const ServiceMetrics& metrics() const { return context_.metrics; }
   int active_streams();
+  bool draining();
   int active_sessions() const { return context_.registry.active_sessions(); }
   int max_sessions() const { return context_.registry.max_sessions(); }
   int active_cameras() const { return context_.registry.active_cameras(); }

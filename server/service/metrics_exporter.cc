@@ -46,6 +46,10 @@ class ServiceCollectable final : public prometheus::Collectable {
                          MetricType::Gauge, {Gauge({}, service_->cpu_cores_usable())}));
     out.push_back(Family("marrt_cameras_active", "Streams (cameras) open in all sessions.", MetricType::Gauge,
                          {Gauge({}, service_->active_cameras())}));
+    out.push_back(Family("marrt_draining", "1 once the server drains (SIGTERM): new streams are refused.",
+                         MetricType::Gauge, {Gauge({}, service_->draining() ? 1.0 : 0.0)}));
+    out.push_back(Family("marrt_drain_notices_total", "Streams told that the server drains.", MetricType::Counter,
+                         {Counter({}, m.drain_notices.load())}));
     out.push_back(Family("marrt_frames_received_total", "Frames received (pushed by clients or read by Ingest).",
                          MetricType::Counter, {Counter({}, m.frames_received.load())}));
     std::vector<ClientMetric> outcomes;

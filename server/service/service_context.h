@@ -44,6 +44,8 @@ struct ServiceOptions {
   // Responses queued for a client that does not read; beyond it the oldest are dropped.
   int max_queued_responses = 256;
   PipelineOptions pipeline_defaults;
+  // This server's name among replicas (SessionStarted.server_id, --server-id).
+  std::string server_id = "marrt-server";
   absl::Status Check() const;
 };
 

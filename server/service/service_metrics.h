@@ -41,6 +41,7 @@ class ServiceMetrics {
   std::atomic<int64_t> frames_rate_limited{0};  // also counted in frames_dropped
   std::atomic<int64_t> controls_received{0};
   std::atomic<int64_t> ingest_reconnects{0};
+  std::atomic<int64_t> drain_notices{0};  // streams told the server drains
 
   // Counts a rejection under the field that caused it ("frame.raw.data").
   void CountRejection(const std::string& field);

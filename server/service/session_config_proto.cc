@@ -270,6 +270,17 @@ absl::Status OpenLimits::Check() const {
   return absl::OkStatus();
 }
 
+absl::Status CheckIdName(absl::string_view field, absl::string_view id) {
+  // Ids are names: they go into logs (the JSON log's fields) and metrics, so no spaces or quotes.
+  if (id.size() > 128) return InvalidField(field, "is longer than 128 characters");
+  for (char c : id) {
+    if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_' && c != ':' && c != '-') {
+      return InvalidField(field, "may hold only letters, digits and . _ : -");
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults,
                                                      const CalibrationStore& calibrations, const OpenLimits& limits) {
   SessionConfig config;
@@ -282,16 +293,8 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   }
   config.session_id = open.session_id();
   config.camera_id = open.camera_id().empty() ? "cam0" : open.camera_id();
-  // Ids are names: they go into logs (the JSON log's fields) and metrics, so no spaces or quotes.
-  for (const auto& [field, id] : {std::pair<const char*, const std::string&>{"open.session_id", config.session_id},
-                                  std::pair<const char*, const std::string&>{"open.camera_id", config.camera_id}}) {
-    if (id.size() > 128) return InvalidField(field, "is longer than 128 characters");
-    for (char c : id) {
-      if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_' && c != ':' && c != '-') {
-        return InvalidField(field, "may hold only letters, digits and . _ : -");
-      }
-    }
-  }
+  MARRT_RETURN_IF_ERROR(CheckIdName("open.session_id", config.session_id));
+  MARRT_RETURN_IF_ERROR(CheckIdName("open.camera_id", config.camera_id));
 
   if (!open.calibration_name().empty()) {
     if (open.has_camera())

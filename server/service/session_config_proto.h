@@ -49,6 +49,10 @@ struct OpenLimits {
   absl::Status Check() const;
 };
 
+// A session or camera id: at most 128 letters, digits and . _ : - (ids go into logs and metrics);
+// INVALID_ARGUMENT naming `field` otherwise.
+absl::Status CheckIdName(absl::string_view field, absl::string_view id);
+
 // Validates the open message and maps it onto the session's configuration, starting from the
 // server's defaults. `calibrations` resolves `open.calibration_name`.
 absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open, const PipelineOptions& defaults,

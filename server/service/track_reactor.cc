@@ -11,6 +11,7 @@
 #include "server/service/frame_proto.h"
 #include "server/service/reaction_guard.h"
 #include "server/service/response_proto.h"
+#include "server/service/session_affinity.h"
 #include "server/service/status_mapping.h"
 
 namespace marrt {
@@ -86,6 +87,11 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
   }
   absl::StatusOr<SessionConfig> config = SessionConfigFromProto(open, context_->options.pipeline_defaults,
                                                                 context_->calibrations, context_->options.limits);
+  if (config.ok()) {
+    if (absl::Status st = ApplySessionHeader(call_->client_metadata(), "open.session_id", &config->session_id);
+        !st.ok())
+      config = st;
+  }
   if (!config.ok()) {
     context_->metrics.streams_refused++;
     context_->metrics.CountRejection(ErrorField(config.status()));
@@ -121,6 +127,7 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
   worker_drained_ = false;
   worker_ = std::move(*worker);
   v1::TrackResponse started = SessionStartedResponse(config_, admission->created);
+  started.mutable_started()->set_server_id(context_->options.server_id);
   EnqueueLocked(std::move(started));
   opened_at_ = std::chrono::steady_clock::now();
   LOG(INFO) << LogTag() << " opened (" << config_.intrinsics.width << "x" << config_.intrinsics.height
@@ -251,6 +258,14 @@ void TrackReactor::Reap(std::chrono::steady_clock::time_point now, double timeou
   mu_.Unlock();
   // Outside the lock: OnCancel takes it. The call stays valid: OnDone waits for the reaper's lock.
   if (cancel) call_->TryCancel();
+}
+
+void TrackReactor::NotifyDrain(const v1::DrainNotice& notice) {
+  absl::MutexLock lock(&mu_);
+  if (!opened_) return;
+  v1::TrackResponse response = SessionResponse(config_);
+  *response.mutable_draining() = notice;
+  EnqueueLocked(std::move(response));
 }
 
 void TrackReactor::BeginShutdown() {

@@ -28,6 +28,8 @@ class TrackReactor final : public grpc::ServerBidiReactor<v1::TrackRequest, v1::
  public:
   TrackReactor(ServiceContext* context, grpc::CallbackServerContext* call, Caller caller);
 
+  // Server drain: one response carrying `notice` (after the session started; none before).
+  void NotifyDrain(const v1::DrainNotice& notice);
   // Server shutdown: stop taking frames, answer the pending ones, finish with UNAVAILABLE.
   void BeginShutdown();
   // Called by the service's reaper (holding the streams' lock, so the reactor stays alive): ends

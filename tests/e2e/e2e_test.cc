@@ -1,6 +1,7 @@
 // End to end over real gRPC, as a user runs it: marrt-server as a process on a free loopback
 // port, marrt-client streaming a rendered orbit to it, the trajectory checked against the
-// renderer's ground truth, health SERVING while up and NOT_SERVING on SIGTERM, exit code 0;
+// renderer's ground truth, health SERVING while up and NOT_SERVING on SIGTERM (liveness SERVING
+// through the drain), exit code 0;
 // marrt-client capturing a GStreamer source itself (--source testsrc:...) and streaming it.
 #include <signal.h>
 #include <stdlib.h>
@@ -81,11 +82,12 @@ class EndToEnd : public ::testing::Test {
     if (!HasFailure()) fs::remove_all(dir_, ec);
   }
 
-  grpc::health::v1::HealthCheckResponse::ServingStatus Health() {
+  grpc::health::v1::HealthCheckResponse::ServingStatus Health(const std::string& service = "") {
     auto stub = grpc::health::v1::Health::NewStub(channel_);
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
     grpc::health::v1::HealthCheckRequest req;
+    req.set_service(service);
     grpc::health::v1::HealthCheckResponse resp;
     const grpc::Status st = stub->Check(&ctx, req, &resp);
     EXPECT_TRUE(st.ok()) << st.error_message();
@@ -294,7 +296,8 @@ TEST_F(EndToEnd, DemoCompositesShowTheModelFixedOnItsAnchor) {
 }
 
 TEST_F(EndToEnd, SigtermFinishesOpenStreamsAndExitsZero) {
-  // A client streaming slowly is mid-session when the server is told to stop.
+  // A client streaming slowly is mid-session when the server is told to stop; with --reconnect 0
+  // it does not move when told, so the server ends its stream after the grace.
   std::vector<std::string> argv = {kBin + "marrt-client",
                                    "--server",
                                    address_,
@@ -307,6 +310,8 @@ TEST_F(EndToEnd, SigtermFinishesOpenStreamsAndExitsZero) {
                                    "320x240",
                                    "--fps",
                                    "5",
+                                   "--reconnect",
+                                   "0",
                                    "--out",
                                    dir_ + "/slow"};
   auto client = ChildProcess::Start(argv, dir_ + "/client_slow.log");
@@ -321,7 +326,16 @@ TEST_F(EndToEnd, SigtermFinishesOpenStreamsAndExitsZero) {
     streaming = lines >= 3;
   }
   ASSERT_TRUE(streaming) << "the client never got going; see " << dir_ << "/client_slow.log";
+  EXPECT_EQ(Health("liveness"), grpc::health::v1::HealthCheckResponse::SERVING);
   server_->Signal(SIGTERM);
+  // While it drains (the stream still open): readiness fails, liveness holds.
+  bool not_ready = false;
+  for (int i = 0; i < 100 && !not_ready; ++i) {
+    not_ready = Health() == grpc::health::v1::HealthCheckResponse::NOT_SERVING;
+    if (!not_ready) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(not_ready);
+  EXPECT_EQ(Health("liveness"), grpc::health::v1::HealthCheckResponse::SERVING);
   const auto server_code = server_->Wait(20.0);
   ASSERT_TRUE(server_code.has_value()) << "marrt-server did not exit after SIGTERM with a stream open";
   EXPECT_EQ(*server_code, 0);
@@ -333,6 +347,10 @@ TEST_F(EndToEnd, SigtermFinishesOpenStreamsAndExitsZero) {
   std::ifstream log(dir_ + "/client_slow.log");
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("shutting down"), std::string::npos) << text;
+  // It was told first (a drain notice with the grace), and kept streaming as --reconnect 0 says.
+  EXPECT_NE(text.find("the server drains (the server is shutting down (SIGTERM)): the stream ends in"),
+            std::string::npos)
+      << text;
 }
 
 // The services server reflection lists through `channel` (with a bearer token when given), or

@@ -5,6 +5,12 @@ marrt_add_test(capacity_guard_test
   DEPS marrt_service
   LABELS service TIMEOUT 60)
 
+# Behind a balancer: the session affinity header, and the drain notice on shutdown.
+marrt_add_test(scale_out_test
+  SRCS scale_out_test.cc
+  DEPS marrt_service
+  LABELS service TIMEOUT 60)
+
 marrt_add_test(service_test
   SRCS service_test.cc
   DEPS marrt_service marrt_synth

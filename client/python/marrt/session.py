@@ -6,6 +6,11 @@ stream; requests go through a queue that grpcio drains on its own thread.
         for response in session.stream(frames, fps=30):
             ...
 
+Behind a load balancer, give every camera of a session the same `session_id` (chosen by the
+client, e.g. uuid4().hex): it also goes as the call metadata `x-marrt-session` that balancers hash
+on. A server that drains sends one response with `draining` set, and ends the stream after
+`draining.grace_s` with UNAVAILABLE: open a new Session then.
+
 Errors: a stream the server ends with a status raises TrackError (the gRPC code's name and the
 server's message, which names the field at fault); a frame the server cannot use is answered
 with `response.error` and the stream goes on.
@@ -95,8 +100,10 @@ class Session:
                                             f"{connect_timeout_s:g} s") from None
         self._requests: "queue.Queue" = queue.Queue()
         self._requests.put(pb.TrackRequest(open=open_message))
-        metadata = [("authorization", f"Bearer {token}")] if token else None
-        self._call = pb_grpc.MarrtServiceStub(self._channel).Track(self._drain_requests(), metadata=metadata)
+        metadata = [("authorization", f"Bearer {token}")] if token else []
+        if open_message.session_id:  # session affinity: balancers route a session's cameras by it
+            metadata.append(("x-marrt-session", open_message.session_id))
+        self._call = pb_grpc.MarrtServiceStub(self._channel).Track(self._drain_requests(), metadata=metadata or None)
         self._lock = threading.Condition()
         self._sent_at: Dict[int, float] = {}
         self._latency_ms: Dict[int, float] = {}

@@ -1,0 +1,31 @@
+# The route from outside with session affinity (ingress-nginx): gRPC to the pods, the upstream
+# chosen by a consistent hash of the x-marrt-session header every camera of a session sends
+# (proto/marrt/v1/marrt.proto, "Session affinity"), so a session's cameras meet on one pod. Pods
+# leave the hash ring as their readiness fails (a drain), so new sessions go to the others.
+# gRPC through ingress-nginx needs TLS at the ingress: put your certificate in the secret marrt-tls.
+apiVersion: networking.k8s.io/v1
+kind: Ingress
+metadata:
+  name: marrt-server
+  annotations:
+    nginx.ingress.kubernetes.io/backend-protocol: GRPC
+    nginx.ingress.kubernetes.io/upstream-hash-by: $http_x_marrt_session
+    nginx.ingress.kubernetes.io/proxy-read-timeout: "3600"
+    nginx.ingress.kubernetes.io/proxy-send-timeout: "3600"
+    nginx.ingress.kubernetes.io/proxy-body-size: "0"
+spec:
+  ingressClassName: nginx
+  tls:
+    - hosts: [marrt.example.com]
+      secretName: marrt-tls
+  rules:
+    - host: marrt.example.com
+      http:
+        paths:
+          - path: /
+            pathType: Prefix
+            backend:
+              service:
+                name: marrt-server
+                port:
+                  name: grpc

@@ -1,0 +1,209 @@
+"""Scale-out behind a real gRPC load balancer (issue 17): two marrt-server replicas on loopback
+behind Debian's nginx running deploy/compose/nginx.conf (only the addresses swapped for free
+loopback ports). Sessions spread over both replicas; a second camera of a session reaches the
+replica that holds it (it joins with JOIN_MODE_JOIN, which another replica would refuse with
+NOT_FOUND); and when the replica holding a streaming marrt-client drains (SIGTERM), the client is
+told, reconnects through the balancer and goes on on the other replica, every frame answered."""
+
+import json
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import threading
+import time
+
+import grpc
+import pytest
+from harness import ServerProcess, find_bin_dir
+from marrt.v1 import marrt_pb2 as pb
+from marrt.v1 import marrt_pb2_grpc as pb_grpc
+
+NGINX = shutil.which("nginx") or "/usr/sbin/nginx"
+CONF = os.path.join(os.path.dirname(__file__), "..", "compose", "nginx.conf")
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Balancer:
+    """nginx with deploy/compose/nginx.conf, its upstreams and listen port moved to loopback and
+    its files into `folder`."""
+
+    def __init__(self, folder, upstreams):
+        text = open(CONF).read()
+        servers = re.findall(r"^\s*server marrt-\d:50051.*$", text, flags=re.M)
+        assert len(servers) == 2, "deploy/compose/nginx.conf should list the replicas marrt-1 and marrt-2"
+        for line, upstream in zip(servers, upstreams):
+            text = text.replace(line, re.sub(r"marrt-\d:50051", upstream, line))
+        self.port = free_port()
+        text = text.replace("listen 50051 http2;", f"listen 127.0.0.1:{self.port} http2;")
+        text = text.replace("/tmp/", f"{folder}/")
+        text = text.replace("error_log /dev/stderr", f"error_log {folder}/error.log")
+        text = text.replace("access_log /dev/stdout", f"access_log {folder}/access.log")
+        if os.geteuid() == 0:  # workers would switch to nobody, who cannot write the test's folder
+            text = "user root;\n" + text
+        self.conf = folder / "nginx.conf"
+        self.conf.write_text(text)
+        self.folder = folder
+        self.process = subprocess.Popen([NGINX, "-p", str(folder), "-c", str(self.conf), "-g", "daemon off;"],
+                                        stdout=subprocess.DEVNULL, stderr=open(folder / "nginx.out", "w"))
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", self.port)) == 0:
+                    return
+            if self.process.poll() is not None:
+                break
+            time.sleep(0.05)
+        self.process.kill()
+        pytest.fail(f"nginx did not start: {(folder / 'nginx.out').read_text()}")
+
+    @property
+    def address(self):
+        return f"127.0.0.1:{self.port}"
+
+    def stop(self):
+        self.process.terminate()
+        self.process.wait(timeout=10)
+
+
+@pytest.fixture
+def bin_dir():
+    return find_bin_dir()
+
+
+@pytest.fixture
+def replicas(bin_dir, tmp_path):
+    if not os.path.exists(NGINX):
+        pytest.fail("no nginx: deploy/install-deps.sh installs it")
+    servers = [ServerProcess(bin_dir, tmp_path / f"r{k}.log", "--server-id", f"r{k}", "--shutdown-grace-s", "8")
+               for k in (1, 2)]
+    balancer = Balancer(tmp_path, [s.grpc for s in servers])
+    yield servers, balancer
+    balancer.stop()
+    for s in servers:
+        if s.process.poll() is None:
+            s.stop()
+
+
+def open_message(session_id, camera_id="cam0", join=pb.JOIN_MODE_CREATE_OR_JOIN):
+    return pb.TrackRequest(open=pb.SessionOpen(
+        session_id=session_id, camera_id=camera_id, join_mode=join,
+        camera=pb.CameraModel(width=320, height=240, fx=277.0, fy=277.0, cx=160.0, cy=120.0)))
+
+
+class OpenStream:
+    """A Track stream through the balancer that sends its open message and holds the stream
+    until close(); .started is the SessionStarted, or .error the gRPC error."""
+
+    def __init__(self, channel, session_id, camera_id="cam0", join=pb.JOIN_MODE_CREATE_OR_JOIN, header=None):
+        self._done = threading.Event()
+        first = open_message(session_id, camera_id, join)
+
+        def requests():
+            yield first
+            self._done.wait(30)
+
+        self.call = pb_grpc.MarrtServiceStub(channel).Track(
+            requests(), metadata=[("x-marrt-session", session_id if header is None else header)], timeout=60)
+        self.started = self.error = None
+        try:
+            self.started = next(self.call).started
+        except grpc.RpcError as e:
+            self.error = e
+
+    def close(self):
+        self._done.set()
+        try:
+            for _ in self.call:
+                pass
+        except grpc.RpcError:
+            pass
+
+
+def test_sessions_spread_and_a_second_camera_reaches_its_session(replicas):
+    _, balancer = replicas
+    with grpc.insecure_channel(balancer.address) as channel:
+        streams, placed = [], {}
+        for k in range(32):  # fresh ids until both replicas hold one (the hash spreads them)
+            stream = OpenStream(channel, f"spread-{k}")
+            assert stream.error is None, stream.error
+            assert stream.started.created
+            placed[stream.started.session_id] = stream.started.server_id
+            streams.append(stream)
+            if len(set(placed.values())) == 2 and k >= 3:
+                break
+        print(f"sessions by replica: {placed}")
+        assert set(placed.values()) == {"r1", "r2"}, placed
+        # Every session's second camera joins it (another replica does not have it: NOT_FOUND).
+        for session_id, server_id in placed.items():
+            joiner = OpenStream(channel, session_id, camera_id="cam1", join=pb.JOIN_MODE_JOIN)
+            assert joiner.error is None, f"{session_id}: {joiner.error}"
+            assert joiner.started.server_id == server_id
+            assert not joiner.started.created
+            joiner.close()
+        # A header that differs from open.session_id would split a session: refused, naming both.
+        mismatch = OpenStream(channel, "spread-0", camera_id="cam2", header="another-session")
+        assert mismatch.error is not None and mismatch.error.code() == grpc.StatusCode.INVALID_ARGUMENT
+        assert "open.session_id" in mismatch.error.details() and "x-marrt-session" in mismatch.error.details()
+        for stream in streams:
+            stream.close()
+
+
+def test_a_draining_replica_sends_its_camera_to_the_other(replicas, bin_dir, tmp_path):
+    servers, balancer = replicas
+    out = tmp_path / "run"
+    frames = 150
+    client = subprocess.Popen(
+        [os.path.join(bin_dir, "marrt-client"), "--server", balancer.address, "--quiet", "--source",
+         "synthetic:orbit", "--frames", str(frames), "--size", "320x240", "--fps", "15", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Wait until the client streams, and find its replica.
+    holder = None
+    deadline = time.monotonic() + 60
+    while holder is None and time.monotonic() < deadline:
+        line = client.stderr.readline()
+        if not line:
+            break
+        if m := re.search(r"on server (r\d)", line):
+            holder = m.group(1)
+    assert holder is not None, "the client never started a session"
+    stderr_lines = []
+    reader = threading.Thread(target=lambda: stderr_lines.extend(client.stderr), daemon=True)
+    reader.start()
+    time.sleep(2.0)
+    drained = servers[int(holder[1]) - 1]
+    drained.process.send_signal(signal.SIGTERM)
+    t_signal = time.monotonic()
+    code = drained.process.wait(timeout=20)
+    drained_after_s = time.monotonic() - t_signal
+    assert code == 0
+    stdout, _ = client.communicate(timeout=120)
+    reader.join(timeout=10)
+    stderr = "".join(stderr_lines)
+    assert client.returncode == 0, stderr + stdout
+    assert re.search(rf"server {holder} drains \(the server is shutting down \(SIGTERM\)\)", stderr), stderr
+    other = "r2" if holder == "r1" else "r1"
+    assert re.search(rf"on server {other}", stderr), stderr
+    summary = json.loads((out / "summary.json").read_text())
+    # Every frame of the source was sent once and answered, across the two sessions.
+    assert summary["frames_sent"] == frames
+    assert summary["frame_responses"] == frames
+    assert len(summary["sessions"]) >= 2 and len(set(summary["sessions"])) == len(summary["sessions"])
+    # The second session tracks: it initialised again on the other replica.
+    later = (out / f"poses.session{len(summary['sessions'])}.tum").read_text().splitlines()[1:]
+    assert len(later) >= 20, f"{len(later)} poses after the move"
+    # The answers around the move: the last from the drained replica and the first from the
+    # other are close in time (the client moves at once, it does not wait for the grace).
+    lines = [json.loads(line) for line in (out / "frames.jsonl").read_text().splitlines()]
+    sequences = [line.get("client_sequence", "0") for line in lines]
+    assert len(set(sequences)) == frames, "a frame was answered twice or not at all"
+    print(f"drained replica {holder} exited {drained_after_s:.2f} s after SIGTERM; sessions {summary['sessions']}; "
+          f"{len(later)} poses after the move")
+    assert drained_after_s < 8.0, "the drained replica waited for its whole grace though its stream had moved"
