@@ -113,6 +113,9 @@ ABSL_FLAG(std::string, composite_video, "",
 ABSL_FLAG(bool, show, false,
           "show the composited frames in a window as they arrive (needs a display; implies --composite)");
 ABSL_FLAG(bool, check_health, false, "only ask the server's grpc.health.v1 service; exit 0 when SERVING");
+ABSL_FLAG(std::string, health_service, "",
+          "--check-health: the service to ask about (\"\": the whole server, what readiness asks; "
+          "\"liveness\": SERVING while the server runs, through a drain too)");
 
 namespace {
 
@@ -160,6 +163,7 @@ marrt::client::ConnectionOptions ConnectionFromFlags() {
   options.token_file = absl::GetFlag(FLAGS_token_file);
   options.max_receive_mb = absl::GetFlag(FLAGS_max_receive_mb);
   options.keepalive_time_s = absl::GetFlag(FLAGS_keepalive_s);
+  options.connect_timeout_s = absl::GetFlag(FLAGS_connect_timeout);
   return options;
 }
 
@@ -385,7 +389,7 @@ absl::StatusOr<Command> ParseArgs(int argc, char** argv) {
 
 // marrt-client --check-health: prints the server's health status; 0 when SERVING.
 int RunCheckHealth() {
-  auto status = marrt::client::CheckHealth(ConnectionFromFlags());
+  auto status = marrt::client::CheckHealth(ConnectionFromFlags(), absl::GetFlag(FLAGS_health_service));
   if (!status.ok()) return Fail(status.status());
   std::printf("%s\n", status->c_str());
   return *status == "SERVING" ? 0 : 1;

@@ -2,40 +2,17 @@
 # Opt-in check of deploy/Dockerfile (not part of deploy/test.sh: it takes minutes). Builds the
 # image and runs it with its own entrypoint, TLS and a token mounted as a deployment would, then
 # from the host: health over TLS, a stream without the token refused, one with it tracked.
-# Uses Docker when a daemon answers, else Podman (which needs no daemon; see the notes below).
+# Uses Docker when a daemon answers, else Podman (deploy/container-engine.sh).
 #   deploy/container-test.sh            build + run + health check
-# Podman on a machine without registry access: a Debian 12 base image is made locally with
-# debootstrap from the machine's apt mirror and imported as debian:12.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 tag=marrt:dev
 
-if docker info >/dev/null 2>&1; then
-  engine=(docker)
-else
-  SUDO=""; [[ "$(id -u)" -ne 0 ]] && SUDO="sudo"
-  if ! command -v podman >/dev/null 2>&1; then
-    $SUDO apt-get update -qq
-    $SUDO apt-get install -y -qq --no-install-recommends podman runc debootstrap uidmap slirp4netns fuse-overlayfs
-  fi
-  # No default rlimits, and runc (crun refuses hybrid cgroups on some hosts).
-  export CONTAINERS_CONF="$(mktemp)"
-  printf '[containers]\ndefault_ulimits = []\n' >"$CONTAINERS_CONF"
-  engine=(podman --runtime runc)
-  if ! "${engine[@]}" image exists debian:12; then
-    mirror=$(awk '/^URIs:/{print $2; exit}' /etc/apt/sources.list.d/debian.sources 2>/dev/null || true)
-    mirror=${mirror:-http://deb.debian.org/debian}
-    rootfs=$(mktemp -d)
-    echo "container-test: making a debian:12 base image from $mirror"
-    $SUDO debootstrap --variant=minbase bookworm "$rootfs" "$mirror" >/dev/null
-    $SUDO tar -C "$rootfs" -c . | "${engine[@]}" import - debian:12 >/dev/null
-    $SUDO rm -rf "$rootfs"
-  fi
-fi
+. deploy/container-engine.sh
 
 echo "container-test: building $tag with ${engine[0]}"
-"${engine[@]}" build --pull=never --network host -t "$tag" -f deploy/Dockerfile .
+"${engine[@]}" build "${build_args[@]}" --pull=never --network host -t "$tag" -f deploy/Dockerfile .
 
 port=$((20000 + RANDOM % 20000))
 name="marrt-test-$$"

@@ -192,9 +192,13 @@ class Session {
     if (r.map) this.map.apply(r.map);  // on whichever response carries it
     if (r.started) {
       window.marrt.started = r.started;
-      log(`session ${r.started.sessionId} on marrt-server ${r.started.serverVersion}`);
+      log(`session ${r.started.sessionId} on marrt-server ${r.started.serverId || ''} ${r.started.serverVersion}`);
       $('reset').disabled = false;
       this.sendNext();
+      return;
+    }
+    if (r.draining) {  // the stream ends after the grace; Start again reaches a live server
+      log(`the server drains (${r.draining.reason}): this session ends in ${r.draining.graceS ?? 0} s`);
       return;
     }
     if (r.control) { this.onControl(r); return; }

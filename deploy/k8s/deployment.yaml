@@ -46,9 +46,8 @@ spec:
         - name: marrt-server
           image: marrt:dev  # built by deploy/Dockerfile; push it to your registry and name it here
           imagePullPolicy: IfNotPresent
+          # The replica's --server-id is its host name: the pod's name.
           args:
-            - --server-id
-            - $(POD_NAME)
             - --max-sessions
             - "8"
             - --shutdown-grace-s
@@ -56,10 +55,6 @@ spec:
             - --log-format
             - json
           env:
-            - name: POD_NAME
-              valueFrom:
-                fieldRef:
-                  fieldPath: metadata.name
             - name: MARRT_DRAIN_WAIT_S
               value: "14"
             # Mesa keeps a shader cache under $HOME; the root filesystem is read-only.

@@ -3,7 +3,11 @@ behind Debian's nginx running deploy/compose/nginx.conf (only the addresses swap
 loopback ports). Sessions spread over both replicas; a second camera of a session reaches the
 replica that holds it (it joins with JOIN_MODE_JOIN, which another replica would refuse with
 NOT_FOUND); and when the replica holding a streaming marrt-client drains (SIGTERM), the client is
-told, reconnects through the balancer and goes on on the other replica, every frame answered."""
+told, reconnects through the balancer and goes on on the other replica, every frame answered.
+
+With MARRT_COMPOSE_PROJECT set (deploy/compose-test.sh), the same tests run against
+deploy/compose.yaml brought up by podman-compose: the balancer at MARRT_BALANCER, the replicas
+the compose services marrt-1 and marrt-2, a replica drained by stopping its container."""
 
 import json
 import os
@@ -73,23 +77,66 @@ class Balancer:
         self.process.wait(timeout=10)
 
 
+class LocalDeployment:
+    """Two marrt-server processes (server ids r1, r2) behind nginx, in `folder`."""
+
+    def __init__(self, bin_dir, folder):
+        if not os.path.exists(NGINX):
+            pytest.fail("no nginx: deploy/install-deps.sh installs it")
+        self.servers = {f"r{k}": ServerProcess(bin_dir, folder / f"r{k}.log", "--server-id", f"r{k}",
+                                               "--shutdown-grace-s", "8") for k in (1, 2)}
+        self.balancer = Balancer(folder, [s.grpc for s in self.servers.values()])
+        self.address = self.balancer.address
+        self.replicas = set(self.servers)
+        self.drain_limit_s = 8.0
+
+    def drain(self, replica):
+        """SIGTERM to `replica`; its exit code once it has gone."""
+        process = self.servers[replica].process
+        process.send_signal(signal.SIGTERM)
+        return process.wait(timeout=20)
+
+    def close(self):
+        self.balancer.stop()
+        for s in self.servers.values():
+            if s.process.poll() is None:
+                s.stop()
+
+
+class ComposeDeployment:
+    """deploy/compose.yaml as deploy/compose-test.sh brought it up (project MARRT_COMPOSE_PROJECT)."""
+
+    def __init__(self):
+        self.project = os.environ["MARRT_COMPOSE_PROJECT"]
+        self.address = os.environ.get("MARRT_BALANCER", "127.0.0.1:50051")
+        self.replicas = {"marrt-1", "marrt-2"}
+        self.drain_limit_s = 12.0  # the engine's own stop adds its overhead
+
+    def drain(self, replica):
+        """Stops the replica's container (SIGTERM, the compose file's stop_grace_period); its exit code."""
+        compose = os.environ.get("MARRT_COMPOSE", "podman-compose").split()
+        subprocess.run([*compose, "-p", self.project, "-f", os.path.join(os.path.dirname(__file__), "..",
+                                                                          "compose.yaml"), "stop", replica],
+                       check=True, timeout=60, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        engine = os.environ.get("MARRT_ENGINE", "podman").split()
+        inspect = subprocess.run([*engine, "inspect", "--format", "{{.State.ExitCode}}",
+                                  f"{self.project}_{replica}_1"], capture_output=True, text=True, timeout=30)
+        return int(inspect.stdout.strip() or -1)
+
+    def close(self):
+        pass
+
+
 @pytest.fixture
 def bin_dir():
     return find_bin_dir()
 
 
 @pytest.fixture
-def replicas(bin_dir, tmp_path):
-    if not os.path.exists(NGINX):
-        pytest.fail("no nginx: deploy/install-deps.sh installs it")
-    servers = [ServerProcess(bin_dir, tmp_path / f"r{k}.log", "--server-id", f"r{k}", "--shutdown-grace-s", "8")
-               for k in (1, 2)]
-    balancer = Balancer(tmp_path, [s.grpc for s in servers])
-    yield servers, balancer
-    balancer.stop()
-    for s in servers:
-        if s.process.poll() is None:
-            s.stop()
+def deployment(bin_dir, tmp_path):
+    d = ComposeDeployment() if os.environ.get("MARRT_COMPOSE_PROJECT") else LocalDeployment(bin_dir, tmp_path)
+    yield d
+    d.close()
 
 
 def open_message(session_id, camera_id="cam0", join=pb.JOIN_MODE_CREATE_OR_JOIN):
@@ -127,9 +174,8 @@ class OpenStream:
             pass
 
 
-def test_sessions_spread_and_a_second_camera_reaches_its_session(replicas):
-    _, balancer = replicas
-    with grpc.insecure_channel(balancer.address) as channel:
+def test_sessions_spread_and_a_second_camera_reaches_its_session(deployment):
+    with grpc.insecure_channel(deployment.address) as channel:
         streams, placed = [], {}
         for k in range(32):  # fresh ids until both replicas hold one (the hash spreads them)
             stream = OpenStream(channel, f"spread-{k}")
@@ -140,7 +186,7 @@ def test_sessions_spread_and_a_second_camera_reaches_its_session(replicas):
             if len(set(placed.values())) == 2 and k >= 3:
                 break
         print(f"sessions by replica: {placed}")
-        assert set(placed.values()) == {"r1", "r2"}, placed
+        assert set(placed.values()) == deployment.replicas, placed
         # Every session's second camera joins it (another replica does not have it: NOT_FOUND).
         for session_id, server_id in placed.items():
             joiner = OpenStream(channel, session_id, camera_id="cam1", join=pb.JOIN_MODE_JOIN)
@@ -156,12 +202,11 @@ def test_sessions_spread_and_a_second_camera_reaches_its_session(replicas):
             stream.close()
 
 
-def test_a_draining_replica_sends_its_camera_to_the_other(replicas, bin_dir, tmp_path):
-    servers, balancer = replicas
+def test_a_draining_replica_sends_its_camera_to_the_other(deployment, bin_dir, tmp_path):
     out = tmp_path / "run"
     frames = 150
     client = subprocess.Popen(
-        [os.path.join(bin_dir, "marrt-client"), "--server", balancer.address, "--quiet", "--source",
+        [os.path.join(bin_dir, "marrt-client"), "--server", deployment.address, "--quiet", "--source",
          "synthetic:orbit", "--frames", str(frames), "--size", "320x240", "--fps", "15", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # Wait until the client streams, and find its replica.
@@ -171,17 +216,15 @@ def test_a_draining_replica_sends_its_camera_to_the_other(replicas, bin_dir, tmp
         line = client.stderr.readline()
         if not line:
             break
-        if m := re.search(r"on server (r\d)", line):
+        if m := re.search(r"on server (\S+)", line):
             holder = m.group(1)
-    assert holder is not None, "the client never started a session"
+    assert holder in deployment.replicas, f"the client never started a session on a replica ({holder})"
     stderr_lines = []
     reader = threading.Thread(target=lambda: stderr_lines.extend(client.stderr), daemon=True)
     reader.start()
     time.sleep(2.0)
-    drained = servers[int(holder[1]) - 1]
-    drained.process.send_signal(signal.SIGTERM)
     t_signal = time.monotonic()
-    code = drained.process.wait(timeout=20)
+    code = deployment.drain(holder)
     drained_after_s = time.monotonic() - t_signal
     assert code == 0
     stdout, _ = client.communicate(timeout=120)
@@ -189,7 +232,7 @@ def test_a_draining_replica_sends_its_camera_to_the_other(replicas, bin_dir, tmp
     stderr = "".join(stderr_lines)
     assert client.returncode == 0, stderr + stdout
     assert re.search(rf"server {holder} drains \(the server is shutting down \(SIGTERM\)\)", stderr), stderr
-    other = "r2" if holder == "r1" else "r1"
+    (other,) = deployment.replicas - {holder}
     assert re.search(rf"on server {other}", stderr), stderr
     summary = json.loads((out / "summary.json").read_text())
     # Every frame of the source was sent once and answered, across the two sessions.
@@ -199,11 +242,10 @@ def test_a_draining_replica_sends_its_camera_to_the_other(replicas, bin_dir, tmp
     # The second session tracks: it initialised again on the other replica.
     later = (out / f"poses.session{len(summary['sessions'])}.tum").read_text().splitlines()[1:]
     assert len(later) >= 20, f"{len(later)} poses after the move"
-    # The answers around the move: the last from the drained replica and the first from the
-    # other are close in time (the client moves at once, it does not wait for the grace).
     lines = [json.loads(line) for line in (out / "frames.jsonl").read_text().splitlines()]
     sequences = [line.get("client_sequence", "0") for line in lines]
     assert len(set(sequences)) == frames, "a frame was answered twice or not at all"
     print(f"drained replica {holder} exited {drained_after_s:.2f} s after SIGTERM; sessions {summary['sessions']}; "
           f"{len(later)} poses after the move")
-    assert drained_after_s < 8.0, "the drained replica waited for its whole grace though its stream had moved"
+    # The client moves at once, so the replica does not wait out its grace.
+    assert drained_after_s < deployment.drain_limit_s, "the drained replica waited for its whole grace"

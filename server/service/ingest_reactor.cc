@@ -197,13 +197,14 @@ absl::Status IngestReactor::ReadSource(const v1::IngestRequest& request) {
 }
 
 void IngestReactor::NotifyDrain(const v1::DrainNotice& notice) {
+  v1::TrackResponse response;
   {
     absl::MutexLock lock(&mu_);
     if (!admitted_) return;
+    response = SessionResponse(config_);
   }
-  v1::TrackResponse response = SessionResponse(config_);
   *response.mutable_draining() = notice;
-  Send(std::move(response));
+  Send(std::move(response));  // takes the lock itself
 }
 
 void IngestReactor::BeginShutdown() {

@@ -2,13 +2,13 @@
 # Admission by CPU load: the meter, the verdict, and a real server refusing past its load.
 marrt_add_test(capacity_guard_test
   SRCS capacity_guard_test.cc
-  DEPS marrt_service
+  DEPS marrt_service marrt_test_loopback_service
   LABELS service TIMEOUT 60)
 
 # Behind a balancer: the session affinity header, and the drain notice on shutdown.
 marrt_add_test(scale_out_test
   SRCS scale_out_test.cc
-  DEPS marrt_service
+  DEPS marrt_service marrt_test_loopback_service
   LABELS service TIMEOUT 60)
 
 marrt_add_test(service_test

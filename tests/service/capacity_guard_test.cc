@@ -16,6 +16,7 @@
 
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/service/marrt_service.h"
+#include "tests/support/loopback_service.h"
 
 namespace marrt {
 namespace {
@@ -111,36 +112,21 @@ TEST(CapacityGuard, ABurstOfOpensIsChargedBeforeTheAverageCatchesUp) {
   EXPECT_TRUE(guard.Admit(running).ok());
 }
 
-v1::TrackRequest Open() {
-  v1::TrackRequest r;
-  v1::CameraModel* m = r.mutable_open()->mutable_camera();
-  m->set_width(64);
-  m->set_height(48);
-  m->set_fx(60);
-  m->set_fy(60);
-  m->set_cx(31.5);
-  m->set_cy(23.5);
-  return r;
-}
+using testing::SmallCameraOpen;
 
 TEST(CapacityGuard, ARealServerRefusesAStreamPastItsLoadAndAdmitsItLater) {
   ServiceOptions options;
   options.capacity.max_cpu_load = 0.01;  // a sliver: one busy stream fills it
   options.capacity.meter.window_s = 0.5;
   options.capacity.meter.period_s = 0.05;
-  MarrtService service(options);
-  grpc::ServerBuilder builder;
-  int port = 0;
-  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-  builder.RegisterService(&service);
-  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  ASSERT_NE(port, 0);
-  auto stub = v1::MarrtService::NewStub(
-      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+  testing::LoopbackService loopback(options);
+  ASSERT_TRUE(loopback.ok());
+  MarrtService& service = loopback.service();
+  auto stub = loopback.NewStub();
 
   grpc::ClientContext first_context;
   auto first = stub->Track(&first_context);
-  ASSERT_TRUE(first->Write(Open()));
+  ASSERT_TRUE(first->Write(SmallCameraOpen()));
   v1::TrackResponse response;
   ASSERT_TRUE(first->Read(&response));
   ASSERT_TRUE(response.has_started());
@@ -166,7 +152,7 @@ TEST(CapacityGuard, ARealServerRefusesAStreamPastItsLoadAndAdmitsItLater) {
   }
   grpc::ClientContext second_context;
   auto second = stub->Track(&second_context);
-  ASSERT_TRUE(second->Write(Open()));
+  ASSERT_TRUE(second->Write(SmallCameraOpen()));
   while (second->Read(&response)) {
   }
   const grpc::Status refused = second->Finish();
@@ -189,7 +175,7 @@ TEST(CapacityGuard, ARealServerRefusesAStreamPastItsLoadAndAdmitsItLater) {
   for (int attempt = 0; attempt < 50 && !admitted; ++attempt) {
     grpc::ClientContext third_context;
     auto third = stub->Track(&third_context);
-    ASSERT_TRUE(third->Write(Open()));
+    ASSERT_TRUE(third->Write(SmallCameraOpen()));
     admitted = third->Read(&response) && response.has_started();
     third->WritesDone();
     while (third->Read(&response)) {
@@ -201,8 +187,6 @@ TEST(CapacityGuard, ARealServerRefusesAStreamPastItsLoadAndAdmitsItLater) {
     }
   }
   EXPECT_TRUE(admitted);
-  service.BeginShutdown();
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
 }
 
 }  // namespace

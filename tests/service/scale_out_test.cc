@@ -15,6 +15,7 @@
 
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/service/marrt_service.h"
+#include "tests/support/loopback_service.h"
 
 namespace marrt {
 namespace {
@@ -36,37 +37,19 @@ TEST(SessionAffinity, TheHeaderAndTheOpenAgreeOnOneId) {
   EXPECT_FALSE(ResolveSessionId(std::string(129, 'a'), "", "open.session_id").ok());
 }
 
-v1::TrackRequest Open(const std::string& session_id = "") {
-  v1::TrackRequest r;
-  r.mutable_open()->set_session_id(session_id);
-  v1::CameraModel* m = r.mutable_open()->mutable_camera();
-  m->set_width(64);
-  m->set_height(48);
-  m->set_fx(60);
-  m->set_fy(60);
-  m->set_cx(31.5);
-  m->set_cy(23.5);
-  return r;
-}
+using testing::LoopbackService;
+using testing::SmallCameraOpen;
 
 class ScaleOutTest : public ::testing::Test {
  protected:
-  void SetUp() override {
+  static ServiceOptions Options() {
     ServiceOptions options;
     options.server_id = "replica-a";
-    service_ = std::make_unique<MarrtService>(options);
-    grpc::ServerBuilder builder;
-    int port = 0;
-    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-    builder.RegisterService(service_.get());
-    server_ = builder.BuildAndStart();
-    ASSERT_NE(port, 0);
-    stub_ = v1::MarrtService::NewStub(
-        grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+    return options;
   }
-  void TearDown() override {
-    service_->BeginShutdown();
-    server_->Shutdown();
+  void SetUp() override {
+    ASSERT_TRUE(loopback_.ok());
+    stub_ = loopback_.NewStub();
   }
 
   using Stream = grpc::ClientReaderWriter<v1::TrackRequest, v1::TrackResponse>;
@@ -76,7 +59,7 @@ class ScaleOutTest : public ::testing::Test {
                                      const v1::TrackRequest& open, v1::TrackResponse* first) {
     for (const std::string& h : headers) context->AddMetadata(kSessionHeader, h);
     std::unique_ptr<Stream> stream = stub_->Track(context);
-    EXPECT_TRUE(stream->Write(open));
+    stream->Write(open);  // fails when the server refused the stream at once: Finish() says why
     if (!stream->Read(first)) first->Clear();
     return stream;
   }
@@ -90,8 +73,8 @@ class ScaleOutTest : public ::testing::Test {
     return stream->Finish();
   }
 
-  std::unique_ptr<MarrtService> service_;
-  std::unique_ptr<grpc::Server> server_;
+  LoopbackService loopback_{Options()};
+  MarrtService* const service_ = &loopback_.service();
   std::unique_ptr<v1::MarrtService::Stub> stub_;
 };
 
@@ -99,7 +82,7 @@ TEST_F(ScaleOutTest, TheSessionHeaderNamesTheSessionOrIsRefused) {
   {
     grpc::ClientContext context;
     v1::TrackResponse first;
-    auto stream = OpenStream(&context, {"cam-a"}, Open(), &first);
+    auto stream = OpenStream(&context, {"cam-a"}, SmallCameraOpen(""), &first);
     ASSERT_TRUE(first.has_started());
     EXPECT_EQ(first.started().session_id(), "cam-a");
     EXPECT_EQ(first.started().server_id(), "replica-a");
@@ -114,7 +97,7 @@ TEST_F(ScaleOutTest, TheSessionHeaderNamesTheSessionOrIsRefused) {
                         Case{{"a b"}, "", "metadata x-marrt-session"}}) {
     grpc::ClientContext context;
     v1::TrackResponse first;
-    auto stream = OpenStream(&context, c.headers, Open(c.session_id), &first);
+    auto stream = OpenStream(&context, c.headers, SmallCameraOpen(c.session_id), &first);
     EXPECT_FALSE(first.has_started());
     const grpc::Status status = Finish(stream.get());
     EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
@@ -125,7 +108,7 @@ TEST_F(ScaleOutTest, TheSessionHeaderNamesTheSessionOrIsRefused) {
 TEST_F(ScaleOutTest, ADrainTellsOpenStreamsAndRefusesNewOnes) {
   grpc::ClientContext context;
   v1::TrackResponse response;
-  auto stream = OpenStream(&context, {"held"}, Open("held"), &response);
+  auto stream = OpenStream(&context, {"held"}, SmallCameraOpen("held"), &response);
   ASSERT_TRUE(response.has_started());
   EXPECT_FALSE(service_->draining());
 
@@ -140,7 +123,7 @@ TEST_F(ScaleOutTest, ADrainTellsOpenStreamsAndRefusesNewOnes) {
 
   grpc::ClientContext late_context;
   v1::TrackResponse late_first;
-  auto late = OpenStream(&late_context, {"late"}, Open("late"), &late_first);
+  auto late = OpenStream(&late_context, {"late"}, SmallCameraOpen("late"), &late_first);
   EXPECT_FALSE(late_first.has_started());
   const grpc::Status refused = Finish(late.get());
   EXPECT_EQ(refused.error_code(), grpc::StatusCode::UNAVAILABLE);
