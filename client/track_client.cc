@@ -343,7 +343,6 @@ absl::StatusOr<StreamSummary> TrackClient::Run(FrameSource* source, const Camera
       end = RunStream(options_, may_move, channel, session_id, source, camera, on_response, &summary);
       if (!end.source_status.ok()) return end.source_status;
       if (end.started) {
-        ++summary.sessions;
         failures = 0;
         backoff_s = options_.reconnect_backoff_s;
       }

@@ -69,8 +69,6 @@ struct StreamSummary {
     double ms = 0.0;
   };
   std::vector<Latency> latencies;
-  // Streams that got a session started (1 + the reconnects that succeeded).
-  int sessions = 0;
 };
 
 // A new channel to the server (marrt-client's Connect with the same flags): what reconnecting uses.
