@@ -1,5 +1,6 @@
 #include "server/core/map/local_bundle_adjuster.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -150,6 +151,15 @@ std::unordered_map<uint64_t, Rigid3d> ApplyBundle(const BundleResult& result, Ma
     }
   }
   return moved;
+}
+
+std::optional<Rigid3d> NewestKeyframeCorrection(const BundleResult& result, const Map& map) {
+  if (!result.usable || result.keyframe_ids.empty()) return std::nullopt;
+  const auto newest = std::max_element(result.keyframe_ids.begin(), result.keyframe_ids.end());
+  const Keyframe* keyframe = map.FindKeyframe(*newest);
+  if (keyframe == nullptr) return std::nullopt;
+  const Rigid3d& adjusted = result.cam_from_world[newest - result.keyframe_ids.begin()];
+  return adjusted.Inverse() * keyframe->cam_from_world;
 }
 
 LocalBundleAdjuster::LocalBundleAdjuster(const LocalBundleAdjusterOptions& options) : options_(options) {

@@ -85,6 +85,15 @@ std::optional<BundleProblem> LocalBundleWindow(const Map& map, const LocalBundle
 // returns the keyframes it moved, by id, with their new poses.
 std::unordered_map<uint64_t, Rigid3d> ApplyBundle(const BundleResult& result, Map* map);
 
+// The motion a usable result gives the window's newest keyframe, as a change of world frame:
+// new_world_from_old_world = (its adjusted cam_from_world)⁻¹ · (its pose in `map` now). Call it
+// before ApplyBundle. Tracking went on from that keyframe while the window was solved: the poses
+// it took and the points it triangulated since, which the result does not hold, are consistent
+// with the keyframe's old pose, and move with it (else the next PnP sees the adjusted points and
+// the newer ones disagree by the correction, and drops good tracks as outliers). nullopt: not
+// usable, or the keyframe has left the map.
+std::optional<Rigid3d> NewestKeyframeCorrection(const BundleResult& result, const Map& map);
+
 class LocalBundleAdjuster {
  public:
   explicit LocalBundleAdjuster(const LocalBundleAdjusterOptions& options);

@@ -90,7 +90,11 @@ std::vector<uint64_t> Map::Covisible(uint64_t id, int min_shared) const {
 }
 
 Keyframe* Map::FindKeyframe(uint64_t id) {
-  for (Keyframe& k : keyframes_) {
+  return const_cast<Keyframe*>(static_cast<const Map*>(this)->FindKeyframe(id));
+}
+
+const Keyframe* Map::FindKeyframe(uint64_t id) const {
+  for (const Keyframe& k : keyframes_) {
     if (k.id == id) return &k;
   }
   return nullptr;

@@ -70,6 +70,7 @@ class Map {
   uint64_t AddKeyframe(Keyframe keyframe, const std::unordered_set<uint64_t>& tracked);
   const std::deque<Keyframe>& keyframes() const { return keyframes_; }
   Keyframe* FindKeyframe(uint64_t id);
+  const Keyframe* FindKeyframe(uint64_t id) const;
   bool empty() const { return keyframes_.empty(); }
   // Whether some keyframe describes the point (the map must keep it).
   bool Describes(uint64_t point_id) const { return references_.count(point_id) > 0; }

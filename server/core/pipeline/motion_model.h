@@ -31,6 +31,12 @@ class MotionModel {
     last_timestamp_s_ = timestamp_s;
   }
 
+  // The world frame moved under the pipeline (a bundle adjustment carried the pose it holds from
+  // `before` to `after`): the velocity, relative to the camera, holds on.
+  void Rebase(const Rigid3d& before, const Rigid3d& after) {
+    if (last_ && Same(*last_, before)) last_ = after;
+  }
+
   // The predicted cam_from_world of a frame at `timestamp_s`, `current` being the pose the
   // pipeline holds.
   Rigid3d Predict(const Rigid3d& current, double timestamp_s) const {

@@ -662,12 +662,37 @@ void TrackingPipeline::CollectLocalBundle(FrameReport* report) {
   if (!done) return;
   report->timings.Add("ba", done->micros);
   if (!done->usable) return;
+  const std::optional<Rigid3d> new_from_old_world = NewestKeyframeCorrection(*done, map_);
   const std::unordered_map<uint64_t, Rigid3d> moved = ApplyBundle(*done, &map_);
   // Tracks born in an adjusted keyframe triangulate from its adjusted pose.
   for (Track& tr : tracks_) {
     const auto it = moved.find(tr.birth_keyframe);
     if (it != moved.end()) tr.birth_cam_from_world = it->second;
   }
+  if (new_from_old_world) FollowNewestKeyframe(*new_from_old_world, *done);
+}
+
+void TrackingPipeline::FollowNewestKeyframe(const Rigid3d& new_from_old_world, const BundleResult& result) {
+  const Rigid3d old_from_new_world = new_from_old_world.Inverse();
+  const uint64_t newest = *std::max_element(result.keyframe_ids.begin(), result.keyframe_ids.end());
+  for (const Keyframe& keyframe : map_.keyframes()) {
+    if (keyframe.id <= newest) continue;  // adjusted, or older than the window and held
+    Keyframe* since = map_.FindKeyframe(keyframe.id);
+    since->cam_from_world = since->cam_from_world * old_from_new_world;
+  }
+  std::unordered_set<uint64_t> carried;
+  for (Track& tr : tracks_) {
+    if (tr.point_id != 0 && !result.points_world.count(tr.point_id) && map_.HasPoint(tr.point_id) &&
+        carried.insert(tr.point_id).second) {
+      map_.MovePoint(tr.point_id, new_from_old_world * map_.Point(tr.point_id));
+    }
+    if (tr.birth_posed && tr.birth_keyframe > newest) {
+      tr.birth_cam_from_world = tr.birth_cam_from_world * old_from_new_world;
+    }
+  }
+  const Rigid3d before = cam_from_world_;
+  cam_from_world_ = cam_from_world_ * old_from_new_world;
+  motion_.Rebase(before, cam_from_world_);
 }
 
 void TrackingPipeline::AdjustLocalBundle(FrameReport* report) {

@@ -254,6 +254,10 @@ class TrackingPipeline {
   void AdjustLocalBundle(FrameReport* report);
   // Waits for the window being adjusted and applies its result to the map and the keyframes.
   void CollectLocalBundle(FrameReport* report);
+  // After an adjustment is applied: the keyframes, tracked points and poses tracking made from the
+  // window's newest keyframe since the window was taken move with that keyframe
+  // (NewestKeyframeCorrection), so the map stays consistent with the tracks.
+  void FollowNewestKeyframe(const Rigid3d& new_from_old_world, const BundleResult& result);
   // At a keyframe: removes the points the keyframes disagree with (map/map_point_culler.h).
   void CullPoints(FrameReport* report);
   // Judges the pending reference on this frame (it has a pose) and applies it when it holds.

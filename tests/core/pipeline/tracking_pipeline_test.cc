@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "tools/eval/trajectory_metrics.h"
@@ -374,6 +375,53 @@ TEST(TrackingPipeline, RelocalisesAfterTheLensWasCovered) {
   EXPECT_LE(report->ate_sim3_percent_of_path, 1.0) << eval::ToJson(*report);
   std::printf("relocalised at frame %d; ATE over the whole run %.3f %% of the path\n", relocalised_at,
               report->ate_sim3_percent_of_path);
+}
+
+// A session that runs for half a minute over the same ground: the orbit played forth and back
+// (as marrt-load plays its clip), 930 frames, grey as decoded from JPEG at quality 90. Local
+// bundle adjustment moves the newest keyframes while tracking goes on from them; unless what
+// tracking made since moves with them, the next PnP finds the adjusted and the newer points
+// disagreeing, drops good tracks, and the map decays: before the fix this run made 105 keyframes
+// and ended at ATE 0.78 % of the path (served over gRPC, the same clip lost track at frame 868);
+// with it, 75 keyframes and 0.014 %.
+TEST(TrackingPipeline, ALongBackAndForthSessionKeepsItsMap) {
+  synth::SynthOptions so;
+  so.scenario = "orbit";
+  so.frames = 120;
+  auto seq = synth::SyntheticSequence::Create(so);
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  std::vector<cv::Mat> clip;
+  for (int i = 0; i < so.frames; ++i) {
+    auto frame = (*seq)->Render(i);
+    ASSERT_TRUE(frame.ok()) << frame.status();
+    std::vector<uchar> jpeg;
+    cv::imencode(".jpg", frame->image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 90});
+    clip.push_back(cv::imdecode(jpeg, cv::IMREAD_GRAYSCALE));
+  }
+  const Trajectory truth = (*seq)->GroundTruth();
+  auto pipeline = TrackingPipeline::Create((*seq)->intrinsics(), PipelineOptions());
+  ASSERT_TRUE(pipeline.ok()) << pipeline.status();
+  Trajectory estimate, matched_truth;
+  int lost = 0, keyframes = 0;
+  constexpr int kFrames = 930;
+  for (int k = 0, i = 0, step = 1; k < kFrames; ++k) {
+    const FrameReport report = (*pipeline)->Process(clip[i], k / 30.0);
+    lost += !report.has_pose && k > 10;
+    keyframes += report.keyframe;
+    if (report.has_pose) {
+      estimate.push_back({k / 30.0, report.world_from_cam});
+      matched_truth.push_back({k / 30.0, truth[i].world_from_cam});
+    }
+    if (i + step < 0 || i + step >= so.frames) step = -step;
+    i += step;
+  }
+  auto report = eval::EvaluateTrajectory(matched_truth, estimate);
+  ASSERT_TRUE(report.ok()) << report.status();
+  std::printf("%d frames forth and back: %d without a pose, %d keyframes, ATE %.3f %% of the path\n", kFrames, lost,
+              keyframes, report->ate_sim3_percent_of_path);
+  EXPECT_EQ(lost, 0);
+  EXPECT_LE(keyframes, kFrames / 8);
+  EXPECT_LE(report->ate_sim3_percent_of_path, 0.2) << eval::ToJson(*report);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <limits>
 #include <vector>
 
+#include <ceres/ceres.h>
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -18,6 +19,7 @@
 #include "server/core/understand/solvers/fundamental_8pt.h"
 #include "server/core/understand/solvers/homography_4pt.h"
 #include "server/core/understand/solvers/p3p.h"
+#include "server/core/understand/solvers/reprojection_residual.h"
 #include "server/core/understand/solvers/sturm.h"
 #include "tests/core/understand/synthetic_geometry.h"
 
@@ -450,6 +452,61 @@ TEST(AbsolutePoseRefinerTest, PolishesAPerturbedPoseOnNoisyPoints) {
   AbsolutePoseRefinerOptions bad;
   bad.loss_scale = 0.0;
   EXPECT_FALSE(bad.Check().ok());
+}
+
+struct CeresReprojectionCost {
+  Eigen::Vector3d point;
+  Eigen::Vector2d xy;
+  template <typename T>
+  bool operator()(const T* q, const T* t, T* residual) const {
+    const T x[3] = {T(point.x()), T(point.y()), T(point.z())};
+    ReprojectionResidual(q, t, x, xy, residual);
+    return true;
+  }
+};
+
+// The reference the refiner replaced: the same robust problem as a Ceres problem (quaternion
+// manifold, Cauchy loss, dense QR), tolerances tightened so it runs to its minimum.
+Rigid3d RefineWithCeres(const std::vector<Eigen::Vector3d>& points_world, const std::vector<Eigen::Vector2d>& xy,
+                        double loss_scale, const Rigid3d& start) {
+  using Cost = CeresReprojectionCost;
+  const Eigen::Quaterniond q0 = start.rotation.normalized();
+  double q[4] = {q0.w(), q0.x(), q0.y(), q0.z()};
+  Eigen::Vector3d t = start.translation;
+  ceres::Problem problem;
+  for (size_t i = 0; i < xy.size(); ++i) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Cost, 2, 4, 3>(new Cost{points_world[i], xy[i]}),
+                             new ceres::CauchyLoss(loss_scale), q, t.data());
+  }
+  problem.SetManifold(q, new ceres::QuaternionManifold());
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = 100;
+  options.function_tolerance = options.gradient_tolerance = options.parameter_tolerance = 1e-14;
+  options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  return Rigid3d(Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized(), t);
+}
+
+// Tracking's problems: a few hundred correspondences, 1 px noise, a tenth of them mismatched,
+// started from a pose a frame's motion off. The hand-written Levenberg–Marquardt must land where
+// Ceres lands (in the pipeline the two differed by at most 3e-4 degrees over 1919 calls).
+TEST(AbsolutePoseRefinerTest, ReachesTheMinimumCeresReaches) {
+  GeometryRng rng(17);
+  const AbsolutePoseRefinerOptions options{2.0 / kFocal, 25};
+  for (int trial = 0; trial < 20; ++trial) {
+    auto s = MakeAbsolutePoseScene(300, 1.0, kFocal, &rng);
+    for (int i = 0; i < 30; ++i) s.xy[i] = Eigen::Vector2d(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.45, 0.45));
+    const Rigid3d start(Eigen::Quaterniond(Eigen::AngleAxisd(0.01, rng.UnitVector())) * s.cam_from_world.rotation,
+                        s.cam_from_world.translation + 0.02 * rng.UnitVector());
+    Rigid3d ours = start;
+    ASSERT_TRUE(RefineAbsolutePose(s.points_world, s.xy, options, &ours));
+    const Rigid3d ceres = RefineWithCeres(s.points_world, s.xy, options.loss_scale, start);
+    EXPECT_LT(RotationAngleDeg(ours.rotation, ceres.rotation), 1e-3) << "trial " << trial;
+    EXPECT_LT((ours.translation - ceres.translation).norm(), 1e-4 * ceres.translation.norm()) << "trial " << trial;
+    EXPECT_LT(RotationAngleDeg(ours.rotation, s.cam_from_world.rotation), 0.05) << "trial " << trial;
+  }
 }
 
 }  // namespace

@@ -3,8 +3,11 @@
 // by minimising their reprojection error in normalised image units under a robust (Cauchy) loss.
 // The relative-pose counterpart (Sampson error) is relative_pose_refiner.h.
 //
-// Solved with Ceres (quaternion manifold for the rotation). Complexity: O(I·N) for I iterations
-// and N correspondences.
+// Solved by a Levenberg–Marquardt of its own on the 6-DoF pose (left perturbations, the Cauchy
+// loss by iterative reweighting, 6×6 normal equations), as PoseLib does: the same minimum as
+// Ceres reaches, without building a Ceres problem per call (tracking refines every frame, up to
+// three times; with Ceres the problem set-up cost more than the solve). Complexity: O(I·N) for
+// I iterations and N correspondences.
 #pragma once
 
 #include <span>

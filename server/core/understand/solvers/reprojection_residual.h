@@ -1,8 +1,9 @@
 // The reprojection residual every pose and structure refinement of the Scene Understander
 // minimises (thesis 4.4.4, Solver: non-minimal refinement): a world point mapped into a camera
 // by cam_from_world = (q, t), divided by its depth, against the normalised observation. Templated
-// for Ceres' automatic differentiation; shared by the absolute-pose refiner and local bundle
-// adjustment, so both minimise the same error. O(1).
+// for Ceres' automatic differentiation; local bundle adjustment minimises it, and the tests hold
+// the absolute-pose refiner's own Levenberg–Marquardt (absolute_pose_refiner.h, the same error
+// with an analytic Jacobian) to the minimum Ceres reaches on it. O(1).
 #pragma once
 
 #include <ceres/rotation.h>
