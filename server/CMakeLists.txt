@@ -83,6 +83,7 @@ marrt_add_library(marrt_service
        service/session_worker.cc service/track_reactor.cc service/calibrate_reactor.cc service/ingest_reactor.cc
        service/marrt_service.cc service/auth_tokens.cc service/grpc_server.cc service/metrics_exporter.cc service/server_config.cc
        service/log_setup.cc service/cpu_load.cc service/capacity_guard.cc service/session_affinity.cc
+       service/tracking_executor.cc
   DEPS marrt_core_pipeline marrt_media marrt_media_gst marrt_proto marrt_version gRPC::grpc++_reflection
        prometheus-cpp::pull yaml-cpp absl::synchronization)
 

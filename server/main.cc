@@ -50,6 +50,8 @@ ABSL_FLAG(double, max_cpu_load, 0.0,
           "server's measured CPU load past this fraction of its usable cores (the container runs with 0.9); 0: off");
 ABSL_FLAG(int, max_cameras_per_session, 4, "most cameras (streams) in one session, the creator's included");
 ABSL_FLAG(int, max_calibrations, 2, "most Calibrate streams at once");
+ABSL_FLAG(int, tracking_threads, 0,
+          "threads that track every session's frames, taking turns frame by frame (0: the cores the server may use)");
 ABSL_FLAG(int, max_width, 4096, "largest frame and camera width accepted, pixels (checked before decoding)");
 ABSL_FLAG(int, max_height, 4096, "largest frame and camera height accepted, pixels (checked before decoding)");
 ABSL_FLAG(int, max_message_mb, 32, "largest gRPC message accepted, MiB");
@@ -154,6 +156,7 @@ absl::StatusOr<marrt::ServiceOptions> ServiceOptionsFromFlags(const marrt::Serve
   options.max_cameras_per_session = absl::GetFlag(FLAGS_max_cameras_per_session);
   options.capacity.max_cpu_load = absl::GetFlag(FLAGS_max_cpu_load);
   options.max_calibrations = absl::GetFlag(FLAGS_max_calibrations);
+  options.tracking_threads = absl::GetFlag(FLAGS_tracking_threads);
   options.limits.image.max_width = absl::GetFlag(FLAGS_max_width);
   options.limits.image.max_height = absl::GetFlag(FLAGS_max_height);
   options.limits.max_models = absl::GetFlag(FLAGS_max_models);
@@ -209,12 +212,13 @@ void LogLimits(const marrt::ServiceOptions& o, const marrt::GrpcServerOptions& g
                     ? absl::StrCat(" and CPU load ", o.capacity.max_cpu_load, " of ", marrt::UsableCores(), " cores")
                     : std::string(" (no CPU admission control)"))
             << ", cameras/session " << o.max_cameras_per_session << ", calibrations " << o.max_calibrations
-            << ", frame " << o.limits.image.max_width << "x" << o.limits.image.max_height << ", message "
-            << g.max_message_mb << " MiB, models " << o.limits.max_models << ", mesh "
-            << (o.limits.max_mesh_bytes >> 20) << " MiB, frame " << (o.limits.max_frame_bytes >> 20)
-            << " MiB, fps/session " << (o.max_fps_per_session > 0 ? absl::StrCat(o.max_fps_per_session) : "unlimited")
-            << ", idle timeout " << (o.idle_timeout_s > 0 ? absl::StrCat(o.idle_timeout_s, " s") : "none")
-            << ", keepalive " << g.keepalive_time_s << " s + " << g.keepalive_timeout_s << " s";
+            << ", tracking threads " << marrt::TrackingThreads(o.tracking_threads) << ", frame "
+            << o.limits.image.max_width << "x" << o.limits.image.max_height << ", message " << g.max_message_mb
+            << " MiB, models " << o.limits.max_models << ", mesh " << (o.limits.max_mesh_bytes >> 20) << " MiB, frame "
+            << (o.limits.max_frame_bytes >> 20) << " MiB, fps/session "
+            << (o.max_fps_per_session > 0 ? absl::StrCat(o.max_fps_per_session) : "unlimited") << ", idle timeout "
+            << (o.idle_timeout_s > 0 ? absl::StrCat(o.idle_timeout_s, " s") : "none") << ", keepalive "
+            << g.keepalive_time_s << " s + " << g.keepalive_timeout_s << " s";
   LOG(INFO) << "security: " << (g.tls() ? (g.tls_client_ca_file.empty() ? "TLS" : "mutual TLS") : "plaintext") << ", "
             << (o.tokens ? absl::StrCat(o.tokens->size(), " bearer token(s)") : "no tokens") << "; Ingest may open "
             << absl::StrJoin(o.ingest_policy.options().allowed_schemes, ",")

@@ -139,8 +139,8 @@ absl::Status IngestReactor::ReadSource(const v1::IngestRequest& request) {
   if (!source.ok()) {
     end = source.status();
   } else {
-    absl::StatusOr<std::unique_ptr<SessionWorker>> worker =
-        SessionWorker::Create(config_, context_->options.limits.image, &context_->metrics, this, shared_map_);
+    absl::StatusOr<std::unique_ptr<SessionWorker>> worker = SessionWorker::Create(
+        config_, context_->options.limits.image, &context_->metrics, this, &context_->tracking, shared_map_);
     if (!worker.ok()) {
       end = worker.status();
     } else {

@@ -36,6 +36,10 @@ absl::Status ServiceOptions::Check() const {
   if (max_sessions < 1) return absl::InvalidArgumentError("--max-sessions must be at least 1");
   if (max_cameras_per_session < 1) return absl::InvalidArgumentError("--max-cameras-per-session must be at least 1");
   if (max_calibrations < 0) return absl::InvalidArgumentError("--max-calibrations must be at least 0");
+  if (tracking_threads < 0 || tracking_threads > kMaxTrackingThreads) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--tracking-threads must lie in [0, ", kMaxTrackingThreads, "] (0: the usable cores)"));
+  }
   if (!(max_fps_per_session >= 0.0) || !std::isfinite(max_fps_per_session)) {
     return absl::InvalidArgumentError("--max-fps-per-session must be a finite number >= 0 (0: no limit)");
   }

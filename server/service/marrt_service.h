@@ -38,6 +38,8 @@ class MarrtService final : public v1::MarrtService::CallbackService {
   int active_cameras() const { return context_.registry.active_cameras(); }
   double cpu_cores_used() const { return context_.capacity.used_cores(); }
   double cpu_cores_usable() const { return context_.capacity.usable_cores(); }
+  int tracking_threads() const { return context_.tracking.threads(); }
+  int tracking_queued() const { return context_.tracking.queued(); }
   // The bearer tokens calls must carry; null when none are needed.
   const TokenTable* tokens() const { return context_.options.tokens.get(); }
 

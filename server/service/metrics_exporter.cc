@@ -46,6 +46,11 @@ class ServiceCollectable final : public prometheus::Collectable {
                          MetricType::Gauge, {Gauge({}, service_->cpu_cores_usable())}));
     out.push_back(Family("marrt_cameras_active", "Streams (cameras) open in all sessions.", MetricType::Gauge,
                          {Gauge({}, service_->active_cameras())}));
+    out.push_back(Family("marrt_tracking_threads", "Threads that track the sessions' frames (--tracking-threads).",
+                         MetricType::Gauge, {Gauge({}, service_->tracking_threads())}));
+    out.push_back(Family("marrt_tracking_queued",
+                         "Sessions waiting for a tracking thread now (each with a frame or a control to run).",
+                         MetricType::Gauge, {Gauge({}, service_->tracking_queued())}));
     out.push_back(Family("marrt_draining", "1 once the server drains (SIGTERM): new streams are refused.",
                          MetricType::Gauge, {Gauge({}, service_->draining() ? 1.0 : 0.0)}));
     out.push_back(Family("marrt_drain_notices_total", "Streams told that the server drains.", MetricType::Counter,

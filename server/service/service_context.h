@@ -17,6 +17,7 @@
 #include "server/service/service_metrics.h"
 #include "server/service/session_config_proto.h"
 #include "server/service/session_registry.h"
+#include "server/service/tracking_executor.h"
 
 namespace marrt {
 
@@ -28,8 +29,12 @@ struct ServiceOptions {
   int max_sessions = 16;            // Track and Ingest sessions together (--max-sessions)
   int max_cameras_per_session = 4;  // streams in one session, the creator's included
   int max_calibrations = 2;         // Calibrate streams at once (each holds a worker thread)
-  CapacityGuardOptions capacity;    // admission by the measured CPU load (--max-cpu-load)
-  OpenLimits limits;                // what one open may ask for (frame size, models, meshes)
+  // Threads that track every session's frames (tracking_executor.h, --tracking-threads); 0: the
+  // cores the server may use.
+  int tracking_threads = 0;
+  static constexpr int kMaxTrackingThreads = 256;
+  CapacityGuardOptions capacity;  // admission by the measured CPU load (--max-cpu-load)
+  OpenLimits limits;              // what one open may ask for (frame size, models, meshes)
   // Frames one stream may send per second; faster ones are answered DROPPED (RATE_LIMITED).
   // A second's worth may come in a burst. 0: no limit.
   double max_fps_per_session = 240.0;
@@ -61,8 +66,13 @@ std::string LogTag(const std::string& session_id, const std::string& camera_id, 
 
 struct ServiceContext {
   explicit ServiceContext(const ServiceOptions& o)
-      : options(o), registry(o.max_sessions, o.max_cameras_per_session), capacity(o.capacity) {}
+      : tracking(TrackingThreads(o.tracking_threads)),
+        options(o),
+        registry(o.max_sessions, o.max_cameras_per_session),
+        capacity(o.capacity) {}
 
+  // First, so that it is the last to go: the sessions' workers run on it.
+  TrackingExecutor tracking;
   const ServiceOptions options;
   SessionRegistry registry;
   CapacityGuard capacity;

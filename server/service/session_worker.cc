@@ -15,6 +15,7 @@ namespace marrt {
 
 absl::StatusOr<std::unique_ptr<SessionWorker>> SessionWorker::Create(SessionConfig config, ImageLimits limits,
                                                                      ServiceMetrics* metrics, ResponseSink* sink,
+                                                                     TrackingExecutor* executor,
                                                                      std::shared_ptr<SharedMap> shared_map,
                                                                      bool joins) {
   SessionSetup setup;
@@ -32,14 +33,18 @@ absl::StatusOr<std::unique_ptr<SessionWorker>> SessionWorker::Create(SessionConf
     }
     return PrefixField(session.status(), "open");
   }
-  return std::make_unique<SessionWorker>(std::move(config), std::move(*session), limits, metrics, sink);
+  return std::make_unique<SessionWorker>(std::move(config), std::move(*session), limits, metrics, sink, executor);
 }
 
 SessionWorker::SessionWorker(SessionConfig config, std::unique_ptr<Session> session, ImageLimits limits,
-                             ServiceMetrics* metrics, ResponseSink* sink)
-    : config_(std::move(config)), session_(std::move(session)), limits_(limits), metrics_(metrics), sink_(sink) {
-  thread_ = std::thread([this] { Run(); });
-}
+                             ServiceMetrics* metrics, ResponseSink* sink, TrackingExecutor* executor)
+    : config_(std::move(config)),
+      session_(std::move(session)),
+      limits_(limits),
+      metrics_(metrics),
+      sink_(sink),
+      own_executor_(executor == nullptr ? std::make_unique<TrackingExecutor>(1) : nullptr),
+      executor_(executor == nullptr ? own_executor_.get() : executor) {}
 
 SessionWorker::~SessionWorker() {
   Drain(/*discard_pending=*/true);
@@ -47,12 +52,26 @@ SessionWorker::~SessionWorker() {
 }
 
 void SessionWorker::Join() {
-  if (thread_.joinable()) thread_.join();
+  absl::MutexLock lock(&done_->mu);
+  done_->mu.Await(absl::Condition(&done_->done));
+}
+
+void SessionWorker::WakeLocked() {
+  if (scheduled_ || finished_) return;
+  scheduled_ = true;
+  executor_->Schedule(this);
+}
+
+bool SessionWorker::HasWorkLocked() const {
+  return !mailbox_.empty() || reset_requested_ || scale_requested_.has_value() || !anchors_requested_.empty() ||
+         draining_;
 }
 
 std::optional<PendingFrame> SessionWorker::Offer(PendingFrame frame) {
   absl::MutexLock lock(&mu_);
-  return mailbox_.Put(std::move(frame));
+  std::optional<PendingFrame> displaced = mailbox_.Put(std::move(frame));
+  WakeLocked();
+  return displaced;
 }
 
 bool SessionWorker::WaitForEmptyMailbox(absl::Duration timeout) {
@@ -69,17 +88,20 @@ bool SessionWorker::WaitForEmptyMailbox(absl::Duration timeout) {
 void SessionWorker::RequestReset() {
   absl::MutexLock lock(&mu_);
   reset_requested_ = true;
+  WakeLocked();
 }
 
 void SessionWorker::RequestScale(ScaleReference reference) {
   absl::MutexLock lock(&mu_);
   scale_requested_ = std::move(reference);
+  WakeLocked();
 }
 
 bool SessionWorker::RequestAnchor(std::string anchor_id, double u, double v) {
   absl::MutexLock lock(&mu_);
   if (anchors_requested_.size() >= kMaxPendingAnchors) return false;
   anchors_requested_.push_back({std::move(anchor_id), u, v});
+  WakeLocked();
   return true;
 }
 
@@ -87,6 +109,7 @@ void SessionWorker::Drain(bool discard_pending) {
   absl::MutexLock lock(&mu_);
   draining_ = true;
   discard_pending_ = discard_pending_ || discard_pending;
+  WakeLocked();
 }
 
 absl::StatusOr<SessionFrame> SessionWorker::Decode(const PendingFrame& frame) const {
@@ -227,57 +250,65 @@ v1::TrackResponse SessionWorker::Guarded(absl::string_view field, v1::TrackRespo
   return header;
 }
 
-void SessionWorker::Run() {
-  for (;;) {
-    std::optional<PendingFrame> frame;
-    bool reset = false, draining = false, discard = false;
-    std::optional<ScaleReference> scale;
-    std::vector<AnchorRequest> anchors;
-    {
-      absl::MutexLock lock(&mu_);
-      mu_.Await(absl::Condition(
-          +[](SessionWorker* w) ABSL_EXCLUSIVE_LOCKS_REQUIRED(w->mu_) {
-            return !w->mailbox_.empty() || w->reset_requested_ || w->scale_requested_.has_value() ||
-                   !w->anchors_requested_.empty() || w->draining_;
-          },
-          this));
-      reset = std::exchange(reset_requested_, false);
-      scale = std::exchange(scale_requested_, std::nullopt);
-      anchors.swap(anchors_requested_);
-      frame = mailbox_.Take();
-      draining = draining_;
-      discard = discard_pending_;
-    }
-    if (reset) {
-      sink_->Send(Guarded("control.reset", SessionResponse(config_), [&] {
-        session_->Reset();
-        v1::TrackResponse ack = SessionResponse(config_);
-        ack.mutable_control()->mutable_reset();
-        return ack;
-      }));
-    }
-    if (scale) sink_->Send(Guarded("control.set_scale", SessionResponse(config_), [&] { return ApplyScale(*scale); }));
-    for (const AnchorRequest& a : anchors) {
-      sink_->Send(Guarded("control.place_anchor", SessionResponse(config_),
-                          [&] { return ApplyAnchor(a.anchor_id, a.u, a.v); }));
-    }
-    if (frame) {
-      if (draining && discard) {
-        v1::TrackResponse dropped =
-            DroppedResponse(config_, frame->frame_index, frame->frame, v1::DROP_REASON_SHUTTING_DOWN);
-        metrics_->CountDrop("shutting_down");
-        sink_->Send(std::move(dropped));
-      } else {
-        v1::TrackResponse response = Guarded("frame", FrameResponseHeader(config_, frame->frame_index, frame->frame),
-                                             [&] { return Process(*frame); });
-        CountProcessed(*frame, response);
-        sink_->Send(std::move(response));
-      }
-      continue;  // look again: another frame may be waiting
-    }
-    if (draining) break;
+void SessionWorker::RunStep() {
+  std::optional<PendingFrame> frame;
+  bool reset = false, draining = false, discard = false;
+  std::optional<ScaleReference> scale;
+  std::vector<AnchorRequest> anchors;
+  {
+    absl::MutexLock lock(&mu_);
+    reset = std::exchange(reset_requested_, false);
+    scale = std::exchange(scale_requested_, std::nullopt);
+    anchors.swap(anchors_requested_);
+    frame = mailbox_.Take();
+    draining = draining_;
+    discard = discard_pending_;
+    if (draining && !frame && !reset && !scale && anchors.empty()) finished_ = true;
   }
+  if (reset) {
+    sink_->Send(Guarded("control.reset", SessionResponse(config_), [&] {
+      session_->Reset();
+      v1::TrackResponse ack = SessionResponse(config_);
+      ack.mutable_control()->mutable_reset();
+      return ack;
+    }));
+  }
+  if (scale) sink_->Send(Guarded("control.set_scale", SessionResponse(config_), [&] { return ApplyScale(*scale); }));
+  for (const AnchorRequest& a : anchors) {
+    sink_->Send(
+        Guarded("control.place_anchor", SessionResponse(config_), [&] { return ApplyAnchor(a.anchor_id, a.u, a.v); }));
+  }
+  if (frame) {
+    if (draining && discard) {
+      v1::TrackResponse dropped =
+          DroppedResponse(config_, frame->frame_index, frame->frame, v1::DROP_REASON_SHUTTING_DOWN);
+      metrics_->CountDrop("shutting_down");
+      sink_->Send(std::move(dropped));
+    } else {
+      v1::TrackResponse response = Guarded("frame", FrameResponseHeader(config_, frame->frame_index, frame->frame),
+                                           [&] { return Process(*frame); });
+      CountProcessed(*frame, response);
+      sink_->Send(std::move(response));
+    }
+  }
+  bool last = false;
+  {
+    absl::MutexLock lock(&mu_);
+    last = finished_;
+    if (!last) {
+      // Another frame or control may be waiting: back of the queue, the other sessions first.
+      scheduled_ = HasWorkLocked();
+      if (scheduled_) executor_->Schedule(this);
+    }
+  }
+  if (last) FinishSteps();
+}
+
+void SessionWorker::FinishSteps() {
+  const std::shared_ptr<DoneSignal> done = done_;  // the worker may be gone once it is set
   sink_->OnWorkerDrained();
+  absl::MutexLock lock(&done->mu);
+  done->done = true;
 }
 
 }  // namespace marrt

@@ -1,8 +1,10 @@
-// A session's worker: the thread that runs one camera stream's core Session (pipeline/session.h),
-// so that gRPC reactions never block. Frames reach it through a one-slot, latest-frame-wins
-// mailbox: a frame that arrives while an older one is still waiting replaces it, and the
-// replaced frame is answered DROPPED (SUPERSEDED) by the caller. Decoding happens here too,
-// since it is heavy, and so does the wire: the Session's reports become TrackResponses here.
+// A session's worker: runs one camera stream's core Session (pipeline/session.h) off the gRPC
+// threads, so that reactions never block, as steps on the server's tracking pool
+// (tracking_executor.h: one frame, or the controls waiting, a step; the worker is queued while it
+// has work). Frames reach it through a one-slot, latest-frame-wins mailbox: a frame that arrives
+// while an older one is still waiting replaces it, and the replaced frame is answered DROPPED
+// (SUPERSEDED) by the caller. Decoding happens here too, since it is heavy, and so does the wire:
+// the Session's reports become TrackResponses here.
 #pragma once
 
 #include <chrono>
@@ -11,7 +13,6 @@
 #include <memory>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
@@ -24,10 +25,12 @@
 #include "server/core/util/latest_mailbox.h"
 #include "server/service/service_metrics.h"
 #include "server/service/session_config_proto.h"
+#include "server/service/tracking_executor.h"
 
 namespace marrt {
 
-// Where the worker's responses go (the stream's reactor). Called from the worker thread.
+// Where the worker's responses go (the stream's reactor). Called from the tracking pool's threads,
+// one call at a time.
 class ResponseSink {
  public:
   virtual ~ResponseSink() = default;
@@ -45,20 +48,22 @@ struct PendingFrame {
   std::chrono::steady_clock::time_point received = std::chrono::steady_clock::now();
 };
 
-class SessionWorker {
+class SessionWorker : private ExecutorTask {
  public:
-  // Builds the session's core Session from `config` and starts the thread.
+  // Builds the session's core Session from `config`; its steps run on `executor` (the server's
+  // pool, which must outlive the worker; null: a thread of the worker's own).
   // Errors: the pipeline's options, or FailedPrecondition "open.outputs.composite: ..." when
   // composites are asked for and no OpenGL ES context can be had.
   // `shared_map`: the session's (SessionRegistry); the camera that created the session publishes
   // its map there while another waits to join, a camera that `joins` relocalises into it.
   static absl::StatusOr<std::unique_ptr<SessionWorker>> Create(SessionConfig config, ImageLimits limits,
                                                                ServiceMetrics* metrics, ResponseSink* sink,
+                                                               TrackingExecutor* executor,
                                                                std::shared_ptr<SharedMap> shared_map = nullptr,
                                                                bool joins = false);
   SessionWorker(SessionConfig config, std::unique_ptr<Session> session, ImageLimits limits, ServiceMetrics* metrics,
-                ResponseSink* sink);
-  ~SessionWorker();
+                ResponseSink* sink, TrackingExecutor* executor);
+  ~SessionWorker() override;
   SessionWorker(const SessionWorker&) = delete;
   SessionWorker& operator=(const SessionWorker&) = delete;
 
@@ -85,16 +90,22 @@ class SessionWorker {
 
   // Stops after the frame in progress. The waiting frame, if any, is processed first unless
   // `discard_pending`, in which case it is answered DROPPED (SHUTTING_DOWN). Then
-  // sink->OnWorkerDrained() is called from the worker thread.
+  // sink->OnWorkerDrained() is called, as the worker's last step.
   void Drain(bool discard_pending);
 
-  // Waits for the thread to end (after Drain).
+  // Waits for the last step to end (after Drain): then nothing runs the worker any more.
   void Join();
 
   const SessionConfig& config() const { return config_; }
 
  private:
-  void Run();
+  // One step on the pool: the controls waiting and at most one frame; queued again while more
+  // waits; after Drain, the last step calls the sink's OnWorkerDrained.
+  void RunStep() override;
+  // Queues the worker on the pool unless it is queued (or running) already, or finished.
+  void WakeLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  bool HasWorkLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void FinishSteps();
   // Runs one step of the worker (a frame, a control); if it throws, the answer is `header` with
   // an INTERNAL error naming `field`, and the session goes on.
   template <typename Step>
@@ -133,7 +144,18 @@ class SessionWorker {
   std::vector<AnchorRequest> anchors_requested_ ABSL_GUARDED_BY(mu_);
   bool draining_ ABSL_GUARDED_BY(mu_) = false;
   bool discard_pending_ ABSL_GUARDED_BY(mu_) = false;
-  std::thread thread_;
+  bool scheduled_ ABSL_GUARDED_BY(mu_) = false;  // queued on the pool, or running a step
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;   // the last step has begun: never queued again
+
+  // Join's signal, shared with the last step so that setting it touches nothing of the worker
+  // (which Join's caller may destroy at once).
+  struct DoneSignal {
+    absl::Mutex mu;
+    bool done ABSL_GUARDED_BY(mu) = false;
+  };
+  const std::shared_ptr<DoneSignal> done_ = std::make_shared<DoneSignal>();
+  std::unique_ptr<TrackingExecutor> own_executor_;  // without the server's pool
+  TrackingExecutor* const executor_;
 };
 
 }  // namespace marrt

@@ -111,7 +111,7 @@ void TrackReactor::HandleOpen(const v1::SessionOpen& open) {
   absl::StatusOr<std::unique_ptr<SessionWorker>> worker = absl::UnknownError("not created");
   const absl::Status created = RunGuarded("open", [&] {
     worker = SessionWorker::Create(*config, context_->options.limits.image, &context_->metrics, this,
-                                   admission->shared_map, /*joins=*/!admission->created);
+                                   &context_->tracking, admission->shared_map, /*joins=*/!admission->created);
   });
   if (!created.ok()) worker = created;
   if (!worker.ok()) {

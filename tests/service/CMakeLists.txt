@@ -28,3 +28,6 @@ marrt_add_test(server_config_test SRCS server_config_test.cc DEPS marrt_service 
 
 # The bounded response queue: what goes first when a client stops reading; map deltas survive.
 marrt_add_test(response_outbox_test SRCS response_outbox_test.cc DEPS marrt_service LABELS unit TIMEOUT 30)
+
+# The tracking pool every session's frames run on: turns, spread, size.
+marrt_add_test(tracking_executor_test SRCS tracking_executor_test.cc DEPS marrt_service LABELS threads TIMEOUT 60)
