@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <utility>
 
+#include <glog/logging.h>
 #include <opencv2/imgproc.hpp>
 
 #include "server/core/util/field_error.h"
@@ -43,8 +44,9 @@ SessionWorker::SessionWorker(SessionConfig config, std::unique_ptr<Session> sess
       limits_(limits),
       metrics_(metrics),
       sink_(sink),
-      own_executor_(executor == nullptr ? std::make_unique<TrackingExecutor>(1) : nullptr),
-      executor_(executor == nullptr ? own_executor_.get() : executor) {}
+      executor_(executor) {
+  CHECK(executor_ != nullptr) << "a session worker needs the tracking pool";
+}
 
 SessionWorker::~SessionWorker() {
   Drain(/*discard_pending=*/true);

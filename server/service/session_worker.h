@@ -51,7 +51,7 @@ struct PendingFrame {
 class SessionWorker : private ExecutorTask {
  public:
   // Builds the session's core Session from `config`; its steps run on `executor` (the server's
-  // pool, which must outlive the worker; null: a thread of the worker's own).
+  // pool, not null, which must outlive the worker).
   // Errors: the pipeline's options, or FailedPrecondition "open.outputs.composite: ..." when
   // composites are asked for and no OpenGL ES context can be had.
   // `shared_map`: the session's (SessionRegistry); the camera that created the session publishes
@@ -154,7 +154,6 @@ class SessionWorker : private ExecutorTask {
     bool done ABSL_GUARDED_BY(mu) = false;
   };
   const std::shared_ptr<DoneSignal> done_ = std::make_shared<DoneSignal>();
-  std::unique_ptr<TrackingExecutor> own_executor_;  // without the server's pool
   TrackingExecutor* const executor_;
 };
 
