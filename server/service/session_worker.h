@@ -127,8 +127,10 @@ class SessionWorker : private ExecutorTask {
     uint64_t sequence = 0, frame_index = 0, client_sequence = 0;
     double timestamp_s = 0.0;
   };
-  std::deque<SeenFrame> seen_frames_;  // the newest kSeenFrames, oldest first
-  static constexpr size_t kSeenFrames = 256;
+  // The newest kSeenFrames, oldest first: as many as the pipeline re-expresses when the map's
+  // unit changes (PipelineOptions::max_reexpressed_poses by default).
+  std::deque<SeenFrame> seen_frames_;
+  static constexpr size_t kSeenFrames = 2048;
   const ImageLimits limits_;
   ServiceMetrics* const metrics_;
   ResponseSink* const sink_;

@@ -78,6 +78,12 @@ marrt_add_test(session_test
   DEPS marrt_core_pipeline
   LABELS unit TIMEOUT 60)
 
+# The poses kept for re-expression when the map's unit changes.
+marrt_add_test(pose_history_test
+  SRCS pipeline/pose_history_test.cc
+  DEPS marrt_core_pipeline
+  LABELS unit TIMEOUT 30)
+
 # The tracker's phases: every transition of the table in tracker_phase.h.
 marrt_add_test(tracker_phase_test
   SRCS pipeline/tracker_phase_test.cc

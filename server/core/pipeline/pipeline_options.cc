@@ -37,6 +37,12 @@ absl::Status PipelineOptions::Check() const {
   }
   MARRT_RETURN_IF_ERROR(map_archive.Check());
   MARRT_RETURN_IF_ERROR(bundle_adjustment.Check());
+  if (scale_refine_frames < 0 || scale_refine_frames > 1000) {
+    return InvalidField("scale_refine_frames", "must lie in [0, 1000] (0: off)");
+  }
+  if (max_reexpressed_poses < 0 || max_reexpressed_poses > 100000) {
+    return InvalidField("max_reexpressed_poses", "must lie in [0, 100000] (0: none)");
+  }
   return scale.Check();
 }
 

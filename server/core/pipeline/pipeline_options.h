@@ -83,6 +83,14 @@ struct PipelineOptions {
   // tried on every frame with a pose until the frame shows it.
   std::optional<ScaleReference> scale_reference;
   ScaleCalibratorOptions scale;
+  // A reference that waits for a view (a board, the ground) is judged once more on each of this
+  // many later frames that show it, after it applied (looking at most 3x as many frames), and the
+  // map is rescaled by the median: one frame's plane fit tilts a little, and a walking camera's
+  // height bobs around the height given. 0: the first judgement stands.
+  int scale_refine_frames = 30;
+  // When the map's unit changes, the poses reported in its world frame are sent again in the new
+  // unit (FrameReport::revised_poses): at most this many, the newest. 0: none.
+  int max_reexpressed_poses = 2048;
   // Seed of every random choice (the thesis' Randomizer).
   uint64_t seed = 1;
 

@@ -92,7 +92,8 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
                            ? std::make_unique<LocalBundleAdjuster>(options.bundle_adjustment)
                            : nullptr),
       pending_scale_(options.scale_reference),
-      standing_scale_(options.scale_reference) {}
+      standing_scale_(options.scale_reference),
+      reported_poses_(options.max_reexpressed_poses) {}
 
 std::vector<Eigen::Vector3d> TrackingPipeline::PointsInView() const {
   std::vector<Eigen::Vector3d> points;
@@ -126,7 +127,10 @@ void TrackingPipeline::ResetMap(MapOrigin origin) {
   reference_posed_ = true;
   world_posed_ = false;
   pending_scale_ = standing_scale_;
+  refining_scale_.reset();
   last_posed_gray_ = cv::Mat();
+  reported_poses_.Clear();  // a new world frame
+  reexpress_poses_ = false;
 }
 
 FrameReport TrackingPipeline::Process(const cv::Mat& input, double timestamp_s, bool interlaced) {
@@ -187,11 +191,32 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double timestamp_s, 
   if (report.has_pose) world_posed_ = true;
   if (report.has_pose && phase_ == TrackerPhase::kTracking) {
     last_posed_gray_ = gray;
-    if (pending_scale_) TryPendingScale(gray, &report);
+    if (pending_scale_) {
+      TryPendingScale(gray, &report);
+    } else if (refining_scale_) {
+      RefineScale(gray, &report);
+    }
   }
   report.scale_is_metric = map_.scale_is_metric();
+  RecordPoses(&report);
   FillCounts(&report);
   return report;
+}
+
+void TrackingPipeline::RecordPoses(FrameReport* report) {
+  for (const RevisedPose& revised : report->revised_poses) {
+    reported_poses_.Record(revised.sequence, revised.world_from_cam);
+  }
+  if (report->has_pose) reported_poses_.Record(report->sequence, report->world_from_cam);
+  if (!reexpress_poses_) return;
+  reexpress_poses_ = false;
+  // Every earlier pose of the world frame, in the new unit; those revised on this frame already are.
+  std::vector<RevisedPose> revised;
+  revised.reserve(reported_poses_.poses().size());
+  for (const RevisedPose& pose : reported_poses_.poses()) {
+    if (pose.sequence < report->sequence) revised.push_back(pose);
+  }
+  report->revised_poses = std::move(revised);
 }
 
 absl::StatusOr<MetricScale> TrackingPipeline::JudgeScale(const ScaleReference& reference, const cv::Mat& gray) const {
@@ -214,18 +239,47 @@ void TrackingPipeline::TryPendingScale(const cv::Mat& gray, FrameReport* report)
     report->scale_note = absl::StrCat("metric scale (", pending_scale_->Name(), ") waits: ", scale.status().message());
     return;
   }
-  RescaleMap(scale->metres_per_unit);
+  RescaleMap(scale->metres_per_unit, report);
   report->map_rescaled_by = scale->metres_per_unit;
   report->world_from_cam = cam_from_world_.Inverse();
   report->scale_note =
       absl::StrCat("metric scale from the ", scale->description, ": 1 map unit was ", scale->metres_per_unit, " m");
+  StartScaleRefinement(*pending_scale_);
   pending_scale_.reset();
+}
+
+void TrackingPipeline::StartScaleRefinement(const ScaleReference& reference) {
+  refining_scale_.reset();
+  refine_estimates_.clear();
+  refine_frames_seen_ = 0;
+  if (reference.WaitsForView() && options_.scale_refine_frames > 0) refining_scale_ = reference;
+}
+
+void TrackingPipeline::RefineScale(const cv::Mat& gray, FrameReport* report) {
+  ScopedStageTimer t(&report->timings, "scal");
+  ++refine_frames_seen_;
+  if (const absl::StatusOr<MetricScale> scale = JudgeScale(*refining_scale_, gray); scale.ok()) {
+    refine_estimates_.push_back(scale->metres_per_unit);
+  }
+  const int wanted = options_.scale_refine_frames;
+  if (static_cast<int>(refine_estimates_.size()) < wanted && refine_frames_seen_ < 3 * wanted) return;
+  const std::string name = refining_scale_->Name();
+  refining_scale_.reset();
+  if (refine_estimates_.empty()) return;  // the first judgement stands
+  const double s = Median(refine_estimates_);
+  RescaleMap(s, report);
+  report->map_rescaled_by = s;
+  report->world_from_cam = cam_from_world_.Inverse();
+  report->scale_note =
+      absl::StrCat("metric scale refined: the median of ", refine_estimates_.size(), " more judgements of the ", name,
+                   " over ", refine_frames_seen_, " frames; lengths times ", s);
 }
 
 TrackingPipeline::ScaleOutcome TrackingPipeline::SetScaleReference(const ScaleReference& reference) {
   ScaleOutcome outcome;
   if (reference.WaitsForView()) standing_scale_ = reference;
   pending_scale_.reset();
+  refining_scale_.reset();
   if (absl::Status s = reference.Check(rectifier_.intrinsics().width, rectifier_.intrinsics().height); !s.ok()) {
     outcome.status = s;
     return outcome;
@@ -235,7 +289,8 @@ TrackingPipeline::ScaleOutcome TrackingPipeline::SetScaleReference(const ScaleRe
   } else {
     absl::StatusOr<MetricScale> scale = JudgeScale(reference, last_posed_gray_);
     if (scale.ok()) {
-      RescaleMap(scale->metres_per_unit);
+      RescaleMap(scale->metres_per_unit, /*report=*/nullptr);
+      StartScaleRefinement(reference);
       outcome.applied = true;
       outcome.scale = *scale;
       return outcome;
@@ -249,7 +304,7 @@ TrackingPipeline::ScaleOutcome TrackingPipeline::SetScaleReference(const ScaleRe
   return outcome;
 }
 
-void TrackingPipeline::RescaleMap(double metres_per_unit) {
+void TrackingPipeline::RescaleMap(double metres_per_unit, FrameReport* report) {
   if (bundle_adjuster_) bundle_adjuster_->Cancel();  // its window is in the old unit
   const double s = metres_per_unit;
   map_.Rescale(s);
@@ -257,6 +312,12 @@ void TrackingPipeline::RescaleMap(double metres_per_unit) {
   ref_from_world_.translation *= s;
   for (Track& tr : tracks_) tr.birth_cam_from_world.translation *= s;
   last_median_depth_ *= s;
+  for (double& e : refine_estimates_) e /= s;  // metres per unit, the unit now s times longer
+  reported_poses_.Rescale(s);
+  if (report != nullptr) {
+    for (RevisedPose& revised : report->revised_poses) revised.world_from_cam.translation *= s;
+  }
+  reexpress_poses_ = true;
 }
 
 void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* report) {
@@ -391,6 +452,7 @@ bool TrackingPipeline::RenewReferenceIfThin(const RotationCheck& rotation, const
   } else if (RotationOnlyAllowed() && world_posed_) {
     // The orientation chain breaks: the next map gets a fresh world frame (NEW_MAP).
     reference_posed_ = false;
+    reported_poses_.Clear();
     ref_from_world_ = Rigid3d();
     origin_ = MapOrigin::kNewWorld;
   }
@@ -782,6 +844,9 @@ bool TrackingPipeline::TryArchivedMaps(const cv::Mat& gray, bool shot_boundary, 
   // Another camera's map numbers its points itself: new points here must not reuse its ids.
   map_.Adopt(std::move(map));
   pending_scale_ = map_.scale_is_metric() ? std::nullopt : standing_scale_;
+  refining_scale_.reset();
+  reported_poses_.Clear();  // that map's world frame
+  reexpress_poses_ = false;
   ref_from_world_ = Rigid3d();
   last_median_depth_ = 0.0;
   ResumeAt(found.relocalization, gray, report);

@@ -49,6 +49,7 @@
 #include "server/core/map/map_archive.h"
 #include "server/core/pipeline/motion_model.h"
 #include "server/core/pipeline/pipeline_options.h"
+#include "server/core/pipeline/pose_history.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/pipeline/tracker_phase.h"
 #include "server/core/track/feature_extractor.h"
@@ -88,13 +89,6 @@ struct TrackedFeature {
   uint64_t point_id = 0;  // 0: no map point yet
 };
 
-// A better pose for an earlier frame, found later: when a map initialises, the frames since its
-// reference frame are posed in it by PnP on their stored tracks.
-struct RevisedPose {
-  uint64_t sequence = 0;  // FrameReport::sequence of that frame
-  Rigid3d world_from_cam;
-};
-
 // What the pipeline decided for one frame, and how long each stage took.
 struct FrameReport {
   // This frame's number among the frames the pipeline was given since it was created (dropped
@@ -120,7 +114,10 @@ struct FrameReport {
   double map_rescaled_by = 0.0;
   StageTimings timings;
   std::vector<TrackedFeature> tracks;
-  // Earlier frames posed anew on this frame (in the current world frame), oldest first.
+  // Earlier frames posed anew on this frame (in the current world frame), oldest first: when a map
+  // initialises, the frames since its reference (PnP on their stored tracks); when the map's unit
+  // changes (map_rescaled_by, or a scale control between frames), every pose reported in the
+  // world frame (at most max_reexpressed_poses), re-expressed in the new unit.
   std::vector<RevisedPose> revised_poses;
 };
 
@@ -263,8 +260,16 @@ class TrackingPipeline {
   // Judges the pending reference on this frame (it has a pose) and applies it when it holds.
   void TryPendingScale(const cv::Mat& gray, FrameReport* report);
   absl::StatusOr<MetricScale> JudgeScale(const ScaleReference& reference, const cv::Mat& gray) const;
-  // Multiplies every length of the map (points, poses) by `metres_per_unit`.
-  void RescaleMap(double metres_per_unit);
+  // Multiplies every length of the map (points, poses, the poses reported so far) by
+  // `metres_per_unit`; `report` (this frame's, or null between frames) gets its revised poses
+  // re-expressed, and the next report every pose reported in the world frame.
+  void RescaleMap(double metres_per_unit, FrameReport* report);
+  // The report's poses are recorded; after a rescale, every earlier one is sent again.
+  void RecordPoses(FrameReport* report);
+  // After a reference that waits for a view applied: judged again on later frames, the map is
+  // rescaled once more by the median of those judgements (PipelineOptions::scale_refine_frames).
+  void StartScaleRefinement(const ScaleReference& reference);
+  void RefineScale(const cv::Mat& gray, FrameReport* report);
   void EraseTrack(size_t index);
 
   PipelineOptions options_;
@@ -306,6 +311,14 @@ class TrackingPipeline {
   // last frame with a pose (what a control's known distance refers to).
   std::optional<ScaleReference> pending_scale_, standing_scale_;
   cv::Mat last_posed_gray_;
+  // The reference being refined after it applied, the judgements so far (metres per current
+  // unit) and the frames looked at.
+  std::optional<ScaleReference> refining_scale_;
+  std::vector<double> refine_estimates_;
+  int refine_frames_seen_ = 0;
+  // The poses reported in the world frame, and whether the unit changed since the last report.
+  PoseHistory reported_poses_;
+  bool reexpress_poses_ = false;
 };
 
 }  // namespace marrt

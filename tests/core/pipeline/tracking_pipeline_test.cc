@@ -214,29 +214,40 @@ namespace marrt {
 namespace {
 
 // SCal on rendered sequences: after a few dozen tracked frames the client gives a
-// metric reference; the map becomes metric (the trajectory needs no scale to match the ground
-// truth in metres from then on) and every later response says so.
+// metric reference (or gives it at the open, apply_at < 0); the map becomes metric (the
+// trajectory needs no scale to match the ground truth in metres from then on) and every later
+// response says so. The trajectory is what a client holds: the newest pose of each frame, live
+// or revised, and the poses reported before the unit changed are re-expressed in it.
 struct MetricRun {
   bool applied = false;
   std::string description;
-  int metric_frames = 0;
+  int metric_frames = 0, posed_after = 0;
+  int reexpressed = 0;  // revised poses of frames posed before, sent when the unit changed
   Trajectory estimate, ground_truth;
 };
 
 MetricRun RunWithScale(
     const std::function<ScaleReference(const synth::SyntheticSequence&, const synth::SynthFrame&)>& make,
-    const std::string& scenario, int apply_at) {
+    const std::string& scenario, int apply_at, int frames = 60) {
   synth::SynthOptions so;
   so.scenario = scenario;
-  so.frames = 60;
+  so.frames = frames;
   so.seed = 3;
   auto seq = synth::SyntheticSequence::Create(so);
   EXPECT_TRUE(seq.ok()) << seq.status();
   MetricRun run;
   if (!seq.ok()) return run;
-  auto pipeline = TrackingPipeline::Create((*seq)->intrinsics(), PipelineOptions());
+  PipelineOptions options;
+  if (apply_at < 0) {
+    auto first = (*seq)->Render(0);
+    EXPECT_TRUE(first.ok());
+    if (!first.ok()) return run;
+    options.scale_reference = make(**seq, *first);
+  }
+  auto pipeline = TrackingPipeline::Create((*seq)->intrinsics(), options);
   EXPECT_TRUE(pipeline.ok()) << pipeline.status();
   const Trajectory truth = (*seq)->GroundTruth();
+  std::vector<std::optional<Rigid3d>> newest(so.frames);
   for (int i = 0; i < so.frames; ++i) {
     auto frame = (*seq)->Render(i);
     EXPECT_TRUE(frame.ok());
@@ -252,56 +263,87 @@ MetricRun RunWithScale(
       run.applied = outcome.applied;
       run.description = outcome.scale.description;
     }
-    if (i > apply_at && report.has_pose) {
-      run.metric_frames += report.scale_is_metric;
-      run.estimate.push_back({frame->timestamp_s, report.world_from_cam});
-      run.ground_truth.push_back(truth[i]);
+    if (apply_at < 0 && report.map_rescaled_by > 0.0 && !run.applied) {
+      run.applied = true;
+      run.description = report.scale_note;
     }
+    for (const RevisedPose& revised : report.revised_poses) {
+      run.reexpressed += newest[revised.sequence].has_value();
+      newest[revised.sequence] = revised.world_from_cam;
+    }
+    if (report.has_pose) newest[i] = report.world_from_cam;
+    if (i > apply_at && report.has_pose && run.applied) {
+      ++run.posed_after;
+      run.metric_frames += report.scale_is_metric;
+    }
+  }
+  for (int i = 0; i < so.frames; ++i) {
+    if (!newest[i]) continue;
+    run.estimate.push_back({truth[i].timestamp_s, *newest[i]});
+    run.ground_truth.push_back(truth[i]);
   }
   return run;
 }
 
-void ExpectMetric(const MetricRun& run, double max_scale_error = 0.03) {
+void ExpectMetric(const MetricRun& run, double max_scale_error) {
   ASSERT_TRUE(run.applied);
-  EXPECT_EQ(run.metric_frames, static_cast<int>(run.estimate.size()));
+  EXPECT_EQ(run.metric_frames, run.posed_after);
   ASSERT_GE(run.estimate.size(), 20u);
   auto report = eval::EvaluateTrajectory(run.ground_truth, run.estimate);
   ASSERT_TRUE(report.ok()) << report.status();
-  // Metres in, metres out: the similarity that best aligns the trajectories has unit scale.
+  // Metres in, metres out: the similarity that best aligns the trajectories has unit scale, and
+  // the poses reported before the unit changed were sent again in it (one trajectory, not two).
   EXPECT_NEAR(report->sim3_scale, 1.0, max_scale_error) << run.description << "\n" << eval::ToJson(*report);
-  std::printf("%s -> sim3 scale %.4f, ATE SE(3) rmse %.4f m\n", run.description.c_str(), report->sim3_scale,
-              report->ate_se3.rmse);
+  EXPECT_LT(report->ate_sim3_percent_of_path, 0.2) << eval::ToJson(*report);
+  std::printf("%s -> sim3 scale %.4f, ATE SE(3) rmse %.4f m, ATE %.3f %% of the path, %d poses re-expressed\n",
+              run.description.c_str(), report->sim3_scale, report->ate_se3.rmse, report->ate_sim3_percent_of_path,
+              run.reexpressed);
 }
 
 // The ground plane fitted to one frame's map points tilts a little from frame to frame, and the
-// scale with it: given at frames 20..32 of this run the sim3 scale came out 0.999..1.029 with the
-// corners FeEx found on Sobel derivatives and 1.002..1.037 with those on the frame's shared
-// Scharr derivatives (1.037 at frame 25, 1.007..1.011 at its neighbours), hence 4 %.
+// scale with it: given at frames 20..32 of this run, one frame's judgement put the sim3 scale at
+// 0.999..1.037 (1.037 at frame 25). The median of the judgements on the next 30 frames takes it
+// to 1.014 here (and 1.013 in the next test); what remains is a bias of about 1 % shared by the
+// judgements (the camera bobs 1.5 cm about the height given, 1.494 m here, mean 1.500 m over the
+// frames judged), hence 1.5 %.
 TEST(TrackingPipeline, CameraHeightMakesTheMapMetric) {
-  ExpectMetric(
-      RunWithScale(
-          [](const synth::SyntheticSequence&, const synth::SynthFrame& frame) {
-            return ScaleReference{CameraHeightReference{frame.world_from_cam.translation.z()}};  // floor at z = 0
-          },
-          "forward", 25),
-      0.04);
+  ExpectMetric(RunWithScale(
+                   [](const synth::SyntheticSequence&, const synth::SynthFrame& frame) {
+                     return ScaleReference{CameraHeightReference{frame.world_from_cam.translation.z()}};  // floor z = 0
+                   },
+                   "forward", 25),
+               0.015);
+}
+
+// The height given at the open, as `marrt-client --scale-height` does: it applies on the frame the
+// map initialises, and the frames before it (revised poses in the first baseline's unit) are sent
+// again in metres. Before they were, this run's trajectory had two units: ATE 3.2 % of the path.
+TEST(TrackingPipeline, CameraHeightAtTheOpenReexpressesEveryPose) {
+  const MetricRun run = RunWithScale(
+      [](const synth::SyntheticSequence&, const synth::SynthFrame&) {
+        return ScaleReference{CameraHeightReference{1.5}};  // the forward path's mean height
+      },
+      "forward", -1);
+  EXPECT_GT(run.reexpressed, 10);
+  ExpectMetric(run, 0.015);
 }
 
 TEST(TrackingPipeline, KnownDistanceMakesTheMapMetric) {
   ExpectMetric(RunWithScale(
-      [](const synth::SyntheticSequence& seq, const synth::SynthFrame& frame) {
-        // Two pixels left and right of the centre; their true distance from the rendered scene.
-        const Eigen::Vector2d a(200, 300), b(440, 300);
-        const auto world_point = [&](const Eigen::Vector2d& px) {
-          const Eigen::Vector3d ray =
-              frame.world_from_cam.rotation * seq.intrinsics().PixelToNormalized(px).homogeneous();
-          const auto hit = seq.scene().RayCast(frame.world_from_cam.translation, ray);
-          EXPECT_TRUE(hit.has_value());
-          return Eigen::Vector3d(frame.world_from_cam.translation + (hit ? hit->t : 0.0) * ray);
-        };
-        return ScaleReference{KnownDistanceReference{a, b, (world_point(a) - world_point(b)).norm()}};
-      },
-      "handheld", 30));
+                   [](const synth::SyntheticSequence& seq, const synth::SynthFrame& frame) {
+                     // Two pixels left and right of the centre; their true distance from the rendered scene.
+                     const Eigen::Vector2d a(200, 300), b(440, 300);
+                     const auto world_point = [&](const Eigen::Vector2d& px) {
+                       const Eigen::Vector3d ray =
+                           frame.world_from_cam.rotation * seq.intrinsics().PixelToNormalized(px).homogeneous();
+                       const auto hit = seq.scene().RayCast(frame.world_from_cam.translation, ray);
+                       EXPECT_TRUE(hit.has_value());
+                       return Eigen::Vector3d(frame.world_from_cam.translation + (hit ? hit->t : 0.0) * ray);
+                     };
+                     return ScaleReference{KnownDistanceReference{a, b, (world_point(a) - world_point(b)).norm()}};
+                   },
+                   "handheld", 30),
+               0.03);
 }
 
 TEST(TrackingPipeline, ScaleReferenceBeforeAnyMapWaitsForIt) {
