@@ -214,10 +214,11 @@ absl::StatusOr<std::unique_ptr<FrameSource>> OpenUnlimited(const std::string& sp
       return absl::InvalidArgumentError(absl::StrCat("--source ", spec, ": cannot open as a video"));
     return std::unique_ptr<FrameSource>(new VideoFileSource(spec, std::move(capture)));
   }
-  return absl::NotFoundError(absl::StrCat("--source ", spec,
-                                          ": no such folder or file (or use synthetic:orbit|handheld|forward|rotation, "
-                                          "or a source URI: v4l2:///dev/videoN, "
-                                          "rtsp://..., file:///..., http(s)://..., testsrc:[k=v,...], gst:PIPELINE)"));
+  return absl::NotFoundError(
+      absl::StrCat("--source ", spec,
+                   ": no such folder or file (or use synthetic:orbit|handheld|forward|rotation|drive, "
+                   "or a source URI: v4l2:///dev/videoN, "
+                   "rtsp://..., file:///..., http(s)://..., testsrc:[k=v,...], gst:PIPELINE)"));
 }
 
 }  // namespace

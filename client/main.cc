@@ -40,7 +40,7 @@
 
 ABSL_FLAG(std::string, server, "127.0.0.1:50051", "marrt-server address HOST:PORT");
 ABSL_FLAG(std::string, source, "synthetic:orbit",
-          "a folder of images (sorted by name), a video file, synthetic:orbit|handheld|forward|rotation, or a "
+          "a folder of images (sorted by name), a video file, synthetic:orbit|handheld|forward|rotation|drive, or a "
           "GStreamer source URI captured here: v4l2:///dev/videoN, rtsp://..., file:///..., http(s)://..., "
           "testsrc:[width=..,height=..,fps=..,pattern=..,num-buffers=..,live=..], gst:PIPELINE");
 ABSL_FLAG(double, capture_timeout, 10.0,

@@ -72,7 +72,7 @@ marrt_add_library(marrt_core_map
 marrt_add_library(marrt_core_pipeline
   SRCS core/pipeline/pipeline_options.cc core/pipeline/frame_preprocessor.cc core/pipeline/tracker_phase.cc
        core/pipeline/tracking_pipeline.cc core/pipeline/scale_calibrator.cc core/pipeline/depth_mapper.cc
-       core/pipeline/ar_register.cc core/pipeline/session.cc core/pipeline/pose_history.cc
+       core/pipeline/ar_register.cc core/pipeline/session.cc core/pipeline/pose_history.cc core/pipeline/window_reviser.cc
   DEPS marrt_core_map marrt_core_understand marrt_core_register marrt_core_preprocess_modules)
 
 

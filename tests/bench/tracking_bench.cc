@@ -40,7 +40,7 @@ namespace marrt::bench {
 namespace {
 
 constexpr char kUsage[] =
-    "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation] [--frames N]\n"
+    "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation|drive] [--frames N]\n"
     "                            [--size WxH] [--seed S] [--noise SIGMA] [--repeats K] [--per-frame]\n"
     "                            [--no-ba] [--no-pose-prediction] [--json FILE]\n"
     "\n"

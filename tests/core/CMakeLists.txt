@@ -43,6 +43,12 @@ marrt_add_test(tracking_pipeline_test
   DEPS marrt_core_pipeline marrt_synth marrt_eval
   LABELS unit TIMEOUT 300)
 
+# The core on the rendered drive: forward motion, a turn, features leaving the view (renders once).
+marrt_add_test(drive_test
+  SRCS pipeline/drive_test.cc
+  DEPS marrt_core_pipeline marrt_synth marrt_eval
+  LABELS unit TIMEOUT 300)
+
 # FeEx (Shi-Tomasi, FAST, ORB) and FeaM (KLT with forward-backward and ZMCC checks) on rendered frames.
 marrt_add_test(feature_tracking_test
   SRCS track/feature_tracking_test.cc

@@ -1,10 +1,13 @@
 #include "tools/synth/scenario.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "server/core/util/field_error.h"
 #include "tools/synth/splitmix64.h"
+#include "tools/synth/street_scene.h"
 
 namespace marrt::synth {
 namespace {
@@ -12,7 +15,8 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
-constexpr Scenario kAllScenarios[] = {Scenario::kOrbit, Scenario::kHandheld, Scenario::kForward, Scenario::kRotation};
+constexpr Scenario kAllScenarios[] = {Scenario::kOrbit, Scenario::kHandheld, Scenario::kForward, Scenario::kRotation,
+                                      Scenario::kDrive};
 
 // C1-continuous value noise in about [-1, 1]: seeded knots at integer x, Catmull-Rom between.
 double SmoothNoise(uint64_t seed, uint64_t channel, double x) {
@@ -124,6 +128,45 @@ Rigid3d Rotation(const Scene& scene, uint64_t seed, int index, double s) {
   return Rigid3d(rotation, eye);
 }
 
+// The drive's speed along the street, relative to the straights': 0.4 in the turn (a car slows
+// to take it), easing in and out over the 8 m before and after it.
+double DriveSpeed(const StreetPath& street, double arc_m) {
+  constexpr double kTurnSpeed = 0.4, kEaseM = 8.0;
+  const double before = street.straight_in_m - arc_m;
+  const double after = arc_m - (street.straight_in_m + 0.5 * kPi * street.turn_radius_m);
+  const double outside = std::clamp(std::max(before, after) / kEaseM, 0.0, 1.0);
+  const double ease = outside * outside * (3.0 - 2.0 * outside);  // smoothstep
+  return kTurnSpeed + (1.0 - kTurnSpeed) * ease;
+}
+
+// The arc length reached at progress `s` (0..1 of the drive's time).
+double DriveArc(const StreetPath& street, double s) {
+  constexpr int kSteps = 2000;
+  const double step = street.Length() / kSteps;
+  std::vector<double> time(kSteps + 1, 0.0);  // time to reach arc step k, straight speed 1
+  for (int k = 0; k < kSteps; ++k) time[k + 1] = time[k] + step / DriveSpeed(street, (k + 0.5) * step);
+  const double t = s * time[kSteps];
+  const int k = static_cast<int>(std::upper_bound(time.begin(), time.end(), t) - time.begin()) - 1;
+  if (k >= kSteps) return street.Length();
+  return (k + (t - time[k]) / (time[k + 1] - time[k])) * step;
+}
+
+// A car camera 1.65 m up in the right lane of the street (street_scene.h), slowing for the turn,
+// looking along the road a few metres ahead (so it turns in smoothly), pitched 2 degrees down,
+// with the small shake of a running engine.
+Rigid3d Drive(uint64_t seed, int index, double s) {
+  const StreetPath& street = DefaultStreet();
+  const double arc = DriveArc(street, s);
+  const Eigen::Vector2d on_line = street.Point(arc);
+  const Eigen::Vector2d ahead = (street.Point(arc + 4.0) - on_line).normalized();
+  const Eigen::Vector2d right(ahead.y(), -ahead.x());
+  const Eigen::Vector2d lane = on_line + 1.8 * right;
+  const Shake shake = HandShake(seed, index, 2.0, 0.005, 0.1);
+  const Eigen::Vector3d eye = Eigen::Vector3d(lane.x(), lane.y(), 1.65) + shake.offset_m;
+  const Eigen::Vector3d target = eye + Eigen::Vector3d(ahead.x(), ahead.y(), -std::tan(2.0 * kDeg));
+  return Rigid3d(Eigen::Matrix3d(LookAtRotation(eye, target) * CamRotation(shake.angles_rad)), eye);
+}
+
 }  // namespace
 
 absl::StatusOr<Scenario> ParseScenario(absl::string_view name) {
@@ -139,6 +182,7 @@ const char* ScenarioName(Scenario scenario) {
     case Scenario::kHandheld: return "handheld";
     case Scenario::kForward: return "forward";
     case Scenario::kRotation: return "rotation";
+    case Scenario::kDrive: return "drive";
   }
   return "?";
 }
@@ -156,8 +200,19 @@ Rigid3d ScenarioWorldFromCam(Scenario scenario, const Scene& scene, uint64_t see
     case Scenario::kHandheld: return Handheld(scene, seed, index);
     case Scenario::kForward: return Forward(scene, seed, index, s);
     case Scenario::kRotation: return Rotation(scene, seed, index, s);
+    case Scenario::kDrive: return Drive(seed, index, s);
   }
   return Rigid3d();
+}
+
+Scene BuildScenarioGeometry(Scenario scenario, uint64_t seed) {
+  return scenario == Scenario::kDrive ? BuildStreetGeometry(seed) : BuildSceneGeometry(seed);
+}
+
+Scene BuildScenarioScene(Scenario scenario, uint64_t seed) {
+  Scene scene = BuildScenarioGeometry(scenario, seed);
+  PaintSceneTextures(seed, &scene);
+  return scene;
 }
 
 }  // namespace marrt::synth

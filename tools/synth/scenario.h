@@ -10,8 +10,12 @@
 //   forward  walks 3.2 m towards the cluster from 6.5 m with slight sway and step bob:
 //            28 / 29 mm and 0.15 / 0.34 degree;
 //   rotation pure pan (50 degrees over the sequence), tilt and roll about a fixed centre:
-//            0.47 / 0.73 degree, zero translation by design.
-// Orbit, forward and rotation span their path over the frame count (shorter sequences move
+//            0.47 / 0.73 degree, zero translation by design;
+//   drive    a car camera along the street of street_scene.h (not the room): 20 m straight,
+//            a 90 degree left turn of 12 m radius, 18 m straight (56.8 m), 1.65 m up in the
+//            right lane; at 51 frames (10 Hz in the tests, like KITTI) 1.14 m a frame and up
+//            to 6 degrees a frame in the turn.
+// Orbit, forward, rotation and drive span their path over the frame count (shorter sequences move
 // more per frame); handheld is defined per frame.
 // Except rotation, every path translates from frame 0 on (>= 10 cm within 20 frames) so that
 // a monocular tracker can initialise.
@@ -27,15 +31,20 @@
 
 namespace marrt::synth {
 
-enum class Scenario { kOrbit, kHandheld, kForward, kRotation };
+enum class Scenario { kOrbit, kHandheld, kForward, kRotation, kDrive };
 
-// "orbit" | "handheld" | "forward" | "rotation"; an unknown name gets an error listing these.
+// "orbit" | "handheld" | "forward" | "rotation" | "drive"; an unknown name gets an error listing these.
 absl::StatusOr<Scenario> ParseScenario(absl::string_view name);
 const char* ScenarioName(Scenario scenario);
-// "orbit, handheld, forward, rotation".
+// "orbit, handheld, forward, rotation, drive".
 std::string ScenarioNames();
 
 // world_from_cam of frame `index` (0 <= index < frames) of the path through `scene`.
 Rigid3d ScenarioWorldFromCam(Scenario scenario, const Scene& scene, uint64_t seed, int index, int frames);
+
+// The scene a scenario's path runs through: the room (scene.h), or the street for drive
+// (street_scene.h). Geometry only, or painted too.
+Scene BuildScenarioGeometry(Scenario scenario, uint64_t seed);
+Scene BuildScenarioScene(Scenario scenario, uint64_t seed);
 
 }  // namespace marrt::synth

@@ -29,54 +29,6 @@ constexpr double kFarMinRadiusM = 6.0;
 constexpr double kFarClearOfFrontRad = 40.0 * kPi / 180.0;
 constexpr double kFarTexelM = 0.008;
 
-// A rectangle facing `facing` (flipped along u if need be).
-void AddQuad(Eigen::Vector3d origin, Eigen::Vector3d u, const Eigen::Vector3d& v, const Eigen::Vector3d& facing,
-             double texel_m, Scene* scene) {
-  if (u.cross(v).dot(facing) < 0.0) {
-    origin += u;
-    u = -u;
-  }
-  SceneQuad q;
-  q.origin = origin;
-  q.u_edge = u;
-  q.v_edge = v;
-  q.texel_m = texel_m;
-  scene->quads.push_back(q);
-}
-
-// The rectangle cut into tiles of at most `tile_m` a side, each with its own texture.
-void AddTiledQuad(const Eigen::Vector3d& origin, const Eigen::Vector3d& u, const Eigen::Vector3d& v,
-                  const Eigen::Vector3d& facing, double tile_m, double texel_m, Scene* scene) {
-  const int nu = std::max(1, static_cast<int>(std::ceil(u.norm() / tile_m - 1e-9)));
-  const int nv = std::max(1, static_cast<int>(std::ceil(v.norm() / tile_m - 1e-9)));
-  for (int i = 0; i < nu; ++i) {
-    for (int j = 0; j < nv; ++j) {
-      AddQuad(origin + u * (double(i) / nu) + v * (double(j) / nv), u / nu, v / nv, facing, texel_m, scene);
-    }
-  }
-}
-
-struct Box {
-  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
-  double z0 = 0.0;
-  double sx = 1.0, sy = 1.0, sz = 1.0;
-  double yaw = 0.0;
-  double FootprintRadius() const { return 0.5 * std::hypot(sx, sy); }
-};
-
-// The four sides and the top (the bottom always rests on something).
-void AddBox(const Box& b, double texel_m, Scene* scene) {
-  const Eigen::Vector3d ex(std::cos(b.yaw), std::sin(b.yaw), 0.0), ey(-std::sin(b.yaw), std::cos(b.yaw), 0.0);
-  const Eigen::Vector3d ez = Eigen::Vector3d::UnitZ();
-  const Eigen::Vector3d c(b.centre.x(), b.centre.y(), b.z0);
-  const Eigen::Vector3d hx = 0.5 * b.sx * ex, hy = 0.5 * b.sy * ey, up = b.sz * ez;
-  AddQuad(c + hx - hy, 2.0 * hy, up, ex, texel_m, scene);
-  AddQuad(c - hx - hy, 2.0 * hy, up, -ex, texel_m, scene);
-  AddQuad(c - hx + hy, 2.0 * hx, up, ey, texel_m, scene);
-  AddQuad(c - hx - hy, 2.0 * hx, up, -ey, texel_m, scene);
-  AddQuad(c - hx - hy + up, 2.0 * hx, 2.0 * hy, ez, texel_m, scene);
-}
-
 bool Overlaps(const Box& b, const std::vector<Box>& others, double gap) {
   for (const Box& o : others) {
     if ((b.centre - o.centre).norm() < b.FootprintRadius() + o.FootprintRadius() + gap) return true;
@@ -178,6 +130,43 @@ double LambertShade(const Eigen::Vector3d& normal) {
 }
 
 }  // namespace
+
+void AddQuad(Eigen::Vector3d origin, Eigen::Vector3d u, const Eigen::Vector3d& v, const Eigen::Vector3d& facing,
+             double texel_m, Scene* scene) {
+  if (u.cross(v).dot(facing) < 0.0) {
+    origin += u;
+    u = -u;
+  }
+  SceneQuad q;
+  q.origin = origin;
+  q.u_edge = u;
+  q.v_edge = v;
+  q.texel_m = texel_m;
+  scene->quads.push_back(q);
+}
+
+void AddTiledQuad(const Eigen::Vector3d& origin, const Eigen::Vector3d& u, const Eigen::Vector3d& v,
+                  const Eigen::Vector3d& facing, double tile_m, double texel_m, Scene* scene) {
+  const int nu = std::max(1, static_cast<int>(std::ceil(u.norm() / tile_m - 1e-9)));
+  const int nv = std::max(1, static_cast<int>(std::ceil(v.norm() / tile_m - 1e-9)));
+  for (int i = 0; i < nu; ++i) {
+    for (int j = 0; j < nv; ++j) {
+      AddQuad(origin + u * (double(i) / nu) + v * (double(j) / nv), u / nu, v / nv, facing, texel_m, scene);
+    }
+  }
+}
+
+void AddBox(const Box& b, double texel_m, Scene* scene) {
+  const Eigen::Vector3d ex(std::cos(b.yaw), std::sin(b.yaw), 0.0), ey(-std::sin(b.yaw), std::cos(b.yaw), 0.0);
+  const Eigen::Vector3d ez = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d c(b.centre.x(), b.centre.y(), b.z0);
+  const Eigen::Vector3d hx = 0.5 * b.sx * ex, hy = 0.5 * b.sy * ey, up = b.sz * ez;
+  AddQuad(c + hx - hy, 2.0 * hy, up, ex, texel_m, scene);
+  AddQuad(c - hx - hy, 2.0 * hy, up, -ex, texel_m, scene);
+  AddQuad(c - hx + hy, 2.0 * hx, up, ey, texel_m, scene);
+  AddQuad(c - hx - hy, 2.0 * hx, up, -ey, texel_m, scene);
+  AddQuad(c - hx - hy + up, 2.0 * hx, 2.0 * hy, ez, texel_m, scene);
+}
 
 int SceneQuad::TextureWidth() const {
   return std::clamp(static_cast<int>(std::lround(u_edge.norm() / texel_m)), 4, 2048);

@@ -16,6 +16,7 @@
 // constancy holds across views, as KLT assumes).
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -57,6 +58,24 @@ struct Scene {
   // brute force over the quads: O(quads). The exact reference the renderer is tested against.
   std::optional<RayHit> RayCast(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction) const;
 };
+
+// Building blocks of scene layouts (this room, tools/synth/street_scene.h).
+// A rectangle facing `facing` (flipped along u if need be).
+void AddQuad(Eigen::Vector3d origin, Eigen::Vector3d u, const Eigen::Vector3d& v, const Eigen::Vector3d& facing,
+             double texel_m, Scene* scene);
+// The rectangle cut into tiles of at most `tile_m` a side, each with its own texture.
+void AddTiledQuad(const Eigen::Vector3d& origin, const Eigen::Vector3d& u, const Eigen::Vector3d& v,
+                  const Eigen::Vector3d& facing, double tile_m, double texel_m, Scene* scene);
+// An upright box: footprint sx x sy about `centre` turned by `yaw` about +z, from z0 up by sz.
+struct Box {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  double z0 = 0.0;
+  double sx = 1.0, sy = 1.0, sz = 1.0;
+  double yaw = 0.0;
+  double FootprintRadius() const { return 0.5 * std::hypot(sx, sy); }
+};
+// The four sides and the top (the bottom always rests on something).
+void AddBox(const Box& b, double texel_m, Scene* scene);
 
 // The geometry for `seed`, textures left empty (cheap: for trajectories and ray casts).
 Scene BuildSceneGeometry(uint64_t seed);

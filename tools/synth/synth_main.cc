@@ -27,11 +27,13 @@ usage: marrt-synth --out DIR [--scenario S] [--frames N] [--size WxH] [--seed K]
                    [--noise SIGMA] [--blur SIGMA] [--fps F] [--supersample S]
 
   --out DIR          output folder (created)
-  --scenario S       camera path: orbit | handheld | forward | rotation   (default orbit)
+  --scenario S       camera path: orbit | handheld | forward | rotation | drive  (default orbit)
                        orbit     75 degree arc around the scene at ~4 m
                        handheld  small shaky motion around a standing point
                        forward   walking towards the scene
                        rotation  pure pan/tilt about a fixed centre (no translation)
+                       drive     a car camera down a street with a 90 degree turn
+                                 (buildings, parked cars, open sky; try --size 1241x376 --fps 10)
   --frames N         number of frames                                     (default 120)
   --size WxH         image size in pixels                                 (default 640x480)
   --seed K           scene, texture, trajectory and noise seed            (default 1)

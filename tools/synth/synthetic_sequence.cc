@@ -59,7 +59,7 @@ absl::StatusOr<std::unique_ptr<SyntheticSequence>> SyntheticSequence::Create(con
   seq->options_ = options;
   MARRT_ASSIGN_OR_RETURN(seq->scenario_, ParseScenario(options.scenario));
   seq->intrinsics_ = SynthIntrinsics(options.width, options.height);
-  seq->scene_ = BuildScene(options.seed);
+  seq->scene_ = BuildScenarioScene(seq->scenario_, options.seed);
   seq->ground_truth_.reserve(options.frames);
   for (int i = 0; i < options.frames; ++i) {
     seq->ground_truth_.push_back(

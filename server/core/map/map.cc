@@ -106,6 +106,12 @@ void Map::Rescale(double s) {
   scale_is_metric_ = true;
 }
 
+void Map::Transform(const Rigid3d& new_from_old) {
+  for (auto& [id, x] : points_world_) x = new_from_old * x;
+  const Rigid3d old_from_new = new_from_old.Inverse();
+  for (Keyframe& k : keyframes_) k.cam_from_world = k.cam_from_world * old_from_new;
+}
+
 Map Map::Described() const {
   Map map(max_keyframes_);
   map.next_point_id_ = next_point_id_;

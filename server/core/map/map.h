@@ -89,6 +89,8 @@ class Map {
   // Multiplies every length (points, keyframe positions) by `s`: the unit became the metre.
   void Rescale(double s);
   bool scale_is_metric() const { return scale_is_metric_; }
+  // Re-expresses the map in another world frame: points and keyframe poses (the unit unchanged).
+  void Transform(const Rigid3d& new_from_old);
 
   // --- whole-map operations ---
   // A copy with the keyframes and only the points they describe (no rejection counts): what an

@@ -14,6 +14,9 @@ absl::Status PipelineOptions::Check() const {
   if (!(min_init_parallax_px >= 0.0 && min_init_parallax_px < 1000.0)) {
     return InvalidField("tracker.min_init_parallax_px", "must lie in [0, 1000)");
   }
+  if (min_init_reference_tracks < initializer.min_correspondences || min_init_reference_tracks > 100000) {
+    return InvalidField("min_init_reference_tracks", "must lie in [initializer.min_correspondences, 100000]");
+  }
   if (!(min_init_track_ratio > 0.0 && min_init_track_ratio < 1.0)) {
     return InvalidField("min_init_track_ratio", "must lie in (0, 1)");
   }

@@ -37,7 +37,18 @@ struct PipelineOptions {
   // (0.03 -> 0.05 %) and, with the map it builds, the covered-lens run of tracking_pipeline_test
   // finds only 15-17 PnP inliers when it relocalises (20 needed) and starts a new map instead.
   double min_init_parallax_px = 8.0;
-  // If the reference frame keeps fewer than this fraction of its features, a new reference is taken.
+  // Before a map exists: the reference frame is kept while enough of its features are still
+  // tracked for a two-view problem with room for outliers: min_init_reference_tracks, or
+  // min_init_track_ratio of those it started with if that is fewer (a scene with few corners),
+  // never fewer than the initialiser's min_correspondences. Features leave the view fast in
+  // forward motion and in turns: when fewer than min_init_track_ratio of the features the
+  // reference started with are tracked, new corners are detected where the image emptied. Below
+  // the bound the current frame becomes the reference; the tracks and the frames kept for the
+  // revised poses carry on. Measured on the rendered drive (1241x376, 51 frames): with the
+  // ratio alone (0.5, a new reference and no re-detection) the reference was renewed on frames
+  // 1-6, the map initialised at frame 7 in a new world frame and frames 1-6 had no pose;
+  // now it initialises at frame 1 and every frame has a pose.
+  int min_init_reference_tracks = 100;
   double min_init_track_ratio = 0.5;
   // Before a map exists, a frame whose tracks a pure rotation from the reference explains is
   // reported ROTATION_ONLY: its orientation, its position held at the reference's (exact for a

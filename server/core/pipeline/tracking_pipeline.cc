@@ -356,8 +356,12 @@ void TrackingPipeline::StartReference(const cv::Mat& gray, FrameReport* report) 
   report->state = after_loss ? TrackingState::kLost : TrackingState::kInitializing;
   report->note = taken ? "reference frame taken; waiting for parallax"
                        : absl::StrCat("only ", reference_features_, " features on the reference frame");
+  reference_sequence_ = report->sequence;
   // The first reference of a world frame is that frame's origin: its pose is known.
-  if (!world_posed_ && !after_loss) reference_posed_ = true;
+  if (!world_posed_ && !after_loss) {
+    reference_posed_ = true;
+    world_origin_sequence_ = report->sequence;
+  }
   if (taken && RotationOnlyAllowed()) {
     report->state = TrackingState::kRotationOnly;
     report->has_pose = true;
@@ -382,35 +386,71 @@ void TrackingPipeline::RecordWindowFrame(uint64_t sequence) {
 
 void TrackingPipeline::ReviseWindowPoses(FrameReport* report) {
   ScopedStageTimer t(&report->timings, "revise");
-  std::unordered_map<uint64_t, uint64_t> point_of_track;
+  std::unordered_map<uint64_t, Eigen::Vector3d> points_of_tracks;
+  WindowFrame live;
+  live.sequence = report->sequence;
   for (const Track& tr : tracks_) {
-    if (tr.point_id != 0) point_of_track.emplace(tr.track_id, tr.point_id);
+    if (tr.point_id != 0) points_of_tracks.emplace(tr.track_id, map_.Point(tr.point_id));
+    live.pixels.emplace_back(tr.track_id, tr.pixel);
   }
+  std::erase_if(window_, [&](const WindowFrame& f) { return f.sequence == report->sequence; });  // the live one
+  WindowReviserInputs in;
+  in.frames = &window_;
+  in.live = &live;
+  in.live_cam_from_world = cam_from_world_;
+  in.points_of_tracks = &points_of_tracks;
+  in.rectifier = &rectifier_;
+  in.pnp = &pnp_;
+  in.triangulation.min_parallax_deg = options_.min_triangulation_parallax_deg;
+  in.triangulation.max_reprojection_norm = options_.max_triangulation_reprojection_px / focal_px_;
+  const std::vector<WindowRevision> revised = ReviseWindow(in);
+  // Tracks born after the reference, without a point: their oldest posed view becomes their birth.
+  std::unordered_map<uint64_t, size_t> unborn;
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    if (!tracks_[i].in_reference && tracks_[i].point_id == 0) unborn.emplace(tracks_[i].track_id, i);
+  }
+  size_t next = 0;
   for (const WindowFrame& frame : window_) {
-    if (frame.sequence == report->sequence) continue;  // this frame's pose is the live one
-    std::vector<Eigen::Vector3d> points;
-    std::vector<cv::Point2f> pixels;
+    if (next == revised.size()) break;
+    if (revised[next].sequence != frame.sequence) continue;
+    const Rigid3d& cam_from_world = revised[next++].cam_from_world;
+    report->revised_poses.push_back({frame.sequence, cam_from_world.Inverse()});
     for (const auto& [track_id, pixel] : frame.pixels) {
-      const auto it = point_of_track.find(track_id);
-      if (it == point_of_track.end()) continue;
-      points.push_back(map_.Point(it->second));
-      pixels.push_back(pixel);
+      const auto it = unborn.find(track_id);
+      if (it == unborn.end()) continue;
+      Track& tr = tracks_[it->second];
+      tr.birth_xy = rectifier_.ToNormalized(pixel);
+      tr.birth_cam_from_world = cam_from_world;
+      unborn.erase(it);
     }
-    std::vector<Eigen::Vector2d> xy;
-    rectifier_.ToNormalized(pixels, &xy);
-    const PnpResult pnp = pnp_.Estimate(points, xy, rectifier_.intrinsics());
-    if (pnp.success) report->revised_poses.push_back({frame.sequence, pnp.cam_from_world.Inverse()});
   }
   window_.clear();
 }
 
+bool TrackingPipeline::ReanchorAtWorldOrigin(FrameReport* report) {
+  if (origin_ == MapOrigin::kAfterLoss || world_origin_sequence_ == reference_sequence_) return false;
+  const auto origin = std::find_if(report->revised_poses.begin(), report->revised_poses.end(),
+                                   [&](const RevisedPose& r) { return r.sequence == world_origin_sequence_; });
+  if (origin == report->revised_poses.end()) return false;
+  // The origin frame was posed at the world's origin: the world frame is its camera frame.
+  const Rigid3d new_from_old = origin->world_from_cam.Inverse();
+  const Rigid3d old_from_new = origin->world_from_cam;
+  map_.Transform(new_from_old);
+  cam_from_world_ = cam_from_world_ * old_from_new;
+  ref_from_world_ = ref_from_world_ * old_from_new;
+  for (Track& tr : tracks_) tr.birth_cam_from_world = tr.birth_cam_from_world * old_from_new;
+  for (RevisedPose& r : report->revised_poses) r.world_from_cam = new_from_old * r.world_from_cam;
+  reference_posed_ = true;
+  return true;
+}
+
 TrackingPipeline::InitCorrespondences TrackingPipeline::CollectInitCorrespondences() const {
   InitCorrespondences c;
-  c.ref_px.resize(tracks_.size());
-  c.cur_px.resize(tracks_.size());
   for (size_t i = 0; i < tracks_.size(); ++i) {
-    c.ref_px[i] = tracks_[i].ref_pixel;
-    c.cur_px[i] = tracks_[i].pixel;
+    if (!tracks_[i].in_reference) continue;
+    c.track.push_back(i);
+    c.ref_px.push_back(tracks_[i].ref_pixel);
+    c.cur_px.push_back(tracks_[i].pixel);
   }
   rectifier_.ToNormalized(c.ref_px, &c.ref_xy);
   rectifier_.ToNormalized(c.cur_px, &c.cur_xy);
@@ -443,22 +483,46 @@ void TrackingPipeline::ReportRotation(const RotationCheck& rotation, FrameReport
 }
 
 bool TrackingPipeline::RenewReferenceIfThin(const RotationCheck& rotation, const cv::Mat& gray, FrameReport* report) {
-  if (static_cast<int>(tracks_.size()) >= options_.initializer.min_correspondences &&
-      tracks_.size() >= options_.min_init_track_ratio * reference_features_) {
+  int in_reference = 0;
+  for (const Track& tr : tracks_) in_reference += tr.in_reference;
+  // A reference with few features to begin with keeps the fraction of them it could always keep.
+  const int needed =
+      std::max(options_.initializer.min_correspondences,
+               std::min(options_.min_init_reference_tracks,
+                        static_cast<int>(std::ceil(options_.min_init_track_ratio * reference_features_))));
+  if (in_reference >= needed) {
+    if (tracks_.size() < options_.min_init_track_ratio * reference_features_) {
+      const size_t before = tracks_.size();
+      AddFeatures(gray, /*posed=*/false, report);  // where features left the view
+      for (size_t i = before; i < tracks_.size(); ++i) tracks_[i].in_reference = false;
+    }
     return false;
   }
   if (rotation.cam_from_world) {
     ref_from_world_ = *rotation.cam_from_world;  // the new reference carries the orientation on
   } else if (RotationOnlyAllowed() && world_posed_) {
-    // The orientation chain breaks: the next map gets a fresh world frame (NEW_MAP).
+    // The orientation chain breaks: the next map gets a fresh world frame (NEW_MAP) unless the
+    // world's origin frame can be posed in it when it initialises (ReanchorAtWorldOrigin).
     reference_posed_ = false;
-    reported_poses_.Clear();
     ref_from_world_ = Rigid3d();
     origin_ = MapOrigin::kNewWorld;
   }
-  StartReference(gray, report);
-  report->note = rotation.cam_from_world ? "rotation only: the reference frame lost its features; took a new one"
-                                         : "reference frame lost its features; took a new one";
+  // This frame becomes the reference: every track, the corners found now included, is seen in it.
+  AddFeatures(gray, /*posed=*/false, report);
+  if (static_cast<int>(tracks_.size()) < options_.initializer.min_correspondences) {
+    StartReference(gray, report);  // too few even so: start afresh
+  } else {
+    for (Track& tr : tracks_) {
+      tr.ref_pixel = tr.pixel;
+      tr.in_reference = true;
+    }
+    reference_features_ = static_cast<int>(tracks_.size());
+    reference_sequence_ = report->sequence;
+    RecordWindowFrame(report->sequence);
+    ReportRotation(rotation, report);
+  }
+  report->note = absl::StrCat(rotation.cam_from_world ? "rotation only: " : "", "the reference frame kept ",
+                              in_reference, " tracks (", needed, " needed); took a new one");
   return true;
 }
 
@@ -534,29 +598,37 @@ void TrackingPipeline::CreateMap(const TwoViewResult& two_view, const InitCorres
   Rigid3d cur_from_ref = two_view.cur_from_ref;
   cur_from_ref.translation *= scale;
 
+  cam_from_world_ = cur_from_ref * ref_from_world_;
   std::vector<uint64_t> new_ids(tracks_.size(), 0);
   for (size_t k = 0; k < two_view.point_indices.size(); ++k) {
-    new_ids[two_view.point_indices[k]] = map_.AddPoint(world_from_ref * (scale * two_view.points_ref[k]));
+    new_ids[c.track[two_view.point_indices[k]]] = map_.AddPoint(world_from_ref * (scale * two_view.points_ref[k]));
+  }
+  for (Track& tr : tracks_) {  // born in this frame unless seen in the reference (ReviseWindowPoses may say earlier)
+    tr.birth_xy = rectifier_.ToNormalized(tr.pixel);
+    tr.birth_cam_from_world = cam_from_world_;
+  }
+  for (size_t k = 0; k < c.track.size(); ++k) {
+    // Unmatched tracks keep their reference observation as their birth: the longest baseline.
+    tracks_[c.track[k]].birth_xy = c.ref_xy[k];
+    tracks_[c.track[k]].birth_cam_from_world = ref_from_world_;
   }
   for (size_t i = 0; i < tracks_.size(); ++i) {
-    Track& tr = tracks_[i];
-    tr.point_id = new_ids[i];
-    // Unmatched tracks keep their reference observation as their birth: the longest baseline.
-    tr.birth_xy = c.ref_xy[i];
-    tr.birth_cam_from_world = ref_from_world_;
-    tr.birth_posed = true;
+    tracks_[i].point_id = new_ids[i];
+    tracks_[i].birth_posed = true;
   }
-  cam_from_world_ = cur_from_ref * ref_from_world_;
   Apply(TrackerEvent::kMapInitialized);
   map_.CountKeyframes(2);
-  report->state = origin_ == MapOrigin::kFirst ? TrackingState::kTracking : TrackingState::kNewMap;
-  origin_ = MapOrigin::kFirst;
   report->note = absl::StrCat("initialised: ", two_view.inliers, " inliers, parallax ", two_view.parallax_deg, " deg");
   report->has_pose = true;
-  report->world_from_cam = cam_from_world_.Inverse();
   report->inliers = two_view.inliers;
   report->keyframe = true;
   ReviseWindowPoses(report);
+  const bool reanchored = ReanchorAtWorldOrigin(report);
+  if (origin_ == MapOrigin::kNewWorld && !reanchored) reported_poses_.Clear();  // a fresh world frame
+  report->state = origin_ == MapOrigin::kFirst || reanchored ? TrackingState::kTracking : TrackingState::kNewMap;
+  if (reanchored) absl::StrAppend(&report->note, "; in the world frame of the first reference");
+  origin_ = MapOrigin::kFirst;
+  report->world_from_cam = cam_from_world_.Inverse();
   AddKeyframe(gray, report);
   if (bundle_adjuster_) AdjustLocalBundle(report);
   AddFeatures(gray, /*posed=*/true, report, map_.keyframes().back().id);

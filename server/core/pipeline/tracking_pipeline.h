@@ -52,6 +52,7 @@
 #include "server/core/pipeline/pose_history.h"
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/pipeline/tracker_phase.h"
+#include "server/core/pipeline/window_reviser.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
 #include "server/core/understand/pnp_estimator.h"
@@ -171,7 +172,8 @@ class TrackingPipeline {
  private:
   struct Track {
     cv::Point2f pixel;             // in the current frame
-    cv::Point2f ref_pixel;         // in the initialisation reference frame
+    cv::Point2f ref_pixel;         // in the initialisation reference frame (in_reference)
+    bool in_reference = true;      // seen in the reference frame: a two-view correspondence
     Eigen::Vector2d birth_xy;      // normalised, in the frame the track was born in
     Rigid3d birth_cam_from_world;  // that frame's pose, once known
     bool birth_posed = false;
@@ -179,14 +181,10 @@ class TrackingPipeline {
     uint64_t point_id = 0;
     uint64_t track_id = 0;  // unique in the pipeline's life
   };
-  // A frame since the initialisation reference, kept for the revised poses: its tracks' pixels.
-  struct WindowFrame {
-    uint64_t sequence = 0;
-    std::vector<std::pair<uint64_t, cv::Point2f>> pixels;  // (track_id, pixel)
-  };
 
   // The tracks' reference and current positions, pixels and normalised (initialisation's input).
   struct InitCorrespondences {
+    std::vector<size_t> track;  // the track each correspondence is
     std::vector<cv::Point2f> ref_px, cur_px;
     std::vector<Eigen::Vector2d> ref_xy, cur_xy;
   };
@@ -211,7 +209,9 @@ class TrackingPipeline {
   void TryInitialize(const cv::Mat& gray, FrameReport* report);
   InitCorrespondences CollectInitCorrespondences() const;
   RotationCheck CheckRotation(const InitCorrespondences& c, FrameReport* report) const;
-  // The reference kept too few of its features: a new reference is taken (true).
+  // While enough of the reference's tracks survive for a two-view problem it is kept, and corners
+  // are detected afresh into the image's emptied parts (tracks for the next reference). Below
+  // that, this frame becomes the reference (true): the tracks and the window carry on.
   bool RenewReferenceIfThin(const RotationCheck& rotation, const cv::Mat& gray, FrameReport* report);
   // DiEst and the rotation-compensated parallax: true when the initialiser is worth running;
   // otherwise the note says what it waits for.
@@ -226,8 +226,13 @@ class TrackingPipeline {
   bool RotationOnlyAllowed() const;
   // Keeps this frame's tracks for the revised poses (at most max_backfill_frames frames).
   void RecordWindowFrame(uint64_t sequence);
-  // The map just initialised: the window's frames posed in it (PnP on their stored tracks).
+  // The map just initialised: the window's frames posed in it (PnP on their stored tracks), and
+  // the tracks born since the reference given their oldest posed view as their birth.
   void ReviseWindowPoses(FrameReport* report);
+  // When the frame that founded the world frame (world_origin_sequence_) was revised but is not
+  // the reference the map was made from, the map is re-expressed so that it is the origin again:
+  // one world frame across reference changes. True when done.
+  bool ReanchorAtWorldOrigin(FrameReport* report);
   void TrackPose(const cv::Mat& gray, FrameReport* report);
   void TriangulateNewPoints(FrameReport* report);
   // New features; `birth_keyframe` is the keyframe this frame just became (0: none).
@@ -300,12 +305,15 @@ class TrackingPipeline {
   std::string archive_reason_;                            // why the last try against the archived maps found none
   std::unique_ptr<LocalBundleAdjuster> bundle_adjuster_;  // null when disabled
   uint64_t next_track_id_ = 1;
-  uint64_t sequence_ = 0;  // the next frame's FrameReport::sequence
-  std::deque<WindowFrame> window_;
+  uint64_t sequence_ = 0;           // the next frame's FrameReport::sequence
+  std::deque<WindowFrame> window_;  // the frames since the initialisation reference (window_reviser.h)
   // The reference frame's pose in the world frame is known (ref_from_world_), and whether any
   // pose has been reported in the current world frame.
   bool reference_posed_ = true;
   bool world_posed_ = false;
+  // The frame that founded the current world frame (its first reference), and the current reference.
+  uint64_t world_origin_sequence_ = 0;
+  uint64_t reference_sequence_ = 0;
 
   // SCal state: the reference waiting for a view, the one re-armed for every new map, and the
   // last frame with a pose (what a control's known distance refers to).

@@ -63,6 +63,19 @@ TEST(Map, RescaleMultipliesEveryLengthAndMakesTheUnitMetric) {
   EXPECT_DOUBLE_EQ(map.Point(2).z(), 0.5);
 }
 
+TEST(Map, TransformKeepsWhatEachKeyframeSees) {
+  Map map = WithPointsUpTo(2);
+  map.AddKeyframe(WithPoints({1, 2}, 2.0), {});
+  const Eigen::Vector3d seen_before = map.FindKeyframe(1)->cam_from_world * map.Point(2);
+  const Rigid3d new_from_old(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
+                             Eigen::Vector3d(0.5, -1.0, 2.0));
+  const Eigen::Vector3d moved = new_from_old * map.Point(2);
+  map.Transform(new_from_old);
+  EXPECT_TRUE(map.Point(2).isApprox(moved));
+  EXPECT_TRUE((map.FindKeyframe(1)->cam_from_world * map.Point(2)).isApprox(seen_before));
+  EXPECT_FALSE(map.scale_is_metric());
+}
+
 TEST(Map, CountsRejectionsOnlyOfDescribedPoints) {
   Map map = WithPointsUpTo(3);
   map.AddKeyframe(WithPoints({1}, 0), {});
