@@ -41,7 +41,8 @@ namespace {
 
 constexpr char kUsage[] =
     "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation|drive] [--frames N]\n"
-    "                            [--size WxH] [--seed S] [--noise SIGMA] [--repeats K] [--per-frame]\n"
+    "                            [--size WxH] [--seed S] [--noise SIGMA] [--footage] [--shutter F] [--readout F]\n"
+    "                            [--exposure-swing F] [--repeats K] [--per-frame]\n"
     "                            [--no-ba] [--no-pose-prediction] [--json FILE]\n"
     "\n"
     "Per-frame time of the whole pipeline core, pre-processing to pose (TrackingPipeline::Process\n"
@@ -71,6 +72,10 @@ constexpr char kUsage[] =
     "  --size WxH      image size (default 640x480)\n"
     "  --seed S        seed of the sequence and of the pipeline (default 1)\n"
     "  --noise SIGMA   additive Gaussian pixel noise of the rendering, grey levels (default 0)\n"
+    "  --footage       footage-like degradations (marrt-synth --footage): motion blur, rolling\n"
+    "                  shutter, auto-exposure swings, noise 2\n"
+    "  --shutter F, --readout F, --exposure-swing F\n"
+    "                  each degradation on its own (see marrt-synth --help)\n"
     "  --repeats K     runs of each tracker over the frames (default 3)\n"
     "  --per-frame     also print every frame: state, time, tracked features, pose inliers, note\n"
     "  --no-ba         without local bundle adjustment (on by default in the pipeline)\n"
@@ -293,6 +298,10 @@ int RunTrackingBench(int argc, char** argv) {
       pose_prediction = false;
       continue;
     }
+    if (flag == "--footage" && !inline_value) {
+      synth::ApplyFootageDegradations(&so);  // later flags (--noise) still apply over it
+      continue;
+    }
 
     if (!inline_value) {
       if (i + 1 >= argc) return Fail(absl::StrCat(flag, ": expected a value"));
@@ -314,6 +323,11 @@ int RunTrackingBench(int argc, char** argv) {
     } else if (flag == "--noise") {
       if (!absl::SimpleAtod(value, &so.noise_sigma))
         return Fail(absl::StrCat("--noise: expected a number, got '", value, "'"));
+    } else if (flag == "--shutter" || flag == "--readout" || flag == "--exposure-swing") {
+      double* field = flag == "--shutter"   ? &so.shutter.exposure
+                      : flag == "--readout" ? &so.shutter.readout
+                                            : &so.exposure_swing;
+      if (!absl::SimpleAtod(value, field)) return Fail(absl::StrCat(flag, ": expected a number, got '", value, "'"));
     } else if (flag == "--repeats") {
       if (!absl::SimpleAtoi(value, &repeats) || repeats < 1) {
         return Fail(absl::StrCat("--repeats: expected an integer >= 1, got '", value, "'"));
@@ -410,11 +424,12 @@ int RunTrackingBench(int argc, char** argv) {
   }
 
   std::printf(
-      "marrt-bench tracking: %s, %d frames %dx%d, seed %llu, noise %.1f; per-frame time of Process() only "
+      "marrt-bench tracking: %s, %d frames %dx%d, seed %llu, noise %.1f, shutter %.2f / readout %.2f, exposure swing "
+      "%.2f; per-frame time of Process() only "
       "(frames rendered to grey in memory first), minimum over %d interleaved repeats; one thread; "
       "ATE after Sim(3) alignment to the exact ground truth (path %.2f m)%s\n\n",
-      so.scenario.c_str(), n, so.width, so.height, static_cast<unsigned long long>(so.seed), so.noise_sigma, repeats,
-      ours.accuracy.path_length,
+      so.scenario.c_str(), n, so.width, so.height, static_cast<unsigned long long>(so.seed), so.noise_sigma,
+      so.shutter.exposure, so.shutter.readout, so.exposure_swing, repeats, ours.accuracy.path_length,
       ours.repeats_agree && cv_vo.repeats_agree ? "" : "; WARNING: repeats gave different poses");
   std::fputs(MainTable(ours, cv_vo).c_str(), stdout);
   std::printf("\nStages (median over the frames each ran on; ours from FrameReport timings):\n\n");

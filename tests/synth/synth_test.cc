@@ -24,11 +24,13 @@
 #include "server/core/register/egl_context.h"
 #include "server/core/util/field_error.h"
 #include "server/core/util/trajectory_io.h"
+#include "tools/synth/camera_shutter.h"
 #include "tools/synth/gl_scene_renderer.h"
 #include "tools/synth/image_degradation.h"
 #include "tools/synth/scenario.h"
 #include "tools/synth/scene.h"
 #include "tools/synth/sequence_writer.h"
+#include "tools/synth/street_scene.h"
 #include "tools/synth/synthetic_sequence.h"
 
 namespace marrt::synth {
@@ -133,6 +135,7 @@ Motion MeasureMotion(const std::vector<Rigid3d>& poses) {
 
 std::vector<Rigid3d> ScenarioPoses(Scenario scenario, const Scene& scene, uint64_t seed, int frames) {
   std::vector<Rigid3d> poses;
+  poses.reserve(frames);
   for (int i = 0; i < frames; ++i) poses.push_back(ScenarioWorldFromCam(scenario, scene, seed, i, frames));
   return poses;
 }
@@ -487,7 +490,7 @@ TEST(Scenario, ParseListsTheValidNames) {
   const absl::Status st = ParseScenario("spiral").status();
   EXPECT_EQ(ErrorField(st), "scenario");
   EXPECT_THAT(st.message(), HasSubstr("spiral"));
-  EXPECT_THAT(st.message(), HasSubstr("orbit, handheld, forward, rotation"));
+  EXPECT_THAT(st.message(), HasSubstr("orbit, handheld, forward, rotation, drive"));
 }
 
 // Texture rich enough for a corner tracker, all over the image, in every path.
@@ -536,6 +539,8 @@ TEST(SynthOptions, CheckNamesTheBadField) {
       {"blur_sigma", [](SynthOptions& o) { o.blur_sigma = std::nan(""); }},
       {"fps", [](SynthOptions& o) { o.fps = 0.0; }},
       {"supersample", [](SynthOptions& o) { o.supersample = 2; }},
+      {"shutter_readout", [](SynthOptions& o) { o.shutter.readout = -0.1; }},
+      {"exposure_swing", [](SynthOptions& o) { o.exposure_swing = std::nan(""); }},
   };
   for (const auto& c : cases) {
     SynthOptions options;
@@ -611,6 +616,106 @@ TEST(SequenceWriter, WritesImagesMillimetreDepthTrajectoryAndCalibration) {
   EXPECT_EQ(mm.at<uint16_t>(2), 65535);
   EXPECT_EQ(mm.at<uint16_t>(3), 0);
   std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace marrt::synth
+
+namespace marrt::synth {
+namespace {
+
+// The drive: 1.65 m up in the right lane of the street, slowing for the turn, and the turn is 90
+// degrees to the left.
+TEST(Scenario, DriveFollowsTheStreetAndSlowsForTheTurn) {
+  const Scene scene = BuildScenarioGeometry(Scenario::kDrive, 1);
+  const StreetPath& street = DefaultStreet();
+  const std::vector<Rigid3d> poses = ScenarioPoses(Scenario::kDrive, scene, 1, 51);
+  double straight_step = 0.0, turn_step = 1e9;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const Eigen::Vector3d& c = poses[i].translation;
+    EXPECT_NEAR(c.z(), 1.65, 0.03);
+    EXPECT_NEAR(street.Distance(c.head<2>(), 0.0, 0.0), 1.8, 0.3) << "frame " << i;  // the right lane
+    const auto ahead = scene.RayCast(c, poses[i].rotation * Eigen::Vector3d::UnitZ());
+    ASSERT_TRUE(ahead.has_value()) << "frame " << i;  // the road ahead, pitched 2 degrees down
+    EXPECT_GT(ahead->t, 10.0);
+    if (i == 0) continue;
+    const double step = (c - poses[i - 1].translation).norm();
+    if (i < 5) straight_step = std::max(straight_step, step);
+    if (i > 20 && i < 26) turn_step = std::min(turn_step, step);
+  }
+  EXPECT_GT(straight_step, 1.2);
+  EXPECT_LT(turn_step, 0.6 * straight_step);
+  const Eigen::Vector3d first = poses.front().rotation * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d last = poses.back().rotation * Eigen::Vector3d::UnitZ();
+  EXPECT_NEAR(std::atan2(last.y(), last.x()) - std::atan2(first.y(), first.x()), M_PI / 2, 0.05);
+  // Between frames the path is continuous: half a frame on is half way there.
+  const Rigid3d half = ScenarioWorldFromCamAt(Scenario::kDrive, scene, 1, 2.5, 51);
+  EXPECT_NEAR((half.translation - 0.5 * (poses[2].translation + poses[3].translation)).norm(), 0.0, 0.02);
+}
+
+TEST(CameraShutter, RowsWeighTheRendersTheirExposureCovers) {
+  ShutterOptions rolling;
+  rolling.readout = 0.8;
+  const ShutterPlan plan = PlanShutter(rolling, 100);
+  ASSERT_EQ(plan.offsets.size(), 9u);
+  EXPECT_DOUBLE_EQ(plan.offsets.front(), -0.4);
+  EXPECT_NEAR(plan.offsets[4], 0.0, 1e-12);
+  for (int r = 0; r < 100; ++r) EXPECT_NEAR(cv::sum(plan.weights.row(r))[0], 1.0, 1e-5);
+  // Read top to bottom: the top row sees the first render, the bottom row the last, the middle
+  // row the frame's time.
+  EXPECT_FLOAT_EQ(plan.weights.at<float>(0, 0), 1.0f);
+  EXPECT_FLOAT_EQ(plan.weights.at<float>(99, 8), 1.0f);
+  EXPECT_GT(plan.weights.at<float>(50, 4), 0.9f);
+
+  ShutterOptions blur;
+  blur.exposure = 0.5;
+  const ShutterPlan global = PlanShutter(blur, 10);
+  for (int m = 1; m + 1 < 9; ++m)
+    EXPECT_NEAR(global.weights.at<float>(3, m), 1.0 / 8, 1e-6);  // a box over the exposure
+  EXPECT_NEAR(global.weights.at<float>(3, 0), 1.0 / 16, 1e-6);
+
+  ShutterOptions bad;
+  bad.exposure = 1.5;
+  EXPECT_EQ(ErrorField(bad.Check()), "shutter_exposure");
+  bad = ShutterOptions();
+  bad.samples = 4;
+  EXPECT_EQ(ErrorField(bad.Check()), "shutter_samples");
+  EXPECT_FALSE(ShutterOptions().active());
+}
+
+// With a rolling shutter the middle row is the frame's time; the top and bottom rows are not.
+TEST(SyntheticSequence, RollingShutterKeepsTheMiddleRowAtTheFramesTime) {
+  SynthOptions global;
+  global.frames = 10;
+  global.width = 160;
+  global.height = 121;
+  global.supersample = 1;
+  SynthOptions rolling = global;
+  rolling.shutter.readout = 0.9;
+  auto a = MakeSequence(global), b = MakeSequence(rolling);
+  ASSERT_NE(a, nullptr);
+  ASSERT_NE(b, nullptr);
+  const SynthFrame ga = MustRender(*a, 5), rb = MustRender(*b, 5);
+  EXPECT_EQ(cv::norm(ga.image.row(60), rb.image.row(60), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(ga.image.row(0), rb.image.row(0), cv::NORM_L1), 0.0);
+  EXPECT_GT(cv::norm(ga.image.row(120), rb.image.row(120), cv::NORM_L1), 0.0);
+  EXPECT_TRUE(ga.world_from_cam.translation.isApprox(rb.world_from_cam.translation));
+}
+
+TEST(ImageDegradation, ExposureGainDriftsWithinTheSwing) {
+  double lo = 10.0, hi = 0.0;
+  for (int i = 0; i < 600; ++i) {
+    const double g = ExposureGain(7, i, 0.25);
+    lo = std::min(lo, g);
+    hi = std::max(hi, g);
+    EXPECT_LT(std::abs(g - ExposureGain(7, i + 1, 0.25)), 0.1);  // smooth from frame to frame
+  }
+  EXPECT_GE(lo, 1.0 / 1.25 - 1e-9);
+  EXPECT_LE(hi, 1.25 + 1e-9);
+  EXPECT_LT(lo, 0.9);
+  EXPECT_GT(hi, 1.1);
+  EXPECT_EQ(ExposureGain(7, 3, 0.0), 1.0);
+  EXPECT_EQ(ExposureGain(7, 3, 0.25), ExposureGain(7, 3, 0.25));
 }
 
 }  // namespace

@@ -75,7 +75,7 @@ Shake HandShake(uint64_t seed, double frame, double period, double amplitude_m, 
           amplitude_deg * kDeg * SmoothNoise3(seed, 20, frame / period)};
 }
 
-Rigid3d Orbit(const Scene& scene, uint64_t seed, int index, double s) {
+Rigid3d Orbit(const Scene& scene, uint64_t seed, double index, double s) {
   const double direction = (MixSeed(seed, 2) & 1) ? 1.0 : -1.0;
   const double azimuth = scene.front_azimuth_rad + direction * 75.0 * kDeg * s;
   const double radius = 4.0 + 0.25 * std::sin(2.0 * kPi * 0.6 * s + Phase(seed, 3));
@@ -88,7 +88,7 @@ Rigid3d Orbit(const Scene& scene, uint64_t seed, int index, double s) {
   return Rigid3d(Eigen::Matrix3d(LookAtRotation(eye, target) * CamRotation(roll + shake.angles_rad)), eye);
 }
 
-Rigid3d Handheld(const Scene& scene, uint64_t seed, int index) {
+Rigid3d Handheld(const Scene& scene, uint64_t seed, double index) {
   const double i = index;
   const double azimuth = scene.front_azimuth_rad + 20.0 * kDeg;
   const Eigen::Vector3d stand = AroundScene(scene, azimuth, 3.5, 1.5);
@@ -103,7 +103,7 @@ Rigid3d Handheld(const Scene& scene, uint64_t seed, int index) {
   return Rigid3d(Eigen::Matrix3d(LookAtRotation(eye, target) * CamRotation(sway + shake.angles_rad)), eye);
 }
 
-Rigid3d Forward(const Scene& scene, uint64_t seed, int index, double s) {
+Rigid3d Forward(const Scene& scene, uint64_t seed, double index, double s) {
   const double azimuth = scene.front_azimuth_rad;
   const Eigen::Vector3d side = Horizontal(azimuth + kPi / 2);
   const double distance = 6.5 - 3.2 * s;
@@ -115,7 +115,7 @@ Rigid3d Forward(const Scene& scene, uint64_t seed, int index, double s) {
   return Rigid3d(Eigen::Matrix3d(LookAtRotation(eye, target) * CamRotation(shake.angles_rad)), eye);
 }
 
-Rigid3d Rotation(const Scene& scene, uint64_t seed, int index, double s) {
+Rigid3d Rotation(const Scene& scene, uint64_t seed, double index, double s) {
   const Eigen::Vector3d eye = AroundScene(scene, scene.front_azimuth_rad - 15.0 * kDeg, 3.6, 1.5);
   const double direction = (MixSeed(seed, 8) & 1) ? 1.0 : -1.0;
   const double pan = -direction * 25.0 * kDeg * std::cos(kPi * s);
@@ -146,6 +146,8 @@ double DriveArc(const StreetPath& street, double s) {
   std::vector<double> time(kSteps + 1, 0.0);  // time to reach arc step k, straight speed 1
   for (int k = 0; k < kSteps; ++k) time[k + 1] = time[k] + step / DriveSpeed(street, (k + 0.5) * step);
   const double t = s * time[kSteps];
+  if (t <= 0.0) return t;  // before the start and after the end, at the straights' speed
+  if (t >= time[kSteps]) return street.Length() + (t - time[kSteps]);
   const int k = static_cast<int>(std::upper_bound(time.begin(), time.end(), t) - time.begin()) - 1;
   if (k >= kSteps) return street.Length();
   return (k + (t - time[k]) / (time[k + 1] - time[k])) * step;
@@ -154,7 +156,7 @@ double DriveArc(const StreetPath& street, double s) {
 // A car camera 1.65 m up in the right lane of the street (street_scene.h), slowing for the turn,
 // looking along the road a few metres ahead (so it turns in smoothly), pitched 2 degrees down,
 // with the small shake of a running engine.
-Rigid3d Drive(uint64_t seed, int index, double s) {
+Rigid3d Drive(uint64_t seed, double index, double s) {
   const StreetPath& street = DefaultStreet();
   const double arc = DriveArc(street, s);
   const Eigen::Vector2d on_line = street.Point(arc);
@@ -194,7 +196,11 @@ std::string ScenarioNames() {
 }
 
 Rigid3d ScenarioWorldFromCam(Scenario scenario, const Scene& scene, uint64_t seed, int index, int frames) {
-  const double s = frames > 1 ? static_cast<double>(index) / (frames - 1) : 0.0;  // progress, 0..1
+  return ScenarioWorldFromCamAt(scenario, scene, seed, static_cast<double>(index), frames);
+}
+
+Rigid3d ScenarioWorldFromCamAt(Scenario scenario, const Scene& scene, uint64_t seed, double index, int frames) {
+  const double s = frames > 1 ? index / (frames - 1) : 0.0;  // progress, 0..1 (beyond, the path goes on)
   switch (scenario) {
     case Scenario::kOrbit: return Orbit(scene, seed, index, s);
     case Scenario::kHandheld: return Handheld(scene, seed, index);

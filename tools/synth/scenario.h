@@ -41,6 +41,9 @@ std::string ScenarioNames();
 
 // world_from_cam of frame `index` (0 <= index < frames) of the path through `scene`.
 Rigid3d ScenarioWorldFromCam(Scenario scenario, const Scene& scene, uint64_t seed, int index, int frames);
+// The same at a fractional frame index: between frames (a shutter open over an interval, rows
+// read one after the other), and a little beyond the first and the last frame.
+Rigid3d ScenarioWorldFromCamAt(Scenario scenario, const Scene& scene, uint64_t seed, double index, int frames);
 
 // The scene a scenario's path runs through: the room (scene.h), or the street for drive
 // (street_scene.h). Geometry only, or painted too.

@@ -25,6 +25,7 @@ constexpr char kUsage[] = R"(marrt-synth: render a synthetic sequence with exact
 
 usage: marrt-synth --out DIR [--scenario S] [--frames N] [--size WxH] [--seed K]
                    [--noise SIGMA] [--blur SIGMA] [--fps F] [--supersample S]
+                   [--footage] [--shutter F] [--readout F] [--exposure-swing F]
 
   --out DIR          output folder (created)
   --scenario S       camera path: orbit | handheld | forward | rotation | drive  (default orbit)
@@ -39,6 +40,15 @@ usage: marrt-synth --out DIR [--scenario S] [--frames N] [--size WxH] [--seed K]
   --seed K           scene, texture, trajectory and noise seed            (default 1)
   --noise SIGMA      additive Gaussian pixel noise, grey levels           (default 0)
   --blur SIGMA       Gaussian blur, pixels                                (default 0)
+  --shutter F        motion blur: each row exposed for this fraction of the
+                     frame interval, 0..1 (default 0)
+  --readout F        rolling shutter: the rows read top to bottom over this
+                     fraction of the frame interval, 0..1 (default 0)
+  --shutter-samples N  renders a frame with --shutter/--readout, odd (default 9;
+                     they replace --supersample)
+  --exposure-swing F auto-exposure: the gain drifts within 1/(1+F)..1+F (default 0)
+  --footage          a phone at 30 fps indoors: --shutter 0.5 --readout 0.7
+                     --exposure-swing 0.25 --noise 2 (later flags override)
   --fps F            timestamps are index / F                             (default 30)
   --supersample S    anti-aliasing samples per pixel side, odd            (default 3)
   --help             this text
@@ -77,9 +87,18 @@ std::function<absl::Status(absl::string_view)> DoubleFlag(const char* flag, doub
 // Which flag sets the field a SynthOptions::Check() error names.
 std::string FlagForField(const absl::Status& status) {
   const std::string field = ErrorField(status);
-  static const std::pair<const char*, const char*> kFields[] = {
-      {"scenario", "--scenario"}, {"frames", "--frames"},   {"width", "--size"}, {"height", "--size"},
-      {"noise_sigma", "--noise"}, {"blur_sigma", "--blur"}, {"fps", "--fps"},    {"supersample", "--supersample"}};
+  static const std::pair<const char*, const char*> kFields[] = {{"scenario", "--scenario"},
+                                                                {"frames", "--frames"},
+                                                                {"width", "--size"},
+                                                                {"height", "--size"},
+                                                                {"noise_sigma", "--noise"},
+                                                                {"blur_sigma", "--blur"},
+                                                                {"fps", "--fps"},
+                                                                {"supersample", "--supersample"},
+                                                                {"shutter_exposure", "--shutter"},
+                                                                {"shutter_readout", "--readout"},
+                                                                {"shutter_samples", "--shutter-samples"},
+                                                                {"exposure_swing", "--exposure-swing"}};
   for (const auto& [f, flag] : kFields) {
     if (field == f) return flag;
   }
@@ -118,12 +137,20 @@ absl::Status ParseFlags(int argc, char** argv, SynthOptions* options, std::strin
       {"--blur", DoubleFlag("--blur", &options->blur_sigma)},
       {"--fps", DoubleFlag("--fps", &options->fps)},
       {"--supersample", IntFlag("--supersample", &options->supersample)},
+      {"--shutter", DoubleFlag("--shutter", &options->shutter.exposure)},
+      {"--readout", DoubleFlag("--readout", &options->shutter.readout)},
+      {"--shutter-samples", IntFlag("--shutter-samples", &options->shutter.samples)},
+      {"--exposure-swing", DoubleFlag("--exposure-swing", &options->exposure_swing)},
   };
   for (int i = 1; i < argc; ++i) {
     absl::string_view arg = argv[i];
     if (arg == "--help" || arg == "-h") {
       *help = true;
       return absl::OkStatus();
+    }
+    if (arg == "--footage") {
+      ApplyFootageDegradations(options);  // flags after it still apply over it
+      continue;
     }
     absl::string_view name = arg, value;
     bool has_value = false;

@@ -38,9 +38,20 @@ absl::Status SynthOptions::Check() const {
   MARRT_RETURN_IF_ERROR(NonNegativeFinite("noise_sigma", noise_sigma));
   MARRT_RETURN_IF_ERROR(NonNegativeFinite("blur_sigma", blur_sigma));
   if (!std::isfinite(fps) || fps <= 0.0) return InvalidField("fps", absl::StrCat("must be positive, got ", fps));
+  MARRT_RETURN_IF_ERROR(shutter.Check());
+  if (!(exposure_swing >= 0.0 && exposure_swing <= 4.0)) {
+    return InvalidField("exposure_swing", absl::StrCat("must lie in [0, 4], got ", exposure_swing));
+  }
   GlRenderOptions render;
   render.supersample = supersample;
   return render.Check();  // "supersample: must be odd ..."
+}
+
+void ApplyFootageDegradations(SynthOptions* options) {
+  options->shutter.exposure = 0.5;
+  options->shutter.readout = 0.7;
+  options->exposure_swing = 0.25;
+  options->noise_sigma = 2.0;
 }
 
 CameraIntrinsics SynthIntrinsics(int width, int height) {
@@ -66,7 +77,8 @@ absl::StatusOr<std::unique_ptr<SyntheticSequence>> SyntheticSequence::Create(con
         {i / options.fps, ScenarioWorldFromCam(seq->scenario_, seq->scene_, options.seed, i, options.frames)});
   }
   GlRenderOptions render;
-  render.supersample = options.supersample;
+  render.supersample = options.shutter.active() ? 1 : options.supersample;
+  if (options.shutter.active()) seq->shutter_ = PlanShutter(options.shutter, options.height);
   MARRT_ASSIGN_OR_RETURN(seq->renderer_, GlSceneRenderer::Create(seq->scene_, seq->intrinsics_, render));
   for (SceneQuad& q : seq->scene_.quads) q.texture.release();  // the GL copy is all that is needed now
   return seq;
@@ -81,8 +93,24 @@ absl::StatusOr<SynthFrame> SyntheticSequence::Render(int index) {
   frame.timestamp_s = ground_truth_[index].timestamp_s;
   frame.world_from_cam = ground_truth_[index].world_from_cam;
   MARRT_ASSIGN_OR_RETURN(RenderedView view, renderer_->Render(frame.world_from_cam));
+  if (shutter_) {
+    std::vector<cv::Mat> renders;
+    const size_t middle = shutter_->offsets.size() / 2;  // at the frame's time: the render above
+    for (size_t m = 0; m < shutter_->offsets.size(); ++m) {
+      if (m == middle) {
+        renders.push_back(view.bgr);
+        continue;
+      }
+      const Rigid3d at =
+          ScenarioWorldFromCamAt(scenario_, scene_, options_.seed, index + shutter_->offsets[m], options_.frames);
+      MARRT_ASSIGN_OR_RETURN(RenderedView sample, renderer_->Render(at));
+      renders.push_back(std::move(sample.bgr));
+    }
+    view.bgr = ComposeShutter(renders, *shutter_);
+  }
   frame.image = DegradeImage(view.bgr, options_.blur_sigma, options_.noise_sigma,
-                             MixSeed(MixSeed(options_.seed, 0x6E6F697365ull), static_cast<uint64_t>(index)));
+                             MixSeed(MixSeed(options_.seed, 0x6E6F697365ull), static_cast<uint64_t>(index)),
+                             ExposureGain(options_.seed, index, options_.exposure_swing));
   frame.depth_m = std::move(view.depth_m);
   return frame;
 }

@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -27,6 +28,7 @@
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/util/rigid3.h"
 #include "server/core/util/trajectory_io.h"
+#include "tools/synth/camera_shutter.h"
 #include "tools/synth/gl_scene_renderer.h"
 #include "tools/synth/scenario.h"
 #include "tools/synth/scene.h"
@@ -34,7 +36,7 @@
 namespace marrt::synth {
 
 struct SynthOptions {
-  std::string scenario = "orbit";  // orbit | handheld | forward | rotation
+  std::string scenario = "orbit";  // orbit | handheld | forward | rotation | drive
   int frames = 120;
   int width = 640, height = 480;
   uint64_t seed = 1;
@@ -42,11 +44,22 @@ struct SynthOptions {
   double blur_sigma = 0.0;   // Gaussian blur, pixels
   double fps = 30.0;         // timestamps are index / fps
   int supersample = 3;       // anti-aliasing: odd samples per pixel side (see gl_scene_renderer.h)
+  // Footage-like degradations: motion blur and rolling shutter (camera_shutter.h: with either,
+  // each frame is shutter.samples renders at supersample 1, the time samples doing the
+  // anti-aliasing), and auto-exposure swings (ExposureGain in image_degradation.h, the gain
+  // between 1 / (1 + exposure_swing) and 1 + exposure_swing).
+  ShutterOptions shutter;
+  double exposure_swing = 0.0;
 
   // InvalidField naming the bad field ("frames: must be ...", see server/core/util/field_error.h);
   // an unknown scenario lists the valid ones.
   absl::Status Check() const;
 };
+
+// Degradations at the strength of a phone filming indoors at 30 fps: rows exposed for half the
+// frame interval (16 ms), read out over 70 % of it (23 ms, top to bottom), auto-exposure swinging
+// the gain within 1.25x either way, read noise of 2 grey levels.
+void ApplyFootageDegradations(SynthOptions* options);
 
 struct SynthFrame {
   int index = 0;
@@ -83,6 +96,7 @@ class SyntheticSequence {
   Scene scene_;
   Trajectory ground_truth_;
   std::unique_ptr<GlSceneRenderer> renderer_;
+  std::optional<ShutterPlan> shutter_;  // with motion blur or a rolling shutter
 };
 
 }  // namespace marrt::synth

@@ -30,7 +30,7 @@ struct RunResult {
 };
 
 RunResult RunScenario(const std::string& scenario, int frames, uint64_t seed, double noise_sigma = 0.0, int width = 640,
-                      int height = 480) {
+                      int height = 480, const std::function<void(synth::SynthOptions*)>& degrade = nullptr) {
   synth::SynthOptions so;
   so.scenario = scenario;
   so.frames = frames;
@@ -38,6 +38,7 @@ RunResult RunScenario(const std::string& scenario, int frames, uint64_t seed, do
   so.noise_sigma = noise_sigma;
   so.width = width;
   so.height = height;
+  if (degrade) degrade(&so);
   auto seq = synth::SyntheticSequence::Create(so);
   EXPECT_TRUE(seq.ok()) << seq.status();
   RunResult result;
@@ -124,6 +125,34 @@ TEST_P(ScenarioAccuracy, NinetyEightPercentTrackedWithinHalfAPercentOfThePath) {
 
 INSTANTIATE_TEST_SUITE_P(RenderedPaths, ScenarioAccuracy,
                          ::testing::Values("orbit", "handheld", "forward", "rotation"));
+
+// Footage-like degradations (tools/synth): rows exposed for half the frame interval (motion blur
+// along the motion), auto-exposure swinging the gain within 1.25x, read noise of 2 grey levels.
+// Every frame keeps a pose and the trajectory stays within twice the clean run's error. (A rolling
+// shutter is left out: on handheld, read over 70 % of the interval, it takes ATE from 0.28 % to
+// 0.98 %; the tracker models a global shutter.)
+class DegradedFootage : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(DegradedFootage, EveryFramePosedWithinTwiceTheCleanError) {
+  const std::string scenario = GetParam();
+  const RunResult clean = RunScenario(scenario, 90, 1, 0.0, 320, 240);
+  const RunResult degraded = RunScenario(scenario, 90, 1, 0.0, 320, 240, [](synth::SynthOptions* so) {
+    synth::ApplyFootageDegradations(so);
+    so->shutter.readout = 0.0;
+    so->shutter.samples = 5;  // renders a frame (the suite's time: 9 in marrt-bench --footage)
+  });
+  auto clean_report = eval::EvaluateTrajectory(clean.ground_truth, clean.estimate);
+  auto report = eval::EvaluateTrajectory(degraded.ground_truth, degraded.estimate);
+  ASSERT_TRUE(clean_report.ok() && report.ok());
+  std::printf("%s degraded: %d of 90 posed, ATE %.3f %% of the path (clean %.3f %%)\n", scenario.c_str(),
+              report->matched, report->ate_sim3_percent_of_path, clean_report->ate_sim3_percent_of_path);
+  EXPECT_GE(report->tracked_fraction, 0.98) << eval::ToJson(*report);
+  EXPECT_LE(report->ate_sim3_percent_of_path, 2.0 * clean_report->ate_sim3_percent_of_path) << eval::ToJson(*report);
+}
+
+// Handheld passes too (0.349 % against 0.357 % clean) but renders slowly with a shutter (2.7 min
+// here); it is measured with marrt-bench tracking --footage instead (docs/tracking.md).
+INSTANTIATE_TEST_SUITE_P(RenderedPaths, DegradedFootage, ::testing::Values("orbit", "forward"));
 
 TEST(TrackingPipeline, ResetStartsOver) {
   synth::SynthOptions so;
