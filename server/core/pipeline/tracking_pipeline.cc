@@ -129,6 +129,7 @@ void TrackingPipeline::ResetMap(MapOrigin origin) {
   pending_scale_ = standing_scale_;
   refining_scale_.reset();
   last_posed_gray_ = cv::Mat();
+  origin_before_break_.reset();
   reported_poses_.Clear();  // a new world frame
   reexpress_poses_ = false;
 }
@@ -505,6 +506,7 @@ bool TrackingPipeline::RenewReferenceIfThin(const RotationCheck& rotation, const
     // world's origin frame can be posed in it when it initialises (ReanchorAtWorldOrigin).
     reference_posed_ = false;
     ref_from_world_ = Rigid3d();
+    if (!origin_before_break_) origin_before_break_ = origin_;
     origin_ = MapOrigin::kNewWorld;
   }
   // This frame becomes the reference: every track, the corners found now included, is seen in it.
@@ -623,9 +625,12 @@ void TrackingPipeline::CreateMap(const TwoViewResult& two_view, const InitCorres
   report->inliers = two_view.inliers;
   report->keyframe = true;
   ReviseWindowPoses(report);
+  const bool broke = origin_before_break_.has_value();
   const bool reanchored = ReanchorAtWorldOrigin(report);
-  if (origin_ == MapOrigin::kNewWorld && !reanchored) reported_poses_.Clear();  // a fresh world frame
-  report->state = origin_ == MapOrigin::kFirst || reanchored ? TrackingState::kTracking : TrackingState::kNewMap;
+  if (broke && reanchored) origin_ = *origin_before_break_;  // the world frame is kept after all
+  if (broke && !reanchored) reported_poses_.Clear();         // a fresh world frame
+  origin_before_break_.reset();
+  report->state = origin_ == MapOrigin::kFirst ? TrackingState::kTracking : TrackingState::kNewMap;
   if (reanchored) absl::StrAppend(&report->note, "; in the world frame of the first reference");
   origin_ = MapOrigin::kFirst;
   report->world_from_cam = cam_from_world_.Inverse();

@@ -314,6 +314,9 @@ class TrackingPipeline {
   // The frame that founded the current world frame (its first reference), and the current reference.
   uint64_t world_origin_sequence_ = 0;
   uint64_t reference_sequence_ = 0;
+  // Where the map was to begin before a renewal broke the orientation chain (origin_ became
+  // kNewWorld): restored when the map is re-anchored at the world's origin after all.
+  std::optional<MapOrigin> origin_before_break_;
 
   // SCal state: the reference waiting for a view, the one re-armed for every new map, and the
   // last frame with a pose (what a control's known distance refers to).
