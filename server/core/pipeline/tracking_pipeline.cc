@@ -241,8 +241,6 @@ void TrackingPipeline::TryPendingScale(const cv::Mat& gray, FrameReport* report)
     return;
   }
   RescaleMap(scale->metres_per_unit, report);
-  report->map_rescaled_by = scale->metres_per_unit;
-  report->world_from_cam = cam_from_world_.Inverse();
   report->scale_note =
       absl::StrCat("metric scale from the ", scale->description, ": 1 map unit was ", scale->metres_per_unit, " m");
   StartScaleRefinement(*pending_scale_);
@@ -269,8 +267,6 @@ void TrackingPipeline::RefineScale(const cv::Mat& gray, FrameReport* report) {
   if (refine_estimates_.empty()) return;  // the first judgement stands
   const double s = Median(refine_estimates_);
   RescaleMap(s, report);
-  report->map_rescaled_by = s;
-  report->world_from_cam = cam_from_world_.Inverse();
   report->scale_note =
       absl::StrCat("metric scale refined: the median of ", refine_estimates_.size(), " more judgements of the ", name,
                    " over ", refine_frames_seen_, " frames; lengths times ", s);
@@ -316,6 +312,8 @@ void TrackingPipeline::RescaleMap(double metres_per_unit, FrameReport* report) {
   for (double& e : refine_estimates_) e /= s;  // metres per unit, the unit now s times longer
   reported_poses_.Rescale(s);
   if (report != nullptr) {
+    report->map_rescaled_by = s;
+    report->world_from_cam = cam_from_world_.Inverse();
     for (RevisedPose& revised : report->revised_poses) revised.world_from_cam.translation *= s;
   }
   reexpress_poses_ = true;

@@ -266,8 +266,9 @@ class TrackingPipeline {
   void TryPendingScale(const cv::Mat& gray, FrameReport* report);
   absl::StatusOr<MetricScale> JudgeScale(const ScaleReference& reference, const cv::Mat& gray) const;
   // Multiplies every length of the map (points, poses, the poses reported so far) by
-  // `metres_per_unit`; `report` (this frame's, or null between frames) gets its revised poses
-  // re-expressed, and the next report every pose reported in the world frame.
+  // `metres_per_unit`; `report` (this frame's, or null between frames) says so (map_rescaled_by,
+  // its pose in the new unit) and gets its revised poses re-expressed, and the next report every
+  // pose reported in the world frame.
   void RescaleMap(double metres_per_unit, FrameReport* report);
   // The report's poses are recorded; after a rescale, every earlier one is sent again.
   void RecordPoses(FrameReport* report);
