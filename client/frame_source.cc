@@ -216,7 +216,7 @@ absl::StatusOr<std::unique_ptr<FrameSource>> OpenUnlimited(const std::string& sp
   }
   return absl::NotFoundError(
       absl::StrCat("--source ", spec,
-                   ": no such folder or file (or use synthetic:orbit|handheld|forward|rotation|drive, "
+                   ": no such folder or file (or use synthetic:orbit|handheld|forward|rotation|drive|loop, "
                    "or a source URI: v4l2:///dev/videoN, "
                    "rtsp://..., file:///..., http(s)://..., testsrc:[k=v,...], gst:PIPELINE)"));
 }

@@ -39,10 +39,11 @@
 #include "server/core/util/version.h"
 
 ABSL_FLAG(std::string, server, "127.0.0.1:50051", "marrt-server address HOST:PORT");
-ABSL_FLAG(std::string, source, "synthetic:orbit",
-          "a folder of images (sorted by name), a video file, synthetic:orbit|handheld|forward|rotation|drive, or a "
-          "GStreamer source URI captured here: v4l2:///dev/videoN, rtsp://..., file:///..., http(s)://..., "
-          "testsrc:[width=..,height=..,fps=..,pattern=..,num-buffers=..,live=..], gst:PIPELINE");
+ABSL_FLAG(
+    std::string, source, "synthetic:orbit",
+    "a folder of images (sorted by name), a video file, synthetic:orbit|handheld|forward|rotation|drive|loop, or a "
+    "GStreamer source URI captured here: v4l2:///dev/videoN, rtsp://..., file:///..., http(s)://..., "
+    "testsrc:[width=..,height=..,fps=..,pattern=..,num-buffers=..,live=..], gst:PIPELINE");
 ABSL_FLAG(double, capture_timeout, 10.0,
           "GStreamer --source: seconds to wait for a frame (the first included) before giving up");
 ABSL_FLAG(std::string, calibration, "", "OpenCV YAML with camera_matrix and distortion_coefficients");

@@ -63,10 +63,12 @@ marrt_add_library(marrt_core_register
 
 # The map (thesis 4.4.7): points, keyframes with their descriptors, scale state and ids in one
 # Map, and the algorithms on it: relocalisation, culling, local bundle adjustment, the archive of
-# maps left at shot boundaries, the snapshot joining cameras share.
+# maps left at shot boundaries, the snapshot joining cameras share, loop closure (place index,
+# detection, pose graph, closing, its thread).
 marrt_add_library(marrt_core_map
   SRCS core/map/map.cc core/map/map_point_culler.cc core/map/map_archive.cc core/map/relocalizer.cc
-       core/map/local_bundle_adjuster.cc core/map/map_delta.cc
+       core/map/local_bundle_adjuster.cc core/map/map_delta.cc core/map/place_index.cc
+       core/map/loop_detector.cc core/map/pose_graph.cc core/map/loop_closure.cc core/map/loop_closer.cc
   DEPS marrt_core_understand marrt_core_track marrt_core_camera absl::synchronization Ceres::ceres)
 
 marrt_add_library(marrt_core_pipeline

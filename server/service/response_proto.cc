@@ -97,9 +97,14 @@ void FillResponse(const FrameReport& report, bool send_features, v1::TrackRespon
   response->set_state(ToProto(report.state));
   if (report.drop == DropCause::kBlurred) response->set_drop_reason(v1::DROP_REASON_BLURRED);
   if (report.drop == DropCause::kNoMotion) response->set_drop_reason(v1::DROP_REASON_NO_MOTION);
-  response->set_note(report.scale_note.empty() ? report.note
-                     : report.note.empty()     ? report.scale_note
-                                               : absl::StrCat(report.note, "; ", report.scale_note));
+  // The loop closer's search notes stay in the server (they come on most keyframes); a closed
+  // loop is said.
+  std::string note = report.note;
+  for (const std::string* more : {&report.scale_note, report.loop_closed ? &report.loop_note : nullptr}) {
+    if (more != nullptr && !more->empty()) note = note.empty() ? *more : absl::StrCat(note, "; ", *more);
+  }
+  response->set_note(std::move(note));
+  response->set_loop_closed(report.loop_closed);
   response->set_shot_boundary(report.shot_boundary);
   response->set_has_pose(report.has_pose);
   if (report.has_pose) {

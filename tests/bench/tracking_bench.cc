@@ -40,10 +40,10 @@ namespace marrt::bench {
 namespace {
 
 constexpr char kUsage[] =
-    "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation|drive] [--frames N]\n"
+    "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation|drive|loop] [--frames N]\n"
     "                            [--size WxH] [--seed S] [--noise SIGMA] [--footage] [--shutter F] [--readout F]\n"
     "                            [--exposure-swing F] [--repeats K] [--per-frame]\n"
-    "                            [--no-ba] [--no-pose-prediction] [--json FILE]\n"
+    "                            [--no-ba] [--no-loop] [--no-pose-prediction] [--json FILE]\n"
     "\n"
     "Per-frame time of the whole pipeline core, pre-processing to pose (TrackingPipeline::Process\n"
     "with default options), on a rendered sequence with exact ground truth, and on the same grey\n"
@@ -79,6 +79,7 @@ constexpr char kUsage[] =
     "  --repeats K     runs of each tracker over the frames (default 3)\n"
     "  --per-frame     also print every frame: state, time, tracked features, pose inliers, note\n"
     "  --no-ba         without local bundle adjustment (on by default in the pipeline)\n"
+    "  --no-loop       without loop closure (on by default in the pipeline)\n"
     "  --no-pose-prediction  PnP without the motion model's prediction (the previous method: the\n"
     "                  robust scheme on every frame)\n"
 
@@ -272,7 +273,7 @@ std::string TrackerJson(const TrackerFigures& f) {
 int RunTrackingBench(int argc, char** argv) {
   synth::SynthOptions so;
   int repeats = 3;
-  bool per_frame = false, bundle_adjustment = true, pose_prediction = true;
+  bool per_frame = false, bundle_adjustment = true, pose_prediction = true, loop_closure = true;
   std::string json_path;
   for (int i = 1; i < argc; ++i) {
     std::string flag = argv[i], value;
@@ -292,6 +293,10 @@ int RunTrackingBench(int argc, char** argv) {
     }
     if (flag == "--no-ba" && !inline_value) {
       bundle_adjustment = false;
+      continue;
+    }
+    if (flag == "--no-loop" && !inline_value) {
+      loop_closure = false;
       continue;
     }
     if (flag == "--no-pose-prediction" && !inline_value) {
@@ -371,6 +376,7 @@ int RunTrackingBench(int argc, char** argv) {
   PipelineOptions pipeline_options;
   pipeline_options.seed = so.seed;
   pipeline_options.bundle_adjustment.enabled = bundle_adjustment;
+  pipeline_options.loop_closer.enabled = loop_closure;
   pipeline_options.pnp.use_prediction = pose_prediction;
   const eval::OpenCvVoOptions baseline_options = eval::BaselineOptionsLike(pipeline_options);
   const eval::FrameFunction frame_fn = [&](int i) -> absl::StatusOr<cv::Mat> { return frames[i]; };

@@ -49,6 +49,12 @@ marrt_add_test(drive_test
   DEPS marrt_core_pipeline marrt_synth marrt_eval
   LABELS unit TIMEOUT 300)
 
+# Loop closure in the pipeline on the rendered loop, with and without (renders once).
+marrt_add_test(loop_test
+  SRCS pipeline/loop_test.cc
+  DEPS marrt_core_pipeline marrt_synth marrt_eval
+  LABELS unit TIMEOUT 300)
+
 # FeEx (Shi-Tomasi, FAST, ORB) and FeaM (KLT with forward-backward and ZMCC checks) on rendered frames.
 marrt_add_test(feature_tracking_test
   SRCS track/feature_tracking_test.cc
@@ -274,3 +280,16 @@ marrt_add_test(join_range_test
   SRCS pipeline/join_range_test.cc
   DEPS marrt_core_pipeline marrt_synth
   LABELS unit TIMEOUT 180)
+
+# Place recognition: the vocabulary tree and the inverted index on descriptors with known places.
+marrt_add_test(place_index_test
+  SRCS map/place_index_test.cc
+  DEPS marrt_core_map
+  LABELS unit TIMEOUT 60)
+
+# Loop closure on a map with exact ground truth and injected drift: the pose graph, detection
+# with the place index, closing (merged points, global BA), the closer's thread.
+marrt_add_test(loop_closure_test
+  SRCS map/loop_closure_test.cc
+  DEPS marrt_core_map
+  LABELS threads TIMEOUT 120)

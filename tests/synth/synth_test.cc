@@ -490,7 +490,7 @@ TEST(Scenario, ParseListsTheValidNames) {
   const absl::Status st = ParseScenario("spiral").status();
   EXPECT_EQ(ErrorField(st), "scenario");
   EXPECT_THAT(st.message(), HasSubstr("spiral"));
-  EXPECT_THAT(st.message(), HasSubstr("orbit, handheld, forward, rotation, drive"));
+  EXPECT_THAT(st.message(), HasSubstr("orbit, handheld, forward, rotation, drive, loop"));
 }
 
 // Texture rich enough for a corner tracker, all over the image, in every path.
@@ -531,7 +531,7 @@ TEST(SynthOptions, CheckNamesTheBadField) {
     const char* field;
     std::function<void(SynthOptions&)> spoil;
   } cases[] = {
-      {"scenario", [](SynthOptions& o) { o.scenario = "loop"; }},
+      {"scenario", [](SynthOptions& o) { o.scenario = "spiral"; }},
       {"frames", [](SynthOptions& o) { o.frames = 0; }},
       {"width", [](SynthOptions& o) { o.width = 8; }},
       {"height", [](SynthOptions& o) { o.height = 100000; }},
@@ -552,8 +552,8 @@ TEST(SynthOptions, CheckNamesTheBadField) {
     EXPECT_FALSE(SyntheticSequence::Create(options).ok());
   }
   SynthOptions options;
-  options.scenario = "loop";
-  EXPECT_THAT(options.Check().message(), HasSubstr("orbit, handheld, forward, rotation"));
+  options.scenario = "spiral";
+  EXPECT_THAT(options.Check().message(), HasSubstr("orbit, handheld, forward, rotation, drive, loop"));
 }
 
 TEST(SequenceWriter, WritesImagesMillimetreDepthTrajectoryAndCalibration) {
@@ -651,6 +651,31 @@ TEST(Scenario, DriveFollowsTheStreetAndSlowsForTheTurn) {
   // Between frames the path is continuous: half a frame on is half way there.
   const Rigid3d half = ScenarioWorldFromCamAt(Scenario::kDrive, scene, 1, 2.5, 51);
   EXPECT_NEAR((half.translation - 0.5 * (poses[2].translation + poses[3].translation)).norm(), 0.0, 0.02);
+}
+
+// The loop: round the cluster facing out, then on for a fifth of a turn; the last fifth sees the
+// first views again (the same place and heading 250 frames on, of 300), and half way round
+// nothing of the first view is in sight.
+TEST(Scenario, LoopComesBackToItsFirstViews) {
+  const Scene scene = BuildScenarioGeometry(Scenario::kLoop, 1);
+  const std::vector<Rigid3d> poses = ScenarioPoses(Scenario::kLoop, scene, 1, 300);
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const Eigen::Vector3d& c = poses[i].translation;
+    EXPECT_NEAR((c - Eigen::Vector3d(scene.look_at.x(), scene.look_at.y(), c.z())).norm(), 3.8, 0.05) << i;
+    const Eigen::Vector3d ahead = poses[i].rotation * Eigen::Vector3d::UnitZ();
+    EXPECT_GT(ahead.head<2>().dot((c - scene.look_at).head<2>().normalized()), 0.95) << "facing out, frame " << i;
+    const auto hit = scene.RayCast(c, ahead);
+    ASSERT_TRUE(hit.has_value());
+    EXPECT_GT(hit->t, 1.0);
+  }
+  for (int i = 0; i < 50; ++i) {
+    EXPECT_LT((poses[i].translation - poses[i + 250].translation).norm(), 0.15) << i;
+    EXPECT_LT(RotationAngleDeg(poses[i].rotation, poses[i + 250].rotation), 3.0) << i;
+    EXPECT_GT(RotationAngleDeg(poses[i].rotation, poses[i + 125].rotation), 150.0) << i;
+  }
+  const Motion m = MeasureMotion(poses);
+  EXPECT_LT(m.max_step_m, 0.15);
+  EXPECT_LT(m.max_step_deg, 2.5);
 }
 
 TEST(CameraShutter, RowsWeighTheRendersTheirExposureCovers) {

@@ -11,6 +11,7 @@ TrackFunction TrackWith(TrackingPipeline* pipeline) {
     out.timings = std::move(report.timings);
     out.state = TrackingStateName(report.state);
     out.note = std::move(report.note);
+    if (!report.loop_note.empty()) out.note = out.note.empty() ? report.loop_note : out.note + "; " + report.loop_note;
     out.tracked = report.tracked;
     out.inliers = report.inliers;
     out.map_points = report.map_points;

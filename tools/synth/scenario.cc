@@ -15,8 +15,8 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
-constexpr Scenario kAllScenarios[] = {Scenario::kOrbit, Scenario::kHandheld, Scenario::kForward, Scenario::kRotation,
-                                      Scenario::kDrive};
+constexpr Scenario kAllScenarios[] = {Scenario::kOrbit,    Scenario::kHandheld, Scenario::kForward,
+                                      Scenario::kRotation, Scenario::kDrive,    Scenario::kLoop};
 
 // C1-continuous value noise in about [-1, 1]: seeded knots at integer x, Catmull-Rom between.
 double SmoothNoise(uint64_t seed, uint64_t channel, double x) {
@@ -169,6 +169,22 @@ Rigid3d Drive(uint64_t seed, double index, double s) {
   return Rigid3d(Eigen::Matrix3d(LookAtRotation(eye, target) * CamRotation(shake.angles_rad)), eye);
 }
 
+// A walk once round the room and on past the start (kLoopTurns turns): the camera circles the
+// cluster at 3.8 m, 1.5 m up, facing out towards the walls and the far objects, so that after a
+// quarter turn nothing of the first view is in sight and the last frames see it again.
+constexpr double kLoopTurns = 1.2;
+Rigid3d Loop(const Scene& scene, uint64_t seed, double index, double s) {
+  const double direction = (MixSeed(seed, 11) & 1) ? 1.0 : -1.0;
+  const double turned = 2.0 * kPi * kLoopTurns * s;  // radians walked round
+  const double azimuth = scene.front_azimuth_rad + kPi + direction * turned;
+  const Shake shake = HandShake(seed, index, 4.0, 0.003, 0.3);
+  // Up and down twice a turn: on the second time round the camera is where it was.
+  const double height = 1.5 + 0.1 * std::sin(2.0 * turned + Phase(seed, 12));
+  const Eigen::Vector3d eye = AroundScene(scene, azimuth, 3.8, height) + shake.offset_m;
+  const Eigen::Vector3d target = eye + Horizontal(azimuth) - Eigen::Vector3d(0.0, 0.0, std::tan(5.0 * kDeg));
+  return Rigid3d(Eigen::Matrix3d(LookAtRotation(eye, target) * CamRotation(shake.angles_rad)), eye);
+}
+
 }  // namespace
 
 absl::StatusOr<Scenario> ParseScenario(absl::string_view name) {
@@ -185,6 +201,7 @@ const char* ScenarioName(Scenario scenario) {
     case Scenario::kForward: return "forward";
     case Scenario::kRotation: return "rotation";
     case Scenario::kDrive: return "drive";
+    case Scenario::kLoop: return "loop";
   }
   return "?";
 }
@@ -207,6 +224,7 @@ Rigid3d ScenarioWorldFromCamAt(Scenario scenario, const Scene& scene, uint64_t s
     case Scenario::kForward: return Forward(scene, seed, index, s);
     case Scenario::kRotation: return Rotation(scene, seed, index, s);
     case Scenario::kDrive: return Drive(seed, index, s);
+    case Scenario::kLoop: return Loop(scene, seed, index, s);
   }
   return Rigid3d();
 }

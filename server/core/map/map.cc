@@ -74,6 +74,20 @@ uint64_t Map::AddKeyframe(Keyframe keyframe, const std::unordered_set<uint64_t>&
   return id;
 }
 
+void Map::MergePoint(uint64_t from, uint64_t into) {
+  if (from == into || !HasPoint(from) || !HasPoint(into)) return;
+  int moved = 0;
+  for (Keyframe& k : keyframes_) {
+    for (uint64_t& id : k.point_ids) {
+      if (id == from) id = into, ++moved;
+    }
+  }
+  if (moved > 0) references_[into] += moved;
+  references_.erase(from);
+  points_world_.erase(from);
+  rejections_.erase(from);
+}
+
 std::vector<uint64_t> Map::Covisible(uint64_t id, int min_shared) const {
   std::unordered_set<uint64_t> points;
   for (const Keyframe& k : keyframes_) {

@@ -32,6 +32,7 @@ namespace marrt {
 
 struct Keyframe {
   uint64_t id = 0;
+  uint64_t sequence = 0;  // the frame it was made at (FrameReport::sequence)
   Rigid3d cam_from_world;
   std::vector<uint64_t> point_ids;  // row i of `descriptors` describes point_ids[i]
   std::vector<cv::Point2f> pixels;  // where the keyframe saw them
@@ -62,6 +63,9 @@ class Map {
   const std::unordered_map<uint64_t, int>& rejections() const { return rejections_; }
   // Removes the points everywhere: from the keyframes that describe them and from the map.
   void RemovePoints(const std::vector<uint64_t>& ids);
+  // The two points are one (loop closure found the place again): the keyframes that describe
+  // `from` describe `into` instead, and `from` leaves the map. Both ids must exist.
+  void MergePoint(uint64_t from, uint64_t into);
 
   // --- keyframes, oldest first ---
   // Adds a keyframe (its id is assigned here) and returns that id. When the oldest beyond

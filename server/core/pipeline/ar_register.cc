@@ -89,7 +89,12 @@ RegisterReport ArRegister::Process(const cv::Mat& bgr, const cv::Mat& gray, cons
   current_depth_.reset();
   if (report.map_rescaled_by > 0.0) Rescale(report.map_rescaled_by);
   if (report.state == TrackingState::kNewMap) mapper_.Clear();
+  if (!report.world_moved.empty()) {  // the depth keyframes' poses are from before; anchors follow the map
+    mapper_.Clear();
+    scene_.FollowWorld(report.world_moved);
+  }
   posed_ = report.has_pose;
+  if (posed_) posed_sequence_ = report.sequence;
   scale_is_metric_ = report.scale_is_metric;
   if (posed_) {
     cam_from_world_ = report.world_from_cam.Inverse();
@@ -160,9 +165,9 @@ absl::StatusOr<AnchorHit> ArRegister::PlaceAnchor(const std::string& anchor_id, 
   if (!hit.ok()) return hit.status();
   // Not metric: the map's unit is arbitrary, so its models are sized by the tap distance
   // (virtual_scene.h).
-  const absl::Status set = scale_is_metric_
-                               ? scene_.SetAnchor(anchor_id, hit->world_from_anchor)
-                               : scene_.SetRelativeAnchor(anchor_id, hit->world_from_anchor, hit->distance);
+  const absl::Status set =
+      scale_is_metric_ ? scene_.SetAnchor(anchor_id, hit->world_from_anchor, posed_sequence_)
+                       : scene_.SetRelativeAnchor(anchor_id, hit->world_from_anchor, hit->distance, posed_sequence_);
   if (!set.ok()) return set;
   return hit;
 }

@@ -125,6 +125,7 @@ class ArRegister {
 
   uint64_t frames_ = 0;
   bool posed_ = false;            // the last frame had a pose
+  uint64_t posed_sequence_ = 0;   // that frame's FrameReport::sequence (where anchors are placed)
   bool scale_is_metric_ = false;  // the last frame's map is metric: taps size their models in metres
   Rigid3d cam_from_world_;
   std::vector<Eigen::Vector3d> points_in_view_;

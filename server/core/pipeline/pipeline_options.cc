@@ -40,6 +40,7 @@ absl::Status PipelineOptions::Check() const {
   }
   MARRT_RETURN_IF_ERROR(map_archive.Check());
   MARRT_RETURN_IF_ERROR(bundle_adjustment.Check());
+  MARRT_RETURN_IF_ERROR(loop_closer.Check());
   if (scale_refine_frames < 0 || scale_refine_frames > 1000) {
     return InvalidField("scale_refine_frames", "must lie in [0, 1000] (0: off)");
   }

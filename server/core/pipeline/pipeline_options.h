@@ -8,6 +8,7 @@
 
 #include "absl/status/status.h"
 #include "server/core/map/local_bundle_adjuster.h"
+#include "server/core/map/loop_closer.h"
 #include "server/core/map/map_archive.h"
 #include "server/core/map/map_point_culler.h"
 #include "server/core/map/relocalizer.h"
@@ -77,7 +78,10 @@ struct PipelineOptions {
   // Culling of the points keyframes describe, at every keyframe (map_point_culler.h).
   MapPointCullerOptions culling;
   // Keyframes the map keeps (the newest), and how a lost tracker finds its way back to them.
-  int max_keyframes = 40;
+  // Loop closure can only recognise places the kept keyframes describe: 400 keep the rendered
+  // loop's 300 frames (50-200 keyframes) and about 5 MB of descriptors and observations; 40,
+  // the value before loop closure, kept about half a minute of walking.
+  int max_keyframes = 400;
   RelocalizerOptions relocalizer;
   // The corners a frame is described by when it is relocalised (after a loss, into an archived
   // map, or joining another camera's): the tracker's detector with relocalization_features_factor
@@ -90,6 +94,9 @@ struct PipelineOptions {
   MapArchiveOptions map_archive;
   // Local bundle adjustment over the newest keyframes, off the tracking thread.
   LocalBundleAdjusterOptions bundle_adjustment;
+  // Loop closure (map/loop_closer.h), off the tracking thread: it can close loops over the
+  // keyframes the map keeps (max_keyframes).
+  LoopCloserOptions loop_closer;
   // SCal: the session's metric reference (none: the map keeps the first baseline as its unit),
   // tried on every frame with a pose until the frame shows it.
   std::optional<ScaleReference> scale_reference;

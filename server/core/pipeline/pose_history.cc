@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "server/core/util/world_correction.h"
+
 namespace marrt {
 
 void PoseHistory::Record(uint64_t sequence, const Rigid3d& world_from_cam) {
@@ -19,6 +21,13 @@ void PoseHistory::Record(uint64_t sequence, const Rigid3d& world_from_cam) {
 
 void PoseHistory::Rescale(double s) {
   for (RevisedPose& p : poses_) p.world_from_cam.translation *= s;
+}
+
+void PoseHistory::Move(const std::function<Sim3d(uint64_t sequence)>& new_from_old_world) {
+  for (RevisedPose& p : poses_) {
+    const Sim3d moved = new_from_old_world(p.sequence);
+    p.world_from_cam = MoveWorldFrom(moved, p.world_from_cam);
+  }
 }
 
 }  // namespace marrt

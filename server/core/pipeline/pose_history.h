@@ -7,8 +7,10 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 
 #include "server/core/util/rigid3.h"
+#include "server/core/util/sim3.h"
 
 namespace marrt {
 
@@ -26,6 +28,9 @@ class PoseHistory {
   void Record(uint64_t sequence, const Rigid3d& world_from_cam);
   // Every length multiplied by `s` (the world frame's origin fixed, as Map::Rescale does).
   void Rescale(double s);
+  // The world moved under the poses (a loop closed): each frame's camera is where
+  // new_from_old_world(its sequence) puts it.
+  void Move(const std::function<Sim3d(uint64_t sequence)>& new_from_old_world);
   void Clear() { poses_.clear(); }
 
   // Oldest first, one per frame.

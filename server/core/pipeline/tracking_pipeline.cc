@@ -91,6 +91,10 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
       bundle_adjuster_(options.bundle_adjustment.enabled
                            ? std::make_unique<LocalBundleAdjuster>(options.bundle_adjustment)
                            : nullptr),
+      loop_closer_(options.loop_closer.enabled ? std::make_unique<LoopCloser>(options.loop_closer) : nullptr),
+      global_adjuster_(options.loop_closer.enabled && options.loop_closer.global_bundle_adjustment.enabled
+                           ? std::make_unique<LocalBundleAdjuster>(options.loop_closer.global_bundle_adjustment)
+                           : nullptr),
       pending_scale_(options.scale_reference),
       standing_scale_(options.scale_reference),
       reported_poses_(options.max_reexpressed_poses) {}
@@ -121,6 +125,7 @@ void TrackingPipeline::ResetMap(MapOrigin origin) {
   prev_pyramid_ = ImagePyramid();
   tracks_.clear();
   if (bundle_adjuster_) bundle_adjuster_->Cancel();
+  DropLoopJob(/*forget_places=*/true);
   // A new map has a new unit: metric again only when its reference holds on it.
   map_.Clear();
   window_.clear();
@@ -188,6 +193,9 @@ FrameReport TrackingPipeline::Process(const cv::Mat& input, double timestamp_s, 
         break;
       case TrackerPhase::kTracking: TrackPose(gray, &report); break;
     }
+  }
+  if (loop_closer_ && !report.keyframe && report.has_pose && phase_ == TrackerPhase::kTracking) {
+    CloseLoops(&report, /*at_keyframe=*/false);
   }
   if (report.has_pose) world_posed_ = true;
   if (report.has_pose && phase_ == TrackerPhase::kTracking) {
@@ -303,6 +311,7 @@ TrackingPipeline::ScaleOutcome TrackingPipeline::SetScaleReference(const ScaleRe
 
 void TrackingPipeline::RescaleMap(double metres_per_unit, FrameReport* report) {
   if (bundle_adjuster_) bundle_adjuster_->Cancel();  // its window is in the old unit
+  DropLoopJob(/*forget_places=*/false);              // so is its snapshot
   const double s = metres_per_unit;
   map_.Rescale(s);
   cam_from_world_.translation *= s;
@@ -434,6 +443,7 @@ bool TrackingPipeline::ReanchorAtWorldOrigin(FrameReport* report) {
   // The origin frame was posed at the world's origin: the world frame is its camera frame.
   const Rigid3d new_from_old = origin->world_from_cam.Inverse();
   const Rigid3d old_from_new = origin->world_from_cam;
+  DropLoopJob(/*forget_places=*/false);  // its snapshot is in the old world frame
   map_.Transform(new_from_old);
   cam_from_world_ = cam_from_world_ * old_from_new;
   ref_from_world_ = ref_from_world_ * old_from_new;
@@ -712,6 +722,7 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   if (moved_on || (room && with_points < options_.keyframe_tracked_ratio * options_.features.max_features)) {
     AddKeyframe(gray, report);
     CullPoints(report);
+    if (loop_closer_) CloseLoops(report, /*at_keyframe=*/true);
     if (bundle_adjuster_) AdjustLocalBundle(report);
     AddFeatures(gray, /*posed=*/true, report, map_.keyframes().back().id);
     report->keyframe = true;
@@ -782,6 +793,7 @@ void TrackingPipeline::AddKeyframe(const cv::Mat& gray, FrameReport* report) {
   OrbFeatures described = DescribePoints(gray, pixels, &kept);
   Keyframe keyframe;
   keyframe.cam_from_world = cam_from_world_;
+  keyframe.sequence = report->sequence;
   rectifier_.ToNormalized(described.points, &keyframe.xy);
   keyframe.pixels = std::move(described.points);
   keyframe.descriptors = described.descriptors;
@@ -798,15 +810,19 @@ void TrackingPipeline::CollectLocalBundle(FrameReport* report) {
   report->timings.Add("ba_wait", wait.ElapsedMicros());
   if (!done) return;
   report->timings.Add("ba", done->micros);
-  if (!done->usable) return;
-  const std::optional<Rigid3d> new_from_old_world = NewestKeyframeCorrection(*done, map_);
-  const std::unordered_map<uint64_t, Rigid3d> moved = ApplyBundle(*done, &map_);
+  ApplyAdjustment(*done);
+}
+
+void TrackingPipeline::ApplyAdjustment(const BundleResult& done) {
+  if (!done.usable) return;
+  const std::optional<Rigid3d> new_from_old_world = NewestKeyframeCorrection(done, map_);
+  const std::unordered_map<uint64_t, Rigid3d> moved = ApplyBundle(done, &map_);
   // Tracks born in an adjusted keyframe triangulate from its adjusted pose.
   for (Track& tr : tracks_) {
     const auto it = moved.find(tr.birth_keyframe);
     if (it != moved.end()) tr.birth_cam_from_world = it->second;
   }
-  if (new_from_old_world) FollowNewestKeyframe(*new_from_old_world, *done);
+  if (new_from_old_world) FollowNewestKeyframe(*new_from_old_world, done);
 }
 
 void TrackingPipeline::FollowNewestKeyframe(const Rigid3d& new_from_old_world, const BundleResult& result) {
@@ -839,6 +855,190 @@ void TrackingPipeline::AdjustLocalBundle(FrameReport* report) {
   if (std::optional<BundleProblem> window = LocalBundleWindow(map_, options_.bundle_adjustment, focal_px_)) {
     bundle_adjuster_->Submit(std::move(*window));
   }
+}
+
+void TrackingPipeline::ApplyGlobalAdjustment(const BundleResult& done, FrameReport* report) {
+  if (done.keyframe_ids.empty()) return;
+  if (bundle_adjuster_) bundle_adjuster_->Cancel();  // its window is from before
+  // Which keyframe placed each point (the oldest describing it), and where everything was.
+  std::unordered_map<uint64_t, uint64_t> owner;
+  std::unordered_map<uint64_t, Rigid3d> before;
+  for (const Keyframe& k : map_.keyframes()) {
+    before[k.id] = k.cam_from_world;
+    for (uint64_t id : k.point_ids) owner.emplace(id, k.id);
+  }
+  const Map::PointTable points_before = map_.points_world();
+  const std::unordered_map<uint64_t, Rigid3d> adjusted = ApplyBundle(done, &map_);
+  // How the world moved under each adjusted keyframe: its new pose, and the change of unit its
+  // camera sees (the median ratio of its points' distances after and before: a bundle moves a
+  // monocular map's scale too, and what tracking made since must take it along).
+  std::unordered_map<uint64_t, Sim3d> new_from_old;
+  uint64_t newest = 0;
+  for (const Keyframe& k : map_.keyframes()) {
+    const auto now = adjusted.find(k.id);
+    if (now == adjusted.end()) continue;
+    std::vector<double> ratios;
+    for (uint64_t id : k.point_ids) {
+      const auto after = done.points_world.find(id);
+      const auto was = points_before.find(id);
+      if (after == done.points_world.end() || was == points_before.end()) continue;
+      const double d = (before.at(k.id) * was->second).norm();
+      if (d > 0.0) ratios.push_back((now->second * after->second).norm() / d);
+    }
+    const double unit = ratios.empty() ? 1.0 : Median(ratios);
+    new_from_old[k.id] = Sim3d(now->second).Inverse() *
+                         Sim3d(unit, Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero()) * Sim3d(before.at(k.id));
+    newest = std::max(newest, k.id);
+  }
+  if (newest == 0) return;
+  const Sim3d carry = new_from_old.at(newest);  // for what tracking made since the snapshot
+  auto carry_pose = [&](const Rigid3d& cam_from_world) {
+    return RigidCamFromWorld(Sim3d(cam_from_world) * carry.Inverse());
+  };
+  std::vector<WorldCorrection> world_moved;
+  for (const Keyframe& k : map_.keyframes()) {
+    if (!adjusted.count(k.id)) {
+      map_.FindKeyframe(k.id)->cam_from_world = carry_pose(k.cam_from_world);
+      new_from_old[k.id] = carry;
+    }
+    world_moved.push_back({k.sequence, new_from_old.at(k.id)});
+  }
+  // Points the bundle did not hold (seen once, or made since) move with the keyframe that placed
+  // them; those only a track follows, with the newest.
+  std::vector<std::pair<uint64_t, Eigen::Vector3d>> moved_points;
+  for (const auto& [id, x] : map_.points_world()) {
+    if (done.points_world.count(id)) continue;
+    const auto placed = owner.find(id);
+    moved_points.emplace_back(id, (placed != owner.end() ? new_from_old.at(placed->second) : carry) * x);
+  }
+  for (const auto& [id, x] : moved_points) map_.MovePoint(id, x);
+  for (Track& tr : tracks_) {
+    if (!tr.birth_posed) continue;
+    const auto born = adjusted.find(tr.birth_keyframe);
+    tr.birth_cam_from_world = born != adjusted.end() ? born->second : carry_pose(tr.birth_cam_from_world);
+  }
+  const Rigid3d was = cam_from_world_;
+  cam_from_world_ = carry_pose(cam_from_world_);
+  motion_.Rebase(was, cam_from_world_);
+  if (report->has_pose) report->world_from_cam = cam_from_world_.Inverse();
+  MoveReportedWorld(std::move(world_moved), report);
+}
+
+void TrackingPipeline::MoveReportedWorld(std::vector<WorldCorrection> world_moved, FrameReport* report) {
+  // Every pose reported in the world frame follows the keyframe made at or before its frame.
+  reported_poses_.Move([&](uint64_t sequence) { return CorrectionAt(world_moved, sequence); });
+  reexpress_poses_ = true;
+  report->world_moved = std::move(world_moved);
+}
+
+void TrackingPipeline::DropLoopJob(bool forget_places) {
+  if (!loop_closer_) return;
+  if (forget_places) {
+    loop_closer_->Reset();
+  } else {
+    loop_closer_->Cancel();
+  }
+  loop_submitted_at_.reset();
+  if (global_adjuster_) global_adjuster_->Cancel();
+  global_ba_submitted_at_.reset();
+}
+
+void TrackingPipeline::CloseLoops(FrameReport* report, bool at_keyframe) {
+  if (global_ba_submitted_at_ &&
+      report->sequence >= *global_ba_submitted_at_ + options_.loop_closer.global_ba_after_frames) {
+    const Stopwatch wait;
+    std::optional<BundleResult> done = global_adjuster_->Collect();
+    report->timings.Add("gba_wait", wait.ElapsedMicros());
+    global_ba_submitted_at_.reset();
+    if (done) {
+      report->timings.Add("gba", done->micros);
+      if (done->usable) ApplyGlobalAdjustment(*done, report);
+      report->loop_note = absl::StrCat("global bundle adjustment after the loop: ", done->keyframe_ids.size(),
+                                       " keyframes, ", done->observations, " observations, rms ", done->initial_rms_px,
+                                       " -> ", done->final_rms_px, " px", done->usable ? "" : " (not applied)");
+    }
+  }
+  const int after = options_.loop_closer.apply_after_frames;
+  if (loop_submitted_at_) {
+    std::optional<LoopCloserResult> done;
+    if (after == 0) {
+      done = loop_closer_->Poll();
+    } else if (report->sequence >= *loop_submitted_at_ + after) {
+      const Stopwatch wait;
+      done = loop_closer_->Collect();
+      report->timings.Add("loop_wait", wait.ElapsedMicros());
+    }
+    if (done) {
+      loop_submitted_at_.reset();
+      report->timings.Add("loop", done->micros);
+      report->loop_note = done->note;
+      if (done->closure) ApplyLoopClosure(*done->closure, report);
+    }
+  }
+  if (at_keyframe && !loop_submitted_at_ && loop_closer_->Submit({map_.Described(), focal_px_})) {
+    loop_submitted_at_ = report->sequence;
+  }
+}
+
+void TrackingPipeline::ApplyLoopClosure(const LoopClosure& closure, FrameReport* report) {
+  // A local window submitted before is in the world the closure replaced.
+  if (bundle_adjuster_) bundle_adjuster_->Cancel();
+  const auto carried = closure.new_from_old_world.find(closure.newest_keyframe);
+  if (carried == closure.new_from_old_world.end()) return;
+  const Sim3d carry = carried->second;  // for what tracking added since the snapshot
+  auto carry_pose = [&](const Rigid3d& cam_from_world) {
+    return RigidCamFromWorld(Sim3d(cam_from_world) * carry.Inverse());
+  };
+  // The world under each keyframe, by the frame it was made at (the keyframes are in order).
+  std::vector<WorldCorrection> world_moved;
+  for (const Keyframe& k : map_.keyframes()) {
+    const auto it = closure.new_from_old_world.find(k.id);
+    if (it != closure.new_from_old_world.end()) world_moved.push_back({k.sequence, it->second});
+  }
+  // Points: where the closure put them; the newer ones move with the newest keyframe.
+  for (auto& [id, x] : closure.points_world) map_.MovePoint(id, x);
+  std::unordered_map<uint64_t, uint64_t> became;
+  for (const auto& [from, into] : closure.merged) {
+    if (!map_.HasPoint(into)) continue;
+    if (map_.HasPoint(from)) map_.MergePoint(from, into);
+    became[from] = into;
+  }
+  std::vector<std::pair<uint64_t, Eigen::Vector3d>> newer;
+  for (const auto& [id, x] : map_.points_world()) {
+    if (!closure.points_world.count(id)) newer.emplace_back(id, carry * x);
+  }
+  for (const auto& [id, x] : newer) map_.MovePoint(id, x);
+  for (const Keyframe& k : map_.keyframes()) {
+    Keyframe* live = map_.FindKeyframe(k.id);
+    const auto it = closure.keyframe_cam_from_world.find(k.id);
+    live->cam_from_world = it != closure.keyframe_cam_from_world.end() ? it->second : carry_pose(k.cam_from_world);
+  }
+  for (Track& tr : tracks_) {
+    if (const auto it = became.find(tr.point_id); it != became.end()) tr.point_id = it->second;
+    if (!tr.birth_posed) continue;
+    const auto born = closure.keyframe_cam_from_world.find(tr.birth_keyframe);
+    tr.birth_cam_from_world =
+        born != closure.keyframe_cam_from_world.end() ? born->second : carry_pose(tr.birth_cam_from_world);
+  }
+  const Rigid3d before = cam_from_world_;
+  cam_from_world_ = carry_pose(cam_from_world_);
+  motion_.Rebase(before, cam_from_world_);
+  if (report->has_pose) report->world_from_cam = cam_from_world_.Inverse();
+  MoveReportedWorld(std::move(world_moved), report);
+  report->loop_closed = true;
+  if (global_adjuster_) {  // the merged points tie the loop's ends: adjust it all, off this thread
+    global_adjuster_->Cancel();
+    if (std::optional<BundleProblem> all =
+            GlobalBundleWindow(map_, options_.loop_closer.global_bundle_adjustment, focal_px_)) {
+      global_adjuster_->Submit(std::move(*all));
+      global_ba_submitted_at_ = report->sequence;
+    }
+  }
+  const LoopCandidate& loop = closure.loop;
+  report->loop_note = absl::StrCat("loop closed: keyframe ", loop.query_keyframe, " sees keyframe ",
+                                   loop.matched_keyframe, "'s place again (", loop.point_pairs.size(),
+                                   " points merged); drift ", closure.drift_position, " map units, ", closure.drift_deg,
+                                   " deg, scale ", closure.drift_scale, "; ", closure.micros / 1000, " ms");
 }
 
 bool TrackingPipeline::TryRelocalize(const cv::Mat& gray, FrameReport* report) {
@@ -887,6 +1087,7 @@ void TrackingPipeline::ResumeAt(const Relocalization& found, const cv::Mat& gray
 
 void TrackingPipeline::ArchiveCurrentMap() {
   if (bundle_adjuster_) bundle_adjuster_->Cancel();  // its window is in this map
+  DropLoopJob(/*forget_places=*/true);               // and its places
   // Only the points a keyframe describes: nothing else could be matched against later.
   archive_.Add(map_.Described());
   map_.Clear();

@@ -45,6 +45,7 @@
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/camera/point_rectifier.h"
 #include "server/core/map/local_bundle_adjuster.h"
+#include "server/core/map/loop_closer.h"
 #include "server/core/map/map.h"
 #include "server/core/map/map_archive.h"
 #include "server/core/pipeline/motion_model.h"
@@ -59,7 +60,9 @@
 #include "server/core/understand/pure_rotation_estimator.h"
 #include "server/core/understand/two_view_initializer.h"
 #include "server/core/util/rigid3.h"
+#include "server/core/util/sim3.h"
 #include "server/core/util/timing.h"
+#include "server/core/util/world_correction.h"
 
 namespace marrt {
 
@@ -120,6 +123,14 @@ struct FrameReport {
   // changes (map_rescaled_by, or a scale control between frames), every pose reported in the
   // world frame (at most max_reexpressed_poses), re-expressed in the new unit.
   std::vector<RevisedPose> revised_poses;
+  // A loop was closed on this frame (map/loop_closer.h): the map, this pose and every pose
+  // reported in the world frame (sent again in revised_poses) moved.
+  bool loop_closed = false;
+  std::string loop_note;  // what the loop closer found (or why not), when a search finished
+  // The world moved under the map's keyframes on this frame (a loop closed, or the global
+  // bundle adjustment after it applied), by keyframe: what was placed in the map while a
+  // keyframe was current (anchors, poses) follows its correction. Empty: nothing moved.
+  std::vector<WorldCorrection> world_moved;
 };
 
 class TrackingPipeline {
@@ -256,10 +267,29 @@ class TrackingPipeline {
   void AdjustLocalBundle(FrameReport* report);
   // Waits for the window being adjusted and applies its result to the map and the keyframes.
   void CollectLocalBundle(FrameReport* report);
+  // Applies a usable local adjustment to the map, the tracks and the pose.
+  void ApplyAdjustment(const BundleResult& done);
+  // Applies the global adjustment after a loop: what was made since its snapshot moves with the
+  // snapshot's newest keyframe, every other point with the keyframe that placed it, and the
+  // poses reported follow their keyframes.
+  void ApplyGlobalAdjustment(const BundleResult& done, FrameReport* report);
   // After an adjustment is applied: the keyframes, tracked points and poses tracking made from the
   // window's newest keyframe since the window was taken move with that keyframe
   // (NewestKeyframeCorrection), so the map stays consistent with the tracks.
   void FollowNewestKeyframe(const Rigid3d& new_from_old_world, const BundleResult& result);
+  // Loop closure: applies the loop closer's result loop_closer.apply_after_frames frames after
+  // its job was submitted (waiting for it), and at a keyframe with no job running submits the map.
+  void CloseLoops(FrameReport* report, bool at_keyframe);
+  // The map changed under the loop closer's job (its result is dropped); a new map also drops
+  // the places it indexed.
+  void DropLoopJob(bool forget_places);
+  // The world moved under the keyframes (`world_moved`, by keyframe, oldest first): every pose
+  // reported in it is re-expressed (sent again in the next report's revised_poses) and the
+  // report says so, for what else follows the map (anchors).
+  void MoveReportedWorld(std::vector<WorldCorrection> world_moved, FrameReport* report);
+  // Moves the live map, the tracks, the pose and the poses reported to where the closure put
+  // them; what tracking added since the closer's snapshot moves with its newest keyframe.
+  void ApplyLoopClosure(const LoopClosure& closure, FrameReport* report);
   // At a keyframe: removes the points the keyframes disagree with (map/map_point_culler.h).
   void CullPoints(FrameReport* report);
   // Judges the pending reference on this frame (it has a pose) and applies it when it holds.
@@ -305,6 +335,10 @@ class TrackingPipeline {
   int frames_since_archive_try_ = 0;
   std::string archive_reason_;                            // why the last try against the archived maps found none
   std::unique_ptr<LocalBundleAdjuster> bundle_adjuster_;  // null when disabled
+  std::unique_ptr<LoopCloser> loop_closer_;               // null when disabled
+  std::optional<uint64_t> loop_submitted_at_;             // the frame its running job was submitted at
+  std::unique_ptr<LocalBundleAdjuster> global_adjuster_;  // the whole map after a loop; null when disabled
+  std::optional<uint64_t> global_ba_submitted_at_;
   uint64_t next_track_id_ = 1;
   uint64_t sequence_ = 0;           // the next frame's FrameReport::sequence
   std::deque<WindowFrame> window_;  // the frames since the initialisation reference (window_reviser.h)

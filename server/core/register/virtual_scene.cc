@@ -17,14 +17,15 @@ absl::Status VirtualScene::PutAnchor(const std::string& anchor_id, const SceneAn
   return absl::OkStatus();
 }
 
-absl::Status VirtualScene::SetAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor) {
-  return PutAnchor(anchor_id, SceneAnchor{world_from_anchor, 1.0, false});
+absl::Status VirtualScene::SetAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor,
+                                     uint64_t placed_at) {
+  return PutAnchor(anchor_id, SceneAnchor{world_from_anchor, 1.0, false, placed_at});
 }
 
 absl::Status VirtualScene::SetRelativeAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor,
-                                             double distance) {
+                                             double distance, uint64_t placed_at) {
   if (!(distance > 0.0) || !std::isfinite(distance)) return InvalidField("distance", "must be positive and finite");
-  return PutAnchor(anchor_id, SceneAnchor{world_from_anchor, distance, true});
+  return PutAnchor(anchor_id, SceneAnchor{world_from_anchor, distance, true, placed_at});
 }
 
 absl::Status VirtualScene::AddModel(const VirtualModelPlacement& placement) {
@@ -80,6 +81,15 @@ void VirtualScene::Rescale(double factor) {
   for (auto& [id, anchor] : anchors_) {
     anchor.world_from_anchor.translation *= factor;
     if (anchor.follows_rescale) anchor.size_unit *= factor;
+  }
+}
+
+void VirtualScene::FollowWorld(const std::vector<WorldCorrection>& corrections) {
+  if (corrections.empty()) return;
+  for (auto& [id, anchor] : anchors_) {
+    const Sim3d moved = CorrectionAt(corrections, anchor.placed_at);
+    anchor.world_from_anchor = MoveWorldFrom(moved, anchor.world_from_anchor);
+    if (anchor.follows_rescale) anchor.size_unit *= moved.scale;
   }
 }
 

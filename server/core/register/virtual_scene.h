@@ -20,6 +20,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "server/core/util/rigid3.h"
+#include "server/core/util/world_correction.h"
 
 namespace marrt {
 
@@ -34,17 +35,19 @@ struct SceneAnchor {
   Rigid3d world_from_anchor;
   double size_unit = 1.0;        // map lengths per unit of its models' scale
   bool follows_rescale = false;  // size_unit is a map length (a tap distance): it rescales with the map
+  uint64_t placed_at = 0;        // the frame it was placed on (FrameReport::sequence; 0: from the start)
 };
 
 class VirtualScene {
  public:
   // Adds or moves an anchor whose models are sized in map units. InvalidArgument for an empty id
   // or a non-finite transform.
-  absl::Status SetAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor);
+  absl::Status SetAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor, uint64_t placed_at = 0);
   // Adds or moves an anchor whose models are sized relative to `distance` (map units, > 0): the
   // tap distance in a map that is not metric. InvalidArgument for a distance that is not
   // positive and finite.
-  absl::Status SetRelativeAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor, double distance);
+  absl::Status SetRelativeAnchor(const std::string& anchor_id, const Rigid3d& world_from_anchor, double distance,
+                                 uint64_t placed_at = 0);
   // InvalidArgument (field "model_id", "scale", "anchor_from_model") for a repeated or empty id
   // or a scale that is not positive and finite. The anchor may be placed later (a tap): until
   // then the model is not drawn.
@@ -64,6 +67,9 @@ class VirtualScene {
   // The map's lengths were multiplied by `factor`: anchor positions follow, and so do the sizes
   // of models counted in a tap distance.
   void Rescale(double factor);
+  // A loop closed (util/world_correction.h): each anchor follows the keyframe current when it was
+  // placed, and an anchor sized in map lengths takes that keyframe's change of unit.
+  void FollowWorld(const std::vector<WorldCorrection>& corrections);
 
  private:
   absl::Status PutAnchor(const std::string& anchor_id, const SceneAnchor& anchor);
