@@ -898,8 +898,12 @@ void TrackingPipeline::ApplyGlobalAdjustment(const BundleResult& done, FrameRepo
   std::vector<WorldCorrection> world_moved;
   for (const Keyframe& k : map_.keyframes()) {
     if (!adjusted.count(k.id)) {
-      map_.FindKeyframe(k.id)->cam_from_world = carry_pose(k.cam_from_world);
-      new_from_old[k.id] = carry;
+      if (k.id > newest) {  // made since the snapshot
+        map_.FindKeyframe(k.id)->cam_from_world = carry_pose(k.cam_from_world);
+        new_from_old[k.id] = carry;
+      } else {  // in the snapshot without an observation the bundle used: it stays
+        new_from_old[k.id] = Sim3d();
+      }
     }
     world_moved.push_back({k.sequence, new_from_old.at(k.id)});
   }
@@ -915,7 +919,11 @@ void TrackingPipeline::ApplyGlobalAdjustment(const BundleResult& done, FrameRepo
   for (Track& tr : tracks_) {
     if (!tr.birth_posed) continue;
     const auto born = adjusted.find(tr.birth_keyframe);
-    tr.birth_cam_from_world = born != adjusted.end() ? born->second : carry_pose(tr.birth_cam_from_world);
+    if (born != adjusted.end()) {
+      tr.birth_cam_from_world = born->second;
+    } else if (tr.birth_keyframe == 0 || tr.birth_keyframe > newest) {  // born since the snapshot
+      tr.birth_cam_from_world = carry_pose(tr.birth_cam_from_world);
+    }
   }
   const Rigid3d was = cam_from_world_;
   cam_from_world_ = carry_pose(cam_from_world_);
