@@ -11,6 +11,7 @@
 #include "absl/strings/str_join.h"
 #include "server/core/track/orb_describer.h"
 #include "server/core/util/field_error.h"
+#include "server/core/util/splitmix64.h"
 
 namespace marrt {
 namespace {
@@ -21,13 +22,6 @@ struct PointPair {
   Eigen::Vector2d query_xy, matched_xy;         // where the query saw the current point, the old keyframe the old one
   const Rigid3d* old_cam_from_world = nullptr;  // the old keyframe that saw it (the candidate or a neighbour)
 };
-
-uint64_t NextRandom(uint64_t* state) {  // splitmix64
-  uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
 
 // old_from_current by Umeyama over the pairs `which`; nullopt for a degenerate set.
 std::optional<Sim3d> Align(const std::vector<PointPair>& pairs, const std::vector<int>& which, bool with_scale) {
@@ -214,7 +208,7 @@ std::optional<LoopCandidate> DetectLoop(const Map& map, const PlaceIndex& index,
     for (int it = 0; it < options.ransac_iterations; ++it) {
       std::vector<int> sample;
       while (sample.size() < 3) {
-        const int i = static_cast<int>(NextRandom(&rng) % n);
+        const int i = static_cast<int>(NextSplitMix64(&rng) % n);
         if (std::find(sample.begin(), sample.end(), i) == sample.end()) sample.push_back(i);
       }
       const std::optional<Sim3d> s = Align(pairs, sample, !map.scale_is_metric());

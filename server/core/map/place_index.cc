@@ -8,6 +8,7 @@
 #include <glog/logging.h>
 
 #include "server/core/util/field_error.h"
+#include "server/core/util/splitmix64.h"
 
 namespace marrt {
 namespace {
@@ -23,13 +24,6 @@ Descriptor Load(const uint8_t* bytes) {
   Descriptor d;
   std::memcpy(d.data(), bytes, sizeof(d));
   return d;
-}
-
-uint64_t NextRandom(uint64_t* state) {  // splitmix64
-  uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
 }
 
 // Bitwise majority of the members' descriptors (ties to 0).
@@ -83,7 +77,7 @@ void PlaceVocabulary::Split(int node, std::vector<Descriptor>& data, std::vector
   }
   // k-means++ seeding on the Hamming distance, then k-majority iterations.
   std::vector<Descriptor> centres;
-  centres.push_back(data[members[NextRandom(rng) % members.size()]]);
+  centres.push_back(data[members[NextSplitMix64(rng) % members.size()]]);
   std::vector<double> nearest(members.size(), 1e18);
   while (static_cast<int>(centres.size()) < k) {
     double total = 0.0;
@@ -93,7 +87,7 @@ void PlaceVocabulary::Split(int node, std::vector<Descriptor>& data, std::vector
       total += nearest[i];
     }
     if (total <= 0.0) break;  // fewer distinct descriptors than children
-    double pick = (NextRandom(rng) >> 11) * (1.0 / 9007199254740992.0) * total;
+    double pick = (NextSplitMix64(rng) >> 11) * (1.0 / 9007199254740992.0) * total;
     size_t chosen = 0;
     for (; chosen + 1 < members.size(); ++chosen) {
       pick -= nearest[chosen];
