@@ -18,6 +18,7 @@
 #include "server/core/map/loop_detector.h"
 #include "server/core/map/place_index.h"
 #include "server/core/map/pose_graph.h"
+#include "server/core/util/splitmix64.h"
 #include "server/core/util/world_correction.h"
 
 namespace marrt {
@@ -27,13 +28,6 @@ using ::testing::HasSubstr;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kFocal = 500.0, kWidth = 640.0, kHeight = 480.0;
-
-uint64_t Next(uint64_t* state) {
-  uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
 
 // Camera k of the walk: on a 3.8 m circle, 1.5 m up, facing out, `step_deg` further round each.
 Rigid3d TrueCamFromWorld(int k, double step_deg) {
@@ -67,12 +61,12 @@ Walk MakeWalk(double step_deg = 8.0, int points = 2500) {
   std::vector<Eigen::Vector3d> wall(points);
   std::vector<cv::Mat> texture(points);
   for (int i = 0; i < points; ++i) {
-    const double a = 2.0 * kPi * (Next(&rng) % 100000) / 100000.0;
-    const double h = 3.0 * (Next(&rng) % 100000) / 100000.0;
-    const double r = 8.0 + 0.5 * ((Next(&rng) % 1000) / 1000.0 - 0.5);  // a rough wall: not a plane
+    const double a = 2.0 * kPi * (NextSplitMix64(&rng) % 100000) / 100000.0;
+    const double h = 3.0 * (NextSplitMix64(&rng) % 100000) / 100000.0;
+    const double r = 8.0 + 0.5 * ((NextSplitMix64(&rng) % 1000) / 1000.0 - 0.5);  // a rough wall: not a plane
     wall[i] = Eigen::Vector3d(r * std::cos(a), r * std::sin(a), h);
     texture[i] = cv::Mat(1, 32, CV_8U);
-    for (int b = 0; b < 32; ++b) texture[i].at<uint8_t>(0, b) = static_cast<uint8_t>(Next(&rng));
+    for (int b = 0; b < 32; ++b) texture[i].at<uint8_t>(0, b) = static_cast<uint8_t>(NextSplitMix64(&rng));
   }
   const int keyframes = static_cast<int>(std::round(1.2 * 360.0 / step_deg)) + 1;
   std::vector<uint64_t> id_of(points, 0);  // the map point a wall point is, on this pass
@@ -95,7 +89,7 @@ Walk MakeWalk(double step_deg = 8.0, int points = 2500) {
       }
       cv::Mat d = texture[i].clone();
       for (int f = 0; f < 6; ++f) {
-        const int bit = static_cast<int>(Next(&rng) % 256);
+        const int bit = static_cast<int>(NextSplitMix64(&rng) % 256);
         d.at<uint8_t>(0, bit / 8) ^= static_cast<uint8_t>(1u << (bit % 8));
       }
       keyframe.point_ids.push_back(id_of[i]);

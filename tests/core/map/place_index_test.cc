@@ -2,6 +2,7 @@
 // recognises a set of descriptors it indexed, and a noisy view of it (bits flipped, some
 // descriptors lost, others added), among other places; removal; the options' checks.
 #include "server/core/map/place_index.h"
+#include "server/core/util/splitmix64.h"
 
 #include <cstdint>
 #include <vector>
@@ -14,20 +15,13 @@ namespace {
 
 using ::testing::HasSubstr;
 
-uint64_t Next(uint64_t* state) {
-  uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-
 // Descriptors of one "place": random 256-bit strings drawn around a few cluster centres, the
 // way the corners of one scene resemble each other.
 cv::Mat Place(uint64_t seed, int rows) {
   uint64_t rng = seed;
   cv::Mat out(rows, 32, CV_8U);
   for (int r = 0; r < rows; ++r) {
-    for (int b = 0; b < 32; ++b) out.at<uint8_t>(r, b) = static_cast<uint8_t>(Next(&rng));
+    for (int b = 0; b < 32; ++b) out.at<uint8_t>(r, b) = static_cast<uint8_t>(NextSplitMix64(&rng));
   }
   return out;
 }
@@ -38,10 +32,10 @@ cv::Mat SeenAgain(const cv::Mat& place, uint64_t seed, int flips) {
   uint64_t rng = seed;
   cv::Mat out;
   for (int r = 0; r < place.rows; ++r) {
-    if (Next(&rng) % 10 == 0) continue;
+    if (NextSplitMix64(&rng) % 10 == 0) continue;
     cv::Mat row = place.row(r).clone();
     for (int f = 0; f < flips; ++f) {
-      const int bit = static_cast<int>(Next(&rng) % 256);
+      const int bit = static_cast<int>(NextSplitMix64(&rng) % 256);
       row.at<uint8_t>(0, bit / 8) ^= static_cast<uint8_t>(1u << (bit % 8));
     }
     out.push_back(row);
