@@ -9,7 +9,7 @@ marrt_add_library(marrt_core_util
   DEPS Eigen3::Eigen absl::status absl::statusor absl::strings absl::cord absl::synchronization glog::glog Threads::Threads)
 
 marrt_add_library(marrt_core_camera
-  SRCS core/camera/camera_intrinsics.cc core/camera/calibration_io.cc core/camera/point_rectifier.cc
+  SRCS core/camera/camera_intrinsics.cc core/camera/calibration_io.cc core/camera/point_rectifier.cc core/camera/rolling_shutter.cc
        core/camera/board_detector.cc core/camera/board_calibrator.cc core/camera/frame_rectifier.cc
   DEPS marrt_core_util opencv_core opencv_calib3d opencv_imgproc opencv_aruco yaml-cpp)
 

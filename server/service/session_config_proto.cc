@@ -322,6 +322,7 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
     config.intrinsics.cx = cam.cx();
     config.intrinsics.cy = cam.cy();
     config.intrinsics.distortion.assign(cam.distortion().begin(), cam.distortion().end());
+    config.intrinsics.readout_s = cam.readout_s();
     MARRT_RETURN_IF_ERROR(PrefixField(config.intrinsics.Check(), "open"));
   }
   // Before anything sized by the camera (the rectifier's maps, the pyramids) is allocated.

@@ -43,7 +43,7 @@ constexpr char kUsage[] =
     "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation|drive|loop] [--frames N]\n"
     "                            [--size WxH] [--seed S] [--noise SIGMA] [--footage] [--shutter F] [--readout F]\n"
     "                            [--exposure-swing F] [--repeats K] [--per-frame]\n"
-    "                            [--no-ba] [--no-loop] [--no-pose-prediction] [--json FILE]\n"
+    "                            [--no-ba] [--no-loop] [--no-pose-prediction] [--global-shutter] [--json FILE]\n"
     "\n"
     "Per-frame time of the whole pipeline core, pre-processing to pose (TrackingPipeline::Process\n"
     "with default options), on a rendered sequence with exact ground truth, and on the same grey\n"
@@ -80,6 +80,8 @@ constexpr char kUsage[] =
     "  --per-frame     also print every frame: state, time, tracked features, pose inliers, note\n"
     "  --no-ba         without local bundle adjustment (on by default in the pipeline)\n"
     "  --no-loop       without loop closure (on by default in the pipeline)\n"
+    "  --global-shutter  the tracker is not told the rolling shutter's readout time (the\n"
+    "                  footage keeps it): what the correction (camera/rolling_shutter.h) gains\n"
     "  --no-pose-prediction  PnP without the motion model's prediction (the previous method: the\n"
     "                  robust scheme on every frame)\n"
 
@@ -273,7 +275,7 @@ std::string TrackerJson(const TrackerFigures& f) {
 int RunTrackingBench(int argc, char** argv) {
   synth::SynthOptions so;
   int repeats = 3;
-  bool per_frame = false, bundle_adjustment = true, pose_prediction = true, loop_closure = true;
+  bool per_frame = false, bundle_adjustment = true, pose_prediction = true, loop_closure = true, shutter_model = true;
   std::string json_path;
   for (int i = 1; i < argc; ++i) {
     std::string flag = argv[i], value;
@@ -297,6 +299,10 @@ int RunTrackingBench(int argc, char** argv) {
     }
     if (flag == "--no-loop" && !inline_value) {
       loop_closure = false;
+      continue;
+    }
+    if (flag == "--global-shutter" && !inline_value) {
+      shutter_model = false;
       continue;
     }
     if (flag == "--no-pose-prediction" && !inline_value) {
@@ -372,7 +378,8 @@ int RunTrackingBench(int argc, char** argv) {
   std::fprintf(stderr, "rendered %zu frames in %.1f s (%s; not timed)\n", frames.size(), render_s,
                (*seq)->renderer_name().c_str());
 
-  const CameraIntrinsics& camera = (*seq)->intrinsics();
+  CameraIntrinsics camera = (*seq)->intrinsics();
+  if (!shutter_model) camera.readout_s = 0.0;
   PipelineOptions pipeline_options;
   pipeline_options.seed = so.seed;
   pipeline_options.bundle_adjustment.enabled = bundle_adjustment;

@@ -198,6 +198,11 @@ marrt_add_test(pose_estimator_test
   DEPS marrt_core_understand
   LABELS unit TIMEOUT 60)
 
+marrt_add_test(rolling_shutter_test
+  SRCS camera/rolling_shutter_test.cc
+  DEPS marrt_core_camera
+  LABELS unit TIMEOUT 30)
+
 marrt_add_test(rectifier_test
   SRCS camera/rectifier_test.cc
   DEPS marrt_core_camera opencv_imgcodecs

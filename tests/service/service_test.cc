@@ -258,6 +258,14 @@ TEST_F(ServiceTest, OpenIsValidatedFieldByField) {
   EXPECT_THAT(st.error_message(), HasSubstr("open.camera.cx"));
 
   open = Open(f.camera());
+  open.mutable_open()->mutable_camera()->set_readout_s(std::nan(""));
+  st = OpenOnly(open);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("open.camera.readout_s"));
+  open.mutable_open()->mutable_camera()->set_readout_s(1.0);  // a second to read a frame: not a camera
+  EXPECT_THAT(OpenOnly(open).error_message(), HasSubstr("open.camera.readout_s"));
+
+  open = Open(f.camera());
   open.mutable_open()->clear_camera();
   EXPECT_EQ(OpenOnly(open).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 

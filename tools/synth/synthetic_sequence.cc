@@ -70,6 +70,8 @@ absl::StatusOr<std::unique_ptr<SyntheticSequence>> SyntheticSequence::Create(con
   seq->options_ = options;
   MARRT_ASSIGN_OR_RETURN(seq->scenario_, ParseScenario(options.scenario));
   seq->intrinsics_ = SynthIntrinsics(options.width, options.height);
+  // The camera the footage is read by: its rows take `readout` of the frame interval.
+  seq->intrinsics_.readout_s = options.shutter.readout / options.fps;
   seq->scene_ = BuildScenarioScene(seq->scenario_, options.seed);
   seq->ground_truth_.reserve(options.frames);
   for (int i = 0; i < options.frames; ++i) {

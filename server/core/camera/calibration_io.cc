@@ -115,6 +115,11 @@ absl::StatusOr<CameraIntrinsics> ParseCalibrationNodes(const std::string& text, 
     }
     size[i] = static_cast<int>(*v);
   }
+  if (const YAML::Node node = root["rolling_shutter_readout_s"]; node.IsDefined() && !node.IsNull()) {
+    const std::optional<double> v = Number(node);
+    if (!v) return absl::InvalidArgumentError(absl::StrCat(path, ": `rolling_shutter_readout_s` is not a number"));
+    cam.readout_s = *v;  // its range is the camera's Check below
+  }
   cam.width = size[0] > 0 ? size[0] : fallback_width;
   cam.height = size[1] > 0 ? size[1] : fallback_height;
   if (cam.width <= 0 || cam.height <= 0) {
@@ -149,6 +154,7 @@ absl::StatusOr<std::string> CalibrationYamlText(const CameraIntrinsics& intrinsi
     fs << "image_height" << intrinsics.height;
     fs << "camera_matrix" << cv::Mat(intrinsics.CvK());
     fs << "distortion_coefficients" << intrinsics.CvDistortion();
+    if (intrinsics.readout_s > 0.0) fs << "rolling_shutter_readout_s" << intrinsics.readout_s;
     if (quality.rms_px >= 0.0) fs << "rms" << quality.rms_px;
     if (!quality.per_view_error_px.empty()) {
       fs << "per_view_reprojection_errors" << cv::Mat(quality.per_view_error_px, true);

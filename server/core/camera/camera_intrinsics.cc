@@ -32,6 +32,10 @@ absl::Status CameraIntrinsics::Check() const {
   for (size_t i = 0; i < n; ++i) {
     if (!std::isfinite(distortion[i])) return InvalidField(absl::StrCat("camera.distortion[", i, "]"), "is not finite");
   }
+  if (!(readout_s >= 0.0 && readout_s <= kMaxReadoutS)) {
+    return InvalidField("camera.readout_s",
+                        absl::StrCat("must lie in [0, ", kMaxReadoutS, "] seconds, got ", readout_s));
+  }
   return absl::OkStatus();
 }
 

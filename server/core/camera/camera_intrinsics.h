@@ -21,6 +21,10 @@ struct CameraIntrinsics {
   double cy = 0.0;
   // OpenCV order: k1 k2 p1 p2 [k3 [k4 k5 k6]]; empty or all zero means none.
   std::vector<double> distortion;
+  // Rolling shutter: the time from reading the top row to reading the bottom one, seconds
+  // (0: a global shutter). At most kMaxReadoutS.
+  double readout_s = 0.0;
+  static constexpr double kMaxReadoutS = 0.25;
 
   absl::Status Check() const;
 

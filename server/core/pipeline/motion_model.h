@@ -14,6 +14,7 @@
 
 #include <Eigen/Geometry>
 
+#include "server/core/util/camera_velocity.h"
 #include "server/core/util/rigid3.h"
 
 namespace marrt {
@@ -37,6 +38,20 @@ class MotionModel {
     if (last_ && Same(*last_, before)) last_ = after;
   }
 
+  // The camera's velocity over the last tracked motion, `current` being the pose the pipeline
+  // holds; none when the chain is broken or the motion took no time.
+  std::optional<CameraVelocity> Velocity(const Rigid3d& current) const {
+    if (!motion_ || !last_ || !Same(*last_, current)) return std::nullopt;
+    return VelocityOf(*motion_, motion_dt_s_);
+  }
+
+  // The velocity of a move from the held pose `current` to `next` at `timestamp_s` (a frame not
+  // yet Tracked); none when `current` is not the last tracked pose or no time passed.
+  std::optional<CameraVelocity> VelocityTo(const Rigid3d& current, const Rigid3d& next, double timestamp_s) const {
+    if (!last_ || !Same(*last_, current)) return std::nullopt;
+    return VelocityOf(next * current.Inverse(), timestamp_s - last_timestamp_s_);
+  }
+
   // The predicted cam_from_world of a frame at `timestamp_s`, `current` being the pose the
   // pipeline holds.
   Rigid3d Predict(const Rigid3d& current, double timestamp_s) const {
@@ -52,6 +67,15 @@ class MotionModel {
 
  private:
   static constexpr double kMaxExtrapolation = 4.0;
+
+  static std::optional<CameraVelocity> VelocityOf(const Rigid3d& motion, double dt_s) {
+    if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return std::nullopt;
+    const Eigen::AngleAxisd turn(motion.rotation);
+    CameraVelocity v;
+    v.angular_rad_s = turn.angle() / dt_s * turn.axis();
+    v.linear_per_s = motion.translation / dt_s;
+    return v;
+  }
 
   static bool Same(const Rigid3d& a, const Rigid3d& b) {
     return a.translation == b.translation && a.rotation.coeffs() == b.rotation.coeffs();

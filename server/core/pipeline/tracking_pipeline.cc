@@ -139,8 +139,19 @@ void TrackingPipeline::ResetMap(MapOrigin origin) {
   reexpress_poses_ = false;
 }
 
+void TrackingPipeline::NormalizeThisFrame(const std::vector<cv::Point2f>& pixels, std::vector<Eigen::Vector2d>* xy,
+                                          const std::vector<double>* depths) const {
+  rectifier_.ToNormalized(pixels, xy);
+  shutter_.ToMiddleRow(pixels, xy, depths);
+}
+
+Eigen::Vector2d TrackingPipeline::NormalizeThisFrame(const cv::Point2f& pixel) const {
+  return shutter_.ToMiddleRow(rectifier_.ToNormalized(pixel), pixel.y);
+}
+
 FrameReport TrackingPipeline::Process(const cv::Mat& input, double timestamp_s, bool interlaced) {
   timestamp_s_ = timestamp_s;
+  shutter_ = ShutterCorrection();
   FrameReport report;
   report.sequence = sequence_++;
   absl::StatusOr<PreprocessedFrame> pre = preprocessor_.Process(input, interlaced, &report.timings);
@@ -660,9 +671,27 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   PnpResult pnp;
   {
     ScopedStageTimer t(&report->timings, "pnp");
-    std::vector<Eigen::Vector2d> xy;
-    rectifier_.ToNormalized(pixels, &xy);
-    pnp = pnp_.Estimate(points, xy, rectifier_.intrinsics(), motion_.Predict(cam_from_world_, timestamp_s_));
+    const Rigid3d predicted = motion_.Predict(cam_from_world_, timestamp_s_);
+    double scene_depth = 0.0;  // for the rows of features with no map point yet
+    const std::optional<CameraVelocity> velocity = motion_.Velocity(cam_from_world_);
+    if (velocity && rectifier_.intrinsics().readout_s > 0.0) {
+      std::vector<double> depths;
+      depths.reserve(points.size());
+      for (const Eigen::Vector3d& x : points) depths.push_back((predicted * x).z());
+      scene_depth = depths.empty() ? 0.0 : Median(depths);
+      shutter_ = ShutterCorrection(rectifier_.intrinsics(), *velocity, scene_depth);
+    }
+    pnp = EstimateShutteredPose(points, pixels, predicted);
+    // The rows' shift follows this frame's motion, which the motion model only predicted: once
+    // more with the velocity the pose just found gives.
+    const std::optional<CameraVelocity> measured =
+        pnp.success && shutter_.active() ? motion_.VelocityTo(cam_from_world_, pnp.cam_from_world, timestamp_s_)
+                                         : std::nullopt;
+    if (measured) {
+      shutter_ = ShutterCorrection(rectifier_.intrinsics(), *measured, scene_depth);
+      PnpResult again = EstimateShutteredPose(points, pixels, pnp.cam_from_world);
+      if (again.success) pnp = std::move(again);
+    }
   }
   if (!pnp.success) {
     // Lost: remember the scene depth, then re-initialise from the last known pose.
@@ -730,6 +759,19 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
   }
 }
 
+PnpResult TrackingPipeline::EstimateShutteredPose(const std::vector<Eigen::Vector3d>& points,
+                                                  const std::vector<cv::Point2f>& pixels,
+                                                  const Rigid3d& predicted) const {
+  std::vector<double> depths;
+  if (shutter_.active()) {
+    depths.reserve(points.size());
+    for (const Eigen::Vector3d& x : points) depths.push_back((predicted * x).z());
+  }
+  std::vector<Eigen::Vector2d> xy;
+  NormalizeThisFrame(pixels, &xy, &depths);
+  return pnp_.Estimate(points, xy, rectifier_.intrinsics(), predicted);
+}
+
 void TrackingPipeline::TriangulateNewPoints(FrameReport* report) {
   ScopedStageTimer t(&report->timings, "triangulate");
   TriangulationChecks checks;
@@ -737,7 +779,7 @@ void TrackingPipeline::TriangulateNewPoints(FrameReport* report) {
   checks.max_reprojection_norm = options_.max_triangulation_reprojection_px / focal_px_;
   for (Track& tr : tracks_) {
     if (tr.point_id != 0 || !tr.birth_posed) continue;
-    const Eigen::Vector2d xy = rectifier_.ToNormalized(tr.pixel);
+    const Eigen::Vector2d xy = NormalizeThisFrame(tr.pixel);
     if (RayAngleDeg(tr.birth_cam_from_world, tr.birth_xy, cam_from_world_, xy) <
         options_.min_triangulation_parallax_deg) {
       continue;
@@ -755,7 +797,7 @@ void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport*
   const std::vector<cv::Point2f> fresh =
       frame_derivatives_.Of(gray) ? extractor_.Detect(frame_derivatives_, existing) : extractor_.Detect(gray, existing);
   std::vector<Eigen::Vector2d> xy;
-  rectifier_.ToNormalized(fresh, &xy);
+  NormalizeThisFrame(fresh, &xy);
   for (size_t i = 0; i < fresh.size(); ++i) {
     Track tr;
     tr.pixel = fresh[i];
@@ -794,7 +836,11 @@ void TrackingPipeline::AddKeyframe(const cv::Mat& gray, FrameReport* report) {
   Keyframe keyframe;
   keyframe.cam_from_world = cam_from_world_;
   keyframe.sequence = report->sequence;
-  rectifier_.ToNormalized(described.points, &keyframe.xy);
+  std::vector<double> depths;
+  if (shutter_.active()) {
+    for (int k : kept) depths.push_back((cam_from_world_ * map_.Point(ids[k])).z());
+  }
+  NormalizeThisFrame(described.points, &keyframe.xy, &depths);
   keyframe.pixels = std::move(described.points);
   keyframe.descriptors = described.descriptors;
   for (int k : kept) keyframe.point_ids.push_back(ids[k]);

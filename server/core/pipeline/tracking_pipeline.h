@@ -44,6 +44,7 @@
 #include "absl/status/statusor.h"
 #include "server/core/camera/camera_intrinsics.h"
 #include "server/core/camera/point_rectifier.h"
+#include "server/core/camera/rolling_shutter.h"
 #include "server/core/map/local_bundle_adjuster.h"
 #include "server/core/map/loop_closer.h"
 #include "server/core/map/map.h"
@@ -181,6 +182,16 @@ class TrackingPipeline {
   TrackerPhase phase() const { return phase_; }
 
  private:
+  // Pixels of the frame being processed -> normalised coordinates: lens distortion removed and,
+  // while tracking, the rolling shutter (shutter_; `depths`, when known, one per pixel).
+  void NormalizeThisFrame(const std::vector<cv::Point2f>& pixels, std::vector<Eigen::Vector2d>* xy,
+                          const std::vector<double>* depths = nullptr) const;
+  Eigen::Vector2d NormalizeThisFrame(const cv::Point2f& pixel) const;
+  // PnP on this frame's `pixels` of map `points`, each pixel's rolling shutter undone at the
+  // depth `predicted` gives it.
+  PnpResult EstimateShutteredPose(const std::vector<Eigen::Vector3d>& points, const std::vector<cv::Point2f>& pixels,
+                                  const Rigid3d& predicted) const;
+
   struct Track {
     cv::Point2f pixel;             // in the current frame
     cv::Point2f ref_pixel;         // in the initialisation reference frame (in_reference)
@@ -311,6 +322,9 @@ class TrackingPipeline {
   PipelineOptions options_;
   FramePreprocessor preprocessor_;
   PointRectifier rectifier_;
+  // This frame's rolling-shutter correction (rolling_shutter.h), from the motion model while
+  // tracking; inactive otherwise, and for a global-shutter camera.
+  ShutterCorrection shutter_;
   double focal_px_;
   FeatureExtractor extractor_;
   FeatureExtractor reloc_extractor_;

@@ -108,6 +108,27 @@ TEST(WriteCalibrationYaml, ACameraWithoutDistortionReadsBackWithoutDistortion) {
   EXPECT_FALSE(back->HasDistortion());
 }
 
+TEST(WriteCalibrationYaml, TheRollingShutterReadoutReadsBack) {
+  CameraIntrinsics cam;
+  cam.width = 640;
+  cam.height = 480;
+  cam.fx = cam.fy = 520.0;
+  cam.cx = 319.5;
+  cam.cy = 239.5;
+  cam.readout_s = 0.021;
+  const std::string path = TempPath(".yml");
+  ASSERT_TRUE(WriteCalibrationYaml(path, cam).ok());
+  absl::StatusOr<CameraIntrinsics> back = ReadCalibrationYaml(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_DOUBLE_EQ(back->readout_s, 0.021);
+  const absl::StatusOr<CameraIntrinsics> bad =
+      ParseCalibrationYaml(CalibrationYaml(kGoodK, "0., 0., 0., 0., 0.",
+                                           "image_width: 640\nimage_height: 480\nrolling_shutter_readout_s: 3\n"),
+                           "bad.yml", 0, 0);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_THAT(bad.status().message(), HasSubstr("readout_s"));
+}
+
 TEST(WriteCalibrationYaml, RefusesInvalidIntrinsics) {
   CameraIntrinsics cam;
   cam.width = 640;

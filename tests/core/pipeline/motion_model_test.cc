@@ -36,5 +36,30 @@ TEST(MotionModel, PredictsConstantVelocityAndBreaksItsChainByItself) {
   EXPECT_LT((model.Predict(step * elsewhere, 0.4).translation - (step * elsewhere).translation).norm(), 1e-15);
 }
 
+// The velocity the rolling-shutter correction moves the rows by: the last tracked motion per
+// second, or the move to a pose just found; none off the chain.
+TEST(MotionModel, GivesTheVelocityPerSecondOfTheLastMotion) {
+  const Rigid3d step(Eigen::Quaterniond(Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitY())),
+                     Eigen::Vector3d(0, 0.02, 0));
+  const Rigid3d a;
+  const Rigid3d b = step * a;
+  const Rigid3d c = step * b;
+  MotionModel model;
+  model.Tracked(a, b, 0.1);
+  EXPECT_FALSE(model.Velocity(b).has_value());  // one tracked frame: no velocity yet
+  const std::optional<CameraVelocity> to_c = model.VelocityTo(b, c, 0.15);
+  ASSERT_TRUE(to_c.has_value());
+  EXPECT_LT((to_c->angular_rad_s - Eigen::Vector3d(0, 0.2, 0)).norm(), 1e-12);  // 0.01 rad in 0.05 s
+  EXPECT_LT((to_c->linear_per_s - Eigen::Vector3d(0, 0.4, 0)).norm(), 1e-12);
+  EXPECT_FALSE(model.VelocityTo(c, c, 0.15).has_value());  // c is not the held pose
+  EXPECT_FALSE(model.VelocityTo(b, c, 0.1).has_value());   // no time passed
+  model.Tracked(b, c, 0.15);
+  const std::optional<CameraVelocity> v = model.Velocity(c);
+  ASSERT_TRUE(v.has_value());
+  EXPECT_LT((v->angular_rad_s - to_c->angular_rad_s).norm(), 1e-12);
+  EXPECT_LT((v->linear_per_s - to_c->linear_per_s).norm(), 1e-12);
+  EXPECT_FALSE(model.Velocity(a).has_value());  // off the chain
+}
+
 }  // namespace
 }  // namespace marrt
