@@ -48,6 +48,9 @@ ABSL_FLAG(double, capture_timeout, 10.0,
           "GStreamer --source: seconds to wait for a frame (the first included) before giving up");
 ABSL_FLAG(std::string, calibration, "", "OpenCV YAML with camera_matrix and distortion_coefficients");
 ABSL_FLAG(std::string, intrinsics, "", "fx,fy,cx,cy (no distortion), instead of --calibration");
+ABSL_FLAG(double, readout_s, -1.0,
+          "rolling shutter: seconds the camera takes to read a frame's rows, top to bottom (0: a global "
+          "shutter; phones 0.01-0.03); default: the calibration file's rolling_shutter_readout_s, else 0");
 ABSL_FLAG(double, fps, 30.0, "pacing, and timestamps index/fps for sources without times");
 ABSL_FLAG(bool, max_rate, false, "send each frame as soon as the previous one is answered");
 ABSL_FLAG(std::string, out, "", "folder for poses.tum, frames.jsonl, summary.json (empty: save nothing)");
@@ -122,7 +125,7 @@ namespace {
 
 using marrt::CameraIntrinsics;
 
-absl::StatusOr<CameraIntrinsics> ResolveCamera(const std::optional<CameraIntrinsics>& known, int width, int height) {
+absl::StatusOr<CameraIntrinsics> ResolveLens(const std::optional<CameraIntrinsics>& known, int width, int height) {
   const std::string calibration = absl::GetFlag(FLAGS_calibration);
   const std::string intrinsics = absl::GetFlag(FLAGS_intrinsics);
   if (!calibration.empty()) return marrt::ReadCalibrationYaml(calibration, width, height);
@@ -147,6 +150,17 @@ absl::StatusOr<CameraIntrinsics> ResolveCamera(const std::optional<CameraIntrins
   }
   if (known) return *known;
   return absl::InvalidArgumentError("this source needs --calibration FILE or --intrinsics fx,fy,cx,cy");
+}
+
+// The lens, and the rolling shutter's readout: --readout-s when given, else the calibration's.
+absl::StatusOr<CameraIntrinsics> ResolveCamera(const std::optional<CameraIntrinsics>& known, int width, int height) {
+  absl::StatusOr<CameraIntrinsics> cam = ResolveLens(known, width, height);
+  const double readout_s = absl::GetFlag(FLAGS_readout_s);
+  if (!cam.ok() || readout_s < 0.0) return cam;
+  cam->readout_s = readout_s;
+  if (absl::Status st = cam->Check(); !st.ok())
+    return absl::InvalidArgumentError(absl::StrCat("--readout-s: ", st.message()));
+  return cam;
 }
 
 int Fail(const absl::Status& status) {

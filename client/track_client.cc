@@ -53,6 +53,7 @@ v1::SessionOpen SessionOpenFor(const TrackClientOptions& options, const CameraIn
   model->set_cx(camera.cx);
   model->set_cy(camera.cy);
   for (double d : camera.distortion) model->add_distortion(d);
+  model->set_readout_s(camera.readout_s);
   open->mutable_outputs()->set_features(options.send_features);
   if (options.scale_reference) *open->mutable_scale_reference() = *options.scale_reference;
   if (options.undistort_frames) open->mutable_options()->mutable_preprocess()->set_undistort_frames(true);

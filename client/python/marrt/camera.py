@@ -22,6 +22,7 @@ class Camera:
     cx: float
     cy: float
     distortion: Sequence[float] = field(default_factory=tuple)  # k1 k2 p1 p2 [k3 ...]
+    readout_s: float = 0.0  # rolling shutter: seconds to read the rows top to bottom (0: global shutter)
 
     def check(self) -> None:
         if self.width <= 0 or self.height <= 0:
@@ -34,9 +35,12 @@ class Camera:
             raise CameraError(f"camera fx, fy ({self.fx}, {self.fy}) must be positive")
         if not all(math.isfinite(d) for d in self.distortion):
             raise CameraError("camera distortion has a value that is not finite")
+        if not (math.isfinite(self.readout_s) and 0.0 <= self.readout_s <= 0.25):
+            raise CameraError(f"camera readout_s {self.readout_s} must lie in [0, 0.25] seconds")
 
     def to_proto(self) -> pb.CameraModel:
-        model = pb.CameraModel(width=self.width, height=self.height, fx=self.fx, fy=self.fy, cx=self.cx, cy=self.cy)
+        model = pb.CameraModel(width=self.width, height=self.height, fx=self.fx, fy=self.fy, cx=self.cx, cy=self.cy,
+                               readout_s=self.readout_s)
         if len(self.distortion) > 0:
             model.distortion_model = pb.DISTORTION_MODEL_RADIAL_TANGENTIAL
             model.distortion.extend(float(d) for d in self.distortion)
@@ -78,10 +82,11 @@ class Camera:
             distortion = () if node.empty() else tuple(float(d) for d in node.mat().ravel())
             w = int(storage.getNode("image_width").real() or width)
             h = int(storage.getNode("image_height").real() or height)
+            readout_s = float(storage.getNode("rolling_shutter_readout_s").real() or 0.0)
         finally:
             storage.release()
         camera = Camera(w, h, float(matrix[0, 0]), float(matrix[1, 1]), float(matrix[0, 2]), float(matrix[1, 2]),
-                        distortion)
+                        distortion, readout_s)
         try:
             camera.check()
         except CameraError as e:

@@ -123,6 +123,27 @@ def test_nan_intrinsics_are_refused_naming_the_field(server, sequence):
     assert "fx" in error.value.message
 
 
+def test_the_rolling_shutter_readout_is_sent_and_checked(server, sequence, tmp_path):
+    camera = camera_of(sequence)
+    camera.readout_s = 0.02
+    assert camera.to_proto().readout_s == 0.02
+    camera.readout_s = 2.0
+    with pytest.raises(marrt.CameraError, match="readout_s"):
+        marrt.Session(server, camera=camera)
+    # Read from a calibration file, as marrt-client and the server read it.
+    text = (sequence / "calibration.yaml").read_text()
+    path = tmp_path / "phone.yaml"
+    path.write_text(text + "rolling_shutter_readout_s: 0.025\n")
+    assert marrt.Camera.from_yaml(str(path)).readout_s == 0.025
+    # The server checks too: the stream ends INVALID_ARGUMENT naming the field.
+    overrides = pb.SessionOpen()
+    overrides.camera.readout_s = 1.0
+    with pytest.raises(marrt.TrackError) as error:
+        marrt.Session(server, camera=camera_of(sequence), open_overrides=overrides)
+    assert error.value.code == "INVALID_ARGUMENT"
+    assert "open.camera.readout_s" in error.value.message
+
+
 def test_an_unreachable_server_is_a_clear_error():
     with pytest.raises(marrt.TrackError, match="cannot be reached") as error:
         marrt.Session("127.0.0.1:1", camera=marrt.Camera.from_fov(60, 320, 240), connect_timeout_s=1.0)

@@ -130,7 +130,7 @@ INSTANTIATE_TEST_SUITE_P(RenderedPaths, ScenarioAccuracy,
 // along the motion), auto-exposure swinging the gain within 1.25x, read noise of 2 grey levels.
 // Every frame keeps a pose and the trajectory stays within twice the clean run's error. (A rolling
 // shutter is left out: on handheld, read over 70 % of the interval, it takes ATE from 0.28 % to
-// 0.98 %; the tracker models a global shutter.)
+// 0.98 % with a global-shutter model; camera/rolling_shutter.h and docs/tracking.md.)
 class DegradedFootage : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(DegradedFootage, EveryFramePosedWithinTwiceTheCleanError) {
