@@ -1,8 +1,9 @@
 // marrt's page: reads its settings from the controls or the URL (?autostart=1&fov=DEG or
-// &calibration=NAME, &size=WxH, &view=draw|composite, &scale=S, &access_token=T, &debug=1), opens a
+// &calibration=NAME, &size=WxH, &readout_ms=MS, &view=draw|composite, &scale=S, &access_token=T,
+// &debug=1), opens a
 // session over /v1/track and streams camera frames one at a time (the next is grabbed when the last
 // is answered: the newest frame always wins, and the rate is the one the server keeps up with).
-import { FrameGrabber, intrinsicsFromFov, openCamera } from './camera.mjs';
+import { FrameGrabber, intrinsicsFromFov, openCamera, readoutSeconds } from './camera.mjs';
 import { MapView } from './map_view.mjs';
 import { ModelOverlay } from './model_overlay.mjs';
 import { TrackSocket, loadProtocol } from './track_socket.mjs';
@@ -56,6 +57,7 @@ function settingsFromPage() {
   return {
     width: size[0], height: size[1],
     fov: Number($('fov').value),
+    readoutMs: $('readout').value.trim(),
     calibration: $('calibration').value.trim(),
     view: $('view').value,
     scale: Number(params.get('scale') ?? 0.3),
@@ -71,6 +73,7 @@ function applyUrlToControls() {
     $('size').value = params.get('size');
   }
   if (params.has('fov')) $('fov').value = params.get('fov');
+  if (params.has('readout_ms')) $('readout').value = params.get('readout_ms');
   if (params.has('calibration')) $('calibration').value = params.get('calibration');
   if (params.has('view')) $('view').value = params.get('view');
 }
@@ -104,7 +107,7 @@ class Session {
   get current() { return window.marrt.session === this; }
 
   openMessage() {
-    const { width, height, fov, calibration, view, scale } = this.settings;
+    const { width, height, fov, readoutMs, calibration, view, scale } = this.settings;
     const open = {
       cameraId: 'browser',
       outputs: {
@@ -115,7 +118,8 @@ class Session {
       models: kModels.map(({ modelId, primitive }) => ({ modelId, primitive, anchorId: 'tap', scale })),
     };
     if (calibration) open.calibrationName = calibration;
-    else open.camera = { ...intrinsicsFromFov(width, height, fov) };
+    if (calibration && readoutMs) log('the stored calibration gives the rolling-shutter readout: the one typed here is not sent');
+    else open.camera = { ...intrinsicsFromFov(width, height, fov), ...readoutSeconds(readoutMs) };
     return open;
   }
 

@@ -26,6 +26,16 @@ export function intrinsicsFromFov(width, height, fovDeg) {
   return { width, height, fx: f, fy: f, cx: (width - 1) / 2, cy: (height - 1) / 2 };
 }
 
+// The rolling shutter's readout (top row to bottom row) typed in milliseconds, as the open's
+// camera field: {} for none (blank or 0, a global shutter), else {readoutS}. The server bounds it
+// (open.camera.readout_s, at most 0.25 s); here only what is not a number is refused.
+export function readoutSeconds(text) {
+  if (text === '' || text === undefined) return {};
+  const ms = Number(text);
+  if (!Number.isFinite(ms) || ms < 0) throw new Error(`rolling-shutter readout "${text}" is not a number of milliseconds >= 0`);
+  return ms > 0 ? { readoutS: ms / 1000 } : {};
+}
+
 // Grabs the video's current frame at width x height into a canvas (the frame a pose belongs to is
 // shown from it, before the next grab) and encodes it as JPEG. One canvas for the session: phones
 // cap the memory of canvases.

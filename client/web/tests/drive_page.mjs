@@ -1,9 +1,11 @@
 // Drives marrt's page in headless Chromium (Debian's, through playwright-core from npm) with a fake
 // camera playing a Y4M file, as a phone would use it: the page opens with ?autostart=1, streams
 // until enough frames are posed, is tapped in the middle, and shows the model. Writes what the
-// page recorded (window.marrt) and two screenshots to --out for test_page.py to check.
+// page recorded (window.marrt) and two screenshots to --out for test_page.py to check. With
+// --expect-end it only waits for the session to end by itself (an open the page or the server
+// refuses) and writes what the page recorded.
 //
-//   node drive_page.mjs --url URL --y4m FILE --out DIR [--posed N] [--timeout-s S]
+//   node drive_page.mjs --url URL --y4m FILE --out DIR [--posed N] [--timeout-s S] [--expect-end]
 import { createRequire } from 'node:module';
 import { mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
@@ -17,6 +19,7 @@ const { values: args } = parseArgs({
     url: { type: 'string' }, y4m: { type: 'string' }, out: { type: 'string' },
     posed: { type: 'string', default: '30' }, 'timeout-s': { type: 'string', default: '120' },
     chromium: { type: 'string', default: '/usr/bin/chromium' },
+    'expect-end': { type: 'boolean', default: false },
   },
 });
 const timeout = Number(args['timeout-s']) * 1000;
@@ -51,6 +54,14 @@ try {
   await page.goto(args.url);
   await page.waitForFunction(() => window.marrt?.started || window.marrt?.ended, null, { timeout });
   phase('session started');
+  if (args['expect-end']) {
+    await page.waitForFunction(() => window.marrt.ended, null, { timeout });
+    phase('ended');
+    const ended = await page.evaluate(() => window.marrt.ended);
+    writeFileSync(join(args.out, 'page.json'), JSON.stringify({ ended, status, console: consoleLines }));
+    await browser.close();
+    process.exit(0);
+  }
   await page.waitForFunction((n) => window.marrt.ended || window.marrt.responses.filter((r) => r.hasPose).length >= n,
     posedWanted, { timeout, polling: 200 });
   phase('posed');
