@@ -1,8 +1,8 @@
 // marrt's page: reads its settings from the controls or the URL (?autostart=1&fov=DEG or
-// &calibration=NAME, &size=WxH, &readout_ms=MS, &view=draw|composite, &scale=S, &access_token=T,
-// &debug=1), opens a
-// session over /v1/track and streams camera frames one at a time (the next is grabbed when the last
-// is answered: the newest frame always wins, and the rate is the one the server keeps up with).
+// &calibration=NAME, &readout_ms=MS, &size=WxH, &view=draw|composite, &scale=S, &access_token=T,
+// &debug=1), opens a session over /v1/track and streams camera frames one at a time (the next is
+// grabbed when the last is answered: the newest frame always wins, and the rate is the one the
+// server keeps up with).
 import { FrameGrabber, intrinsicsFromFov, openCamera, readoutSeconds } from './camera.mjs';
 import { MapView } from './map_view.mjs';
 import { ModelOverlay } from './model_overlay.mjs';
@@ -117,9 +117,12 @@ class Session {
       },
       models: kModels.map(({ modelId, primitive }) => ({ modelId, primitive, anchorId: 'tap', scale })),
     };
-    if (calibration) open.calibrationName = calibration;
-    if (calibration && readoutMs) log('the stored calibration gives the rolling-shutter readout: the one typed here is not sent');
-    else open.camera = { ...intrinsicsFromFov(width, height, fov), ...readoutSeconds(readoutMs) };
+    if (calibration) {
+      open.calibrationName = calibration;
+      if (readoutMs) log('the stored calibration gives the rolling-shutter readout: the one typed here is not sent');
+    } else {
+      open.camera = { ...intrinsicsFromFov(width, height, fov), ...readoutSeconds(readoutMs) };
+    }
     return open;
   }
 

@@ -141,15 +141,21 @@ def test_the_page_tracks_a_camera_and_shows_the_tapped_model(bin_dir, sequence, 
     assert layout["stage"] <= layout["viewport"] and layout["scroll"] <= layout["viewport"]
 
 
-@pytest.mark.parametrize("readout_ms, code, named", [("300", "INVALID_ARGUMENT", "open.camera.readout_s"),
-                                                      ("fast", "CLIENT", "readout")])
+@pytest.mark.parametrize("query, code, named", [
+    ("readout_ms=300", "INVALID_ARGUMENT", "open.camera.readout_s"),
+    ("readout_ms=fast", "CLIENT", "rolling-shutter readout"),
+    ("calibration=nosuch", "INVALID_ARGUMENT", "no calibration is stored under 'nosuch'"),
+    ("calibration=nosuch&readout_ms=20", "INVALID_ARGUMENT", "no calibration is stored under 'nosuch'"),
+])
 def test_the_page_sends_the_rolling_shutter_readout_and_reports_a_bad_one(bin_dir, sequence, server_process, tmp_path,
-                                                                          readout_ms, code, named):
+                                                                          query, code, named):
     """The readout typed (&readout_ms=) reaches the server in the open: 300 ms, over its 250 ms bound,
-    is refused there naming the field; what is not a number the page refuses before it opens."""
+    is refused there naming the field; what is not a number the page refuses before it opens. With a
+    stored calibration's name the page sends the name alone (the calibration has its own readout):
+    an unknown name is refused as unknown, not as a camera given twice."""
     images = [cv2.imread(str(p)) for p in sorted((sequence / "images").glob("*.png"))[:4]]
     write_y4m(images, tmp_path / "camera.y4m")
-    url = f"http://127.0.0.1:{server_process.http}/?autostart=1&fov=60&size=320x240&readout_ms={readout_ms}"
+    url = f"http://127.0.0.1:{server_process.http}/?autostart=1&fov=60&size=320x240&{query}"
     out = tmp_path / "page"
     run = subprocess.run(["node", os.path.join(HERE, "drive_page.mjs"), "--url", url, "--y4m", str(tmp_path / "camera.y4m"),
                           "--out", str(out), "--expect-end", "--timeout-s", "60"],
@@ -157,6 +163,6 @@ def test_the_page_sends_the_rolling_shutter_readout_and_reports_a_bad_one(bin_di
     print(run.stderr, file=sys.stderr)
     record = json.loads((out / "page.json").read_text())
     assert run.returncode == 0, record.get("failure")
-    print(f"readout_ms={readout_ms}: ended {record['ended']}", file=sys.stderr)
+    print(f"{query}: ended {record['ended']}", file=sys.stderr)
     assert record["ended"]["code"] == code, record["ended"]
     assert named in record["ended"]["message"], record["ended"]
