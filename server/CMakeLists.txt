@@ -32,8 +32,8 @@ marrt_add_library(marrt_core_render
        absl::status absl::statusor absl::strings absl::flat_hash_map)
 
 marrt_add_library(marrt_core_track
-  SRCS core/track/feature_extractor.cc core/track/feature_matcher.cc core/track/shi_tomasi.cc core/track/orb_describer.cc
-  DEPS marrt_core_preprocess_modules opencv_core opencv_imgproc opencv_video opencv_features2d)
+  SRCS core/track/feature_extractor.cc core/track/feature_matcher.cc core/track/shi_tomasi.cc core/track/orb_describer.cc core/track/anchored_refiner.cc
+  DEPS Eigen3::Eigen marrt_core_preprocess_modules opencv_core opencv_imgproc opencv_video opencv_features2d)
 
 marrt_add_library(marrt_core_understand
   SRCS core/understand/triangulation.cc core/understand/relative_pose_refiner.cc core/understand/robust_estimation.cc core/understand/two_view_initializer.cc

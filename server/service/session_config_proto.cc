@@ -34,6 +34,7 @@ absl::Status ApplyTrackerOptions(const v1::TrackerOptions& in, PipelineOptions* 
   if (in.has_rotation_only_poses()) out->rotation_only_poses = in.rotation_only_poses();
   if (in.has_cull_points()) out->culling.enabled = in.cull_points();
   if (in.has_loop_closure()) out->loop_closer.enabled = in.loop_closure();
+  if (in.has_anchored_tracks()) out->anchor.enabled = in.anchored_tracks();
   switch (in.detector()) {
     case v1::FEATURE_DETECTOR_UNSPECIFIED: break;
     case v1::FEATURE_DETECTOR_SHI_TOMASI: out->features.detector = FeatureDetector::kShiTomasi; break;

@@ -43,7 +43,8 @@ constexpr char kUsage[] =
     "usage: marrt-bench tracking [--scenario orbit|handheld|forward|rotation|drive|loop] [--frames N]\n"
     "                            [--size WxH] [--seed S] [--noise SIGMA] [--footage] [--shutter F] [--readout F]\n"
     "                            [--exposure-swing F] [--repeats K] [--per-frame]\n"
-    "                            [--no-ba] [--no-loop] [--no-pose-prediction] [--global-shutter] [--json FILE]\n"
+    "                            [--no-ba] [--no-loop] [--no-pose-prediction] [--global-shutter] [--anchor]\n"
+    "                            [--json FILE]\n"
     "\n"
     "Per-frame time of the whole pipeline core, pre-processing to pose (TrackingPipeline::Process\n"
     "with default options), on a rendered sequence with exact ground truth, and on the same grey\n"
@@ -82,6 +83,8 @@ constexpr char kUsage[] =
     "  --no-loop       without loop closure (on by default in the pipeline)\n"
     "  --global-shutter  the tracker is not told the rolling shutter's readout time (the\n"
     "                  footage keeps it): what the correction (camera/rolling_shutter.h) gains\n"
+    "  --anchor        tracks aligned against their birth patches after KLT (off by default;\n"
+    "                  track/anchored_refiner.h)\n"
     "  --no-pose-prediction  PnP without the motion model's prediction (the previous method: the\n"
     "                  robust scheme on every frame)\n"
 
@@ -275,7 +278,8 @@ std::string TrackerJson(const TrackerFigures& f) {
 int RunTrackingBench(int argc, char** argv) {
   synth::SynthOptions so;
   int repeats = 3;
-  bool per_frame = false, bundle_adjustment = true, pose_prediction = true, loop_closure = true, shutter_model = true;
+  bool per_frame = false, bundle_adjustment = true, pose_prediction = true, loop_closure = true, shutter_model = true,
+       anchor = false;
   std::string json_path;
   for (int i = 1; i < argc; ++i) {
     std::string flag = argv[i], value;
@@ -299,6 +303,10 @@ int RunTrackingBench(int argc, char** argv) {
     }
     if (flag == "--no-loop" && !inline_value) {
       loop_closure = false;
+      continue;
+    }
+    if (flag == "--anchor" && !inline_value) {
+      anchor = true;
       continue;
     }
     if (flag == "--global-shutter" && !inline_value) {
@@ -384,6 +392,7 @@ int RunTrackingBench(int argc, char** argv) {
   pipeline_options.seed = so.seed;
   pipeline_options.bundle_adjustment.enabled = bundle_adjustment;
   pipeline_options.loop_closer.enabled = loop_closure;
+  pipeline_options.anchor.enabled = anchor;
   pipeline_options.pnp.use_prediction = pose_prediction;
   const eval::OpenCvVoOptions baseline_options = eval::BaselineOptionsLike(pipeline_options);
   const eval::FrameFunction frame_fn = [&](int i) -> absl::StatusOr<cv::Mat> { return frames[i]; };

@@ -61,6 +61,13 @@ marrt_add_test(feature_tracking_test
   DEPS marrt_core_track marrt_synth
   LABELS unit TIMEOUT 60)
 
+# Tracks aligned against their birth patches: exact under known affine warps and an exposure
+# change, no drift over a 1.5x zoom where KLT alone drifts, occlusions refused.
+marrt_add_test(anchored_refiner_test
+  SRCS track/anchored_refiner_test.cc
+  DEPS marrt_core_track marrt_synth
+  LABELS unit TIMEOUT 60)
+
 # The map: keyframe retention, released points, covisibility, rescaling, described copies, ids.
 marrt_add_test(map_test
   SRCS map/map_test.cc

@@ -182,6 +182,9 @@ TEST_F(ServiceTest, GoodFramesAreTracked) {
       EXPECT_EQ(responses[i].view_matrix_size(), 16);
       EXPECT_GT(responses[i].timings_size(), 2);
     }
+    const auto& t = responses[i].timings();
+    EXPECT_TRUE(std::none_of(t.begin(), t.end(), [](const auto& s) { return s.stage() == "anchor"; }))
+        << "frame " << i << ": anchored tracks are off by default";
     for (const v1::RevisedPose& revised : responses[i].revised_poses()) {
       ASSERT_LT(revised.frame_index(), i) << "a revision names a frame not yet answered";
       EXPECT_EQ(revised.timestamp_s(), responses[revised.frame_index()].timestamp_s());
@@ -317,7 +320,8 @@ TEST_F(ServiceTest, UndistortFramesTracksADistortedCamera) {
 
 // The tracker's switches reach the session: with bundle adjustment every keyframe after the
 // first window reports its solve time (stage `ba`); without ROTATION_ONLY poses the first frame
-// has none.
+// has none; with anchored tracks every frame after the first reports the `anchor` stage (off by
+// default, none does: GoodFramesAreTracked).
 TEST_F(ServiceTest, TrackerSwitchesReachTheSession) {
   const Frames& f = Frames::Get();
   std::vector<v1::TrackRequest> frames;
@@ -325,17 +329,22 @@ TEST_F(ServiceTest, TrackerSwitchesReachTheSession) {
   v1::TrackRequest open = Open(f.camera());
   open.mutable_open()->mutable_options()->mutable_tracker()->set_bundle_adjustment(true);
   open.mutable_open()->mutable_options()->mutable_tracker()->set_rotation_only_poses(false);
+  open.mutable_open()->mutable_options()->mutable_tracker()->set_anchored_tracks(true);
   grpc::Status status;
   const auto r = RunLockstep(open, frames, &status);
   ASSERT_TRUE(status.ok()) << status.error_message();
   ASSERT_EQ(r.size(), frames.size());
   EXPECT_EQ(r[0].state(), v1::TRACKING_STATE_INITIALIZING);
   EXPECT_FALSE(r[0].has_pose());
-  int keyframes = 0, adjusted = 0;
+  int keyframes = 0, adjusted = 0, anchored = 0;
   for (const auto& response : r) {
     keyframes += response.keyframe();
-    for (const auto& t : response.timings()) adjusted += t.stage() == "ba";
+    for (const auto& t : response.timings()) {
+      adjusted += t.stage() == "ba";
+      anchored += t.stage() == "anchor";
+    }
   }
+  EXPECT_EQ(anchored, static_cast<int>(r.size()) - 1);
   EXPECT_GE(keyframes, 3);
   EXPECT_GE(adjusted, 1) << "no keyframe reported a bundle adjustment";
   EXPECT_TRUE(r.back().has_pose()) << r.back().note();

@@ -9,6 +9,7 @@ absl::Status PipelineOptions::Check() const {
   MARRT_RETURN_IF_ERROR(preprocess.Check());
   MARRT_RETURN_IF_ERROR(features.Check());
   MARRT_RETURN_IF_ERROR(matcher.Check());
+  MARRT_RETURN_IF_ERROR(anchor.Check());
   MARRT_RETURN_IF_ERROR(initializer.Check());
   MARRT_RETURN_IF_ERROR(pnp.Check());
   if (!(min_init_parallax_px >= 0.0 && min_init_parallax_px < 1000.0)) {

@@ -14,6 +14,7 @@
 #include "server/core/map/relocalizer.h"
 #include "server/core/pipeline/frame_preprocessor.h"
 #include "server/core/pipeline/scale_calibrator.h"
+#include "server/core/track/anchored_refiner.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
 #include "server/core/understand/pnp_estimator.h"
@@ -26,6 +27,8 @@ struct PipelineOptions {
   FramePreprocessorOptions preprocess;
   FeatureExtractorOptions features;
   FeatureMatcherOptions matcher;
+  // Each track aligned against its birth patch after KLT (anchored_refiner.h).
+  AnchoredRefinerOptions anchor;
   TwoViewInitializerOptions initializer;
   PnpOptions pnp;
 

@@ -71,6 +71,7 @@ TrackingPipeline::TrackingPipeline(const CameraIntrinsics& intrinsics, const Pip
         return o;
       }()),
       matcher_(options.matcher),
+      refiner_(options.anchor),
       initializer_([&] {
         TwoViewInitializerOptions o = options.initializer;
         o.robust.seed = options.seed;
@@ -340,23 +341,42 @@ void TrackingPipeline::RescaleMap(double metres_per_unit, FrameReport* report) {
 }
 
 void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* report) {
-  ScopedStageTimer t(&report->timings, "feam");
   std::vector<cv::Point2f> prev(tracks_.size()), cur;
-  for (size_t i = 0; i < tracks_.size(); ++i) prev[i] = tracks_[i].pixel;
-  std::vector<unsigned char> ok;
-  matcher_.Track(prev_pyramid_, pyramid, prev, &cur, &ok);
-  size_t kept = 0;
-  for (size_t i = 0; i < tracks_.size(); ++i) {
-    if (!ok[i]) {
-      if (tracks_[i].point_id != 0) map_.ReleasePoint(tracks_[i].point_id);
-      continue;
+  {
+    ScopedStageTimer t(&report->timings, "feam");
+    for (size_t i = 0; i < tracks_.size(); ++i) prev[i] = tracks_[i].pixel;
+    std::vector<unsigned char> ok;
+    matcher_.Track(prev_pyramid_, pyramid, prev, &cur, &ok);
+    size_t kept = 0;
+    for (size_t i = 0; i < tracks_.size(); ++i) {
+      if (!ok[i]) {
+        if (tracks_[i].point_id != 0) map_.ReleasePoint(tracks_[i].point_id);
+        continue;
+      }
+      tracks_[kept] = tracks_[i];
+      tracks_[kept].pixel = cur[i];
+      prev[kept] = prev[i];
+      ++kept;
     }
-    tracks_[kept] = tracks_[i];
-    tracks_[kept].pixel = cur[i];
-    ++kept;
+    tracks_.resize(kept);
+    report->tracked = static_cast<int>(kept);
   }
-  tracks_.resize(kept);
-  report->tracked = static_cast<int>(kept);
+  if (!refiner_.options().enabled) return;
+  ScopedStageTimer t(&report->timings, "anchor");
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    Track& tr = tracks_[i];
+    if (tr.anchor_refused) continue;
+    if (tr.anchor == nullptr) {  // born (or anchored afresh) on the previous frame
+      tr.anchor = refiner_.MakeAnchor(prev_pyramid_.levels[0], prev[i]);
+      tr.anchor_warp = AnchorWarp();
+      tr.anchor_refused = tr.anchor == nullptr;
+      if (tr.anchor_refused) continue;
+    }
+    if (refiner_.Refine(pyramid.levels[0], *tr.anchor, &tr.anchor_warp, &tr.pixel) == RefineOutcome::kAnchorLost) {
+      tr.anchor = nullptr;
+      ++report->reanchored;
+    }
+  }
 }
 
 void TrackingPipeline::StartReference(const cv::Mat& gray, FrameReport* report) {

@@ -55,6 +55,7 @@
 #include "server/core/pipeline/scale_calibrator.h"
 #include "server/core/pipeline/tracker_phase.h"
 #include "server/core/pipeline/window_reviser.h"
+#include "server/core/track/anchored_refiner.h"
 #include "server/core/track/feature_extractor.h"
 #include "server/core/track/feature_matcher.h"
 #include "server/core/understand/pnp_estimator.h"
@@ -109,8 +110,9 @@ struct FrameReport {
   // The map's unit is the metre (SCal has run on this map); `scale_note` says when it changed.
   bool scale_is_metric = false;
   std::string scale_note;
-  int features = 0;  // features on this frame after detection
-  int tracked = 0;   // features carried over from the previous frame
+  int features = 0;    // features on this frame after detection
+  int tracked = 0;     // features carried over from the previous frame
+  int reanchored = 0;  // tracks whose birth patch no longer matched (anchored_refiner.h)
   int inliers = 0;
   int map_points = 0;
   int keyframes = 0;
@@ -202,6 +204,11 @@ class TrackingPipeline {
     uint64_t birth_keyframe = 0;  // the keyframe it was born in (0: none), whose pose BA may move
     uint64_t point_id = 0;
     uint64_t track_id = 0;  // unique in the pipeline's life
+    // The patch the track is aligned against after KLT, and where it lies now (null: anchored on
+    // the next frame, from this one, unless its patch was refused: KLT alone follows it then).
+    std::shared_ptr<const TrackAnchor> anchor;
+    AnchorWarp anchor_warp;
+    bool anchor_refused = false;
   };
 
   // The tracks' reference and current positions, pixels and normalised (initialisation's input).
@@ -329,6 +336,7 @@ class TrackingPipeline {
   FeatureExtractor extractor_;
   FeatureExtractor reloc_extractor_;
   FeatureMatcher matcher_;
+  AnchoredRefiner refiner_;
   TwoViewInitializer initializer_;
   PnpEstimator pnp_;
   MotionModel motion_;        // the next frame's predicted pose, PnP's first guess

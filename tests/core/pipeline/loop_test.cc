@@ -5,7 +5,10 @@
 // anchors move back, and the global bundle adjustment after it runs; without, the drift stays.
 // Measured on the same frames both ways: the trajectory's error, the drift on return (the
 // revisiting frames' error once the start of the walk is aligned with the truth) and the error
-// of an anchor placed early, as the camera sees it again. The sequence is rendered once.
+// of an anchor placed early, as the camera sees it again. The sequence is rendered once. Both
+// runs follow their tracks with KLT alone: anchored tracks (track/anchored_refiner.h) take most of
+// this path's drift out before any loop closes (drift on return 0.097 -> 0.029 m), and what is
+// tested here is that closing the loop takes out the drift there is.
 #include <cstdio>
 #include <optional>
 #include <vector>
@@ -172,10 +175,12 @@ Figures Measure(const LoopRun& run, int from) {
 }
 
 TEST(Loop, ClosingTheLoopTakesTheDriftOutOfTheMapThePosesAndTheAnchors) {
-  PipelineOptions without;
+  PipelineOptions with;
+  with.anchor.enabled = false;  // a map that drifts (above)
+  PipelineOptions without = with;
   without.loop_closer.enabled = false;
   const LoopRun open = RunLoop(without);
-  const LoopRun closed = RunLoop(PipelineOptions());
+  const LoopRun closed = RunLoop(with);
   const int seen_again_from = std::max(closed.closed_at, kFramesPerTurn);  // compared on the same frames
   const Figures before = Measure(open, seen_again_from), after = Measure(closed, seen_again_from);
   std::printf(

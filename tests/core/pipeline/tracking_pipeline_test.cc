@@ -257,7 +257,7 @@ struct MetricRun {
 
 MetricRun RunWithScale(
     const std::function<ScaleReference(const synth::SyntheticSequence&, const synth::SynthFrame&)>& make,
-    const std::string& scenario, int apply_at, int frames = 60) {
+    const std::string& scenario, int apply_at, int frames = 60, bool anchored = false) {
   synth::SynthOptions so;
   so.scenario = scenario;
   so.frames = frames;
@@ -267,6 +267,7 @@ MetricRun RunWithScale(
   MetricRun run;
   if (!seq.ok()) return run;
   PipelineOptions options;
+  options.anchor.enabled = anchored;
   if (apply_at < 0) {
     auto first = (*seq)->Render(0);
     EXPECT_TRUE(first.ok());
@@ -332,9 +333,10 @@ void ExpectMetric(const MetricRun& run, double max_scale_error) {
 // The ground plane fitted to one frame's map points tilts a little from frame to frame, and the
 // scale with it: given at frames 20..32 of this run, one frame's judgement put the sim3 scale at
 // 0.999..1.037 (1.037 at frame 25). The median of the judgements on the next 30 frames takes it
-// to 1.014 here (and 1.013 in the next test); what remains is a bias of about 1 % shared by the
+// to 1.015 here (and 1.013 in the next test); what remains is a bias of about 1 % shared by the
 // judgements (the camera bobs 1.5 cm about the height given, 1.494 m here, mean 1.500 m over the
-// frames judged), hence 1.5 %.
+// frames judged), hence 1.5 %. KLT's drift on the floor's growing patches puts the far floor
+// about 1 % too close; anchored tracks take it out (CameraHeightWithAnchoredTracks...).
 TEST(TrackingPipeline, CameraHeightMakesTheMapMetric) {
   ExpectMetric(RunWithScale(
                    [](const synth::SyntheticSequence&, const synth::SynthFrame& frame) {
@@ -355,6 +357,18 @@ TEST(TrackingPipeline, CameraHeightAtTheOpenReexpressesEveryPose) {
       "forward", -1);
   EXPECT_GT(run.reexpressed, 10);
   ExpectMetric(run, 0.015);
+}
+
+// The same with anchored tracks (track/anchored_refiner.h): each track aligned against its birth
+// patch, so its error does not add up as the floor's patches grow. Measured: sim3 scale 1.0057
+// (1.0127 with KLT alone, above), within the 1 % the issue asks for.
+TEST(TrackingPipeline, CameraHeightWithAnchoredTracksIsWithinOnePercent) {
+  const MetricRun run =
+      RunWithScale([](const synth::SyntheticSequence&,
+                      const synth::SynthFrame&) { return ScaleReference{CameraHeightReference{1.5}}; },
+                   "forward", -1, 60, /*anchored=*/true);
+  EXPECT_GT(run.reexpressed, 10);
+  ExpectMetric(run, 0.01);
 }
 
 TEST(TrackingPipeline, KnownDistanceMakesTheMapMetric) {
