@@ -22,9 +22,10 @@
 namespace marrt {
 
 struct AnchoredRefinerOptions {
-  // Off by default: on the rendered scenes it halves the drift and takes the camera-height bias
+  // Off by default: on the rendered scenes it cuts the drift and takes the camera-height bias
   // under 1 %, but the end-to-end AR demo's anchor landed 4 px from the truth with it against
-  // 0.7 px without, and why is not known yet (docs/tracking.md, "Anchored tracks").
+  // 0.7 px without. The poses were better; the dense depth under the tap was 6 % short
+  // (docs/tracking.md, "Anchored tracks").
   bool enabled = false;
   int patch_px = 11;  // odd
   int max_iterations = 6;

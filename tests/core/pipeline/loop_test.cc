@@ -6,9 +6,10 @@
 // Measured on the same frames both ways: the trajectory's error, the drift on return (the
 // revisiting frames' error once the start of the walk is aligned with the truth) and the error
 // of an anchor placed early, as the camera sees it again. The sequence is rendered once. Both
-// runs follow their tracks with KLT alone: anchored tracks (track/anchored_refiner.h) take most of
-// this path's drift out before any loop closes (drift on return 0.097 -> 0.029 m), and what is
-// tested here is that closing the loop takes out the drift there is.
+// runs follow their tracks with KLT alone, the default: anchored tracks (track/anchored_refiner.h)
+// drift less here before the loop closes (drift on return 0.075 m against 0.097 m) and the
+// closure then takes out less (to 0.036 m, docs/tracking.md); what is tested here is that closing
+// the loop takes out the drift there is.
 #include <cstdio>
 #include <optional>
 #include <vector>
