@@ -373,8 +373,7 @@ void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* r
       if (tr.anchor_refused) continue;
     }
     if (refiner_.Refine(pyramid.levels[0], *tr.anchor, &tr.anchor_warp, &tr.pixel) == RefineOutcome::kAnchorLost) {
-      tr.anchor = nullptr;
-      ++report->reanchored;
+      tr.anchor = nullptr;  // anchored afresh on the next frame
     }
   }
 }

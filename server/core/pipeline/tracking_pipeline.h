@@ -110,9 +110,8 @@ struct FrameReport {
   // The map's unit is the metre (SCal has run on this map); `scale_note` says when it changed.
   bool scale_is_metric = false;
   std::string scale_note;
-  int features = 0;    // features on this frame after detection
-  int tracked = 0;     // features carried over from the previous frame
-  int reanchored = 0;  // tracks whose birth patch no longer matched (anchored_refiner.h)
+  int features = 0;  // features on this frame after detection
+  int tracked = 0;   // features carried over from the previous frame
   int inliers = 0;
   int map_points = 0;
   int keyframes = 0;

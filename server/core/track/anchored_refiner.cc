@@ -1,6 +1,5 @@
 #include "server/core/track/anchored_refiner.h"
 
-#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Dense>
