@@ -367,10 +367,12 @@ void TrackingPipeline::TrackFeatures(const ImagePyramid& pyramid, FrameReport* r
     Track& tr = tracks_[i];
     if (tr.anchor_refused) continue;
     if (tr.anchor == nullptr) {  // born (or anchored afresh) on the previous frame
-      tr.anchor = refiner_.MakeAnchor(prev_pyramid_.levels[0], prev[i]);
+      bool outside = false;
+      tr.anchor = refiner_.MakeAnchor(prev_pyramid_.levels[0], prev[i], &outside);
       tr.anchor_warp = AnchorWarp();
-      tr.anchor_refused = tr.anchor == nullptr;
-      if (tr.anchor_refused) continue;
+      // A patch cut by the border is tried again on the next frame; a poorly textured one never.
+      tr.anchor_refused = tr.anchor == nullptr && !outside;
+      if (tr.anchor == nullptr) continue;
     }
     if (refiner_.Refine(pyramid.levels[0], *tr.anchor, &tr.anchor_warp, &tr.pixel) == RefineOutcome::kAnchorLost) {
       tr.anchor = nullptr;  // anchored afresh on the next frame

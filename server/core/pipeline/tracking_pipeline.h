@@ -204,7 +204,8 @@ class TrackingPipeline {
     uint64_t point_id = 0;
     uint64_t track_id = 0;  // unique in the pipeline's life
     // The patch the track is aligned against after KLT, and where it lies now (null: anchored on
-    // the next frame, from this one, unless its patch was refused: KLT alone follows it then).
+    // the next frame, from this one, unless its patch was refused for its texture: KLT alone
+    // follows it then; a patch cut by the image's border is tried again on each frame).
     std::shared_ptr<const TrackAnchor> anchor;
     AnchorWarp anchor_warp;
     bool anchor_refused = false;

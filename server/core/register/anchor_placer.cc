@@ -33,45 +33,68 @@ struct DepthHit {
   int support = 0;
 };
 
-// The depth at the ray's pixel and the plane of the depth points around it.
+// The surface of the depth points in a window around the ray's pixel. A plane in the camera frame,
+// n·X = 1, has an inverse depth linear in the normalised coordinates: 1/z = n·(x, y, 1). So the
+// window's inverse depths are fitted by least squares as α + β x + γ y, which stays well posed at
+// grazing incidence (where cutting the ray with a fitted 3-D plane does not), and n = (β, γ, α).
+// The matcher's outliers (streaks beside a depth edge, a foreground's fattened border) are left
+// out first: depths more than kInlierMads robust deviations from the window's median.
+constexpr double kInlierMads = 3.0;
+constexpr double kMinInlierBand = 0.005;  // of the median depth: a flat window keeps its noise
+
 std::optional<DepthHit> HitDepth(const Eigen::Vector2d& ray_xy, const HitScene& scene, int window) {
   if (scene.depth.empty()) return std::nullopt;
   const Eigen::Vector2d px = scene.depth_camera.ProjectNormalized(ray_xy);
   const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
   if (u < 0 || v < 0 || u >= scene.depth.cols || v >= scene.depth.rows) return std::nullopt;
-  const float z = scene.depth.at<float>(v, u);
-  if (!(z > 0.0f)) return std::nullopt;
-  // The window's points, back-projected through the pinhole of the depth map (the window is small,
-  // so distortion across it is negligible next to depth noise).
-  std::vector<Eigen::Vector3d> points;
+  if (!(scene.depth.at<float>(v, u) > 0.0f)) return std::nullopt;
+  // The window's samples through the pinhole of the depth map (the window is small, so distortion
+  // across it is negligible next to depth noise).
+  struct Sample {
+    Eigen::Vector2d xy;
+    double z;
+  };
+  std::vector<Sample> samples;
+  std::vector<double> zs;
   const int h = window / 2;
   for (int dv = -h; dv <= h; ++dv) {
     for (int du = -h; du <= h; ++du) {
       const int uu = u + du, vv = v + dv;
       if (uu < 0 || vv < 0 || uu >= scene.depth.cols || vv >= scene.depth.rows) continue;
       const float zz = scene.depth.at<float>(vv, uu);
-      if (!(zz > 0.0f)) continue;
-      const Eigen::Vector2d xy = scene.depth_camera.PixelToNormalized({uu, vv});
-      points.push_back(zz * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+      if (!(zz > 0.0f) || !std::isfinite(zz)) continue;
+      samples.push_back({scene.depth_camera.PixelToNormalized({uu, vv}), zz});
+      zs.push_back(zz);
     }
   }
-  if (points.size() < 3) return std::nullopt;
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : points) mean += p;
-  mean /= static_cast<double>(points.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& p : points) scatter += (p - mean) * (p - mean).transpose();
-  DepthHit hit;
-  hit.normal_cam = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvectors().col(0);
-  hit.support = static_cast<int>(points.size());
-  // The ray cut with the window's plane: the window's depths average out the matcher's noise.
-  // Where the window straddles a depth edge the plane is meaningless; the pixel's own depth
-  // stands then.
+  const double median = Median(zs);
+  for (double& z : zs) z = std::abs(z - median);
+  const double band = std::max(kInlierMads * 1.4826 * Median(zs), kMinInlierBand * median);
+  Eigen::Matrix3d normal_matrix = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+  int inliers = 0;
+  for (const Sample& s : samples) {
+    if (std::abs(s.z - median) > band) continue;
+    const Eigen::Vector3d a(1.0, s.xy.x(), s.xy.y());
+    normal_matrix += a * a.transpose();
+    rhs += a / s.z;
+    ++inliers;
+  }
   const Eigen::Vector3d ray(ray_xy.x(), ray_xy.y(), 1.0);
-  const Eigen::Vector3d at_pixel = z * ray;
-  const double denom = hit.normal_cam.dot(ray);
-  const double s = std::abs(denom) > 1e-6 ? hit.normal_cam.dot(mean) / denom : 0.0;
-  hit.point_cam = (s > 0.0 && std::abs(s - z) <= 0.05 * z) ? s * ray : at_pixel;
+  DepthHit hit;
+  hit.support = inliers;
+  // Too few samples, or samples along a line: the median depth stands, facing the camera.
+  const Eigen::Vector3d coefficients = normal_matrix.ldlt().solve(rhs);
+  const double inverse_depth = coefficients.dot(Eigen::Vector3d(1.0, ray_xy.x(), ray_xy.y()));
+  const bool fitted =
+      inliers >= 6 && coefficients.allFinite() && inverse_depth > 0.0 && std::abs(1.0 / inverse_depth - median) <= band;
+  if (fitted) {
+    hit.point_cam = ray / inverse_depth;
+    hit.normal_cam = Eigen::Vector3d(coefficients(1), coefficients(2), coefficients(0)).normalized();
+  } else {
+    hit.point_cam = median * ray;
+    hit.normal_cam = -Eigen::Vector3d::UnitZ();
+  }
   return hit;
 }
 
@@ -146,18 +169,28 @@ absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitSc
   std::string sparse_note;
   if (depth_hit) {
     // The map points seen next to the tap (triangulated over many views) check the dense depth,
-    // which a matcher can get locally wrong: where they disagree, their median distance holds.
+    // which a matcher can get locally wrong or biased (a pair with a poor baseline): where their
+    // depths differ from the dense depth at their own pixels by a median factor beyond
+    // `depth_agreement`, the tap's depth is corrected by that factor. A ratio and not a distance,
+    // so that a slanted surface, whose map points beside the tap lie nearer or farther than the
+    // tap itself, is not taken for a wrong depth.
     const double radius = options.sparse_radius_px / scene.depth_camera.fx;
-    std::vector<double> along;
+    std::vector<double> ratios;
     for (const Eigen::Vector3d& p : points_cam) {
-      if ((p.head<2>() / p.z() - ray_xy).norm() <= radius) along.push_back(p.dot(ray));
+      const Eigen::Vector2d xy = p.head<2>() / p.z();
+      if ((xy - ray_xy).norm() > radius) continue;
+      const Eigen::Vector2d at = scene.depth_camera.ProjectNormalized(xy);
+      const int u = static_cast<int>(std::lround(at.x())), v = static_cast<int>(std::lround(at.y()));
+      if (u < 0 || v < 0 || u >= scene.depth.cols || v >= scene.depth.rows) continue;
+      const float dense = scene.depth.at<float>(v, u);
+      if (dense > 0.0f && std::isfinite(dense)) ratios.push_back(p.z() / dense);
     }
-    if (static_cast<int>(along.size()) >= options.min_sparse_points) {
-      const double sparse = Median(along), dense = depth_hit->point_cam.norm();
-      if (std::abs(dense - sparse) > options.depth_agreement * sparse) {
-        depth_hit->point_cam = sparse * ray;
-        sparse_note =
-            absl::StrFormat(", from %zu map points beside the tap (the dense depth said %.3g)", along.size(), dense);
+    if (static_cast<int>(ratios.size()) >= options.min_sparse_points) {
+      const double factor = Median(ratios), dense = depth_hit->point_cam.norm();
+      if (std::abs(factor - 1.0) > options.depth_agreement) {
+        depth_hit->point_cam *= factor;
+        sparse_note = absl::StrFormat(", corrected by %zu map points beside the tap (the dense depth said %.3g)",
+                                      ratios.size(), dense);
       }
     }
   }

@@ -10,9 +10,12 @@
 // unrelated points does not catch the tap). With neither, the placement fails and says why.
 // Orientation: the anchor's z axis is the surface normal, pointing to the camera's side; its x
 // axis is the camera's x axis projected onto the surface (a model placed on a table faces the
-// user); y = z × x. On depth alone the normal is that of the local depth surface (a plane fit to
-// the depth points in a small window), and the distance is checked against the map points seen
-// beside the tap (the matcher can be locally wrong; points triangulated over many views are not).
+// user); y = z × x. On depth alone the point and the normal are those of the local depth surface:
+// a plane fitted to the inverse depths of a small window, the matcher's outliers left out (beside
+// a depth edge a window holds streaks of the other side). The map points seen beside the tap check
+// that depth (the matcher can be locally wrong or biased; points triangulated over many views are
+// not): where their depths and the dense depths at their pixels differ by a median factor beyond
+// `depth_agreement`, the tap's depth is scaled by it.
 //
 // Complexity: O(R·I·P) for the plane search over P map points in view, O(w²) for the depth window.
 #pragma once
@@ -39,7 +42,10 @@ struct AnchorPlacerOptions {
   int min_support_points = 5;  // map points of the plane within the support radius of the hit
   // The depth point wins when it lies off the plane hit by more than this fraction of its distance.
   double depth_agreement = 0.05;
-  int depth_window = 7;  // odd: the window of depth pixels whose plane gives the normal
+  // Odd: the window of depth pixels whose surface gives the hit and the normal. Over twice the
+  // matcher's block (DepthEstimatorOptions::block_size, 5), so that beside a depth edge, where the
+  // matcher's block straddles both sides, most of the window's samples lie beyond its reach.
+  int depth_window = 11;
   // Map points within this many depth-map pixels of the tap check the dense depth there; with
   // at least `min_sparse_points` of them, their median distance replaces a dense depth that is
   // off by more than `depth_agreement`.

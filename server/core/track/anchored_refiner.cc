@@ -52,10 +52,13 @@ absl::Status AnchoredRefinerOptions::Check() const {
   return absl::OkStatus();
 }
 
-std::shared_ptr<const TrackAnchor> AnchoredRefiner::MakeAnchor(const cv::Mat& image, cv::Point2f at) const {
+std::shared_ptr<const TrackAnchor> AnchoredRefiner::MakeAnchor(const cv::Mat& image, cv::Point2f at,
+                                                               bool* outside) const {
   const int side = options_.patch_px, h = side / 2, wide = side + 2;
   // The patch with a one-pixel rim for the central differences.
-  if (!PatchInside(image, h + 1, Eigen::Matrix2d::Identity(), Eigen::Vector2d(at.x, at.y))) return nullptr;
+  const bool inside = PatchInside(image, h + 1, Eigen::Matrix2d::Identity(), Eigen::Vector2d(at.x, at.y));
+  if (outside != nullptr) *outside = !inside;
+  if (!inside) return nullptr;
   std::vector<float> raw(static_cast<size_t>(wide) * wide);
   for (int y = 0; y < wide; ++y) {
     for (int x = 0; x < wide; ++x) {

@@ -81,8 +81,9 @@ class AnchoredRefiner {
   explicit AnchoredRefiner(const AnchoredRefinerOptions& options) : options_(options) {}
 
   // The anchor of a feature at `at` in `image` (CV_8UC1); null where the patch is flat, poorly
-  // conditioned for an affine warp, or not inside the image.
-  std::shared_ptr<const TrackAnchor> MakeAnchor(const cv::Mat& image, cv::Point2f at) const;
+  // conditioned for an affine warp, or not inside the image. `*outside` (when given) says which:
+  // true where only the image's border stood in the way, so a later frame may anchor it.
+  std::shared_ptr<const TrackAnchor> MakeAnchor(const cv::Mat& image, cv::Point2f at, bool* outside = nullptr) const;
 
   // Aligns `anchor` in `image`, starting from `*pixel` (KLT's) and `*warp` (the last frame's).
   RefineOutcome Refine(const cv::Mat& image, const TrackAnchor& anchor, AnchorWarp* warp, cv::Point2f* pixel) const;

@@ -131,6 +131,71 @@ TEST(AnchorPlacerTest, MapPointsBesideTheTapOverruleAWrongDenseDepth) {
   EXPECT_LT((hit->world_from_anchor.translation - floor_point).norm(), 0.02) << hit->note;
 }
 
+// The floor's depth in the depth camera, and a wall 1.5 m behind everything above row `edge_row`:
+// a tap just below the edge, as a matcher sees it, with streaks of the wall's depth leaking into
+// the two rows under the edge on every other column.
+cv::Mat FloorBelowAnEdge(const HitScene& scene, int edge_row) {
+  cv::Mat depth(240, 320, CV_32F);
+  const Eigen::Vector3d normal_cam = scene.cam_from_world.rotation * Eigen::Vector3d::UnitZ();
+  const double offset = -normal_cam.dot(scene.cam_from_world.translation);  // n·X + offset = 0
+  for (int v = 0; v < depth.rows; ++v) {
+    for (int u = 0; u < depth.cols; ++u) {
+      const Eigen::Vector2d xy = scene.depth_camera.PixelToNormalized({u, v});
+      const Eigen::Vector3d ray(xy.x(), xy.y(), 1.0);
+      const double z = -offset / normal_cam.dot(ray);  // the floor's depth along this pixel's ray
+      const bool wall = v < edge_row || (v < edge_row + 2 && u % 2 == 0);
+      depth.at<float>(v, u) = static_cast<float>(wall ? z + 1.5 : z);
+    }
+  }
+  return depth;
+}
+
+TEST(AnchorPlacerTest, DepthBesideAnEdgeLeavesTheOtherSidesStreaksOut) {
+  // The floor seen at 63° from its normal, a tap three depth rows below a depth edge: the window
+  // holds the wall's streaks. No map points, so the dense depth alone decides.
+  HitScene scene;
+  scene.cam_from_world = WorldFromCam().Inverse();
+  scene.depth_camera = Camera().Resized(320, 240);
+  const Eigen::Vector3d floor_point(0.1, 0.0, 0.0);
+  const Eigen::Vector2d ray = RayTo(scene.cam_from_world, floor_point);
+  const Eigen::Vector2d px = scene.depth_camera.ProjectNormalized(ray);
+  scene.depth = FloorBelowAnEdge(scene, static_cast<int>(std::lround(px.y())) - 3);
+  auto hit = PlaceAnchor(ray, scene);
+  ASSERT_TRUE(hit.ok()) << hit.status();
+  EXPECT_EQ(hit->surface, "depth");
+  const double truth = (scene.cam_from_world * floor_point).norm();
+  EXPECT_NEAR(hit->distance, truth, 0.002 * truth) << hit->note;
+  EXPECT_LT((hit->world_from_anchor.translation - floor_point).norm(), 0.01);
+  // The normal is the floor's, not a plane tilted by the streaks.
+  EXPECT_GT(hit->world_from_anchor.RotationMatrix().col(2).dot(Eigen::Vector3d::UnitZ()), std::cos(2.0 * kDeg))
+      << hit->world_from_anchor.RotationMatrix();
+}
+
+TEST(AnchorPlacerTest, MapPointsCheckTheDenseDepthOnASlantedSurface) {
+  // The floor's dense depth is exact; its map points beside the tap lie nearer and farther than
+  // the tap (the floor slants away), which is no reason to move it. Then the dense depth is 8 %
+  // short everywhere (a pair with a poor baseline), and the same map points scale it back.
+  HitScene scene;
+  scene.cam_from_world = WorldFromCam().Inverse();
+  scene.depth_camera = Camera().Resized(320, 240);
+  const Eigen::Vector3d floor_point(-0.2, -0.3, 0.0);
+  const Eigen::Vector2d ray = RayTo(scene.cam_from_world, floor_point);
+  scene.depth = FloorBelowAnEdge(scene, 0);
+  for (double dy : {-0.06, -0.03, 0.03, 0.06})
+    scene.points_world.emplace_back(floor_point.x(), floor_point.y() + dy, 0.0);
+  const double truth = (scene.cam_from_world * floor_point).norm();
+  auto hit = PlaceAnchor(ray, scene);
+  ASSERT_TRUE(hit.ok()) << hit.status();
+  EXPECT_NEAR(hit->distance, truth, 0.002 * truth) << hit->note;
+  EXPECT_EQ(hit->note.find("corrected"), std::string::npos) << hit->note;
+
+  scene.depth *= 0.92;
+  hit = PlaceAnchor(ray, scene);
+  ASSERT_TRUE(hit.ok()) << hit.status();
+  EXPECT_NEAR(hit->distance, truth, 0.002 * truth) << hit->note;
+  EXPECT_NE(hit->note.find("corrected by 4 map points"), std::string::npos) << hit->note;
+}
+
 TEST(AnchorPlacerTest, SaysWhyWhenNothingIsHit) {
   HitScene scene;
   scene.cam_from_world = WorldFromCam().Inverse();

@@ -206,8 +206,11 @@ TEST(AnchoredRefiner, AnOccludedPatchLosesItsAnchorAndOneLeavingTheImageIsUnchec
   EXPECT_EQ(refiner.Refine(base, *anchor, &warp, &at_edge), RefineOutcome::kUnchecked);
   EXPECT_EQ(at_edge, cv::Point2f(2.5f, 100.f));
 
-  EXPECT_EQ(refiner.MakeAnchor(cv::Mat(100, 100, CV_8UC1, cv::Scalar(90)), {50.f, 50.f}), nullptr);  // flat
-  EXPECT_EQ(refiner.MakeAnchor(base, {3.f, 3.f}), nullptr);  // the patch leaves the image
+  bool outside = true;
+  EXPECT_EQ(refiner.MakeAnchor(cv::Mat(100, 100, CV_8UC1, cv::Scalar(90)), {50.f, 50.f}, &outside), nullptr);  // flat
+  EXPECT_FALSE(outside);
+  EXPECT_EQ(refiner.MakeAnchor(base, {3.f, 3.f}, &outside), nullptr);  // the patch leaves the image
+  EXPECT_TRUE(outside);
 }
 
 TEST(AnchoredRefinerOptions, CheckNamesTheBadField) {
