@@ -69,7 +69,8 @@ constexpr char kUsage[] =
     "each frame's time the minimum over the repeats).\n"
     "\n"
     "  --scenario S    camera path (default orbit; see marrt-synth)\n"
-    "  --frames N      frames (default 120)\n"
+    "  --frames N      frames (default 120; 300 for loop, whose 1.2 turns would move the camera\n"
+    "                  0.24 m and 3.6 degrees a frame at 120)\n"
     "  --size WxH      image size (default 640x480)\n"
     "  --seed S        seed of the sequence and of the pipeline (default 1)\n"
     "  --noise SIGMA   additive Gaussian pixel noise of the rendering, grey levels (default 0)\n"
@@ -275,11 +276,14 @@ std::string TrackerJson(const TrackerFigures& f) {
       JsonNum(f.time.max), JsonNum(f.time.mean), stages, eval::ToJson(f.accuracy));
 }
 
+constexpr int kLoopFrames = 300;  // the loop's default frame count (the walk loop_test renders)
+
 int RunTrackingBench(int argc, char** argv) {
   synth::SynthOptions so;
   int repeats = 3;
   bool per_frame = false, bundle_adjustment = true, pose_prediction = true, loop_closure = true, shutter_model = true,
        anchor = false;
+  bool frames_given = false;
   std::string json_path;
   for (int i = 1; i < argc; ++i) {
     std::string flag = argv[i], value;
@@ -331,6 +335,7 @@ int RunTrackingBench(int argc, char** argv) {
     } else if (flag == "--frames") {
       if (!absl::SimpleAtoi(value, &so.frames))
         return Fail(absl::StrCat("--frames: expected an integer, got '", value, "'"));
+      frames_given = true;
     } else if (flag == "--size") {
       const std::vector<std::string> wh = absl::StrSplit(value, 'x');
       if (wh.size() != 2 || !absl::SimpleAtoi(wh[0], &so.width) || !absl::SimpleAtoi(wh[1], &so.height)) {
@@ -357,6 +362,8 @@ int RunTrackingBench(int argc, char** argv) {
       return Fail(absl::StrCat("unknown flag '", flag, "'"));
     }
   }
+  // The loop spans its path over the frame count: at the common default it is a run, not a walk.
+  if (!frames_given && so.scenario == "loop") so.frames = kLoopFrames;
   if (absl::Status s = so.Check(); !s.ok()) return Fail(std::string(s.message()));
   cv::setNumThreads(1);
 
