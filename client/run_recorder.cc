@@ -77,7 +77,7 @@ absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
   }
   for (const v1::RevisedPose& revised : response.revised_poses()) {
     poses_[revised.frame_index()] = {revised.timestamp_s(), FromProto(revised.world_from_cam())};
-    revised_frames_[revised.frame_index()] = true;
+    revised_frames_[revised.client_sequence()] = true;
   }
   if (response.has_depth()) ++depth_maps_;
   if (response.has_composite()) ++composites_;
@@ -85,7 +85,9 @@ absl::Status RunRecorder::Record(const v1::TrackResponse& response) {
     auto save = [&](const std::string& folder, const std::string& ext, const std::string& data) -> absl::Status {
       std::error_code ec;
       std::filesystem::create_directories(out_dir_ + "/" + folder, ec);
-      const std::string path = absl::StrFormat("%s/%s/%06d.%s", out_dir_, folder, response.frame_index(), ext);
+      // Named by the client's sequence (the source's frame number), which runs on across a
+      // reconnect, where each new stream's frame_index starts again at 0.
+      const std::string path = absl::StrFormat("%s/%s/%06d.%s", out_dir_, folder, response.client_sequence(), ext);
       std::ofstream file(path, std::ios::binary);
       file.write(data.data(), static_cast<std::streamsize>(data.size()));
       if (!file) return absl::UnavailableError(absl::StrCat("cannot write ", path));

@@ -3,11 +3,10 @@
 // poses a frame that had none; written at the end of the run), `frames.jsonl` (every frame response, all fields except
 // images), `groundtruth.tum` when the source has ground truth, and `summary.json`; the Register's images as they
 // arrive: `depth/NNNNNN.png` (16-bit, as sent) or `depth/NNNNNN.f32` (raw float32) and `composite/NNNNNN.jpg`, NNNNNN
-// the frame index; plus the running counts behind the progress line and the end-of-run summary (states, frames per
-// second, per-stage timing medians); with outputs.map, `map.ply` and `map_keyframes.tum` at the end
-// (map_copy.h). After a reconnect (a new session: its own world frame and map), the later
-// sessions' poses go to `poses.session2.tum`, `poses.session3.tum`, ... and the map copy starts
-// over.
+// the frame's client_sequence (the source's frame number: unique across reconnects); plus the running counts behind the
+// progress line and the end-of-run summary (states, frames per second, per-stage timing medians); with outputs.map,
+// `map.ply` and `map_keyframes.tum` at the end (map_copy.h). After a reconnect (a new session: its own world frame and
+// map), the later sessions' poses go to `poses.session2.tum`, `poses.session3.tum`, ... and the map copy starts over.
 #pragma once
 
 #include <fstream>
@@ -58,7 +57,7 @@ class RunRecorder {
   std::map<uint64_t, StampedPose> poses_;  // by frame index: the newest pose of each frame (this session)
   std::vector<std::map<uint64_t, StampedPose>> earlier_poses_;  // the sessions before this one
   std::vector<std::string> session_ids_;
-  std::map<uint64_t, bool> revised_frames_;
+  std::map<uint64_t, bool> revised_frames_;  // by client_sequence
   int frame_responses_ = 0;
   int with_pose_ = 0;
   int depth_maps_ = 0;
