@@ -3,6 +3,7 @@
 # demo client that streams a rendered orbit through the balancer.
 #   podman-compose -f deploy/compose.yaml up --build      (or: docker compose -f deploy/compose.yaml up --build)
 #   marrt-client --server 127.0.0.1:50051 ...              (from the host, through the balancer)
+#   http://127.0.0.1:8080/?session=ID&camera=NAME          (the browser client, through the balancer)
 # Stopping a replica (podman-compose stop marrt-1) drains it: its clients are told, reconnect
 # through the balancer and carry on on the other one.
 name: marrt
@@ -41,6 +42,7 @@ services:
     tmpfs: [/tmp]
     ports:
       - "127.0.0.1:50051:50051"
+      - "127.0.0.1:8080:8080"
     depends_on: [marrt-1, marrt-2]
 
   demo-client:

@@ -107,7 +107,7 @@ target_link_options(marrt_civetweb_ssl PRIVATE -Wl,-soname,libssl.so -Wl,--no-as
 target_link_options(marrt_civetweb_crypto PRIVATE -Wl,-soname,libcrypto.so -Wl,--no-as-needed)
 marrt_add_library(marrt_websocket
   SRCS service/websocket_gateway.cc
-  DEPS marrt_proto marrt_core_util civetweb::civetweb OpenSSL::SSL absl::synchronization absl::strings glog::glog
+  DEPS marrt_service marrt_proto marrt_core_util civetweb::civetweb OpenSSL::SSL absl::synchronization absl::strings glog::glog
        ${CMAKE_DL_LIBS})
 add_dependencies(marrt_websocket marrt_civetweb_ssl marrt_civetweb_crypto)
 

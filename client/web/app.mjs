@@ -1,5 +1,6 @@
 // marrt's page: reads its settings from the controls or the URL (?autostart=1&fov=DEG or
 // &calibration=NAME, &readout_ms=MS, &size=WxH, &view=draw|composite, &scale=S, &access_token=T,
+// &session=ID&camera=NAME to create or join a named session (several cameras, one world frame),
 // &debug=1), opens a session over /v1/track and streams camera frames one at a time (the next is
 // grabbed when the last is answered: the newest frame always wins, and the rate is the one the
 // server keeps up with).
@@ -63,6 +64,10 @@ function settingsFromPage() {
     scale: Number(params.get('scale') ?? 0.3),
     quality: Number(params.get('quality') ?? 0.85),
     token,
+    // A named session to create or join: the server's own id when empty. Every camera of one
+    // session gives its own camera name.
+    session: params.get('session') ?? '',
+    camera: params.get('camera') || 'browser',
   };
 }
 
@@ -107,9 +112,10 @@ class Session {
   get current() { return window.marrt.session === this; }
 
   openMessage() {
-    const { width, height, fov, readoutMs, calibration, view, scale } = this.settings;
+    const { width, height, fov, readoutMs, calibration, view, scale, session, camera } = this.settings;
     const open = {
-      cameraId: 'browser',
+      sessionId: session,
+      cameraId: camera,
       outputs: {
         composite: { enabled: view === 'composite', everyNFrames: 1 },
         compositeJpegQuality: 80,
@@ -149,6 +155,7 @@ class Session {
     this.grabber = new FrameGrabber(this.video, width, height, quality);
     this.socket = new TrackSocket(this.protocol, {
       token: this.settings.token,
+      session: this.settings.session,
       handlers: { onResponse: (r) => this.onResponse(r), onEnd: (s) => this.onEnd(s) },
     });
     await this.socket.start(this.openMessage());

@@ -3,7 +3,9 @@
 // gRPC stream's messages. The session ends with a text message holding the final status as JSON
 // ({"code": "OK" | "INVALID_ARGUMENT" | ..., "message": "..."}) and a close code (1000, or 4000 + the
 // gRPC code). Browsers cannot set headers: a token travels as a subprotocol, access_token.<token>,
-// offered beside marrt.v1 (so it stays out of URLs and access logs).
+// offered beside marrt.v1 (so it stays out of URLs and access logs), and a named session's id as
+// the query parameter `session`, which balancers hash on as they do on gRPC's x-marrt-session
+// header (the server holds it to the open's session id).
 
 // The proto, parsed in the page by protobufjs (vendor/protobuf.min.js, from npm); the server ships
 // the same file it was built from.
@@ -21,11 +23,12 @@ const kToObject = { enums: String, longs: Number, bytes: Uint8Array, defaults: f
 
 export class TrackSocket {
   // protocol: loadProtocol()'s result. handlers: onResponse(object), onEnd({code, message, closeCode}).
-  constructor(protocol, { token = '', handlers }) {
+  constructor(protocol, { token = '', session = '', handlers }) {
     this.protocol = protocol;
     this.handlers = handlers;
     const scheme = location.protocol === 'https:' ? 'wss:' : 'ws:';
-    this.url = `${scheme}//${location.host}/v1/track`;
+    const query = session ? `?session=${encodeURIComponent(session)}` : '';
+    this.url = `${scheme}//${location.host}/v1/track${query}`;
     this.protocols = token ? ['marrt.v1', `access_token.${token}`] : ['marrt.v1'];
     this.finalStatus = null;
     this.ws = null;

@@ -9,6 +9,7 @@ With MARRT_COMPOSE_PROJECT set (deploy/compose-test.sh), the same tests run agai
 deploy/compose.yaml brought up by podman-compose: the balancer at MARRT_BALANCER, the replicas
 the compose services marrt-1 and marrt-2, a replica drained by stopping its container."""
 
+import asyncio
 import json
 import os
 import re
@@ -39,14 +40,20 @@ class Balancer:
     """nginx with deploy/compose/nginx.conf, its upstreams and listen port moved to loopback and
     its files into `folder`."""
 
-    def __init__(self, folder, upstreams):
+    def __init__(self, folder, upstreams, http_upstreams):
         text = open(CONF).read()
         servers = re.findall(r"^\s*server marrt-\d:50051.*$", text, flags=re.M)
         assert len(servers) == 2, "deploy/compose/nginx.conf should list the replicas marrt-1 and marrt-2"
         for line, upstream in zip(servers, upstreams):
             text = text.replace(line, re.sub(r"marrt-\d:50051", upstream, line))
+        http_servers = re.findall(r"^\s*server marrt-\d:8080.*$", text, flags=re.M)
+        assert len(http_servers) == 2, "deploy/compose/nginx.conf should list the replicas' http ports"
+        for line, upstream in zip(http_servers, http_upstreams):
+            text = text.replace(line, re.sub(r"marrt-\d:8080", upstream, line))
         self.port = free_port()
+        self.http_port = free_port()
         text = text.replace("listen 50051 http2;", f"listen 127.0.0.1:{self.port} http2;")
+        text = text.replace("listen 8080;", f"listen 127.0.0.1:{self.http_port};")
         text = text.replace("/tmp/", f"{folder}/")
         text = text.replace("error_log /dev/stderr", f"error_log {folder}/error.log")
         text = text.replace("access_log /dev/stdout", f"access_log {folder}/access.log")
@@ -85,8 +92,10 @@ class LocalDeployment:
             pytest.fail("no nginx: deploy/install-deps.sh installs it")
         self.servers = {f"r{k}": ServerProcess(bin_dir, folder / f"r{k}.log", "--server-id", f"r{k}",
                                                "--shutdown-grace-s", "8") for k in (1, 2)}
-        self.balancer = Balancer(folder, [s.grpc for s in self.servers.values()])
+        self.balancer = Balancer(folder, [s.grpc for s in self.servers.values()],
+                                 [f"127.0.0.1:{s.http}" for s in self.servers.values()])
         self.address = self.balancer.address
+        self.websocket_url = f"ws://127.0.0.1:{self.balancer.http_port}/v1/track"
         self.replicas = set(self.servers)
         self.drain_limit_s = 8.0
 
@@ -109,6 +118,7 @@ class ComposeDeployment:
     def __init__(self):
         self.project = os.environ["MARRT_COMPOSE_PROJECT"]
         self.address = os.environ.get("MARRT_BALANCER", "127.0.0.1:50051")
+        self.websocket_url = f"ws://{os.environ.get('MARRT_BALANCER_HTTP', '127.0.0.1:8080')}/v1/track"
         self.replicas = {"marrt-1", "marrt-2"}
         self.drain_limit_s = 12.0  # the engine's own stop adds its overhead
 
@@ -200,6 +210,45 @@ def test_sessions_spread_and_a_second_camera_reaches_its_session(deployment):
         assert "open.session_id" in mismatch.error.details() and "x-marrt-session" in mismatch.error.details()
         for stream in streams:
             stream.close()
+
+
+def test_a_browsers_sockets_meet_their_session_on_one_replica(deployment):
+    """WebSockets through the balancer's http port: a named session's sockets carry its id as the
+    `session` query parameter, which the balancer hashes on, as the page does (client/web)."""
+    websockets = pytest.importorskip("websockets", reason="python3-websockets (deploy/install-deps.sh)")
+
+    async def open_socket(session_id, camera_id, join):
+        ws = await websockets.connect(f"{deployment.websocket_url}?session={session_id}", subprotocols=["marrt.v1"])
+        await ws.send(open_message(session_id, camera_id, join).SerializeToString())
+        first = await ws.recv()
+        assert not isinstance(first, str), f"{session_id}/{camera_id}: {first}"
+        response = pb.TrackResponse()
+        response.ParseFromString(first)
+        return ws, response.started
+
+    async def run():
+        sockets, placed = [], {}
+        for k in range(32):  # fresh ids until both replicas hold one
+            ws, started = await open_socket(f"ws-spread-{k}", "phone-a", pb.JOIN_MODE_CREATE_OR_JOIN)
+            assert started.created
+            placed[started.session_id] = started.server_id
+            sockets.append(ws)
+            if len(set(placed.values())) == 2 and k >= 3:
+                break
+        joined = {}
+        for session_id in placed:
+            ws, started = await open_socket(session_id, "phone-b", pb.JOIN_MODE_JOIN)
+            assert not started.created
+            joined[session_id] = started.server_id
+            sockets.append(ws)
+        for ws in sockets:
+            await ws.close()
+        return placed, joined
+
+    placed, joined = asyncio.run(asyncio.wait_for(run(), timeout=120))
+    print(f"browser sessions by replica: {placed}")
+    assert set(placed.values()) == deployment.replicas, placed
+    assert joined == placed
 
 
 def test_a_draining_replica_sends_its_camera_to_the_other(deployment, bin_dir, tmp_path):

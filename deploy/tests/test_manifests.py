@@ -30,7 +30,7 @@ def k8s_objects():
     for name in sorted(os.listdir(K8S)):
         if name.endswith(".yaml") and name not in ("kustomization.yaml", "prometheus-adapter-rule.yaml"):
             for doc in load_all(os.path.join(K8S, name)):
-                objects[doc["kind"]] = doc
+                objects.setdefault(doc["kind"], doc)  # the first of its kind (ingress.yaml has two)
     return objects
 
 
@@ -178,6 +178,13 @@ def test_service_ingress_and_autoscaler_name_what_exists(objects, container, bin
     backend = ingress["spec"]["rules"][0]["http"]["paths"][0]["backend"]["service"]
     assert backend["name"] == service["metadata"]["name"]
     assert backend["port"]["name"] in {p["name"] for p in service["spec"]["ports"]}
+    # Browsers: the page and its WebSocket, hashed on the session query parameter.
+    web = [d for d in load_all(os.path.join(K8S, "ingress.yaml")) if d["metadata"]["name"] == "marrt-server-web"]
+    assert len(web) == 1
+    assert web[0]["metadata"]["annotations"]["nginx.ingress.kubernetes.io/upstream-hash-by"] == "$arg_session"
+    web_backend = web[0]["spec"]["rules"][0]["http"]["paths"][0]["backend"]["service"]
+    assert web_backend["name"] == service["metadata"]["name"]
+    assert web_backend["port"]["name"] == "http" and "http" in {p["name"] for p in service["spec"]["ports"]}
 
     hpa = objects["HorizontalPodAutoscaler"]
     assert hpa["spec"]["scaleTargetRef"]["kind"] == "Deployment"
@@ -202,6 +209,9 @@ def test_compose_replicas_match_the_balancer_and_the_binaries(bin_dir):
     with open(os.path.join(DEPLOY, "compose", "nginx.conf")) as f:
         conf = f.read()
     assert "hash $http_x_marrt_session consistent;" in conf
+    assert "hash $arg_session consistent;" in conf
+    assert sorted(re.findall(r"^\s*server (\S+):8080", conf, flags=re.M)) == sorted(
+        re.findall(r"^\s*server (\S+):50051", conf, flags=re.M))
     upstreams = re.findall(r"^\s*server (\S+):50051", conf, flags=re.M)
     replicas = [name for name, s in services.items() if s.get("image") == "marrt:dev" and "entrypoint" not in s]
     assert sorted(upstreams) == sorted(replicas) == sorted(services[n]["hostname"] for n in replicas)

@@ -21,6 +21,8 @@
 #include "absl/synchronization/mutex.h"
 #include "marrt/v1/marrt.grpc.pb.h"
 #include "server/core/util/field_error.h"
+#include "server/service/session_affinity.h"
+#include "server/service/session_config_proto.h"
 
 namespace marrt {
 namespace {
@@ -29,6 +31,10 @@ constexpr char kTrackPath[] = "/v1/track";
 constexpr char kSubprotocol[] = "marrt.v1";
 constexpr char kTokenSubprotocolPrefix[] = "access_token.";
 constexpr size_t kMaxTokenBytes = 4096;
+// The session id a browser's socket is routed by: `/v1/track?session=ID` (session_affinity.h).
+constexpr char kSessionQuery[] = "session";
+constexpr char kSessionField[] = "query parameter session";
+constexpr size_t kMaxSessionBytes = 128;  // CheckIdName's limit
 // A close frame's reason: at most 123 bytes (RFC 6455 5.5: control frames carry 125).
 constexpr size_t kMaxCloseReason = 123;
 
@@ -141,6 +147,33 @@ std::string TokenOf(const mg_connection* conn) {
   return "";
 }
 
+// The socket's `session` query parameter, which a balancer in front of the gateway hashes on as
+// it does on gRPC's x-marrt-session header: empty when there is none, an error naming it when it
+// is no id (the gRPC side then holds it to the open's session id, as it does the header).
+absl::StatusOr<std::string> SessionOf(const mg_connection* conn) {
+  const mg_request_info* info = mg_get_request_info(conn);
+  if (info->query_string == nullptr) return std::string();
+  std::vector<char> buffer(kMaxSessionBytes + 2);
+  const int n =
+      mg_get_var(info->query_string, std::strlen(info->query_string), kSessionQuery, buffer.data(), buffer.size());
+  if (n == -1) return std::string();  // not given
+  if (n < 0 || static_cast<size_t>(n) > kMaxSessionBytes) {
+    return InvalidField(kSessionField, absl::StrCat("is longer than ", kMaxSessionBytes, " characters"));
+  }
+  const std::string session(buffer.data(), static_cast<size_t>(n));
+  if (absl::Status s = CheckIdName(kSessionField, session); !s.ok()) return s;
+  return session;
+}
+
+// The final status of a socket's session, as the last text message and the close code.
+void SendFinalStatus(Socket* s, const grpc::Status& status) {
+  const std::string final_status = absl::StrCat("{\"code\": \"", CodeName(status.error_code()), "\", \"message\": \"",
+                                                JsonEscaped(status.error_message()), "\"}");
+  Send(s, MG_WEBSOCKET_OPCODE_TEXT, final_status.data(), final_status.size());
+  SendClose(s, status.ok() ? kCloseNormal : kCloseStatusBase + static_cast<int>(status.error_code()),
+            status.error_message());
+}
+
 }  // namespace
 
 absl::Status WebSocketGatewayOptions::Check() const {
@@ -207,6 +240,13 @@ struct WebSocketGateway::Impl {
                 absl::StrCat("no free WebSocket slot (at most ", options.max_sockets, " at once); try again later"));
       return;
     }
+    const absl::StatusOr<std::string> session = SessionOf(conn);
+    if (!session.ok()) {
+      s->refused = true;
+      SendFinalStatus(s, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::string(session.status().message())));
+      return;
+    }
+    if (!session->empty()) s->context.AddMetadata(kSessionHeader, *session);
     if (const std::string token = TokenOf(conn); PlausibleToken(token)) {
       s->context.AddMetadata("authorization", absl::StrCat("Bearer ", token));
     }
@@ -293,11 +333,7 @@ struct WebSocketGateway::Impl {
       absl::MutexLock lock(&s->stream_mu);
       status = s->stream->Finish();
     }
-    const std::string final_status = absl::StrCat("{\"code\": \"", CodeName(status.error_code()), "\", \"message\": \"",
-                                                  JsonEscaped(status.error_message()), "\"}");
-    Send(s, MG_WEBSOCKET_OPCODE_TEXT, final_status.data(), final_status.size());
-    SendClose(s, status.ok() ? kCloseNormal : kCloseStatusBase + static_cast<int>(status.error_code()),
-              status.error_message());
+    SendFinalStatus(s, status);
   }
 
   // civetweb is done with the socket: its stream is cancelled (a vanished browser), its reader

@@ -143,6 +143,43 @@ def test_one_slot_a_second_socket_is_refused_and_a_vanished_browser_frees_it(bin
         small.stop()
 
 
+@pytest.mark.parametrize("query,open_id,expected", [
+    ("?session=ws-affinity-1", "", "ws-affinity-1"),  # the query's id opens the session
+    ("?session=ws-affinity-2", "ws-affinity-2", "ws-affinity-2"),
+    ("", "ws-affinity-3", "ws-affinity-3"),
+    ("?session=ws-affinity-4", "another-id", "open.session_id"),  # would route one session apart
+    ("?session=a%20b", "", "query parameter session"),  # not an id
+    ("?session=" + "x" * 200, "", "query parameter session"),
+])
+def test_the_session_query_parameter_routes_like_the_affinity_header(websocket_url, sequence, query, open_id,
+                                                                      expected):
+    async def session():
+        async with websockets.connect(websocket_url + query, subprotocols=["marrt.v1"]) as ws:
+            request = pb.TrackRequest()
+            request.ParseFromString(open_request(sequence))
+            request.open.session_id = open_id
+            try:
+                await ws.send(request.SerializeToString())
+            except websockets.ConnectionClosed:
+                pass  # a refused query can end the socket before the open is read
+            first = await ws.recv()
+            if isinstance(first, str):
+                return json.loads(first), None, ws
+            started = pb.TrackResponse()
+            started.ParseFromString(first)
+            await ws.send(pb.TrackRequest(control=pb.Control(close=pb.Close())).SerializeToString())
+            await finish(ws)
+            return None, started, ws
+
+    status, started, ws = run(session())
+    if expected.startswith("ws-affinity"):
+        assert started is not None and started.started.session_id == expected, status
+    else:
+        assert started is None and status["code"] == "INVALID_ARGUMENT", status
+        assert expected in status["message"], status
+        assert ws.close_code == 4000 + 3
+
+
 @pytest.fixture(scope="module")
 def token_server(bin_dir, tmp_path_factory):
     folder = tmp_path_factory.mktemp("tokens")

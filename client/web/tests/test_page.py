@@ -146,6 +146,8 @@ def test_the_page_tracks_a_camera_and_shows_the_tapped_model(bin_dir, sequence, 
     ("readout_ms=fast", "CLIENT", "rolling-shutter readout"),
     ("calibration=nosuch", "INVALID_ARGUMENT", "no calibration is stored under 'nosuch'"),
     ("calibration=nosuch&readout_ms=20", "INVALID_ARGUMENT", "no calibration is stored under 'nosuch'"),
+    # The session id rides on the socket's URL for balancers: one that is no id is refused there.
+    ("session=no%20id&camera=phone-b", "INVALID_ARGUMENT", "query parameter session"),
 ])
 def test_the_page_sends_the_rolling_shutter_readout_and_reports_a_bad_one(bin_dir, sequence, server_process, tmp_path,
                                                                           query, code, named):
