@@ -42,12 +42,19 @@ struct DepthHit {
 constexpr double kInlierMads = 3.0;
 constexpr double kMinInlierBand = 0.005;  // of the median depth: a flat window keeps its noise
 
-std::optional<DepthHit> HitDepth(const Eigen::Vector2d& ray_xy, const HitScene& scene, int window) {
-  if (scene.depth.empty()) return std::nullopt;
-  const Eigen::Vector2d px = scene.depth_camera.ProjectNormalized(ray_xy);
+// The depth-map pixel that sees normalised point `xy`; nullopt outside the map.
+std::optional<cv::Point> DepthPixel(const HitScene& scene, const Eigen::Vector2d& xy) {
+  const Eigen::Vector2d px = scene.depth_camera.ProjectNormalized(xy);
   const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
   if (u < 0 || v < 0 || u >= scene.depth.cols || v >= scene.depth.rows) return std::nullopt;
-  if (!(scene.depth.at<float>(v, u) > 0.0f)) return std::nullopt;
+  return cv::Point(u, v);
+}
+
+std::optional<DepthHit> HitDepth(const Eigen::Vector2d& ray_xy, const HitScene& scene, int window) {
+  if (scene.depth.empty()) return std::nullopt;
+  const std::optional<cv::Point> centre = DepthPixel(scene, ray_xy);
+  if (!centre || !(scene.depth.at<float>(*centre) > 0.0f)) return std::nullopt;
+  const int u = centre->x, v = centre->y;
   // The window's samples through the pinhole of the depth map (the window is small, so distortion
   // across it is negligible next to depth noise).
   struct Sample {
@@ -179,10 +186,9 @@ absl::StatusOr<AnchorHit> PlaceAnchor(const Eigen::Vector2d& ray_xy, const HitSc
     for (const Eigen::Vector3d& p : points_cam) {
       const Eigen::Vector2d xy = p.head<2>() / p.z();
       if ((xy - ray_xy).norm() > radius) continue;
-      const Eigen::Vector2d at = scene.depth_camera.ProjectNormalized(xy);
-      const int u = static_cast<int>(std::lround(at.x())), v = static_cast<int>(std::lround(at.y()));
-      if (u < 0 || v < 0 || u >= scene.depth.cols || v >= scene.depth.rows) continue;
-      const float dense = scene.depth.at<float>(v, u);
+      const std::optional<cv::Point> at = DepthPixel(scene, xy);
+      if (!at) continue;
+      const float dense = scene.depth.at<float>(*at);
       if (dense > 0.0f && std::isfinite(dense)) ratios.push_back(p.z() / dense);
     }
     if (static_cast<int>(ratios.size()) >= options.min_sparse_points) {
