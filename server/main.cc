@@ -334,8 +334,8 @@ int main(int argc, char** argv) {
     grpc::ChannelArguments channel_args;
     channel_args.SetMaxReceiveMessageSize(-1);
     channel_args.SetMaxSendMessageSize(-1);
-    absl::StatusOr<std::unique_ptr<marrt::WebSocketGateway>> started =
-        marrt::WebSocketGateway::Start(http, running->server->InProcessChannel(channel_args));
+    absl::StatusOr<std::unique_ptr<marrt::WebSocketGateway>> started = marrt::WebSocketGateway::Start(
+        http, running->server->InProcessChannel(channel_args), service.mutable_metrics());
     if (!started.ok()) {
       std::cerr << "marrt-server: " << started.status().message() << "\n";
       return 1;

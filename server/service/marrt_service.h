@@ -31,6 +31,8 @@ class MarrtService final : public v1::MarrtService::CallbackService {
   void BeginShutdown();
 
   const ServiceMetrics& metrics() const { return context_.metrics; }
+  // For the front ends beside the gRPC service that count what they refuse (the WebSocket gateway).
+  ServiceMetrics* mutable_metrics() { return &context_.metrics; }
   int active_streams();
   bool draining();
   int active_sessions() const { return context_.registry.active_sessions(); }

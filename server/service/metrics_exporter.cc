@@ -70,6 +70,13 @@ class ServiceCollectable final : public prometheus::Collectable {
       rejections.push_back(Counter({{"field", field}}, static_cast<double>(n)));
     out.push_back(Family("marrt_rejections_total", "Rejected requests, frames and controls by the field at fault.",
                          MetricType::Counter, std::move(rejections)));
+    std::vector<ClientMetric> socket_closes;
+    for (const auto& [reason, n] : snap.socket_closes)
+      socket_closes.push_back(Counter({{"reason", reason}}, static_cast<double>(n)));
+    out.push_back(Family("marrt_websocket_closes_total",
+                         "WebSockets the gateway (--http-listen) closed itself, by reason: a full server, a "
+                         "refused query, or a transport fault.",
+                         MetricType::Counter, std::move(socket_closes)));
     out.push_back(Family("marrt_controls_total", "Control messages received.", MetricType::Counter,
                          {Counter({}, m.controls_received.load())}));
     out.push_back(Family("marrt_ingest_reconnects_total", "Reconnect attempts of server-opened live sources.",

@@ -34,6 +34,17 @@ void ServiceMetrics::CountDrop(const std::string& reason) {
   CountOutcome("dropped", reason);
 }
 
+void ServiceMetrics::CountSocketClose(const std::string& reason) {
+  absl::MutexLock lock(&mu_);
+  ++socket_closes_[reason];
+}
+
+int64_t ServiceMetrics::SocketCloses(const std::string& reason) const {
+  absl::MutexLock lock(&mu_);
+  auto it = socket_closes_.find(reason);
+  return it == socket_closes_.end() ? 0 : it->second;
+}
+
 void ServiceMetrics::ObserveStage(const std::string& stage, double seconds) {
   absl::MutexLock lock(&mu_);
   stages_[stage].Observe(seconds);
@@ -46,7 +57,7 @@ void ServiceMetrics::ObserveFrameLatency(double seconds) {
 
 ServiceMetrics::Snapshot ServiceMetrics::Take() const {
   absl::MutexLock lock(&mu_);
-  return Snapshot{rejections_, outcomes_, stages_, frame_latency_};
+  return Snapshot{rejections_, outcomes_, socket_closes_, stages_, frame_latency_};
 }
 
 std::string ServiceMetrics::Summary() const {
@@ -59,6 +70,7 @@ std::string ServiceMetrics::Summary() const {
       " controls=", controls_received.load());
   absl::MutexLock lock(&mu_);
   for (const auto& [field, n] : rejections_) absl::StrAppend(&s, " rejected[", field, "]=", n);
+  for (const auto& [reason, n] : socket_closes_) absl::StrAppend(&s, " websocket_closed[", reason, "]=", n);
   return s;
 }
 

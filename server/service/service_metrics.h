@@ -51,6 +51,10 @@ class ServiceMetrics {
   void CountOutcome(const std::string& outcome, const std::string& reason = "");
   // A frame dropped for `reason`: frames_dropped and the outcome together.
   void CountDrop(const std::string& reason);
+  // A WebSocket the gateway closed itself, before or beside the Track stream it bridges to
+  // (websocket_gateway.h): "socket_limit", "text_message", "not_a_track_request", ...
+  void CountSocketClose(const std::string& reason);
+  int64_t SocketCloses(const std::string& reason) const;
   void ObserveStage(const std::string& stage, double seconds);
   // From a frame's arrival at the server to its response handed to the stream.
   void ObserveFrameLatency(double seconds);
@@ -58,6 +62,7 @@ class ServiceMetrics {
   struct Snapshot {
     std::map<std::string, int64_t> rejections;                        // field -> count
     std::map<std::pair<std::string, std::string>, int64_t> outcomes;  // (outcome, reason) -> count
+    std::map<std::string, int64_t> socket_closes;                     // reason -> count
     std::map<std::string, DurationHistogram> stages;
     DurationHistogram frame_latency;
   };
@@ -68,6 +73,7 @@ class ServiceMetrics {
   mutable absl::Mutex mu_;
   std::map<std::string, int64_t> rejections_ ABSL_GUARDED_BY(mu_);
   std::map<std::pair<std::string, std::string>, int64_t> outcomes_ ABSL_GUARDED_BY(mu_);
+  std::map<std::string, int64_t> socket_closes_ ABSL_GUARDED_BY(mu_);
   std::map<std::string, DurationHistogram> stages_ ABSL_GUARDED_BY(mu_);
   DurationHistogram frame_latency_ ABSL_GUARDED_BY(mu_);
 };

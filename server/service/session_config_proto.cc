@@ -274,7 +274,9 @@ absl::Status OpenLimits::Check() const {
 
 absl::Status CheckIdName(absl::string_view field, absl::string_view id) {
   // Ids are names: they go into logs (the JSON log's fields) and metrics, so no spaces or quotes.
-  if (id.size() > 128) return InvalidField(field, "is longer than 128 characters");
+  if (id.size() > kMaxIdNameBytes) {
+    return InvalidField(field, absl::StrCat("is longer than ", kMaxIdNameBytes, " characters"));
+  }
   for (char c : id) {
     if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_' && c != ':' && c != '-') {
       return InvalidField(field, "may hold only letters, digits and . _ : -");

@@ -5,6 +5,7 @@
 // refused with UNIMPLEMENTED naming the field, never ignored.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -49,8 +50,9 @@ struct OpenLimits {
   absl::Status Check() const;
 };
 
-// A session or camera id: at most 128 letters, digits and . _ : - (ids go into logs and metrics);
+// A session or camera id: at most kMaxIdNameBytes (128) letters, digits and . _ : - (ids go into logs and metrics);
 // INVALID_ARGUMENT naming `field` otherwise.
+constexpr size_t kMaxIdNameBytes = 128;
 absl::Status CheckIdName(absl::string_view field, absl::string_view id);
 
 // Validates the open message and maps it onto the session's configuration, starting from the

@@ -34,7 +34,6 @@ constexpr size_t kMaxTokenBytes = 4096;
 // The session id a browser's socket is routed by: `/v1/track?session=ID` (session_affinity.h).
 constexpr char kSessionQuery[] = "session";
 constexpr char kSessionField[] = "query parameter session";
-constexpr size_t kMaxSessionBytes = 128;  // CheckIdName's limit
 // A close frame's reason: at most 123 bytes (RFC 6455 5.5: control frames carry 125).
 constexpr size_t kMaxCloseReason = 123;
 
@@ -153,12 +152,12 @@ std::string TokenOf(const mg_connection* conn) {
 absl::StatusOr<std::string> SessionOf(const mg_connection* conn) {
   const mg_request_info* info = mg_get_request_info(conn);
   if (info->query_string == nullptr) return std::string();
-  std::vector<char> buffer(kMaxSessionBytes + 2);
+  std::vector<char> buffer(kMaxIdNameBytes + 2);
   const int n =
       mg_get_var(info->query_string, std::strlen(info->query_string), kSessionQuery, buffer.data(), buffer.size());
   if (n == -1) return std::string();  // not given
-  if (n < 0 || static_cast<size_t>(n) > kMaxSessionBytes) {
-    return InvalidField(kSessionField, absl::StrCat("is longer than ", kMaxSessionBytes, " characters"));
+  if (n < 0 || static_cast<size_t>(n) > kMaxIdNameBytes) {
+    return InvalidField(kSessionField, absl::StrCat("is longer than ", kMaxIdNameBytes, " characters"));
   }
   const std::string session(buffer.data(), static_cast<size_t>(n));
   if (absl::Status s = CheckIdName(kSessionField, session); !s.ok()) return s;
@@ -194,6 +193,7 @@ absl::Status WebSocketGatewayOptions::Check() const {
 
 struct WebSocketGateway::Impl {
   WebSocketGatewayOptions options;
+  ServiceMetrics* metrics = nullptr;
   std::unique_ptr<v1::MarrtService::Stub> stub;
   mg_context* context = nullptr;
   int port = 0;
@@ -229,20 +229,32 @@ struct WebSocketGateway::Impl {
     auto* s = new Socket(conn);
     mg_set_user_connection_data(conn, s);
     bool over = false;
+    bool stopping = false;
     {
       absl::MutexLock lock(&mu);
-      over = shutting_down || static_cast<int>(sockets.size()) >= options.max_sockets;
+      stopping = shutting_down;
+      over = stopping || static_cast<int>(sockets.size()) >= options.max_sockets;
       sockets.insert(s);
     }
     if (over) {
       s->refused = true;
-      SendClose(s, kCloseTryAgainLater,
-                absl::StrCat("no free WebSocket slot (at most ", options.max_sockets, " at once); try again later"));
+      metrics->streams_refused++;
+      if (stopping) {
+        metrics->CountSocketClose("shutting_down");
+        SendClose(s, kCloseGoingAway, "the server is shutting down");
+      } else {
+        metrics->CountSocketClose("socket_limit");
+        SendClose(s, kCloseTryAgainLater,
+                  absl::StrCat("no free WebSocket slot (at most ", options.max_sockets, " at once); try again later"));
+      }
       return;
     }
     const absl::StatusOr<std::string> session = SessionOf(conn);
     if (!session.ok()) {
       s->refused = true;
+      metrics->streams_refused++;
+      metrics->CountRejection(kSessionField);
+      metrics->CountSocketClose("session_query");
       SendFinalStatus(s, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::string(session.status().message())));
       return;
     }
@@ -263,6 +275,7 @@ struct WebSocketGateway::Impl {
     if (s == nullptr || s->refused || opcode == MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE) return false;
     if (opcode == MG_WEBSOCKET_OPCODE_PING || opcode == MG_WEBSOCKET_OPCODE_PONG) return true;
     if (opcode == MG_WEBSOCKET_OPCODE_TEXT) {
+      metrics->CountSocketClose("text_message");
       SendClose(s, kCloseUnsupportedData, "messages must be binary: one serialized marrt.v1.TrackRequest each");
       return false;
     }
@@ -270,10 +283,12 @@ struct WebSocketGateway::Impl {
       s->pending.clear();
       s->in_message = true;
     } else if (opcode != MG_WEBSOCKET_OPCODE_CONTINUATION || !s->in_message) {
+      metrics->CountSocketClose("unexpected_opcode");
       SendClose(s, kCloseProtocolError, absl::StrCat("unexpected WebSocket opcode ", opcode));
       return false;
     }
     if (s->pending.size() + size > options.max_message_bytes) {
+      metrics->CountSocketClose("message_too_big");
       SendClose(s, kCloseTooBig, absl::StrCat("a message above the limit of ", options.max_message_bytes, " bytes"));
       return false;
     }
@@ -282,6 +297,7 @@ struct WebSocketGateway::Impl {
     s->in_message = false;
     v1::TrackRequest request;
     if (!request.ParseFromString(s->pending)) {
+      metrics->CountSocketClose("not_a_track_request");
       SendClose(s, kCloseInvalidPayload, "a binary message that is not a serialized marrt.v1.TrackRequest");
       return false;
     }
@@ -385,8 +401,10 @@ int WebSocketGateway::port() const { return impl_->port; }
 void WebSocketGateway::Shutdown() { impl_->Shutdown(); }
 
 absl::StatusOr<std::unique_ptr<WebSocketGateway>> WebSocketGateway::Start(const WebSocketGatewayOptions& options,
-                                                                          std::shared_ptr<grpc::Channel> channel) {
+                                                                          std::shared_ptr<grpc::Channel> channel,
+                                                                          ServiceMetrics* metrics) {
   if (absl::Status st = options.Check(); !st.ok()) return st;
+  if (metrics == nullptr) return absl::InvalidArgumentError("WebSocketGateway::Start: no metrics");
   if (options.tls()) {
     // Before civetweb's own dlopen("libcrypto.so") / dlopen("libssl.so"): see civetweb_openssl3/.
     for (const char* name : {"libmarrt_civetweb_crypto.so", "libmarrt_civetweb_ssl.so"}) {
@@ -409,6 +427,7 @@ absl::StatusOr<std::unique_ptr<WebSocketGateway>> WebSocketGateway::Start(const 
   }
   auto impl = std::make_unique<Impl>();
   impl->options = options;
+  impl->metrics = metrics;
   impl->stub = v1::MarrtService::NewStub(std::move(channel));
   // One worker per open socket, a few more for the page's files; no CGI, no server-side
   // includes, no directory listings: only the files under the root are served, as they are.

@@ -15,6 +15,11 @@
 // TLS with the gRPC side's certificate and key (browsers need a secure context for the camera
 // anywhere but on localhost).
 //
+// Every close the gateway makes itself is counted in ServiceMetrics (marrt_websocket_closes_total,
+// by reason: socket_limit, shutting_down, session_query, text_message, not_a_track_request,
+// message_too_big, unexpected_opcode); a refused socket also counts as a refused stream, and a bad
+// session query as a rejection of its field. What the Track stream refuses is counted there.
+//
 // Threads: civetweb gives each open socket one of its worker threads (small fixed stacks): its
 // data handler only reassembles and parses a message and queues it (four at most; then the
 // socket's reads wait). Each socket has two more: a writer handing the queue to the stream, and
@@ -28,6 +33,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "server/service/service_metrics.h"
 
 namespace marrt {
 
@@ -48,10 +54,12 @@ struct WebSocketGatewayOptions {
 
 class WebSocketGateway {
  public:
-  // `channel`: to the server's own MarrtService (grpc::Server::InProcessChannel). Errors: the
-  // options (field named), a document root that is not a folder, a port that cannot be bound.
+  // `channel`: to the server's own MarrtService (grpc::Server::InProcessChannel); `metrics`: that
+  // service's counters (not owned; outlives the gateway). Errors: the options (field named), a
+  // document root that is not a folder, a port that cannot be bound.
   static absl::StatusOr<std::unique_ptr<WebSocketGateway>> Start(const WebSocketGatewayOptions& options,
-                                                                 std::shared_ptr<grpc::Channel> channel);
+                                                                 std::shared_ptr<grpc::Channel> channel,
+                                                                 ServiceMetrics* metrics);
   ~WebSocketGateway();  // Shutdown(), then stops the server
   WebSocketGateway(const WebSocketGateway&) = delete;
   WebSocketGateway& operator=(const WebSocketGateway&) = delete;

@@ -6,8 +6,10 @@ import asyncio
 import json
 import math
 import os
+import re
 import subprocess
 import time
+import urllib.request
 
 import pytest
 
@@ -141,6 +143,52 @@ def test_one_slot_a_second_socket_is_refused_and_a_vanished_browser_frees_it(bin
                 time.sleep(0.2)
     finally:
         small.stop()
+
+
+def scrape(port):
+    """The server's Prometheus samples: {(name, labels text): value}."""
+    text = urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=10).read().decode()
+    return {(m.group(1), m.group(2) or ""): float(m.group(3))
+            for m in re.finditer(r"^(\w+)(?:{([^}]*)})? (\S+)$", text, re.M)}
+
+
+def test_every_close_the_gateway_makes_itself_is_counted_by_its_reason(bin_dir, sequence, tmp_path):
+    server = ServerProcess(bin_dir, tmp_path / "server.log", "--max-sessions", "1", "--metrics-listen", "127.0.0.1:0")
+
+    async def faults():
+        codes = {}
+        for reason, message in [("text_message", "a text message"), ("not_a_track_request", b"\xff\xff\xff\xff"),
+                                ("message_too_big", b"\x00" * ((32 << 20) + 1))]:
+            async with websockets.connect(server.websocket_url, max_size=None) as ws:
+                await ws.send(message)
+                codes[reason] = (await finish(ws))[2]
+        async with websockets.connect(server.websocket_url + "?session=a%20b") as ws:
+            codes["session_query"] = (await finish(ws))[2]
+        async with websockets.connect(server.websocket_url) as held:
+            await held.send(open_request(sequence))
+            await held.recv()  # started: the one slot is taken
+            async with websockets.connect(server.websocket_url) as second:
+                codes["socket_limit"] = (await finish(second))[2]
+            await held.send(pb.TrackRequest(control=pb.Control(close=pb.Close())).SerializeToString())
+            codes["closed"] = (await finish(held))[2]
+        return codes
+
+    try:
+        before = scrape(server.metrics)
+        codes = run(faults())
+        after = scrape(server.metrics)
+    finally:
+        server.stop()
+    assert codes == {"text_message": 1003, "not_a_track_request": 1007, "message_too_big": 1009,
+                     "session_query": 4003, "socket_limit": 1013, "closed": 1000}
+    for reason in ["text_message", "not_a_track_request", "message_too_big", "session_query", "socket_limit"]:
+        assert after[("marrt_websocket_closes_total", f'reason="{reason}"')] == 1, reason
+    assert not any(name == "marrt_websocket_closes_total" for name, _ in before)
+    # The two refused before a stream was opened count as refused streams; the bad query as its field.
+    assert after[("marrt_streams_total", 'outcome="refused"')] == 2
+    assert after[("marrt_rejections_total", 'field="query parameter session"')] == 1
+    assert after[("marrt_streams_total", 'outcome="opened"')] == 1
+    assert "websocket_closed[socket_limit]=1" in open(server.log_path).read()
 
 
 @pytest.mark.parametrize("query,open_id,expected", [
