@@ -32,6 +32,9 @@ absl::Status PipelineOptions::Check() const {
   if (!(keyframe_tracked_ratio > 0.0 && keyframe_tracked_ratio <= 1.0)) {
     return InvalidField("keyframe_tracked_ratio", "must lie in (0, 1]");
   }
+  if (!(keyframe_capacity_ratio > 0.0 && keyframe_capacity_ratio <= 1.0)) {
+    return InvalidField("keyframe_capacity_ratio", "must lie in (0, 1]");
+  }
   if (max_keyframes < 2) return InvalidField("max_keyframes", "must be at least 2");
   MARRT_RETURN_IF_ERROR(culling.Check());
   MARRT_RETURN_IF_ERROR(relocalizer.Check());

@@ -70,13 +70,19 @@ struct PipelineOptions {
   double min_triangulation_parallax_deg = 2.0;
   double max_triangulation_reprojection_px = 2.0;
   // A keyframe (new features) is made when fewer tracks than this fraction of max_features remain
-  // with a map point, or when the camera has moved from the last keyframe by more than
+  // with a map point, or fewer than `keyframe_capacity_ratio` of the tracks the image held after
+  // the last detection (an image too small, or a scene too bare, to hold max_features corners at
+  // the extractor's spacing), or when the camera has moved from the last keyframe by more than
   // `keyframe_baseline_ratio` of the scene's median depth (parallax enough for new points, and a
   // view relocalisation and joining cameras can recognise; 0: tracked ratio only). Measured with
   // marrt-bench tracking: at 0.2 it never fires before the tracked ratio on the rendered
   // sequences, KITTI or Castle (figures unchanged); at 0.1 it fires and the orbit's ATE rose from
-  // 0.03 % to 0.09 % of the path, forward's from 0.02 % to 0.04 %.
+  // 0.03 % to 0.09 % of the path, forward's from 0.02 % to 0.04 %. The capacity ratio decides at
+  // 320x240 (~330 corners fit): 0.85 took the orbit from 106 keyframes in 120 frames to 41 (ATE
+  // 0.31 -> 0.22 %, median 14.8 -> 4.5 ms a frame); 0.75 drifted on the loop (0.13 % against
+  // 0.07 %), and 0.6 more (0.40 %). At 640x480 max_features decides, as before.
   double keyframe_tracked_ratio = 0.6;
+  double keyframe_capacity_ratio = 0.85;
   double keyframe_baseline_ratio = 0.2;
   // Culling of the points keyframes describe, at every keyframe (map_point_culler.h).
   MapPointCullerOptions culling;

@@ -766,10 +766,14 @@ void TrackingPipeline::TrackPose(const cv::Mat& gray, FrameReport* report) {
     for (const Eigen::Vector3d& x : points) depths.push_back((cam_from_world_ * x).z());
     moved_on = !depths.empty() && baseline > options_.keyframe_baseline_ratio * Median(depths);
   }
-  // A keyframe brings new corners: while the tracks still fill nearly all of max_features there
-  // is no room for them, and the keyframe would only cost FeEx and ORB time.
-  const bool room = tracks_.size() < 0.9 * options_.features.max_features;
-  if (moved_on || (room && with_points < options_.keyframe_tracked_ratio * options_.features.max_features)) {
+  // A keyframe brings new corners: while the tracks still fill nearly all the image holds there
+  // is no room for them, and the keyframe would only cost FeEx and ORB time. What it holds is
+  // what the last detection left, not max_features: a 320x240 image holds ~330 corners 12 px
+  // apart, and judged against 500 alone nearly every frame was a keyframe.
+  const bool room = tracks_.size() < 0.9 * feature_capacity_;
+  const double few = std::min(options_.keyframe_tracked_ratio * options_.features.max_features,
+                              options_.keyframe_capacity_ratio * feature_capacity_);
+  if (moved_on || (room && with_points < few)) {
     AddKeyframe(gray, report);
     CullPoints(report);
     if (loop_closer_) CloseLoops(report, /*at_keyframe=*/true);
@@ -830,6 +834,8 @@ void TrackingPipeline::AddFeatures(const cv::Mat& gray, bool posed, FrameReport*
     tr.track_id = next_track_id_++;
     tracks_.push_back(tr);
   }
+  const int max_features = options_.features.max_features;
+  feature_capacity_ = std::clamp(static_cast<int>(tracks_.size()), max_features / 4, max_features);
 }
 
 void TrackingPipeline::CullPoints(FrameReport* report) {

@@ -352,6 +352,11 @@ class TrackingPipeline {
   ImagePyramid prev_pyramid_;
   FrameDerivatives frame_derivatives_;  // the current frame's (Pre-processor, stage igrac)
   std::vector<Track> tracks_;
+  // The tracks the last detection left, in [max_features / 4, max_features]: what this camera's
+  // images hold at the extractor's spacing, which a small image or a bare scene keeps below
+  // max_features (the keyframe rule's keyframe_capacity_ratio is of this). The floor keeps one
+  // blank frame from stopping keyframes.
+  int feature_capacity_ = 0;
   Map map_;
   MapArchive archive_;
   int frames_since_archive_try_ = 0;
