@@ -39,12 +39,6 @@ void ServiceMetrics::CountSocketClose(const std::string& reason) {
   ++socket_closes_[reason];
 }
 
-int64_t ServiceMetrics::SocketCloses(const std::string& reason) const {
-  absl::MutexLock lock(&mu_);
-  auto it = socket_closes_.find(reason);
-  return it == socket_closes_.end() ? 0 : it->second;
-}
-
 void ServiceMetrics::ObserveStage(const std::string& stage, double seconds) {
   absl::MutexLock lock(&mu_);
   stages_[stage].Observe(seconds);

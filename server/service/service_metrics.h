@@ -54,7 +54,6 @@ class ServiceMetrics {
   // A WebSocket the gateway closed itself, before or beside the Track stream it bridges to
   // (websocket_gateway.h): "socket_limit", "text_message", "not_a_track_request", ...
   void CountSocketClose(const std::string& reason);
-  int64_t SocketCloses(const std::string& reason) const;
   void ObserveStage(const std::string& stage, double seconds);
   // From a frame's arrival at the server to its response handed to the stream.
   void ObserveFrameLatency(double seconds);
